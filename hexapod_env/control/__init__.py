@@ -1,0 +1,28 @@
+"""Force-distribution controllers (paper Sec. II–III, eq. 41)."""
+
+from hexapod_env.control.base import ControlOutput, ControlTarget, PDGains, SolveInfo
+from hexapod_env.control.controller import Controller
+from hexapod_env.control.pd import PDController
+
+CONTROLLERS = {"pd": PDController}
+
+
+def make_controller(name: str, **kwargs) -> Controller:
+    """Build a controller by name (see :data:`CONTROLLERS`)."""
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise ValueError(f"controller must be one of {sorted(CONTROLLERS)}, got {name!r}") from None
+    return cls(**kwargs)
+
+
+__all__ = [
+    "CONTROLLERS",
+    "ControlOutput",
+    "ControlTarget",
+    "Controller",
+    "PDController",
+    "PDGains",
+    "SolveInfo",
+    "make_controller",
+]

@@ -1,0 +1,121 @@
+"""DC-motor electrical power, energy metering and cost of transport (paper eqs. 10–14).
+
+Per joint the electrical power is (eq. 10 differentiated, eq. 13)
+
+    P = Δ_κ(c ω τ) + r τ²,   c = K_V / (K_T η),   r = R / (K_T² η² N²),
+
+with Δ_κ(x) = x for x ≥ 0 and κ η² x for x < 0. κ = 0 is the paper's Δ (eq. 11): negative
+work is lost. κ > 0 (an extension) returns the fraction κ of the mechanical power that flows
+back through the gear (efficiency η on the way back, hence η²·x = η·ω τ) to the supply.
+Δ_κ stays convex for every κ ∈ [0, 1], which keeps the energy QP convex.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hexapod_env.motors import DEFAULT_MOTORS, MotorParams, RobotMotors
+
+STANDARD_GRAVITY = 9.81
+"""g used for the cost of transport [m/s²]."""
+
+
+def check_kappa(kappa: float) -> float:
+    """Validate a regeneration fraction κ ∈ [0, 1] and return it as float."""
+    k = float(kappa)
+    if not np.isfinite(k) or not 0.0 <= k <= 1.0:
+        raise ValueError(f"kappa must be within [0, 1], got {kappa!r}")
+    return k
+
+
+class PowerModel:
+    """Per-joint coefficients of the power model for all 18 joints.
+
+    Args:
+        motors: Motor constants per joint type.
+        kappa: Regeneration fraction κ ∈ [0, 1] (0: the paper's model).
+
+    Attributes:
+        c: Mechanical-power coefficient K_V/(K_T η) per joint [-].
+        r: Joule coefficient R/(K_T² η² N²) per joint [W/(N·m)²].
+        regen: Slope of Δ_κ for negative arguments, κ η² per joint [-].
+        kappa: Regeneration fraction [-].
+    """
+
+    def __init__(self, motors: RobotMotors = DEFAULT_MOTORS, kappa: float = 0.0):
+        self.motors = motors
+        self.kappa = check_kappa(kappa)
+        self.c = motors.per_joint("mech_coeff")
+        self.r = motors.per_joint("joule_coeff")
+        self.regen = self.kappa * motors.per_joint("efficiency") ** 2
+
+    def joint_power(self, omega, tau) -> np.ndarray:
+        """Electrical power of each joint, eq. (13) summand [W].
+
+        Args:
+            omega: Joint velocities, shape (..., 18) [rad/s].
+            tau: Joint torques, shape (..., 18) [N·m].
+        """
+        x = self.c * np.asarray(omega, dtype=float) * np.asarray(tau, dtype=float)
+        return np.where(x >= 0.0, x, self.regen * x) + self.r * np.square(tau)
+
+    def power(self, omega, tau) -> np.ndarray:
+        """Total electrical power, eq. (13) [W]; sums over the last axis."""
+        return self.joint_power(omega, tau).sum(axis=-1)
+
+
+def motor_power(omega, tau, params: MotorParams, kappa: float = 0.0) -> np.ndarray:
+    """Electrical power of one motor type for any array shape, eq. (10) integrand [W]."""
+    k = check_kappa(kappa)
+    x = params.mech_coeff * np.asarray(omega, dtype=float) * np.asarray(tau, dtype=float)
+    regen = k * params.efficiency**2
+    return np.where(x >= 0.0, x, regen * x) + params.joule_coeff * np.square(tau)
+
+
+def cost_of_transport(energy: float, mass: float, distance: float) -> float:
+    """CoT = E / (m g L), eq. (14) [-]; ``inf`` for a non-positive distance."""
+    if distance <= 0.0:
+        return float("inf")
+    return float(energy) / (float(mass) * STANDARD_GRAVITY * float(distance))
+
+
+class EnergyMeter:
+    """Integrates electrical energy from applied torque and measured velocity (eq. 12).
+
+    Call :meth:`update` once per physics step with the torque actually applied to the joints
+    (optimiser term plus PD term, after clipping) and the measured joint velocities.
+
+    Args:
+        model: Power model to meter with.
+
+    Attributes:
+        energy: Integrated electrical energy [J].
+        time: Integrated time [s].
+        last_power: Power of the last update [W].
+        peak_power: Largest instantaneous power seen [W].
+    """
+
+    def __init__(self, model: PowerModel | None = None):
+        self.model = model if model is not None else PowerModel()
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the accumulated energy and time."""
+        self.energy = 0.0
+        self.time = 0.0
+        self.last_power = 0.0
+        self.peak_power = 0.0
+
+    def update(self, omega: np.ndarray, tau: np.ndarray, dt: float) -> float:
+        """Add one step of duration ``dt`` [s] at constant power; returns that power [W]."""
+        p = float(self.model.power(omega, tau))
+        self.energy += p * dt
+        self.time += dt
+        self.last_power = p
+        self.peak_power = max(self.peak_power, p)
+        return p
+
+    @property
+    def average_power(self) -> float:
+        """Energy divided by metered time [W] (0 before the first update)."""
+        return self.energy / self.time if self.time > 0.0 else 0.0
