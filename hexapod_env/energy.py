@@ -56,8 +56,10 @@ class PowerModel:
             omega: Joint velocities, shape (..., 18) [rad/s].
             tau: Joint torques, shape (..., 18) [N·m].
         """
-        x = self.c * np.asarray(omega, dtype=float) * np.asarray(tau, dtype=float)
-        return np.where(x >= 0.0, x, self.regen * x) + self.r * np.square(tau)
+        tau = np.asarray(tau, dtype=float)
+        x = self.c * np.asarray(omega, dtype=float) * tau
+        # Δ_κ(x) = max(x, κη² x) since 0 ≤ κη² ≤ 1.
+        return np.maximum(x, self.regen * x) + self.r * tau * tau
 
     def power(self, omega, tau) -> np.ndarray:
         """Total electrical power, eq. (13) [W]; sums over the last axis."""

@@ -30,3 +30,39 @@ def random_state(model, rng, joint_spread=0.5, vel_scale=1.0):
     qpos[7:] = np.clip(rng.uniform(-joint_spread, joint_spread, robot.N_JOINTS), lo, hi)
     qvel = rng.normal(size=model.nv) * vel_scale
     return qpos, qvel
+
+
+SUPPORT_SETS = (
+    (0, 2, 4),  # tripod LF LH RM
+    (1, 3, 5),  # tripod LM RF RH
+    (1, 2, 3, 4),  # without LF RH
+    (0, 1, 4, 5),  # without LH RF
+    (0, 2, 3, 5),  # without LM RM
+    (1, 2, 3, 4, 5),
+    (0, 2, 3, 4, 5),
+    (0, 1, 2, 3, 4),
+    (0, 1, 2, 3, 4, 5),
+)
+"""Statically sensible stance sets with 3–6 feet (the trunk centre inside the polygon)."""
+
+
+def control_case(model, rng, slope_deg, stance):
+    """A seeded (qpos, qvel, target) near the home stance on a slope, for controller tests."""
+    from hexapod_env.control.base import ControlTarget
+
+    qpos = robot.home_qpos(model, slope_deg)
+    qpos[7:] += rng.uniform(-0.15, 0.15, robot.N_JOINTS)
+    qvel = rng.normal(size=model.nv) * 0.3
+    target = ControlTarget(
+        stance=tuple(stance),
+        q=qpos[7:] + rng.normal(size=robot.N_JOINTS) * 0.01,
+        qd=rng.normal(size=robot.N_JOINTS) * 0.4,
+        qdd=rng.normal(size=model.nv) * 0.3,
+        normal=robot.terrain_normal(slope_deg),
+    )
+    return qpos, qvel, target
+
+
+@pytest.fixture(scope="session")
+def slope_models():
+    return {0.0: robot.load_model(0.0), 20.0: robot.load_model(20.0)}

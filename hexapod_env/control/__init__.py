@@ -2,9 +2,13 @@
 
 from hexapod_env.control.base import ControlOutput, ControlTarget, PDGains, SolveInfo
 from hexapod_env.control.controller import Controller
+from hexapod_env.control.energy_qp import EnergyQP
 from hexapod_env.control.pd import PDController
+from hexapod_env.control.pinv_controller import PseudoInverse
+from hexapod_env.control.problem import ForceLimits
+from hexapod_env.control.torque_qp import TorqueQP
 
-CONTROLLERS = {"pd": PDController}
+CONTROLLERS = {"energy": EnergyQP, "torque": TorqueQP, "pinv": PseudoInverse, "pd": PDController}
 
 
 def make_controller(name: str, **kwargs) -> Controller:
@@ -21,6 +25,10 @@ __all__ = [
     "ControlOutput",
     "ControlTarget",
     "Controller",
+    "EnergyQP",
+    "ForceLimits",
+    "PseudoInverse",
+    "TorqueQP",
     "PDController",
     "PDGains",
     "SolveInfo",

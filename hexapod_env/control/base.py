@@ -9,6 +9,7 @@ and returns a :class:`ControlOutput` whose torque is always finite and within th
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,14 +118,27 @@ def pd_torque(gains_kp, gains_kd, q, qd, target: ControlTarget) -> np.ndarray:
     return gains_kp * (target.q - q) + gains_kd * (target.qd - qd)
 
 
+def all_finite(*arrays: np.ndarray) -> bool:
+    """True when every entry of every array is finite (one reduction per array: hot path)."""
+    total = 0.0
+    for a in arrays:
+        total += np.add.reduce(a, axis=None)
+    return math.isfinite(total)
+
+
 def check_target(target: ControlTarget) -> None:
     """Reject malformed or non-finite planner targets before they reach a solver."""
-    for name, n in (("q", N_JOINTS), ("qd", N_JOINTS), ("qdd", N_JOINTS + 6)):
-        value = getattr(target, name)
-        if np.shape(value) != (n,):
-            raise ValueError(f"target.{name} must have shape ({n},), got {np.shape(value)}")
-        if not np.all(np.isfinite(value)):
-            raise ValueError(f"target.{name} must be finite")
+    if (
+        target.q.shape != (N_JOINTS,)
+        or target.qd.shape != (N_JOINTS,)
+        or target.qdd.shape != (N_JOINTS + 6,)
+    ):
+        raise ValueError(
+            "target q, qd must have shape (18,) and qdd (24,), got "
+            f"{np.shape(target.q)}, {np.shape(target.qd)}, {np.shape(target.qdd)}"
+        )
+    if not all_finite(target.q, target.qd, target.qdd, target.normal):
+        raise ValueError("target q, qd, qdd and normal must be finite")
     if any(not 0 <= i < N_LEGS for i in target.stance):
         raise ValueError(
             f"target.stance must hold leg indices in [0, {N_LEGS}), got {target.stance}"

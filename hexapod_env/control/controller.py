@@ -12,6 +12,7 @@ from hexapod_env.control.base import (
     ControlTarget,
     PDGains,
     SolveInfo,
+    all_finite,
     check_target,
     pd_torque,
 )
@@ -46,6 +47,7 @@ class Controller(ABC):
         self.gains = gains
         self.power_model = PowerModel(motors, kappa)
         self.tau_limit = motors.torque_limit
+        self._tau_lo = -self.tau_limit
         self._kp = gains.kp
         self._kd = gains.kd
         self.reset()
@@ -67,17 +69,17 @@ class Controller(ABC):
         start = time.perf_counter()
         check_target(target)
         forces = np.zeros((N_LEGS, 3))
-        if not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
+        if not all_finite(qpos, qvel, dyn.M, dyn.h, dyn.Jc):
             info = SolveInfo(status="fallback_hold", failure="non_finite_state")
             return self._hold(forces, info, start)
         tau_opt, lam, info = self.optimise(dyn, qvel, target)
-        if not (np.all(np.isfinite(tau_opt)) and np.all(np.isfinite(lam))):
+        if not all_finite(tau_opt, lam):
             info.failure = info.failure or "non_finite_solution"
             info.status = "fallback_hold"
             return self._hold(forces, info, start)
-        forces[list(dyn.stance)] = lam.reshape(-1, 3)
+        forces[dyn.stance, :] = lam.reshape(-1, 3)
         tau = tau_opt + pd_torque(self._kp, self._kd, qpos[7:], qvel[6:], target)
-        tau = np.clip(tau, -self.tau_limit, self.tau_limit)
+        tau = tau.clip(self._tau_lo, self.tau_limit)
         self._last_tau = tau
         info.solve_time = time.perf_counter() - start
         return ControlOutput(tau, tau_opt, forces, info)

@@ -1,0 +1,97 @@
+"""The paper's energy QP: minimise the instantaneous electrical power (eqs. 15–27).
+
+With τ = u − v, u, v ≥ 0 (eqs. 17–18) the power of eq. (13) becomes the QP (22)–(27), with
+the errata of DESIGN section 2 and the regeneration fraction κ of :mod:`hexapod_env.energy`:
+
+    P = (u − v)ᵀ R (u − v) + g_uᵀ u + g_vᵀ v,
+    g_u = c (ω⁺ − κη² ω⁻),   g_v = c (ω⁻ − κη² ω⁺),   ω± = max(±ω, 0),   R = diag(r).   (23)–(27)
+
+g_u + g_v = c|ω|(1 − κη²) ≥ 0, so at the optimum min(u, v) = 0 and P equals eq. (13) exactly.
+
+Here the stance-joint torques are the variables (λ follows from them leg by leg, see
+:func:`~hexapod_env.control.qp_controller.base_qp`) and v is eliminated through v = u − τ:
+x = [τ_s (3k); u (3k)] for the k stance legs (swing-leg torques are fixed by their own rows of
+eq. 28 and are not optimised), v ≥ 0 is the row u − τ_s ≥ 0, the torque limits are bounds, H is
+diagonal, and eq. (28)'s 24 equalities shrink to the 6 base rows. :func:`paper_qp` keeps the
+full formulation of eqs. (29)–(32) in (u, v, λ) with all 24 equalities, for reference solves.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hexapod_env.control.problem import ForceProblem
+from hexapod_env.control.qp import INF, QP
+from hexapod_env.control.qp_controller import QPController
+from hexapod_env.energy import PowerModel
+
+MIN_JOULE = 1e-9
+"""Floor on the Joule coefficient r [W/(N·m)²], keeping H positive definite for ideal motors."""
+U_REGULARISATION = 1e-7
+"""Weight on u² relative to r, making H strictly convex for DAQP; u stays at max(τ, 0) at the
+optimum, so the objective is perturbed by at most this fraction of the Joule term."""
+
+
+def split_cost(power: PowerModel, omega: np.ndarray, joints=slice(None)):
+    """Linear cost (g_u, g_v) of u and v, eq. (26) with the errata and κ [W/(N·m)].
+
+    Args:
+        power: Power model. omega: Velocities of the selected joints [rad/s].
+        joints: Which of the 18 joints ``omega`` belongs to (index array or slice).
+    """
+    w_pos = np.maximum(omega, 0.0)
+    w_neg = np.maximum(-omega, 0.0)
+    c, regen = power.c[joints], power.regen[joints]
+    return c * (w_pos - regen * w_neg), c * (w_neg - regen * w_pos)
+
+
+class EnergyQP(QPController):
+    """Energy-optimal force distribution (the paper's controller)."""
+
+    name = "energy"
+
+    def extra_structure(self, k: int) -> dict:
+        nf = 3 * k
+        rows = np.hstack([-np.eye(nf), np.eye(nf)])  # v = u − τ_s ≥ 0
+        return {"n_extra": nf, "extra_rows": rows, "extra_lo": 0.0, "extra_hi": INF}
+
+    def set_objective(self, qp: QP, problem: ForceProblem, omega: np.ndarray) -> bool:
+        nf = problem.nf
+        sj = problem.stance_joints
+        g_u, g_v = split_cost(self.power_model, omega)
+        g_u, g_v = g_u[sj], g_v[sj]
+        qp.f[:nf] = -g_v
+        qp.f[nf:] = g_u + g_v
+        if qp.lower[nf] == 0.0:  # H and the u ≥ 0 bounds are constant once written
+            return False
+        r_s = np.maximum(self.power_model.r[sj], MIN_JOULE)
+        qp.H[np.diag_indices(2 * nf)] = np.concatenate([2.0 * r_s, 2.0 * U_REGULARISATION * r_s])
+        qp.lower[nf : 2 * nf] = 0.0
+        return True
+
+
+def paper_qp(problem: ForceProblem, power: PowerModel, omega: np.ndarray) -> QP:
+    """Eqs. (22)–(37) as written: x = [u (18); v (18); λ (3k)], 24 dynamics equalities.
+
+    Swing-leg forces are absent (their feet carry none). No regularisation: H is PSD of
+    rank 18, as the paper's (23). Used for reference solves with a conic solver.
+    """
+    nj, nf = 18, problem.nf
+    n_fric = 4 * problem.k
+    qp = QP(
+        2 * nj + nf, 24 + nj + n_fric, 24, [("dynamics", 24), ("torque", nj), ("friction", n_fric)]
+    )
+    g_u, g_v = split_cost(power, omega)
+    e = np.hstack([np.eye(nj), -np.eye(nj), np.zeros((nj, nf))])  # τ = u − v, eq. (18)
+    qp.H[:] = 2.0 * e.T @ (power.r[:, None] * e)  # eq. (23)
+    qp.f[: 2 * nj] = np.concatenate([g_u, g_v])  # eq. (26)
+    s_t = np.vstack([np.zeros((6, nj)), np.eye(nj)])
+    qp.C[:24] = np.hstack([s_t, -s_t, np.vstack([problem.Gb_T, problem.A])])  # eq. (30)
+    qp.C[24 : 24 + nj] = e
+    qp.C[24 + nj :, 2 * nj :] = problem.friction_matrix()
+    qp.lo[:24] = qp.hi[:24] = problem.b  # eq. (31)
+    qp.lo[24 : 24 + nj], qp.hi[24 : 24 + nj] = -problem.tau_limit, problem.tau_limit
+    qp.hi[24 + nj :] = 0.0
+    qp.lb[: 2 * nj] = 0.0
+    qp.lb[2 * nj :] = np.maximum(problem.normal_lower(), -INF)
+    return qp

@@ -1,0 +1,186 @@
+"""Force-distribution data of one control step, shared by every optimiser (eqs. 28–37).
+
+With q̈ = q̈_d from the planner, eq. (28) splits into the 6 floating-base rows, which constrain
+the contact forces alone, and the 18 joint rows, which give the joint torque affinely in them:
+
+    G_bᵀ λ = b_b,     τ = b_j − G_jᵀ λ,     b = M q̈_d + h                          (28)–(31)
+
+Forces λ are expressed per stance foot in the contact frame (t₁, t₂, n), n the terrain
+normal, so the unilateral constraint (34) bounds λ_n and the friction pyramid (35)–(36) is
+block sparse. Swing feet carry no force: their rows do not exist, and their joints' torque is
+the constant b_j of those rows (not an optimisation variable).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from hexapod_env.dynamics import ContactDynamics
+
+FRICTION_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
+"""Rows of C_i in eq. (36) acting on (F_Tx, F_Ty); each row also has −μ on F_N."""
+
+SINGULAR_GAIN = 1e6
+"""Largest |entry| of a leg's force-from-torque map L_i accepted before calling it singular."""
+
+
+@functools.lru_cache(maxsize=64)
+def _contact_frame(normal: tuple[float, float, float]) -> np.ndarray:
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    t1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
+    if np.linalg.norm(t1) < 1e-6:
+        t1 = np.array([0.0, 1.0, 0.0]) - n[1] * n
+    t1 /= np.linalg.norm(t1)
+    rot = np.column_stack([t1, np.cross(n, t1), n])
+    rot.flags.writeable = False
+    return rot
+
+
+def contact_frame(normal) -> np.ndarray:
+    """Rotation whose columns are (t₁, t₂, n): t₁ is world x projected onto the terrain."""
+    return _contact_frame(tuple(float(v) for v in normal))
+
+
+@functools.lru_cache(maxsize=128)
+def stance_layout(stance: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Stance-joint indices (3k,) and the flat index of each leg's block Bᵢ in G (3k, 24).
+
+    Entry (i, a, b) of the returned (k, 3, 3) index addresses G[3i + b, 6 + sj[3i + a]], i.e.
+    Bᵢ[a, b] = ∂τ_a/∂λ_b of leg i (G = Jc rotated into the contact frame, row-major).
+    """
+    k = len(stance)
+    sj = np.array([3 * leg + j for leg in stance for j in range(3)], dtype=int)
+    rows = 3 * np.arange(k)[:, None, None] + np.arange(3)[None, None, :]
+    cols = 6 + sj.reshape(k, 3)[:, :, None]
+    flat = rows * 24 + cols
+    sj.flags.writeable = False
+    flat.flags.writeable = False
+    return sj, flat
+
+
+@dataclass(frozen=True)
+class ForceLimits:
+    """Inequality data of eqs. (34)–(36).
+
+    Attributes:
+        friction: Friction coefficient μ the controller assumes [-] (eq. 36).
+        normal_min: Floor on each stance foot's normal force, eq. (34)'s F_N > 0 [N].
+    """
+
+    friction: float = 0.6
+    normal_min: float = 5.0
+
+    def __post_init__(self):
+        if not np.isfinite(self.friction) or not 0.0 < self.friction <= 2.0:
+            raise ValueError(f"friction must be within (0, 2], got {self.friction!r}")
+        if not np.isfinite(self.normal_min) or self.normal_min < 0.0:
+            raise ValueError(f"normal_min must be >= 0 N, got {self.normal_min!r}")
+
+    def friction_block(self) -> np.ndarray:
+        """C_i of eq. (36) for one foot, (4, 3); C_i λ_i ≤ 0."""
+        return np.column_stack([FRICTION_SIGNS, np.full(4, -self.friction)])
+
+
+class ForceProblem:
+    """Equality and inequality data of one control step, in the contact-frame forces λ.
+
+    Args:
+        dyn: Dynamics terms for the stance set.
+        qdd: Desired generalised acceleration (24,) (MuJoCo convention).
+        normal: Terrain normal in the world (3,).
+        tau_limit: Symmetric torque limits of the 18 joints [N·m] (eq. 33).
+        limits: Friction and normal-force floor.
+
+    Attributes:
+        k: Number of stance feet. nf: Number of force variables, 3k.
+        b: M q̈_d + h (24,). Gb_T: G_bᵀ (6, 3k). A: G_jᵀ (18, 3k), so τ = b_j − A λ.
+        stance_joints: Indices of the stance legs' joints (3k,); the others have τ = b_j.
+        rot: Contact frame (t₁, t₂, n) as a (3, 3) rotation.
+    """
+
+    def __init__(self, dyn: ContactDynamics, qdd, normal, tau_limit, limits: ForceLimits):
+        self.stance = dyn.stance
+        self.k = len(dyn.stance)
+        self.nf = 3 * self.k
+        self.limits = limits
+        self.tau_limit = tau_limit
+        self.rot = contact_frame(normal)
+        self.b = dyn.M @ qdd + dyn.h
+        jc = dyn.Jc if self.rot[2, 2] == 1.0 else (self.rot.T @ dyn.Jc.reshape(self.k, 3, -1))
+        g = jc.reshape(self.nf, -1)
+        self._g = g
+        self.Gb_T = g[:, :6].T
+        self.A = g[:, 6:].T
+        self.stance_joints, self._blocks = stance_layout(self.stance)
+        self._maps: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def b_base(self) -> np.ndarray:
+        """Base rows of M q̈_d + h (6,)."""
+        return self.b[:6]
+
+    @property
+    def b_joint(self) -> np.ndarray:
+        """Joint rows of M q̈_d + h (18,)."""
+        return self.b[6:]
+
+    def torque(self, lam: np.ndarray) -> np.ndarray:
+        """Joint torque τ = b_j − G_jᵀ λ for contact-frame forces λ (3k,) [N·m]."""
+        return self.b_joint - self.A @ lam
+
+    def world_forces(self, lam: np.ndarray) -> np.ndarray:
+        """Contact forces in the world frame, (3k,) [N]."""
+        return (lam.reshape(-1, 3) @ self.rot.T).ravel()
+
+    def friction_matrix(self) -> np.ndarray:
+        """Stacked C_i of eq. (36) acting on λ, (4k, 3k); rows must be ≤ 0."""
+        return np.kron(np.eye(self.k), self.limits.friction_block())
+
+    def normal_lower(self) -> np.ndarray:
+        """Lower bounds on λ (3k,): −inf on tangential components, f_min on normal ones."""
+        lo = np.full(self.nf, -np.inf)
+        lo[2::3] = self.limits.normal_min
+        return lo
+
+    def leg_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per stance leg, λᵢ = λ0ᵢ − Lᵢ τᵢ: forces from the leg's own joint torques.
+
+        G_jᵀ is block diagonal — foot i's force only loads leg i's joints — so on the stance
+        joints τ_s = b_s − Bλ with B = blockdiag(Bᵢ), Bᵢ = (foot-i rows of G_j, leg-i columns)ᵀ.
+        Away from leg singularities Bᵢ is invertible, Lᵢ = Bᵢ⁻¹ and λ0 = L b_s.
+
+        Returns:
+            (L (k, 3, 3), λ0 (3k,)).
+
+        Raises:
+            np.linalg.LinAlgError: if a stance leg is (numerically) singular.
+        """
+        if self._maps is None:
+            inv = np.linalg.inv(self._g.take(self._blocks))
+            if not np.abs(inv).max() < SINGULAR_GAIN:
+                raise np.linalg.LinAlgError("stance leg Jacobian is singular")
+            b_s = self.b_joint[self.stance_joints].reshape(self.k, 3, 1)
+            self._maps = (inv, (inv @ b_s).reshape(self.nf))
+        return self._maps
+
+    def forces_from_torque(self, tau_s: np.ndarray) -> np.ndarray:
+        """Contact-frame forces λ = λ0 − L τ_s for stance-joint torques τ_s (3k,) [N]."""
+        inv, lam0 = self.leg_maps()
+        return lam0 - (inv @ tau_s.reshape(self.k, 3, 1)).reshape(self.nf)
+
+    def violations(self, lam: np.ndarray, tau: np.ndarray) -> dict[str, float]:
+        """Largest violation of each constraint for a candidate (λ, τ) [N or N·m]."""
+        full = np.zeros(24)
+        full[6:] = tau
+        dyn_res = np.abs(full + np.concatenate([self.Gb_T, self.A]) @ lam - self.b)
+        fric = self.friction_matrix() @ lam
+        return {
+            "dynamics": float(dyn_res.max()),
+            "friction": float(max(fric.max(initial=0.0), 0.0)),
+            "normal": float(max((self.limits.normal_min - lam[2::3]).max(initial=0.0), 0.0)),
+            "torque": float(max((np.abs(tau) - self.tau_limit).max(), 0.0)),
+        }

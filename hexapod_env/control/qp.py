@@ -1,0 +1,244 @@
+"""A dense QP with bounds and two-sided rows, and the solver backends that take it.
+
+    minimise ½ xᵀ H x + fᵀ x   subject to   lb ≤ x ≤ ub,   lo ≤ C x ≤ hi
+
+The first ``n_eq`` rows of C are equalities (lo = hi). Backends keep per-key state (warm
+start and problem structure per stance set) and forget it on :meth:`reset`. Statuses are
+reported by name (:data:`SOLVED` and friends), never by a solver's integer code.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+INF = 1e30
+"""Stand-in for an infinite bound in solver calls."""
+
+SOLVED = "solved"
+INFEASIBLE = "infeasible"
+MAX_ITER = "max_iter"
+NUMERICAL = "numerical_error"
+NON_FINITE = "non_finite_solution"
+
+
+class QP:
+    """Dense QP data (see module docstring), laid out as DAQP takes it.
+
+    Bounds on x and on the rows of C live in two arrays of length n + m (``lower``,
+    ``upper``): the first n entries bound x, the rest bound C x. ``lb``, ``ub``, ``lo``,
+    ``hi`` are views into them. Infinite bounds are stored as ±:data:`INF`.
+
+    Args:
+        n: Number of variables. m: Number of rows of C. n_eq: Leading equality rows.
+        row_kinds: (name, count) of consecutive row groups of C, for active-set reporting.
+    """
+
+    def __init__(self, n: int, m: int, n_eq: int, row_kinds: list[tuple[str, int]]):
+        self.H = np.zeros((n, n))
+        self.f = np.zeros(n)
+        self.C = np.zeros((m, n))
+        self.lower = np.full(n + m, -INF)
+        self.upper = np.full(n + m, INF)
+        self.n_eq = n_eq
+        self.row_kinds = row_kinds
+        if sum(c for _, c in row_kinds) != m:
+            raise ValueError("row_kinds must account for every row of C")
+        self.kind_starts = np.cumsum([0] + [c for _, c in row_kinds[:-1]])
+
+    @property
+    def n(self) -> int:
+        return self.f.shape[0]
+
+    @property
+    def m(self) -> int:
+        return self.C.shape[0]
+
+    @property
+    def lb(self) -> np.ndarray:
+        return self.lower[: self.n]
+
+    @property
+    def ub(self) -> np.ndarray:
+        return self.upper[: self.n]
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self.lower[self.n :]
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self.upper[self.n :]
+
+
+@dataclass
+class QPResult:
+    """Outcome of one solve.
+
+    Attributes:
+        x: Primal solution (NaN-filled when the solver failed to return one).
+        status: One of the module's status names.
+        iterations: Solver iterations.
+        active_rows: Boolean mask of active rows of C (empty where unknown).
+        solve_time: Solver wall time [s].
+    """
+
+    x: np.ndarray
+    status: str
+    iterations: int = 0
+    active_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    solve_time: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED and bool(np.all(np.isfinite(self.x)))
+
+
+class DaqpBackend:
+    """DAQP, a dual active-set solver: exact at its tolerance.
+
+    One workspace per key (stance set and variant) is set up once and then updated in place,
+    so each solve starts from the previous step's active set (warm start).
+
+    Args:
+        iter_limit: Maximum active-set iterations.
+        primal_tol: Primal feasibility tolerance.
+    """
+
+    name = "daqp"
+    _STATUS = {1: SOLVED, 2: SOLVED, -1: INFEASIBLE, -4: MAX_ITER}
+
+    def __init__(self, iter_limit: int = 1000, primal_tol: float = 1e-7):
+        import daqp
+
+        self._daqp = daqp
+        self.settings = {"iter_limit": int(iter_limit), "primal_tol": float(primal_tol)}
+        self.reset()
+
+    def reset(self) -> None:
+        """Drop all workspaces and with them every warm start."""
+        self._models: dict = {}
+
+    def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
+        """Solve ``qp``; ``key`` identifies problems with the same structure for warm start.
+
+        ``update_h=False`` promises that H is unchanged since the key's last solve.
+        """
+        n, m = qp.n, qp.m
+        start = time.perf_counter()
+        model = self._models.get(key)
+        if model is None or model[1] != (n, m):
+            sense = np.zeros(n + m, dtype=np.int32)
+            sense[n : n + qp.n_eq] = 5
+            ws = self._daqp.Model()
+            ws.setup(qp.H, qp.f, qp.C, qp.upper, qp.lower, sense)
+            ws.settings = self.settings
+            self._models[key] = (ws, (n, m))
+        elif update_h:
+            ws = model[0]
+            ws.update(H=qp.H, f=qp.f, A=qp.C, bupper=qp.upper, blower=qp.lower)
+        else:
+            ws = model[0]
+            ws.update(f=qp.f, A=qp.C, bupper=qp.upper, blower=qp.lower)
+        x, _, flag, info = ws.solve()
+        elapsed = time.perf_counter() - start
+        status = self._STATUS.get(int(flag), NUMERICAL)
+        active = np.asarray(info["lam"])[n:] != 0.0
+        if status != SOLVED:
+            self._models.pop(key, None)
+            x = np.full(n, np.nan)
+        return QPResult(
+            np.asarray(x, dtype=float), status, int(info["iterations"]), active, elapsed
+        )
+
+
+class OsqpBackend:
+    """OSQP (ADMM) with a fixed dense sparsity pattern per key, updated and warm-started.
+
+    Args:
+        eps: Absolute and relative tolerance.
+        polish: Run OSQP's solution polishing (needed for accurate power).
+        max_iter: Iteration limit.
+    """
+
+    name = "osqp"
+
+    def __init__(self, eps: float = 1e-6, polish: bool = True, max_iter: int = 4000):
+        import osqp
+        from scipy import sparse
+
+        self._osqp, self._sparse = osqp, sparse
+        self.eps, self.polish, self.max_iter = float(eps), bool(polish), int(max_iter)
+        self.reset()
+
+    def reset(self) -> None:
+        """Drop all solver workspaces (and so their warm starts)."""
+        self._solvers: dict = {}
+
+    def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
+        """Solve ``qp``; the first solve of a key sets up a workspace, later ones update it."""
+        a = np.vstack([np.eye(qp.n), qp.C])
+        lo, hi = qp.lower, qp.upper
+        p_upper = np.triu(qp.H)
+        # Dense patterns keep the structure fixed across updates (explicit zeros are stored).
+        p_mask = np.triu(np.ones_like(qp.H, bool))
+        a_mask = np.ones_like(a, bool)
+        p_data = p_upper.T[p_mask.T]
+        a_data = a.T[a_mask.T]
+        start = time.perf_counter()
+        solver = self._solvers.get(key)
+        if solver is None or solver[1] != a.shape:
+            sp = self._sparse
+            p_csc = sp.csc_matrix(p_mask.astype(float))
+            a_csc = sp.csc_matrix(a_mask.astype(float))
+            p_csc.data[:] = p_data
+            a_csc.data[:] = a_data
+            s = self._osqp.OSQP()
+            s.setup(
+                p_csc,
+                qp.f,
+                a_csc,
+                lo,
+                hi,
+                eps_abs=self.eps,
+                eps_rel=self.eps,
+                polishing=self.polish,
+                max_iter=self.max_iter,
+                verbose=False,
+                warm_starting=True,
+                raise_error=False,
+            )
+            self._solvers[key] = (s, a.shape)
+        else:
+            s = solver[0]
+            s.update(Px=p_data, Ax=a_data, q=qp.f, l=lo, u=hi)
+        res = s.solve()
+        elapsed = time.perf_counter() - start
+        raw = str(res.info.status).lower()
+        if raw == "solved":
+            status = SOLVED
+        elif "infeasible" in raw:
+            status = INFEASIBLE
+        elif "maximum iterations" in raw:
+            status = MAX_ITER
+        else:
+            status = NUMERICAL
+        x = np.asarray(res.x, dtype=float)
+        if status != SOLVED:
+            x = np.full(qp.n, np.nan)
+        cx = qp.C @ x
+        tol = 1e-6 * (1.0 + np.abs(cx))
+        active = (np.abs(cx - qp.lo) <= tol) | (np.abs(cx - qp.hi) <= tol)
+        return QPResult(x, status, int(res.info.iter), active, elapsed)
+
+
+BACKENDS = {"daqp": DaqpBackend, "osqp": OsqpBackend}
+
+
+def make_backend(name: str, **settings):
+    """Build a solver backend by name: ``"daqp"`` (default of the controllers) or ``"osqp"``."""
+    if name not in BACKENDS:
+        raise ValueError(f"solver must be one of {sorted(BACKENDS)}, got {name!r}")
+    return BACKENDS[name](**settings)

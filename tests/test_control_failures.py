@@ -1,0 +1,141 @@
+"""Failure handling, stance changes, determinism and argument checks of the controllers."""
+
+import mujoco
+import numpy as np
+import pytest
+from conftest import SUPPORT_SETS, control_case
+
+from hexapod_env.control import (
+    EnergyQP,
+    ForceLimits,
+    PDController,
+    PDGains,
+    PseudoInverse,
+    TorqueQP,
+    make_controller,
+)
+from hexapod_env.dynamics import MujocoDynamics
+
+
+@pytest.fixture
+def case(flat_model):
+    rng = np.random.default_rng(5)
+    data = mujoco.MjData(flat_model)
+    qpos, qvel, target = control_case(flat_model, rng, 0.0, (0, 2, 4))
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mujoco.mj_forward(flat_model, data)
+    return MujocoDynamics(flat_model).compute(data, target.stance, False), qpos, qvel, target
+
+
+def assert_safe(ctrl, out):
+    assert np.all(np.isfinite(out.tau))
+    assert np.all(np.abs(out.tau) <= ctrl.tau_limit)
+
+
+@pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
+def test_contradictory_bounds_fall_back(cls, case):
+    dyn, qpos, qvel, target = case
+    ctrl = cls(limits=ForceLimits(normal_min=1e6))  # no stance set can push 1 MN per foot
+    out = ctrl.compute(dyn, qpos, qvel, target)
+    assert_safe(ctrl, out)
+    assert out.info.status == "fallback_pinv"
+    assert out.info.failure == "infeasible"
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
+def test_iteration_limit_is_reported(solver, case):
+    dyn, qpos, qvel, target = case
+    key = "iter_limit" if solver == "daqp" else "max_iter"
+    ctrl = EnergyQP(solver=solver, solver_settings={key: 1})
+    out = ctrl.compute(dyn, qpos, qvel, target)
+    assert_safe(ctrl, out)
+    assert out.info.status == "fallback_pinv"
+    assert out.info.failure == "max_iter"
+
+
+@pytest.mark.parametrize("name", ["energy", "torque", "pinv", "pd"])
+def test_nan_state_holds_last_valid_torque(name, case):
+    dyn, qpos, qvel, target = case
+    ctrl = make_controller(name)
+    good = ctrl.compute(dyn, qpos, qvel, target)
+    bad_qvel = qvel.copy()
+    bad_qvel[3] = np.nan
+    out = ctrl.compute(dyn, qpos, bad_qvel, target)
+    assert_safe(ctrl, out)
+    assert out.info.status == "fallback_hold" and out.info.failure == "non_finite_state"
+    np.testing.assert_array_equal(out.tau, good.tau)
+
+
+def test_nan_target_is_rejected(case):
+    dyn, qpos, qvel, target = case
+    target.qdd = target.qdd.copy()
+    target.qdd[0] = np.inf
+    with pytest.raises(ValueError, match="finite"):
+        EnergyQP().compute(dyn, qpos, qvel, target)
+
+
+def test_stance_changes_mid_run_match_fresh_solves(flat_model):
+    rng = np.random.default_rng(11)
+    data = mujoco.MjData(flat_model)
+    backend = MujocoDynamics(flat_model)
+    running = EnergyQP()
+    for step in range(40):
+        stance = SUPPORT_SETS[step % len(SUPPORT_SETS)]
+        qpos, qvel, target = control_case(flat_model, rng, 0.0, stance)
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(flat_model, data)
+        dyn = backend.compute(data, stance, False)
+        warm = running.compute(dyn, qpos, qvel, target)
+        cold = EnergyQP().compute(dyn, qpos, qvel, target)
+        assert warm.info.status == "solved"
+        swing = [i for i in range(6) if i not in stance]
+        assert np.all(warm.forces[swing] == 0.0)
+        assert warm.info.predicted_power == pytest.approx(cold.info.predicted_power, rel=1e-7)
+
+
+def test_reset_makes_runs_bit_identical(flat_model):
+    def run(ctrl):
+        rng = np.random.default_rng(3)
+        data = mujoco.MjData(flat_model)
+        backend = MujocoDynamics(flat_model)
+        taus = []
+        for step in range(20):
+            stance = SUPPORT_SETS[(step // 5) % len(SUPPORT_SETS)]
+            qpos, qvel, target = control_case(flat_model, rng, 0.0, stance)
+            data.qpos[:], data.qvel[:] = qpos, qvel
+            mujoco.mj_forward(flat_model, data)
+            taus.append(ctrl.compute(backend.compute(data, stance, False), qpos, qvel, target).tau)
+        return np.array(taus)
+
+    ctrl = EnergyQP()
+    first = run(ctrl)
+    ctrl.reset()
+    np.testing.assert_array_equal(run(ctrl), first)
+
+
+def test_pd_is_position_control_only(case):
+    dyn, qpos, qvel, target = case
+    gains = PDGains()
+    out = PDController(gains=gains).compute(dyn, qpos, qvel, target)
+    want = gains.kp * (target.q - qpos[7:]) + gains.kd * (target.qd - qvel[6:])
+    limit = PDController().tau_limit
+    np.testing.assert_allclose(out.tau, np.clip(want, -limit, limit))
+    assert np.all(out.tau_opt == 0.0)
+
+
+@pytest.mark.parametrize(
+    "factory, match",
+    [
+        (lambda: EnergyQP(solver="cvxopt"), "solver"),
+        (lambda: EnergyQP(velocity="estimated"), "velocity"),
+        (lambda: PseudoInverse(variant="svd"), "variant"),
+        (lambda: TorqueQP(weights="random"), "weights"),
+        (lambda: ForceLimits(friction=-0.1), "friction"),
+        (lambda: ForceLimits(normal_min=-1.0), "normal_min"),
+        (lambda: PDGains(kp_thigh=-1.0), "kp_thigh"),
+        (lambda: EnergyQP(kappa=2.0), "kappa"),
+    ],
+)
+def test_bad_arguments_name_the_parameter(factory, match):
+    with pytest.raises(ValueError, match=match):
+        factory()
