@@ -167,7 +167,9 @@ def scene_xml(slope_deg: float = 0.0, friction: float = 0.8) -> str:
     slope = check_slope(slope_deg)
     mu = check_friction(friction)
     template = SCENE_XML.read_text()
-    return template.replace('euler="0 0 0"', f'euler="0 {-slope:.12g} 0"', 1).replace(
+    # The robot file sets compiler angle="radian", which applies to the whole scene.
+    tilt = -np.deg2rad(slope)
+    return template.replace('euler="0 0 0"', f'euler="0 {tilt:.17g} 0"', 1).replace(
         'friction="0.8 0.005 0.0001"', f'friction="{mu:.12g} 0.005 0.0001"', 1
     )
 

@@ -85,3 +85,13 @@ def test_unknown_leg_names_parameter():
     with pytest.raises(ValueError, match="leg"):
         robot.leg_indices(["LF", "LQ"])
     assert robot.leg_indices(["LF", "RH"]) == [0, 5]
+
+
+@pytest.mark.parametrize("slope", [5.0, 20.0])
+def test_floor_normal_matches_terrain_normal(slope):
+    model = robot.load_model(slope)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    normal = data.geom_xmat[floor].reshape(3, 3)[:, 2]
+    np.testing.assert_allclose(normal, robot.terrain_normal(slope), atol=1e-12)
