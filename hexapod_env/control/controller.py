@@ -84,6 +84,21 @@ class Controller(ABC):
         info.solve_time = time.perf_counter() - start
         return ControlOutput(tau, tau_opt, forces, info)
 
+    def hold(
+        self, tau_opt: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, target: ControlTarget
+    ) -> ControlOutput:
+        """Eq. (41) with a previously computed optimiser term (QP slower than the PD rate)."""
+        tau = tau_opt + pd_torque(self._kp, self._kd, qpos[7:], qvel[6:], target)
+        if not all_finite(tau):
+            return self._hold(
+                np.zeros((N_LEGS, 3)),
+                SolveInfo("fallback_hold", failure="non_finite_state"),
+                time.perf_counter(),
+            )
+        tau = tau.clip(self._tau_lo, self.tau_limit)
+        self._last_tau = tau
+        return ControlOutput(tau, tau_opt, np.zeros((N_LEGS, 3)), SolveInfo(status="held"))
+
     def _hold(self, forces, info: SolveInfo, start: float) -> ControlOutput:
         tau = self._last_tau.copy()
         info.solve_time = time.perf_counter() - start

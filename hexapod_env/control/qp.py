@@ -208,13 +208,12 @@ class OsqpBackend:
                 max_iter=self.max_iter,
                 verbose=False,
                 warm_starting=True,
-                raise_error=False,
             )
             self._solvers[key] = (s, a.shape)
         else:
             s = solver[0]
             s.update(Px=p_data, Ax=a_data, q=qp.f, l=lo, u=hi)
-        res = s.solve()
+        res = s.solve(raise_error=False)
         elapsed = time.perf_counter() - start
         raw = str(res.info.status).lower()
         if raw == "solved":

@@ -1,0 +1,330 @@
+"""One control loop, planner → controller → MuJoCo physics, metering energy (paper Sec. IV).
+
+Usable without Gymnasium::
+
+    walker = Walker(PlannerConfig(speed=0.3), WalkerConfig(controller="energy"))
+    result = walker.run_phases(10)
+    print(result.average_power, result.cot)
+
+Physics runs at the model's 1 kHz. The optimiser term of eq. (41) is recomputed every
+``qp_every`` physics steps (and whenever the stance set changes); the PD term always runs at
+the physics rate. Energy is metered every physics step from the torque actually applied and
+the measured joint velocity (eq. 12). Falls, MuJoCo warnings and divergence stop the run with
+a reason; MuJoCo's silent reset after a bad acceleration is never continued from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from hexapod_env import robot
+from hexapod_env.control import ForceLimits, PDGains, make_controller
+from hexapod_env.control.base import ControlTarget
+from hexapod_env.dynamics import make_dynamics
+from hexapod_env.energy import EnergyMeter, cost_of_transport
+from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.traces import Traces
+
+WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
+
+
+def plan_target(plan, trunk_xmat: np.ndarray, normal: np.ndarray) -> ControlTarget:
+    """Controller target from a plan sample, accelerations in MuJoCo's convention.
+
+    The free joint's angular velocity is in the trunk frame, ω_b = Rᵀ ω_w, so its derivative
+    is ω̇_b = Rᵀ ω̇_w (the Ṙᵀ ω_w term is −ω_b × ω_b = 0); the linear part stays in the world.
+
+    Args:
+        plan: Planner sample. trunk_xmat: Trunk rotation, row-major (9,). normal: Terrain normal.
+    """
+    rot = trunk_xmat.reshape(3, 3)
+    qdd = np.empty(24)
+    qdd[:3] = plan.body_acceleration
+    qdd[3:6] = rot.T @ plan.body_angular_acceleration
+    qdd[6:] = plan.qdd
+    stance = tuple(np.flatnonzero(plan.stance).tolist())
+    return ControlTarget(stance, plan.q, plan.qd, qdd, normal)
+
+
+def set_plan_state(model: mujoco.MjModel, data: mujoco.MjData, plan) -> None:
+    """Write a plan sample's pose and velocities into ``data`` (MuJoCo's conventions)."""
+    data.qpos[:3] = plan.body_position
+    mujoco.mju_mat2Quat(data.qpos[3:7], plan.body_rotation.ravel())
+    data.qpos[7:] = plan.q
+    data.qvel[:3] = plan.body_velocity
+    data.qvel[3:6] = plan.body_rotation.T @ plan.body_angular_velocity
+    data.qvel[6:] = plan.qd
+
+
+@dataclass(frozen=True)
+class WalkerConfig:
+    """Low-level settings of a walk.
+
+    Attributes:
+        controller: ``"energy"``, ``"torque"``, ``"pinv"`` or ``"pd"``.
+        dynamics: Controller model, ``"mujoco"`` (default: measured ~10× cheaper) or
+            ``"pinocchio"``.
+        qp_every: Physics steps per optimiser solve [-], ≥ 1.
+        friction: Ground Coulomb friction of the simulated terrain [-].
+        controller_friction: μ assumed by the QPs' friction pyramid [-].
+        normal_min: Normal-force floor of the QPs [N].
+        kappa: Regeneration fraction of the power model [-].
+        motors: Motor constants (power model and torque limits).
+        gains: PD gains of eq. (41).
+        solver: QP backend, ``"daqp"`` or ``"osqp"``.
+        fall_height: Trunk height above the terrain below which the robot has fallen [m].
+        fall_tilt_deg: Trunk tilt from the terrain normal beyond which it has fallen [deg].
+        record: Keep per-step traces (power, forces, tracking error, ...).
+    """
+
+    controller: str = "energy"
+    dynamics: str = "mujoco"
+    qp_every: int = 1
+    friction: float = 0.8
+    controller_friction: float = 0.6
+    normal_min: float = 5.0
+    kappa: float = 0.0
+    motors: RobotMotors = DEFAULT_MOTORS
+    gains: PDGains = field(default_factory=PDGains)
+    solver: str = "daqp"
+    fall_height: float = 0.3
+    fall_tilt_deg: float = 30.0
+    record: bool = True
+
+    def __post_init__(self):
+        if int(self.qp_every) != self.qp_every or self.qp_every < 1:
+            raise ValueError(f"qp_every must be an integer >= 1, got {self.qp_every!r}")
+        if not 0.0 < self.fall_height < robot.GEOMETRY.home_height:
+            raise ValueError(f"fall_height must be within (0, 0.525) m, got {self.fall_height!r}")
+        if not 0.0 < self.fall_tilt_deg < 90.0:
+            raise ValueError(f"fall_tilt_deg must be within (0, 90), got {self.fall_tilt_deg!r}")
+        robot.check_friction(self.friction)
+
+
+@dataclass
+class WalkResult:
+    """Summary of a walk (traces in :attr:`traces` when recorded).
+
+    Attributes:
+        duration: Simulated time [s]. distance: Trunk advance along the terrain x axis [m].
+        energy: Metered electrical energy [J]. average_power: energy / duration [W].
+        average_speed: distance / duration [m/s]. cot: E/(m g d) [-].
+        stop_reason: "" for a completed walk, else "fall", "divergence" or "mujoco_warning:…".
+        solver_status: Count of controller calls per status name.
+        warnings: MuJoCo warning counts by name (non-zero only).
+        max_slip: Largest in-plane displacement of any stance foot within one stance
+            phase [m]. max_tracking_error: Largest |q_d − q| [rad].
+    """
+
+    duration: float
+    distance: float
+    energy: float
+    average_power: float
+    average_speed: float
+    cot: float
+    stop_reason: str
+    solver_status: dict[str, int]
+    warnings: dict[str, int]
+    max_slip: float
+    max_tracking_error: float
+    traces: Traces | None = None
+
+    @property
+    def fell(self) -> bool:
+        return self.stop_reason != ""
+
+    @property
+    def solver_failures(self) -> int:
+        """Controller calls whose optimiser did not solve the full problem."""
+        ok = {"solved", "held", "not_applicable"}
+        return sum(n for status, n in self.solver_status.items() if status not in ok)
+
+
+class Walker:
+    """Planner, controller and MuJoCo physics in one loop.
+
+    Args:
+        planner_config: Gait, speed, posture and slope (``slope_deg`` sets the terrain).
+        config: Controller, dynamics backend, QP rate and safety thresholds.
+    """
+
+    def __init__(
+        self, planner_config: PlannerConfig | None = None, config: WalkerConfig | None = None
+    ):
+        self.planner_config = planner_config or PlannerConfig()
+        self.config = config or WalkerConfig()
+        cfg = self.config
+        slope = self.planner_config.slope_deg
+        self.model = robot.load_model(slope, cfg.friction)
+        self.data = mujoco.MjData(self.model)
+        self.index = robot.RobotIndex(self.model)
+        self.dt = float(self.model.opt.timestep)
+        self.mass = float(self.model.body_mass.sum())
+        self.normal = robot.terrain_normal(slope)
+        self.terrain_rotation = robot.terrain_rotation(slope)
+        self.dynamics = make_dynamics(cfg.dynamics, self.model)
+        kwargs = {"motors": cfg.motors, "gains": cfg.gains, "kappa": cfg.kappa}
+        if cfg.controller != "pd":
+            kwargs["limits"] = ForceLimits(cfg.controller_friction, cfg.normal_min)
+        if cfg.controller in ("energy", "torque"):
+            kwargs["solver"] = cfg.solver
+        self.controller = make_controller(cfg.controller, **kwargs)
+        self.meter = EnergyMeter(self.controller.power_model)
+        self._cos_tilt = float(np.cos(np.deg2rad(cfg.fall_tilt_deg)))
+        self.reset()
+
+    # ----------------------------------------------------------------- state getters
+    @property
+    def time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self.data.time
+
+    def trunk_height(self) -> float:
+        """Trunk-centre height above the terrain plane along its normal [m]."""
+        return float(self.data.qpos[:3] @ self.normal)
+
+    def trunk_advance(self) -> float:
+        """Trunk-centre position along the terrain's uphill x axis [m]."""
+        return float(self.data.qpos[:3] @ self.terrain_rotation[:, 0])
+
+    def foot_positions(self) -> np.ndarray:
+        """Foot-sphere centres in the world, (6, 3) [m]."""
+        return self.data.site_xpos[self.index.foot_site]
+
+    # ----------------------------------------------------------------------- control
+    def reset(self, rng: np.random.Generator | None = None, joint_noise: float = 0.0) -> None:
+        """Put the robot in the plan's initial pose (optionally with joint noise [rad])."""
+        self.planner = Planner(self.planner_config)
+        mujoco.mj_resetData(self.model, self.data)
+        set_plan_state(self.model, self.data, self.planner.sample(0.0))
+        if joint_noise > 0.0:
+            rng = rng if rng is not None else np.random.default_rng()
+            self.data.qpos[7:] += rng.uniform(-joint_noise, joint_noise, robot.N_JOINTS)
+        mujoco.mj_forward(self.model, self.data)
+        self.controller.reset()
+        self.meter.reset()
+        self._start_advance = self.trunk_advance()
+        self._steps = 0
+        self._last_stance: tuple[int, ...] | None = None
+        self._last_opt: np.ndarray | None = None
+        self.status_counts: dict[str, int] = {}
+        self.stop_reason = ""
+        self._anchor = self.foot_positions().copy()
+        self._was_stance = np.ones(robot.N_LEGS, dtype=bool)
+        self.max_slip = 0.0
+        self.max_tracking_error = 0.0
+        self.traces = Traces() if self.config.record else None
+        self.last_output = None
+
+    def target(self, plan) -> ControlTarget:
+        """Controller target from a plan sample at the current trunk attitude."""
+        return plan_target(plan, self.data.xmat[self.index.trunk_body], self.normal)
+
+    def step(self) -> bool:
+        """Advance one physics step; returns False once the walk has stopped."""
+        if self.stop_reason:
+            return False
+        m, d = self.model, self.data
+        t_before = d.time
+        plan = self.planner.sample(t_before)
+        mujoco.mj_step1(m, d)
+        target = self.target(plan)
+        out = self._control(target)
+        d.ctrl[:] = out.tau
+        self.meter.update(d.qvel[6:], out.tau, self.dt)
+        mujoco.mj_step2(m, d)
+        self._steps += 1
+        self.last_output = out
+        self._check(t_before, plan, target, out)
+        return not self.stop_reason
+
+    def _control(self, target: ControlTarget):
+        ctrl, d = self.controller, self.data
+        resolve = (
+            self._steps % self.config.qp_every == 0
+            or target.stance != self._last_stance
+            or self._last_opt is None
+        )
+        if resolve:
+            dyn = self.dynamics.compute(d, target.stance, with_jdot=False)
+            out = ctrl.compute(dyn, d.qpos, d.qvel, target)
+            self._last_opt = out.tau_opt
+            self._last_stance = target.stance
+        else:
+            out = ctrl.hold(self._last_opt, d.qpos, d.qvel, target)
+        status = out.info.status
+        self.status_counts[status] = self.status_counts.get(status, 0) + 1
+        return out
+
+    def _check(self, t_before: float, plan, target, out) -> None:
+        d = self.data
+        if d.time <= t_before or d.warning.number[3:6].any():
+            self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
+            return
+        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
+            self.stop_reason = "divergence"
+            return
+        trunk_z = d.xmat[self.index.trunk_body][2::3]
+        if self.trunk_height() < self.config.fall_height or trunk_z @ self.normal < self._cos_tilt:
+            self.stop_reason = "fall"
+            return
+        feet = self.foot_positions()
+        stance = plan.stance
+        touchdown = stance & ~self._was_stance
+        if touchdown.any():
+            self._anchor[touchdown] = feet[touchdown]
+        self._was_stance = stance
+        drift = (feet - self._anchor)[stance]
+        drift -= np.outer(drift @ self.normal, self.normal)
+        if drift.size:
+            self.max_slip = max(self.max_slip, float(np.sqrt((drift * drift).sum(1)).max()))
+        err = float(np.abs(plan.q - d.qpos[7:]).max())
+        self.max_tracking_error = max(self.max_tracking_error, err)
+        if self.traces is not None:
+            self.traces.record(self, plan, out, err)
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warning counts by name (non-zero only)."""
+        counts = self.data.warning.number
+        return {WARNING_NAMES[i]: int(n) for i, n in enumerate(counts) if n}
+
+    def run(self, duration: float, progress=None) -> WalkResult:
+        """Run for ``duration`` simulated seconds (or until the walk stops)."""
+        if not np.isfinite(duration) or duration <= 0:
+            raise ValueError(f"duration must be > 0 s, got {duration!r}")
+        n = int(round(duration / self.dt))
+        for i in range(n):
+            if not self.step():
+                break
+            if progress is not None and i % 1000 == 0:
+                progress(i, n)
+        return self.result()
+
+    def run_phases(self, n_phases: int, progress=None) -> WalkResult:
+        """Run ``n_phases`` whole gait phases."""
+        if int(n_phases) != n_phases or n_phases < 1:
+            raise ValueError(f"n_phases must be an integer >= 1, got {n_phases!r}")
+        return self.run(n_phases * self.planner.phase_duration, progress)
+
+    def result(self) -> WalkResult:
+        """Summary of the walk so far."""
+        duration = self.meter.time
+        distance = self.trunk_advance() - self._start_advance
+        return WalkResult(
+            duration=duration,
+            distance=distance,
+            energy=self.meter.energy,
+            average_power=self.meter.average_power,
+            average_speed=distance / duration if duration > 0 else 0.0,
+            cot=cost_of_transport(self.meter.energy, self.mass, distance),
+            stop_reason=self.stop_reason,
+            solver_status=dict(self.status_counts),
+            warnings=self.warnings(),
+            max_slip=self.max_slip,
+            max_tracking_error=self.max_tracking_error,
+            traces=self.traces,
+        )
