@@ -5,7 +5,7 @@ States come from a kinematic replay of the planner (tripod, quadruped and wave g
 Controllers are interleaved on every state. The energy QP's power is compared with a
 high-accuracy Clarabel solve of the paper's full formulation (eqs. 22–37).
 
-Usage: python benchmarks/bench_controllers.py [--steps 3000] [--out benchmarks/results/controllers.json]
+Usage: python benchmarks/bench_controllers.py [--steps 3000] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -104,8 +104,8 @@ def main(argv=None) -> None:
             print(f"{name:14s} {k:4d} {len(t):5d} {row['median_us']:10.1f} {row['p99_us']:8.1f}")
         all_t = np.concatenate([np.array(v) for v in by_k.values()]) * 1e6
         print(
-            f"{name:14s}  all {len(all_t):5d} {np.median(all_t):10.1f} {np.percentile(all_t, 99):8.1f}"
-            f"   non-solved: {failures[name]}"
+            f"{name:14s}  all {len(all_t):5d} {np.median(all_t):10.1f}"
+            f" {np.percentile(all_t, 99):8.1f}   non-solved: {failures[name]}"
         )
     report["failures"] = failures
     report["power_rel_error"] = {
@@ -114,8 +114,8 @@ def main(argv=None) -> None:
     }
     for name, e in report["power_rel_error"].items():
         print(
-            f"{name}: power error vs Clarabel reference: median {e['median']:.2e}, max {e['max']:.2e}"
-            f" over {e['n']} states"
+            f"{name}: power error vs Clarabel reference: median {e['median']:.2e},"
+            f" max {e['max']:.2e} over {e['n']} states"
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
