@@ -1,0 +1,107 @@
+"""Parameters of the motion planner (paper Sec. IV-A), validated on construction."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+from hexapod_env import robot
+from hexapod_env.planner import gaits, scurve
+
+SWING_PROFILES = ("polynomial", "cycloid")
+"""Timing laws of the swing-foot segments."""
+
+MAX_SPEED = 0.6
+"""Highest accepted commanded speed [m/s] (the paper studies 0.1-0.5 m/s)."""
+MAX_STEP_LENGTH = 1.0
+"""Highest accepted step length [m]; reachability is checked separately by the planner."""
+MAX_STEP_HEIGHT = 0.5
+"""Highest accepted step height [m]."""
+MAX_BODY_HEIGHT = 1.5
+"""Highest accepted body height [m]; reachability is checked separately by the planner."""
+MAX_STANCE_WIDTH = 0.3
+"""Largest accepted magnitude of the stance-width offset [m]."""
+MAX_ATTITUDE = math.radians(20.0)
+"""Largest accepted magnitude of the body roll and pitch offsets [rad]."""
+
+
+def _check_range(name, value, low, high, low_open=False, high_open=False) -> None:
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is finite and within the range."""
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    if ok:
+        ok = (value > low if low_open else value >= low) and (
+            value < high if high_open else value <= high
+        )
+    if not ok:
+        left, right = "(" if low_open else "[", ")" if high_open else "]"
+        raise ValueError(f"{name} must be within {left}{low:g}, {high:g}{right}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Gait and trajectory parameters.
+
+    Attributes:
+        gait: Gait name, one of :data:`hexapod_env.planner.gaits.GAITS`.
+        step_length: Body advance per phase along terrain x [m], in (0, 1].
+        step_height: Swing-foot lift above the ground [m], in (0, 0.5].
+        speed: Commanded average body speed [m/s], in (0, 0.6] (paper: 0.1-0.5 m/s). The phase
+            lasts ``step_length / speed`` so that whole phases average exactly this speed.
+        body_height: Trunk-centre height above the terrain along its normal [m], in (0, 1.5].
+        stance_width: Extra radial offset of every neutral foot position [m], in [-0.3, 0.3];
+            negative moves the feet towards the trunk.
+        body_roll: Body roll offset about the trunk x axis [rad], within +-20 deg.
+        body_pitch: Body pitch offset about the trunk y axis [rad], within +-20 deg; positive
+            pitches the nose down (right-handed about +y).
+        swing_fraction: Swing duration over phase duration [-], in (0, 1]; swing starts at the
+            start of the phase.
+        transition_fraction: Duration of the lift and of the lower transition, each, as a
+            fraction of the swing duration [-], in (0, 0.5); the full swing takes the rest.
+        jerk_fraction: Body S-curve constant-jerk time over phase duration ``T_S / T`` [-].
+        accel_fraction: Body S-curve constant-acceleration time over phase duration ``T_A / T``
+            [-]; see :func:`hexapod_env.planner.scurve.check_fractions`.
+        swing_profile: Timing law of the swing segments: ``"polynomial"`` (quintic, zero
+            velocity and acceleration at the ends) or ``"cycloid"``.
+        slope_deg: Terrain slope, uphill along +x [deg], in [0, 30].
+    """
+
+    gait: str = gaits.TRIPOD
+    step_length: float = 0.1
+    step_height: float = 0.08
+    speed: float = 0.1
+    body_height: float = robot.GEOMETRY.home_height
+    stance_width: float = 0.0
+    body_roll: float = 0.0
+    body_pitch: float = 0.0
+    swing_fraction: float = 0.8
+    transition_fraction: float = 0.25
+    jerk_fraction: float = scurve.DEFAULT_JERK_FRACTION
+    accel_fraction: float = scurve.DEFAULT_ACCEL_FRACTION
+    swing_profile: str = "polynomial"
+    slope_deg: float = 0.0
+
+    def __post_init__(self):
+        gaits.get_gait(self.gait)
+        _check_range("step_length", self.step_length, 0.0, MAX_STEP_LENGTH, low_open=True)
+        _check_range("step_height", self.step_height, 0.0, MAX_STEP_HEIGHT, low_open=True)
+        _check_range("speed", self.speed, 0.0, MAX_SPEED, low_open=True)
+        _check_range("body_height", self.body_height, 0.0, MAX_BODY_HEIGHT, low_open=True)
+        _check_range("stance_width", self.stance_width, -MAX_STANCE_WIDTH, MAX_STANCE_WIDTH)
+        _check_range("body_roll", self.body_roll, -MAX_ATTITUDE, MAX_ATTITUDE)
+        _check_range("body_pitch", self.body_pitch, -MAX_ATTITUDE, MAX_ATTITUDE)
+        _check_range("swing_fraction", self.swing_fraction, 0.0, 1.0, low_open=True)
+        _check_range(
+            "transition_fraction", self.transition_fraction, 0.0, 0.5, low_open=True, high_open=True
+        )
+        scurve.check_fractions(self.jerk_fraction, self.accel_fraction)
+        if self.swing_profile not in SWING_PROFILES:
+            raise ValueError(
+                f"swing_profile must be one of {SWING_PROFILES}, got {self.swing_profile!r}"
+            )
+        _check_range("slope_deg", self.slope_deg, 0.0, 30.0)
+
+    @property
+    def phase_duration(self) -> float:
+        """Duration of one phase ``step_length / speed`` [s]."""
+        return self.step_length / self.speed
