@@ -15,7 +15,7 @@ a reason; MuJoCo's silent reset after a bad acceleration is never continued from
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -74,7 +74,8 @@ class WalkerConfig:
         normal_min: Normal-force floor of the QPs [N].
         kappa: Regeneration fraction of the power model [-].
         motors: Motor constants (power model and torque limits).
-        gains: PD gains of eq. (41).
+        gains: PD gains of eq. (41); None takes each controller's default (the position-control
+            baseline uses stiffer gains, see ``control.base.POSITION_GAINS``).
         solver: QP backend, ``"daqp"`` or ``"osqp"``.
         fall_height: Trunk height above the terrain below which the robot has fallen [m].
         fall_tilt_deg: Trunk tilt from the terrain normal beyond which it has fallen [deg].
@@ -89,7 +90,7 @@ class WalkerConfig:
     normal_min: float = 5.0
     kappa: float = 0.0
     motors: RobotMotors = DEFAULT_MOTORS
-    gains: PDGains = field(default_factory=PDGains)
+    gains: PDGains | None = None
     solver: str = "daqp"
     fall_height: float = 0.3
     fall_tilt_deg: float = 30.0
@@ -167,7 +168,9 @@ class Walker:
         self.normal = robot.terrain_normal(slope)
         self.terrain_rotation = robot.terrain_rotation(slope)
         self.dynamics = make_dynamics(cfg.dynamics, self.model)
-        kwargs = {"motors": cfg.motors, "gains": cfg.gains, "kappa": cfg.kappa}
+        kwargs = {"motors": cfg.motors, "kappa": cfg.kappa}
+        if cfg.gains is not None:
+            kwargs["gains"] = cfg.gains
         if cfg.controller != "pd":
             kwargs["limits"] = ForceLimits(cfg.controller_friction, cfg.normal_min)
         if cfg.controller in ("energy", "torque"):

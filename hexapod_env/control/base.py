@@ -53,6 +53,19 @@ class PDGains:
         return np.tile([getattr(self, f"kd_{jt}") for jt in JOINT_TYPES], N_LEGS)
 
 
+POSITION_GAINS = PDGains(
+    kp_coxa=20000.0,
+    kp_thigh=60000.0,
+    kp_shank=30000.0,
+    kd_coxa=600.0,
+    kd_thigh=1200.0,
+    kd_shank=600.0,
+)
+"""Stiffer gains of the position-control-only baseline: with no feedforward, joint stiffness
+alone must carry the load (at the eq. 41 gains the feet of a PD-only robot slide on a 20° slope:
+measured 0.083 m/s against 0.1 commanded; at these, 0.096 m/s)."""
+
+
 @dataclass
 class ControlTarget:
     """What the planner asks of the low level at one instant.

@@ -4,16 +4,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexapod_env.control.base import ControlTarget, SolveInfo
+from hexapod_env.control.base import POSITION_GAINS, ControlTarget, PDGains, SolveInfo
 from hexapod_env.control.controller import Controller
 from hexapod_env.dynamics import ContactDynamics
+from hexapod_env.motors import DEFAULT_MOTORS
 from hexapod_env.robot import N_JOINTS
 
 
 class PDController(Controller):
-    """τ = K_P (q_d − q) + K_D (q̇_d − q̇): no model, no force distribution."""
+    """τ = K_P (q_d − q) + K_D (q̇_d − q̇): no model, no force distribution.
+
+    Args:
+        gains: PD gains; defaults to the stiffer :data:`POSITION_GAINS`.
+        Other arguments: see :class:`Controller`.
+    """
 
     name = "pd"
+
+    def __init__(self, motors=DEFAULT_MOTORS, gains: PDGains | None = None, kappa: float = 0.0):
+        super().__init__(motors, gains if gains is not None else POSITION_GAINS, kappa)
 
     def optimise(self, dyn: ContactDynamics, qvel: np.ndarray, target: ControlTarget):
         """Zero optimiser term; reports no contact forces (none are planned)."""

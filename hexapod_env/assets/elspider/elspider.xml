@@ -1,7 +1,9 @@
 <mujoco model="elspider">
   <!-- ElSpider heavy-duty hexapod (Wang et al., IEEE Access 2019, Table 2). Sources: README.md. -->
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="Euler">
+  <!-- Elliptic cones with a high impratio: MuJoCo's soft contacts otherwise let a 330 kg robot
+       creep down a 20° slope (measured: 5 cm per step at the default impratio 1). -->
+  <option timestep="0.001" integrator="Euler" cone="elliptic" impratio="100">
     <flag warmstart="enable"/>
   </option>
 

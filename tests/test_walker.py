@@ -1,0 +1,107 @@
+"""Closed-loop walking (planner → controller → MuJoCo), per controller and gait."""
+
+import numpy as np
+import pytest
+
+from hexapod_env.planner import PlannerConfig
+from hexapod_env.walker import Walker, WalkerConfig
+
+CONTROLLERS = ("energy", "torque", "pinv", "pd")
+SLIP_LIMIT = 0.02  # [m] per stance phase
+
+
+def walk(controller, n_phases=10, record=False, **planner):
+    walker = Walker(PlannerConfig(**planner), WalkerConfig(controller=controller, record=record))
+    return walker, walker.run_phases(n_phases)
+
+
+def assert_good_walk(result, speed):
+    assert result.stop_reason == "", result.stop_reason
+    assert result.warnings == {}
+    assert result.average_speed == pytest.approx(speed, rel=0.05)
+    assert result.max_slip < SLIP_LIMIT
+    assert np.isfinite(result.energy) and result.energy > 0
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_tripod_flat_slow(controller):
+    _, res = walk(controller, speed=0.1)
+    assert_good_walk(res, 0.1)
+    if controller in ("energy", "torque"):
+        assert res.solver_failures == 0
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_tripod_slope_20deg(controller):
+    _, res = walk(controller, speed=0.1, slope_deg=20.0)
+    assert_good_walk(res, 0.1)
+
+
+@pytest.mark.parametrize("gait, step", [("quadruped", 0.1), ("wave", 0.05)])
+def test_other_gaits_two_periods(gait, step):
+    walker = Walker(PlannerConfig(gait=gait, step_length=step, speed=0.1),
+                    WalkerConfig(record=False))
+    res = walker.run_phases(2 * walker.planner.period_phases)
+    assert_good_walk(res, 0.1)
+
+
+def test_same_seed_is_bit_identical():
+    a, ra = walk("energy", n_phases=2, record=True, speed=0.1)
+    b, rb = walk("energy", n_phases=2, record=True, speed=0.1)
+    ta, tb = ra.traces.arrays(), rb.traces.arrays()
+    for name in ("power", "tau", "contact_forces", "trunk"):
+        np.testing.assert_array_equal(ta[name], tb[name])
+    assert ra.energy == rb.energy
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+
+
+def test_backends_walk_the_same():
+    runs = {}
+    for backend in ("mujoco", "pinocchio"):
+        walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(dynamics=backend, record=False))
+        runs[backend] = walker.run_phases(2)
+    a, b = runs["mujoco"], runs["pinocchio"]
+    assert b.stop_reason == ""
+    assert b.energy == pytest.approx(a.energy, rel=1e-6)
+    assert b.distance == pytest.approx(a.distance, abs=1e-6)
+
+
+def test_qp_every_fourth_step_walks():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=4, record=False))
+    res = walker.run_phases(4)
+    assert_good_walk(res, 0.1)
+    assert res.solver_status.get("held", 0) > res.solver_status.get("solved", 0)
+
+
+def test_traces_are_recorded_and_consistent():
+    walker, res = walk("energy", n_phases=2, record=True, speed=0.1)
+    tr = res.traces.arrays()
+    n = len(res.traces)
+    assert n == 2000 and tr["tau"].shape == (n, 18) and tr["contact_forces"].shape == (n, 6, 3)
+    assert tr["energy"][-1] == pytest.approx(res.energy)
+    np.testing.assert_allclose(np.cumsum(tr["power"]) * walker.dt, tr["energy"], rtol=1e-9)
+    ratio = res.traces.friction_ratio(walker.normal)
+    assert np.nanmax(ratio) < 1.0
+    # Measured normal forces carry the robot's weight on average.
+    weight = walker.mass * 9.81
+    assert tr["contact_forces"][:, :, 2].sum(axis=1).mean() == pytest.approx(weight, rel=0.02)
+
+
+def test_fall_is_detected_and_stops_the_run():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(controller="pd", record=False))
+    walker.controller._kp[:] = 0.0  # a robot with no position gains collapses
+    walker.controller._kd[:] = 0.0
+    res = walker.run(3.0)
+    assert res.stop_reason == "fall" and res.duration < 3.0
+    assert not walker.step()
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"qp_every": 0}, "qp_every"), ({"fall_height": 2.0}, "fall_height"),
+     ({"controller": "mpc"}, "controller"), ({"dynamics": "bullet"}, "backend"),
+     ({"friction": -1.0}, "friction")],
+)
+def test_bad_config(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Walker(PlannerConfig(), WalkerConfig(**kwargs))
