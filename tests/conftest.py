@@ -1,5 +1,10 @@
 """Shared fixtures: compiled models and seeded random states."""
 
+import os
+
+# Offscreen rendering without a display: MuJoCo's EGL backend (Mesa's software EGL).
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import mujoco
 import numpy as np
 import pytest
