@@ -22,13 +22,16 @@ import numpy as np
 
 from hexapod_env import robot
 from hexapod_env.control import ForceLimits, PDGains, make_controller
-from hexapod_env.control.base import ControlTarget
+from hexapod_env.control.base import ControlTarget, all_finite
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
 
+SLIP_EVERY = 10
+"""Physics steps between slip and tracking-error samples when traces are off (also sampled
+at every stance change)."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
 
 
@@ -118,7 +121,8 @@ class WalkResult:
         solver_status: Count of controller calls per status name.
         warnings: MuJoCo warning counts by name (non-zero only).
         max_slip: Largest in-plane displacement of any stance foot within one stance
-            phase [m]. max_tracking_error: Largest |q_d − q| [rad].
+            phase [m]. max_tracking_error: Largest |q_d − q| [rad]. Both are sampled every
+            step when traces are recorded, else every :data:`SLIP_EVERY` steps.
     """
 
     duration: float
@@ -178,6 +182,8 @@ class Walker:
         self.controller = make_controller(cfg.controller, **kwargs)
         self.meter = EnergyMeter(self.controller.power_model)
         self._cos_tilt = float(np.cos(np.deg2rad(cfg.fall_tilt_deg)))
+        self.modulator = None
+        """Optional object with ``sample(planner, t)`` replacing ``planner.sample(t)``."""
         self.reset()
 
     # ----------------------------------------------------------------- state getters
@@ -222,6 +228,7 @@ class Walker:
         self.max_tracking_error = 0.0
         self.traces = Traces() if self.config.record else None
         self.last_output = None
+        self.last_plan = None
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
@@ -233,7 +240,10 @@ class Walker:
             return False
         m, d = self.model, self.data
         t_before = d.time
-        plan = self.planner.sample(t_before)
+        if self.modulator is None:
+            plan = self.planner.sample(t_before)
+        else:
+            plan = self.modulator.sample(self.planner, t_before)
         mujoco.mj_step1(m, d)
         target = self.target(plan)
         out = self._control(target)
@@ -242,6 +252,7 @@ class Walker:
         mujoco.mj_step2(m, d)
         self._steps += 1
         self.last_output = out
+        self.last_plan = plan
         self._check(t_before, plan, target, out)
         return not self.stop_reason
 
@@ -268,15 +279,24 @@ class Walker:
         if d.time <= t_before or d.warning.number[3:6].any():
             self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
             return
-        if not np.isfinite(d.qpos).all() or not np.isfinite(d.qvel).all():
+        if not all_finite(d.qpos, d.qvel):
             self.stop_reason = "divergence"
             return
         trunk_z = d.xmat[self.index.trunk_body][2::3]
         if self.trunk_height() < self.config.fall_height or trunk_z @ self.normal < self._cos_tilt:
             self.stop_reason = "fall"
             return
-        feet = self.foot_positions()
+        if self.traces is not None:
+            err = float(np.abs(plan.q - d.qpos[7:]).max())
+            self.max_tracking_error = max(self.max_tracking_error, err)
+            self.traces.record(self, plan, out, err)
         stance = plan.stance
+        if self._steps % SLIP_EVERY == 0 or stance is not self._was_stance:
+            self._check_slip(stance)
+
+    def _check_slip(self, stance: np.ndarray) -> None:
+        """Track each stance foot's in-plane drift from where it touched down (sampled)."""
+        feet = self.foot_positions()
         touchdown = stance & ~self._was_stance
         if touchdown.any():
             self._anchor[touchdown] = feet[touchdown]
@@ -285,10 +305,9 @@ class Walker:
         drift -= np.outer(drift @ self.normal, self.normal)
         if drift.size:
             self.max_slip = max(self.max_slip, float(np.sqrt((drift * drift).sum(1)).max()))
-        err = float(np.abs(plan.q - d.qpos[7:]).max())
-        self.max_tracking_error = max(self.max_tracking_error, err)
-        if self.traces is not None:
-            self.traces.record(self, plan, out, err)
+        if self.traces is None:
+            err = float(np.abs(self.last_plan.q - self.data.qpos[7:]).max())
+            self.max_tracking_error = max(self.max_tracking_error, err)
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warning counts by name (non-zero only)."""

@@ -121,6 +121,13 @@ class DaqpBackend:
         """Drop all workspaces and with them every warm start."""
         self._models: dict = {}
 
+    def __getstate__(self):
+        # Workspaces are warm-start caches (not picklable); a copy starts cold.
+        return {"settings": self.settings}
+
+    def __setstate__(self, state):
+        self.__init__(**state["settings"])
+
     def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
         """Solve ``qp``; ``key`` identifies problems with the same structure for warm start.
 
@@ -176,6 +183,12 @@ class OsqpBackend:
     def reset(self) -> None:
         """Drop all solver workspaces (and so their warm starts)."""
         self._solvers: dict = {}
+
+    def __getstate__(self):
+        return {"eps": self.eps, "polish": self.polish, "max_iter": self.max_iter}
+
+    def __setstate__(self, state):
+        self.__init__(**state)
 
     def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
         """Solve ``qp``; the first solve of a key sets up a workspace, later ones update it."""
