@@ -264,7 +264,9 @@ class Walker:
             or self._last_opt is None
         )
         if resolve:
-            dyn = self.dynamics.compute(d, target.stance, with_jdot=False)
+            dyn = None
+            if ctrl.needs_dynamics:
+                dyn = self.dynamics.compute(d, target.stance, with_jdot=False)
             out = ctrl.compute(dyn, d.qpos, d.qvel, target)
             self._last_opt = out.tau_opt
             self._last_stance = target.stance

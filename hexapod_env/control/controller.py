@@ -36,6 +36,8 @@ class Controller(ABC):
     """
 
     name = "base"
+    needs_dynamics = True
+    """False for controllers that ignore the model (``compute`` then accepts ``dyn=None``)."""
 
     def __init__(
         self,
@@ -63,13 +65,16 @@ class Controller(ABC):
         """Optimiser term: (τ_opt (18,), stance forces (3k,) world frame, info)."""
 
     def compute(
-        self, dyn: ContactDynamics, qpos: np.ndarray, qvel: np.ndarray, target: ControlTarget
+        self, dyn: ContactDynamics | None, qpos: np.ndarray, qvel: np.ndarray, target: ControlTarget
     ) -> ControlOutput:
         """Torque for the MuJoCo state (qpos (25,), qvel (24,)) and the planner target."""
         start = time.perf_counter()
         check_target(target)
         forces = np.zeros((N_LEGS, 3))
-        if not all_finite(qpos, qvel, dyn.M, dyn.h, dyn.Jc):
+        state_ok = all_finite(qpos, qvel)
+        if dyn is not None:
+            state_ok = state_ok and all_finite(dyn.M, dyn.h, dyn.Jc)
+        if not state_ok:
             info = SolveInfo(status="fallback_hold", failure="non_finite_state")
             return self._hold(forces, info, start)
         tau_opt, lam, info = self.optimise(dyn, qvel, target)
@@ -77,7 +82,8 @@ class Controller(ABC):
             info.failure = info.failure or "non_finite_solution"
             info.status = "fallback_hold"
             return self._hold(forces, info, start)
-        forces[dyn.stance, :] = lam.reshape(-1, 3)
+        if dyn is not None:
+            forces[dyn.stance, :] = lam.reshape(-1, 3)
         tau = tau_opt + pd_torque(self._kp, self._kd, qpos[7:], qvel[6:], target)
         tau = tau.clip(self._tau_lo, self.tau_limit)
         self._last_tau = tau

@@ -20,10 +20,11 @@ class PDController(Controller):
     """
 
     name = "pd"
+    needs_dynamics = False
 
     def __init__(self, motors=DEFAULT_MOTORS, gains: PDGains | None = None, kappa: float = 0.0):
         super().__init__(motors, gains if gains is not None else POSITION_GAINS, kappa)
 
-    def optimise(self, dyn: ContactDynamics, qvel: np.ndarray, target: ControlTarget):
+    def optimise(self, dyn: ContactDynamics | None, qvel: np.ndarray, target: ControlTarget):
         """Zero optimiser term; reports no contact forces (none are planned)."""
-        return np.zeros(N_JOINTS), np.zeros(3 * len(dyn.stance)), SolveInfo()
+        return np.zeros(N_JOINTS), np.zeros(3 * len(target.stance)), SolveInfo()

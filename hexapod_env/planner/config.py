@@ -11,6 +11,12 @@ from hexapod_env.planner import gaits, scurve
 
 SWING_PROFILES = ("polynomial", "cycloid")
 """Timing laws of the swing-foot segments."""
+STOP_AND_GO = "stop_and_go"
+CONTINUOUS = "continuous"
+BODY_MOTIONS = (STOP_AND_GO, CONTINUOUS)
+"""Trunk timing modes: rest to rest in every phase (the paper) or without stops."""
+FIXED_FIELDS = ("gait", "slope_deg", "body_motion")
+"""Fields that :meth:`hexapod_env.planner.Planner.set_config` may not change."""
 
 MAX_SPEED = 0.6
 """Highest accepted commanded speed [m/s] (the paper studies 0.1-0.5 m/s)."""
@@ -64,6 +70,10 @@ class PlannerConfig:
         swing_profile: Timing law of the swing segments: ``"polynomial"`` (quintic, zero
             velocity and acceleration at the ends) or ``"cycloid"``.
         slope_deg: Terrain slope, uphill along +x [deg], in [0, 30].
+        body_motion: Trunk timing along terrain x: ``"stop_and_go"`` (the paper: an S-curve
+            from rest to rest in every phase) or ``"continuous"`` (a smooth start from rest in
+            phase 0, then constant speed without stops; see :mod:`hexapod_env.planner.blend`).
+            Height and attitude changes go from rest to rest within a phase in both modes.
     """
 
     gait: str = gaits.TRIPOD
@@ -80,6 +90,7 @@ class PlannerConfig:
     accel_fraction: float = scurve.DEFAULT_ACCEL_FRACTION
     swing_profile: str = "polynomial"
     slope_deg: float = 0.0
+    body_motion: str = STOP_AND_GO
 
     def __post_init__(self):
         gaits.get_gait(self.gait)
@@ -100,6 +111,8 @@ class PlannerConfig:
                 f"swing_profile must be one of {SWING_PROFILES}, got {self.swing_profile!r}"
             )
         _check_range("slope_deg", self.slope_deg, 0.0, 30.0)
+        if self.body_motion not in BODY_MOTIONS:
+            raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {self.body_motion!r}")
 
     @property
     def phase_duration(self) -> float:
