@@ -1,0 +1,14 @@
+"""Gymnasium environments of ElSpider over the energy QP."""
+
+from hexapod_env.envs.base import OBSERVATION_STRUCTURE, RewardWeights
+from hexapod_env.envs.body import BODY_ACTIONS, ElSpiderBodyEnv
+from hexapod_env.envs.gait import GAIT_ACTIONS, ElSpiderGaitEnv
+
+__all__ = [
+    "BODY_ACTIONS",
+    "GAIT_ACTIONS",
+    "OBSERVATION_STRUCTURE",
+    "ElSpiderBodyEnv",
+    "ElSpiderGaitEnv",
+    "RewardWeights",
+]

@@ -1,0 +1,308 @@
+"""Shared machinery of the ElSpider environments: kwargs, observation, reward, rendering.
+
+The two registered environments differ only in what an action changes (the next gait phase,
+or the trunk trajectory over the next 0.1 s) and in how long an env step lasts; everything
+else — the walker underneath, the observation, the reward terms, termination and rendering —
+lives here once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from hexapod_env import robot
+from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
+from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.planner import GAITS, PlannerConfig
+from hexapod_env.walker import Walker, WalkerConfig
+
+CONTROLLERS = ("energy", "torque", "pinv", "pd")
+
+OBSERVATION_STRUCTURE = {
+    "commanded_speed": 1,  # [m/s]
+    "slope": 1,  # terrain slope [rad]
+    "gravity_body": 3,  # unit gravity direction in the trunk frame [-]
+    "trunk_linear_velocity": 3,  # trunk frame [m/s]
+    "trunk_angular_velocity": 3,  # trunk frame [rad/s]
+    "joint_positions": 18,  # [rad]
+    "joint_velocities": 18,  # [rad/s]
+    "foot_contacts": 6,  # 1 if the foot touches the ground [-]
+    "gait_phase": 2,  # sin, cos of 2π × position within the gait period [-]
+    "last_power": 1,  # average electrical power over the last env step [kW]
+}
+"""Observation layout: name → size, in order (float32)."""
+OBS_SIZE = sum(OBSERVATION_STRUCTURE.values())
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see the environment docstrings for the formulas).
+
+    Attributes:
+        cot: Weight of the cost of transport over the step [-].
+        speed: Weight of the squared relative speed error [-].
+        alive: Reward per env step while not fallen [-].
+        fall: Penalty on termination by fall or physics divergence [-].
+    """
+
+    cot: float = 1.0
+    speed: float = 2.0
+    alive: float = 1.5
+    fall: float = 20.0
+
+    def __post_init__(self):
+        for name, value in vars(self).items():
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"reward weight {name} must be finite and >= 0, got {value!r}")
+
+
+def speed_range(speed) -> tuple[float, float]:
+    """Commanded speed as a (low, high) range [m/s]; a number gives a fixed speed."""
+    lo, hi = (speed, speed) if np.ndim(speed) == 0 else tuple(speed)
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not 0.05 <= lo <= hi <= 0.5:
+        raise ValueError(f"speed must be within [0.05, 0.5] m/s (low <= high), got {speed!r}")
+    return lo, hi
+
+
+class ElSpiderBase(gym.Env):
+    """Common base; see :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv` for the arguments."""
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        controller: str = "energy",
+        gait: str = "tripod",
+        speed=0.1,
+        slope_deg: float = 0.0,
+        friction: float = 0.8,
+        qp_every: int = 1,
+        motors: RobotMotors = DEFAULT_MOTORS,
+        kappa: float = 0.0,
+        reset_noise_scale: float = 0.005,
+        reward_weights: RewardWeights | dict | None = None,
+        dynamics: str = "mujoco",
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 320,
+        camera: str = "track",
+    ):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+        if gait not in GAITS:
+            raise ValueError(f"gait must be one of {tuple(GAITS)}, got {gait!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        if not math.isfinite(reset_noise_scale) or not 0.0 <= reset_noise_scale <= 0.05:
+            raise ValueError(
+                f"reset_noise_scale must be within [0, 0.05] rad, got {reset_noise_scale!r}"
+            )
+        robot.check_slope(slope_deg)
+        check_kappa(kappa)
+        self.speed_range = speed_range(speed)
+        if isinstance(reward_weights, dict):
+            reward_weights = RewardWeights(**reward_weights)
+        self.weights = reward_weights or RewardWeights()
+        self.gait = gait
+        self.slope_deg = float(slope_deg)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.walker_config = WalkerConfig(
+            controller=controller,
+            dynamics=dynamics,
+            qp_every=qp_every,
+            friction=friction,
+            kappa=kappa,
+            motors=motors,
+            record=False,
+        )
+        self.walker = Walker(self.nominal_config(self.speed_range[0]), self.walker_config)
+        self.mass = self.walker.mass
+        self.render_mode = render_mode
+        self._render_size = (int(height), int(width))
+        self._camera = camera
+        self._renderer = None
+        self._viewer = None
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+        self.observation_structure = dict(OBSERVATION_STRUCTURE)
+        self.commanded_speed = self.speed_range[0]
+        self._last_power = 0.0
+
+    # ------------------------------------------------------------------ episode
+    def nominal_config(self, speed: float) -> PlannerConfig:
+        """The paper's nominal plan at a commanded speed (what the zero action reproduces)."""
+        return PlannerConfig(gait=self.gait, speed=speed, slope_deg=self.slope_deg)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        lo, hi = self.speed_range
+        self.commanded_speed = float(self.np_random.uniform(lo, hi)) if hi > lo else lo
+        self.walker.planner_config = self.nominal_config(self.commanded_speed)
+        self.walker.reset(self.np_random, self.reset_noise_scale)
+        self._last_power = 0.0
+        self._totals = {"energy": 0.0, "distance": 0.0, "solver_failures": 0}
+        self.on_reset()
+        return self._observation(), self._info_reset()
+
+    def on_reset(self) -> None:
+        """Hook for subclasses (called at the end of :meth:`reset`)."""
+
+    def _info_reset(self) -> dict:
+        return {"commanded_speed": self.commanded_speed}
+
+    def check_action(self, action) -> np.ndarray:
+        """Validate an action: shape and finiteness; out-of-box values are clipped to [-1, 1].
+
+        Raises:
+            ValueError: for a wrong shape or a NaN/inf entry (never passed on to MuJoCo).
+        """
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def run_walker(self, until_time: float) -> dict:
+        """Run physics until ``until_time`` [s]; returns energy, distance, time and failures."""
+        w = self.walker
+        e0, x0, t0 = w.meter.energy, w.trunk_advance(), w.time
+        f0 = sum(
+            n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
+        )
+        while w.time < until_time - 0.5 * w.dt and w.step():
+            pass
+        failures = sum(
+            n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
+        )
+        return {
+            "energy": w.meter.energy - e0,
+            "distance": w.trunk_advance() - x0,
+            "duration": w.time - t0,
+            "solver_failures": failures - f0,
+        }
+
+    def finish_step(self, seg: dict, extra_info: dict | None = None):
+        """Reward, termination and info for a finished segment of walking."""
+        w, wt = self.walker, self.weights
+        duration = max(seg["duration"], w.dt)
+        v_cmd = self.commanded_speed
+        cot = seg["energy"] / (self.mass * STANDARD_GRAVITY * v_cmd * duration)
+        speed = seg["distance"] / duration
+        terminated = w.stop_reason != ""
+        terms = {
+            "reward_cot": -wt.cot * cot,
+            "reward_speed": -wt.speed * ((speed - v_cmd) / v_cmd) ** 2,
+            "reward_alive": 0.0 if terminated else wt.alive,
+            "reward_fall": -wt.fall if terminated else 0.0,
+        }
+        reward = (
+            terms["reward_cot"]
+            + terms["reward_speed"]
+            + terms["reward_alive"]
+            + terms["reward_fall"]
+        )
+        self._last_power = seg["energy"] / duration
+        self._totals["energy"] += seg["energy"]
+        self._totals["distance"] += seg["distance"]
+        self._totals["solver_failures"] += seg["solver_failures"]
+        info = {
+            **terms,
+            "energy": seg["energy"],
+            "distance": seg["distance"],
+            "duration": seg["duration"],
+            "cot": cot,
+            "average_power": self._last_power,
+            "speed": speed,
+            "commanded_speed": v_cmd,
+            "solver_failures": seg["solver_failures"],
+            "physics_warnings": int(w.data.warning.number.sum()),
+            "termination_reason": w.stop_reason,
+            "episode_energy": self._totals["energy"],
+            "episode_distance": self._totals["distance"],
+            **(extra_info or {}),
+        }
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), float(reward), terminated, False, info
+
+    # ------------------------------------------------------------------ observation
+    def gait_position(self) -> float:
+        """Position within the gait period in [0, 1) [-]."""
+        plan = self.walker.last_plan
+        if plan is None:
+            return 0.0
+        n = self.walker.planner.period_phases
+        return ((plan.phase_index % n) + plan.phase_fraction) / n
+
+    def _observation(self) -> np.ndarray:
+        w = self.walker
+        d = w.data
+        rot = d.xmat[w.index.trunk_body].reshape(3, 3)
+        contacts = np.zeros(robot.N_LEGS)
+        feet = w.index.foot_geom
+        for i in range(d.ncon):
+            con = d.contact[i]
+            contacts[(feet == con.geom1) | (feet == con.geom2)] = 1.0
+        phase = 2.0 * math.pi * self.gait_position()
+        obs = np.concatenate(
+            [
+                [self.commanded_speed, math.radians(self.slope_deg)],
+                rot.T @ np.array([0.0, 0.0, -1.0]),
+                rot.T @ d.qvel[:3],
+                d.qvel[3:6],
+                d.qpos[7:],
+                d.qvel[6:],
+                contacts,
+                [math.sin(phase), math.cos(phase)],
+                [self._last_power / 1000.0],
+            ]
+        )
+        # A diverged state never reaches the policy as NaN: the episode ends with a reason.
+        return np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6).astype(np.float32)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode")
+            return None
+        w = self.walker
+        if self.render_mode == "human":
+            if self._viewer is None:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(w.model, w.data)
+            self._viewer.sync()
+            return None
+        if self._renderer is None:
+            h, wd = self._render_size
+            self._renderer = mujoco.Renderer(w.model, h, wd)
+        r = self._renderer
+        if self.render_mode == "depth_array":
+            r.enable_depth_rendering()
+        r.update_scene(w.data, camera=self._camera)
+        img = r.render()
+        if self.render_mode == "depth_array":
+            r.disable_depth_rendering()
+        return img
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # ------------------------------------------------------------------ pickling
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state["_viewer"] = None
+        return state

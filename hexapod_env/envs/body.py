@@ -1,0 +1,150 @@
+"""Body-trajectory environment: actions at 10 Hz shape the trunk path over the energy QP."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+
+from hexapod_env.envs.base import ElSpiderBase
+from hexapod_env.envs.ranges import ActionRange, map_action
+from hexapod_env.planner import BodyOffset
+
+BODY_ACTIONS = (
+    ActionRange("speed_scale", 0.6, 1.0, 1.4, "-"),
+    ActionRange("height_offset", -0.08, 0.0, 0.05, "m"),
+    ActionRange("pitch_offset", -0.1, 0.0, 0.1, "rad"),
+    ActionRange("roll_offset", -0.1, 0.0, 0.1, "rad"),
+)
+"""Action dimensions: name, physical value at −1, 0 (nominal) and +1, unit."""
+
+ACTION_PERIOD = 0.1
+"""Duration of one env step [s] (10 Hz)."""
+
+
+def quintic_blend(u: float) -> tuple[float, float, float, float]:
+    """Smoothstep 10u³ − 15u⁴ + 6u⁵, its first two derivatives and its integral, u ∈ [0, 1]."""
+    u2 = u * u
+    return (
+        u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
+        30.0 * u2 * (1.0 - u) ** 2,
+        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+        u2 * u2 * (2.5 - 3.0 * u + u2),
+    )
+
+
+class TrajectoryModulator:
+    """Blends trunk offsets and the planner's clock rate between action targets.
+
+    Over one action period every quantity moves from its previous target to the new one
+    along a quintic (zero rate and acceleration at both ends), so the trunk trajectory stays
+    C² however the policy acts. Planner time advances at rate σ(t): τ = ∫ σ dt.
+    """
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        self._start = np.array([1.0, 0.0, 0.0, 0.0])  # speed scale, height, pitch, roll
+        self._goal = self._start.copy()
+        self._t0 = 0.0
+        self._tau0 = 0.0
+
+    def set_target(self, t: float, values: np.ndarray) -> None:
+        """From time ``t`` [s], blend towards ``values`` over :data:`ACTION_PERIOD`."""
+        self._tau0 = self.planner_time(t)
+        self._start = self.values(t)[0]
+        self._goal = np.asarray(values, dtype=float)
+        self._t0 = t
+
+    def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Blended (value, rate, acceleration) of the four quantities at time ``t``."""
+        u = min(max((t - self._t0) / ACTION_PERIOD, 0.0), 1.0)
+        b, bd, bdd, _ = quintic_blend(u)
+        delta = self._goal - self._start
+        inside = 0.0 < u < 1.0
+        return (
+            self._start + b * delta,
+            delta * (bd / ACTION_PERIOD if inside else 0.0),
+            delta * (bdd / ACTION_PERIOD**2 if inside else 0.0),
+        )
+
+    def planner_time(self, t: float) -> float:
+        """Planner time τ(t) = τ0 + ∫ σ dt [s]."""
+        dt = t - self._t0
+        u = min(max(dt / ACTION_PERIOD, 0.0), 1.0)
+        integral = quintic_blend(u)[3] * ACTION_PERIOD + max(dt - ACTION_PERIOD, 0.0)
+        return self._tau0 + self._start[0] * dt + (self._goal[0] - self._start[0]) * integral
+
+    def sample(self, planner, t: float):
+        """Plan sample at real time ``t`` with the blended offsets and clock rate."""
+        v, vd, vdd = self.values(t)
+        offset = BodyOffset(
+            height=(v[1], vd[1], vdd[1]), roll=(v[3], vd[3], vdd[3]), pitch=(v[2], vd[2], vdd[2])
+        )
+        return planner.sample(self.planner_time(t), offset=offset, rate=(v[0], vd[0]))
+
+
+class ElSpiderBodyEnv(ElSpiderBase):
+    """ElSpider hexapod: shape the trunk trajectory at 10 Hz (``ElSpiderBody-v0``).
+
+    ## Description
+    The walker, planner and energy QP of :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv`,
+    with the gait timing fixed at the paper's nominal values. Every 0.1 s the action sets
+    targets for the planner's clock rate (speed scaling) and trunk height, pitch and roll
+    offsets; each quantity blends to its target along a quintic over the 0.1 s, so the trunk
+    path stays smooth. The zero action is the paper's nominal plan ("pure QP" baseline).
+
+    ## Action Space
+    ``Box(-1, 1, (4,), float32)``, piecewise-linear with 0 nominal:
+
+    | # | action | −1 | 0 | +1 | unit |
+    |---|--------|----|---|----|------|
+    | 0 | speed scaling (planner clock rate) | 0.6 | 1.0 | 1.4 | - |
+    | 1 | trunk height offset along the terrain normal | −0.08 | 0 | 0.05 | m |
+    | 2 | trunk pitch offset (positive: nose down) | −0.1 | 0 | 0.1 | rad |
+    | 3 | trunk roll offset | −0.1 | 0 | 0.1 | rad |
+
+    Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``.
+
+    ## Observation Space, Rewards, Starting State, Episode End, Arguments
+    As :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv`, with Δt = 0.1 s per step and
+    ``max_episode_steps=100`` (10 s) when made with gym.make.
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.action_space = spaces.Box(-1.0, 1.0, (len(BODY_ACTIONS),), np.float32)
+        self.action_ranges = BODY_ACTIONS
+        self.modulator = TrajectoryModulator()
+        self.walker.modulator = self.modulator
+
+    def on_reset(self) -> None:
+        self.modulator.reset()
+        self._step_index = 0
+
+    def step(self, action):
+        a = self.check_action(action)
+        values = map_action(BODY_ACTIONS, a)
+        t = self.walker.time
+        self.modulator.set_target(
+            t,
+            np.array(
+                [
+                    values["speed_scale"],
+                    values["height_offset"],
+                    values["pitch_offset"],
+                    values["roll_offset"],
+                ]
+            ),
+        )
+        self._step_index += 1
+        seg = self.run_walker(self._step_index * ACTION_PERIOD)
+        return self.finish_step(seg, {"speed_scale": values["speed_scale"]})
+
+    def gait_position(self) -> float:
+        return super().gait_position() if math.isfinite(self.walker.time) else 0.0

@@ -1,0 +1,128 @@
+"""Gait-timing environment: one action per gait phase over the energy QP (semi-MDP)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from gymnasium import spaces
+
+from hexapod_env.envs.base import ElSpiderBase
+from hexapod_env.envs.ranges import ActionRange, map_action
+
+GAIT_ACTIONS = (
+    ActionRange("swing_fraction", 0.5, 0.8, 1.0, "-"),
+    ActionRange("duration_scale", 0.75, 1.0, 1.3, "-"),
+    ActionRange("step_length", 0.06, 0.1, 0.14, "m"),
+    ActionRange("step_height", 0.04, 0.08, 0.12, "m"),
+    ActionRange("body_height", 0.42, 0.525, 0.6, "m"),
+    ActionRange("stance_width", -0.25, 0.0, 0.12, "m"),
+)
+"""Action dimensions: name, physical value at −1, 0 (the paper's nominal plan) and +1, unit."""
+
+
+class ElSpiderGaitEnv(ElSpiderBase):
+    """ElSpider hexapod: choose the next gait phase's timing and posture (``ElSpiderGait-v0``).
+
+    ## Description
+    The 330 kg, 18-joint ElSpider hexapod (Wang et al., IEEE Access 2019) walks up a plane
+    under the paper's motion planner (S-curve trunk, tripod/quadruped/wave gait) and an
+    energy-minimising QP force distribution with joint PD (eq. 41) at 1 kHz. Each env step
+    is one gait phase (a semi-MDP step): the action sets that phase's timing, step and
+    posture, then the walker runs the whole phase. The zero action is the paper's nominal
+    plan: rolling it out is the "pure QP" baseline.
+
+    ## Action Space
+    ``Box(-1, 1, (6,), float32)``, mapped piecewise-linearly so that 0 is nominal:
+
+    | # | action | −1 | 0 | +1 | unit |
+    |---|--------|----|---|----|------|
+    | 0 | swing duration as a fraction of the phase | 0.5 | 0.8 | 1.0 | - |
+    | 1 | support/body-move duration, × step_length / commanded speed | 0.75 | 1.0 | 1.3 | - |
+    | 2 | step length (trunk advance per phase) | 0.06 | 0.10 | 0.14 | m |
+    | 3 | step height | 0.04 | 0.08 | 0.12 | m |
+    | 4 | body height above the terrain | 0.42 | 0.525 | 0.60 | m |
+    | 5 | stance width (radial foot offset; negative = feet closer to the trunk) | −0.25 | 0 | 0.12 | m |
+
+    Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``. An action whose phase
+    would leave the legs' workspace is replaced by the nominal phase and flagged with
+    ``info["unreachable_action"] = True`` (the policy sees it through the reward).
+
+    ## Observation Space
+    ``Box(-inf, inf, (56,), float32)``; ``env.observation_structure`` gives name → size:
+    commanded speed [m/s], slope [rad], gravity direction in the trunk frame (3), trunk linear
+    velocity (3, trunk frame) [m/s], trunk angular velocity (3, trunk frame) [rad/s], joint
+    positions (18) [rad], joint velocities (18) [rad/s], foot contacts (6) {0, 1}, gait phase
+    (sin, cos of 2π × position in the period), last step's average power [kW].
+
+    ## Rewards
+    With E the electrical energy metered over the phase (DC-motor model, eqs. 10–13), Δt its
+    duration, v̄ the trunk's average speed along the slope and v* the commanded speed:
+
+    - ``reward_cot`` = −w_cot · E / (m g v* Δt) — cost of transport over the commanded distance,
+    - ``reward_speed`` = −w_speed · ((v̄ − v*) / v*)²,
+    - ``reward_alive`` = w_alive while not fallen,
+    - ``reward_fall`` = −w_fall on a fall or physics divergence,
+
+    and reward = their sum (each is in ``info``). Default weights: ``RewardWeights()``.
+
+    ## Starting State
+    The first pose of the nominal plan (home stance, thigh horizontal, shank vertical) with
+    joint noise uniform in ±``reset_noise_scale`` rad; the commanded speed is drawn per episode
+    from ``speed`` when it is a (low, high) range. All randomness comes from ``self.np_random``.
+
+    ## Episode End
+    Terminated on a fall (trunk below 0.3 m or tilted over 30° from the terrain normal) or
+    physics divergence (MuJoCo warning, non-finite state), with ``info["termination_reason"]``.
+    Truncated only by ``TimeLimit`` (``max_episode_steps=16`` phases when made with gym.make).
+
+    ## Arguments
+    ``controller`` ("energy" | "torque" | "pinv" | "pd"), ``gait`` ("tripod" | "quadruped" |
+    "wave"), ``speed`` (m/s, number or (low, high) within [0.05, 0.5]), ``slope_deg`` (0–30),
+    ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve), ``motors``
+    (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
+    ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
+    ("mujoco" | "pinocchio"), ``render_mode``, ``width``, ``height``, ``camera``.
+
+    ## Version History
+    - v0: initial release.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.action_space = spaces.Box(-1.0, 1.0, (len(GAIT_ACTIONS),), np.float32)
+        self.action_ranges = GAIT_ACTIONS
+
+    def phase_config(self, action: np.ndarray):
+        """The planner configuration of the next phase for an (already clipped) action."""
+        values = map_action(GAIT_ACTIONS, action)
+        base = self.nominal_config(self.commanded_speed)
+        phase_time = values["step_length"] / self.commanded_speed * values["duration_scale"]
+        return dataclasses.replace(
+            base,
+            swing_fraction=values["swing_fraction"],
+            step_length=values["step_length"],
+            speed=values["step_length"] / phase_time,
+            step_height=values["step_height"],
+            body_height=values["body_height"],
+            stance_width=values["stance_width"],
+        )
+
+    def step(self, action):
+        a = self.check_action(action)
+        planner = self.walker.planner
+        k = self._next_phase
+        unreachable = False
+        planner.set_config(self.phase_config(a))
+        try:
+            planner.ensure_phase(k)
+        except ValueError:
+            unreachable = True
+            planner.set_config(self.nominal_config(self.commanded_speed))
+            planner.ensure_phase(k)
+        seg = self.run_walker(planner.phase_end_time(k))
+        self._next_phase = k + 1
+        return self.finish_step(seg, {"unreachable_action": unreachable, "phase": k})
+
+    def on_reset(self) -> None:
+        self._next_phase = 0

@@ -1,0 +1,189 @@
+"""Gymnasium environments: API checks, determinism, fuzzing, rendering, bad kwargs."""
+
+import copy
+import os
+import pickle
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hexapod_env
+from hexapod_env.envs import ElSpiderBodyEnv, ElSpiderGaitEnv
+from hexapod_env.planner import PlannerConfig
+from hexapod_env.walker import Walker, WalkerConfig
+
+IDS = (hexapod_env.GAIT_ENV_ID, hexapod_env.BODY_ENV_ID)
+
+
+def make(env_id, **kw):
+    return gym.make(env_id, **kw)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env_with_rendering(env_id):
+    env = make(env_id, render_mode="rgb_array", width=64, height=48)
+    check_env(env.unwrapped, skip_render_check=False)
+    env.reset(seed=0)
+    img = env.render()
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8 and img.std() > 0
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = make(env_id)
+    sb3_check_env(env.unwrapped, warn=True)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_depth_rendering(env_id):
+    env = make(env_id, render_mode="depth_array", width=40, height=30)
+    env.reset(seed=1)
+    depth = env.render()
+    assert depth.shape == (30, 40) and np.isfinite(depth).all() and depth.max() > depth.min()
+    env.close()
+
+
+def rollout(env, seed, actions):
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs, r, term, trunc, {k: v for k, v in info.items()}))
+        if term or trunc:
+            break
+    return out
+
+
+def assert_same(a, b):
+    assert len(a) == len(b)
+    np.testing.assert_array_equal(a[0], b[0])
+    for (oa, ra, ta, tra, ia), (ob, rb, tb, trb, ib) in zip(a[1:], b[1:], strict=True):
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb and ta == tb and tra == trb
+        assert ia == ib
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_rollouts_are_bit_identical(env_id):
+    rng = np.random.default_rng(0)
+    env_a, env_b = make(env_id), make(env_id)
+    actions = rng.uniform(-0.5, 0.5, (3, *env_a.action_space.shape)).astype(np.float32)
+    assert_same(rollout(env_a, 7, actions), rollout(env_b, 7, actions))
+    # reset -> step -> reset(same seed) gives the same state again
+    first, _ = env_a.reset(seed=11)
+    env_a.step(actions[0])
+    again, _ = env_a.reset(seed=11)
+    np.testing.assert_array_equal(first, again)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_pickle_and_copy_round_trip(env_id):
+    env = make(env_id, speed=(0.1, 0.2))
+    obs, _ = env.reset(seed=3)
+    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+        obs_clone, _ = clone.reset(seed=3)
+        np.testing.assert_array_equal(obs, obs_clone)
+        a = np.zeros(env.action_space.shape, np.float32)
+        env.reset(seed=3)
+        assert env.step(a)[1] == clone.step(a)[1]
+
+
+def test_subproc_vec_env_two_workers():
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env(hexapod_env.BODY_ENV_ID, n_envs=2, seed=5, vec_env_cls=SubprocVecEnv,
+                        env_kwargs={"speed": (0.1, 0.3), "reset_noise_scale": 0.01})
+    obs = venv.reset()
+    assert obs.shape == (2, 56)
+    assert not np.array_equal(obs[0], obs[1])  # different ranks differ
+    obs, rewards, dones, infos = venv.step(np.zeros((2, 4), np.float32))
+    assert np.isfinite(rewards).all() and len(infos) == 2
+    venv.close()
+
+
+@pytest.mark.parametrize("env_id, n_steps", [(IDS[0], 60), (IDS[1], 2000)])
+def test_fuzz_random_extreme_and_non_finite_actions(env_id, n_steps):
+    env = make(env_id)
+    rng = np.random.default_rng(123)
+    shape = env.action_space.shape
+    env.reset(seed=0)
+    steps = rejected = 0
+    while steps < n_steps:
+        kind = steps % 4
+        if kind == 0:
+            a = rng.uniform(-1, 1, shape)
+        elif kind == 1:
+            a = rng.choice([-1.0, 1.0], shape)
+        elif kind == 2:
+            a = rng.uniform(-5, 5, shape)  # out of the box: clipped
+        else:
+            a = rng.uniform(-1, 1, shape)
+            a[rng.integers(shape[0])] = rng.choice([np.nan, np.inf, -np.inf])
+            with pytest.raises(ValueError, match="finite"):
+                env.step(a)
+            rejected += 1
+            steps += 1
+            continue
+        obs, r, term, trunc, info = env.step(a.astype(np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(r)
+        assert info["reward_cot"] + info["reward_speed"] + info["reward_alive"] + info[
+            "reward_fall"] == r
+        steps += 1
+        if term or trunc:
+            assert info.get("termination_reason", "") != "" or trunc
+            env.reset(seed=int(rng.integers(1 << 30)))
+    assert rejected > 0
+
+
+def test_zero_action_matches_walker_energy_per_metre():
+    env = ElSpiderGaitEnv(speed=0.1)
+    env.reset(seed=0)
+    energy = distance = 0.0
+    for _ in range(10):
+        obs, r, term, trunc, info = env.step(np.zeros(6, np.float32))
+        assert not term
+        energy += info["energy"]
+        distance += info["distance"]
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    # The env's seeded reset draws its joint noise from default_rng(seed).
+    walker.reset(np.random.default_rng(0), env.reset_noise_scale)
+    fresh = ElSpiderGaitEnv(speed=0.1)
+    fresh.reset(seed=0)
+    np.testing.assert_array_equal(walker.data.qpos, fresh.walker.data.qpos)
+    res = walker.run_phases(10)
+    assert res.stop_reason == ""
+    assert energy == pytest.approx(res.energy, rel=1e-9)
+    assert energy / distance == pytest.approx(res.energy / res.distance, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"controller": "mpc"}, "controller"), ({"slope_deg": 35.0}, "slope_deg"),
+     ({"speed": -0.1}, "speed"), ({"speed": (0.3, 0.1)}, "speed"), ({"gait": "gallop"}, "gait"),
+     ({"kappa": 1.5}, "kappa"), ({"friction": 0.0}, "friction"), ({"qp_every": 0}, "qp_every"),
+     ({"reward_weights": {"cot": -1.0}}, "cot"), ({"reset_noise_scale": 1.0}, "reset_noise")],
+)
+@pytest.mark.parametrize("cls", [ElSpiderGaitEnv, ElSpiderBodyEnv])
+def test_bad_kwargs_name_the_argument(cls, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        cls(**kwargs)
+
+
+def test_record_video(tmp_path):
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(make(hexapod_env.BODY_ENV_ID, render_mode="rgb_array", width=64, height=48),
+                      str(tmp_path), episode_trigger=lambda e: True)
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(np.zeros(4, np.float32))
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))
