@@ -4,7 +4,8 @@ This layer depends only on :mod:`hexapod_env.robot` for names and geometry; it k
 of MuJoCo models, controllers or environments.
 """
 
-from hexapod_env.planner.config import SWING_PROFILES, PlannerConfig
+from hexapod_env.planner.blend import RateBlend
+from hexapod_env.planner.config import BODY_MOTIONS, SWING_PROFILES, PlannerConfig
 from hexapod_env.planner.gaits import GAITS, Gait, get_gait, support_margin, swing_legs
 from hexapod_env.planner.kinematics import (
     feet_in_trunk,
@@ -15,20 +16,24 @@ from hexapod_env.planner.kinematics import (
     leg_joint_motion,
     trunk_to_leg,
 )
+from hexapod_env.planner.offsets import BodyOffset
 from hexapod_env.planner.phases import BodyPose, Phase, attitude_matrix, neutral_feet
 from hexapod_env.planner.scurve import SCurve, check_fractions, scurve_duration
 from hexapod_env.planner.swing import SwingTiming, cycloid, quintic
 from hexapod_env.planner.trajectory import Planner, PlanSample
 
 __all__ = [
+    "BODY_MOTIONS",
     "GAITS",
     "SWING_PROFILES",
+    "BodyOffset",
     "BodyPose",
     "Gait",
     "Phase",
     "PlanSample",
     "Planner",
     "PlannerConfig",
+    "RateBlend",
     "SCurve",
     "SwingTiming",
     "attitude_matrix",

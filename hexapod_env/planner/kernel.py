@@ -1,67 +1,42 @@
 """Per-phase evaluation kernel, precomputed so that sampling fits a 1 kHz control loop.
 
-Everything is expressed in the terrain frame. For a foot at ``f`` (support feet have
-``f' = f'' = 0``) and the trunk at ``b`` with rotation ``R``, angular velocity ``w`` and angular
-acceleration ``e`` (all in the terrain frame), eq. 40 and its time derivatives read::
+Everything is expressed in the terrain frame; :mod:`hexapod_env.planner.posture` holds eq. 40
+and its derivatives for a general trunk motion. The kernel also owns the timing laws of its
+phase: the trunk law ``s_x`` along terrain x (the S-curve, or a
+:class:`~hexapod_env.planner.blend.RateBlend` in continuous body motion), the S-curve ``s_h``
+of height and attitude changes (``s_h = s_x`` in stop-and-go motion) and the swing timing.
 
-    d = f - b                                   p_B = R^T d
-    g = d' - w x d                              v_B = R^T g
-    h = d'' - e x d - w x (d' + g)              a_B = R^T h
+In a phase with constant attitude (every phase but one that tilts the trunk) ``w = e = 0`` and
+``C_i = M_i^T R^T`` is constant. The foot and trunk paths are affine in the trunk law ``s``,
+the swing progress ``p`` and the lift ``l``, so the leg-frame target is too::
 
-and the leg frame follows with the constant mount rotation ``M_i``: ``x_leg = M_i^T x_B``
-(minus the coxa offset for positions). :func:`kinematics.ik_point` then gives the joints.
+    x_leg = A_i + p B_i + l H_i - s K_i - r Z_i,   A_i = C_i (f0_i - b0) - r_c e_x,
+    B_i = C_i df_i,  H_i = h_i C_i e_z,  K_i = C_i db,  Z_i = C_i e_z
 
-In a phase with constant attitude (every phase but a first one that tilts the trunk) ``w = e = 0``
-and ``C_i = M_i^T R^T`` is constant. The foot and trunk paths are affine in the S-curve value
-``s``, the swing progress ``p`` and the lift ``l``, so the leg-frame target is too::
-
-    x_leg = A_i + p B_i + l H_i - s K_i,   A_i = C_i (f0_i - b0) - r e_x,
-    B_i = C_i df_i,  H_i = h_i C_i e_z,  K_i = C_i db
-
-and its time derivatives follow by replacing ``(p, l, s)`` with their rates. These terms are
-precomputed once per phase. Likewise every world-frame output vector (trunk position, velocity,
-acceleration, foot positions and velocities) is one product of the coefficients
-``(1, s, s', s'', p, p', l, l')`` with a per-phase basis.
+with ``r = dh (s_h - s_x) + dz`` the rise of the trunk along the normal beyond ``s_x db``: a
+height change following its own law, plus a height offset ``dz`` (zero in the common case, and
+then skipped). The time derivatives follow by replacing ``(p, l, s, r)`` with their rates.
+These terms are precomputed once per phase. Likewise every world-frame output vector (trunk
+position, velocity, acceleration, foot positions and velocities) is one product of the
+coefficients ``(1, s, s', s'', p, p', l, l')`` with a per-phase basis, plus ``r`` times the
+normal. A roll or pitch offset takes the general path of eq. 40.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from hexapod_env import robot
+from hexapod_env.planner import posture
+from hexapod_env.planner.blend import RateBlend
+from hexapod_env.planner.config import CONTINUOUS
 from hexapod_env.planner.kinematics import ik_point
+from hexapod_env.planner.offsets import ZERO, BodyOffset, add, scale
 from hexapod_env.planner.phases import Phase, attitude_matrix
+from hexapod_env.planner.scurve import SCurve
+from hexapod_env.planner.swing import SwingTiming
 
-_MOUNT_COS_SIN = tuple(
-    (float(rot[0, 0]), float(rot[1, 0]))
-    for rot in (robot.mount_rotation(leg) for leg in robot.LEG_NAMES)
-)
-_TRUNK_RADIUS = robot.GEOMETRY.trunk_radius
-
-
-def _leg_matrices(rot) -> tuple[tuple[float, ...], ...]:
-    """Rows of ``M_i^T R^T`` for every leg, flattened to 9 floats each.
-
-    Row 0 of ``M_i^T R^T`` is ``c_i R[:, 0] + s_i R[:, 1]``, row 1 ``c_i R[:, 1] - s_i R[:, 0]``
-    and row 2 ``R[:, 2]``, with ``(c_i, s_i)`` the cosine and sine of the mounting angle.
-    """
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
-    return tuple(
-        (
-            c * r00 + s * r01,
-            c * r10 + s * r11,
-            c * r20 + s * r21,
-            c * r01 - s * r00,
-            c * r11 - s * r10,
-            c * r21 - s * r20,
-            r02,
-            r12,
-            r22,
-        )
-        for c, s in _MOUNT_COS_SIN
-    )
+_TRUNK_RADIUS = posture.TRUNK_RADIUS
+_NO_SWING = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
 
 class PhaseKernel:
@@ -75,6 +50,13 @@ class PhaseKernel:
     def __init__(self, phase: Phase, terrain_rotation: np.ndarray):
         self.phase = phase
         self.terrain_rotation = terrain_rotation
+        cfg = phase.config
+        self.duration, self.swing_duration = phase.duration, phase.swing_duration
+        self.scurve = SCurve(phase.duration, cfg.jerk_fraction, cfg.accel_fraction)
+        self.swing = SwingTiming(self.swing_duration, cfg.transition_fraction, cfg.swing_profile)
+        # Height and attitude follow their own law (the S-curve) in continuous motion.
+        self.split = cfg.body_motion == CONTINUOUS
+        self.x_law = RateBlend(phase.duration, *phase.x_rates) if self.split else self.scurve
         start, end = phase.start, phase.end
         self.body0 = (start.x, start.height, start.roll, start.pitch)
         self.body_delta = (
@@ -83,10 +65,12 @@ class PhaseKernel:
             end.roll - start.roll,
             end.pitch - start.pitch,
         )
+        self.split_height = self.split and self.body_delta[1] != 0.0
         self.rotating = self.body_delta[2] != 0.0 or self.body_delta[3] != 0.0
         rot = attitude_matrix(start.roll, start.pitch)
         self.fixed_world_rotation = terrain_rotation @ rot
         self.fixed_world_rotation.flags.writeable = False
+        self.normal = terrain_rotation[:, 2].copy()
         # Read-only stance mask while the swing legs are in the air.
         self.swing_stance = ~phase.swing
         self.swing_stance.flags.writeable = False
@@ -94,8 +78,14 @@ class PhaseKernel:
             (tuple(f0.tolist()), tuple(df.tolist()), float(lift))
             for f0, df, lift in zip(phase.feet_start, phase.feet_delta, phase.lift, strict=True)
         )
-        self.affine = None if self.rotating else self._affine_terms(_leg_matrices(rot.tolist()))
+        legs = posture.leg_matrices(rot.tolist())
+        self.affine = None if self.rotating else self._affine_terms(legs)
+        self.up = tuple((m[2], m[5], m[8]) for m in legs)  # Z_i = C_i e_z
         self.world_basis = self._world_basis()
+        # Three more rows for the rise (r, r', r'') along the normal.
+        extra = np.zeros((3, 17, 3))
+        extra[0, 0] = extra[1, 1] = extra[2, 2] = self.normal
+        self.raised_basis = np.vstack([self.world_basis, extra.reshape(3, 51)])
 
     def _affine_terms(self, legs):
         """Per leg ``(A, K, None)`` for support legs or ``(A, K, (B, H))`` for swing legs."""
@@ -127,40 +117,106 @@ class PhaseKernel:
         basis[6, 5:11] = basis[7, 11:17] = lift
         return (basis @ self.terrain_rotation.T).reshape(8, 51)
 
-    def world(self, scurve, lift, progress) -> tuple[np.ndarray, np.ndarray]:
-        """World-frame vectors (17, 3) (see :meth:`_world_basis`) and trunk rotation (3, 3)."""
-        s, sd, sdd = scurve
-        coeffs = np.array((1.0, s, sd, sdd, progress[0], progress[1], lift[0], lift[1]))
-        vectors = (coeffs @ self.world_basis).reshape(17, 3)
-        if not self.rotating:
+    def timing(self, tau: float, rate: tuple[float, float] | None = None):
+        """Timing laws ``(s_x, s_h, lift, progress)`` at local time ``tau`` [s].
+
+        Each is ``(value, rate, acceleration)`` [-, 1/s, 1/s^2]; ``s_h`` is ``s_x`` itself in
+        stop-and-go motion. ``rate`` ``(sigma, sigma')`` turns planner-time derivatives into
+        real-time ones (:func:`hexapod_env.planner.offsets.scale`).
+        """
+        sx = self.x_law.evaluate(tau)
+        sh = self.scurve.evaluate(tau) if self.split else sx
+        lift, progress = self.swing.evaluate(tau)
+        if rate is None:
+            return sx, sh, lift, progress
+        sx_real = scale(sx, rate)
+        sh_real = scale(sh, rate) if self.split else sx_real
+        return sx_real, sh_real, scale(lift, rate), scale(progress, rate)
+
+    def _rise(self, sx, sh, offset: BodyOffset | None):
+        """Rise ``r`` of the trunk along the normal beyond ``s_x db`` (a triple), or None if 0."""
+        height = ZERO if offset is None else offset.height
+        if not self.split_height:
+            return None if height == ZERO else height
+        dh = self.body_delta[1]
+        return add((dh * (sh[0] - sx[0]), dh * (sh[1] - sx[1]), dh * (sh[2] - sx[2])), height)
+
+    def trunk(self, sx, sh, offset: BodyOffset | None = None):
+        """Trunk ``(x, height, roll, pitch)`` triples in the terrain frame, offset included."""
+        x0, h0, r0, p0 = self.body0
+        dx, dh, dr, dp = self.body_delta
+        s, sd, sdd = sx
+        u, ud, udd = sh
+        x = (x0 + s * dx, sd * dx, sdd * dx)
+        z = (h0 + u * dh, ud * dh, udd * dh)
+        roll, pitch = (r0 + u * dr, ud * dr, udd * dr), (p0 + u * dp, ud * dp, udd * dp)
+        if offset is None:
+            return x, z, roll, pitch
+        return x, add(z, offset.height), add(roll, offset.roll), add(pitch, offset.pitch)
+
+    def world(self, timing, offset: BodyOffset | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame vectors (17, 3) (see :meth:`_world_basis`) and trunk rotation (3, 3).
+
+        Args:
+            timing: ``(s_x, s_h, lift, progress)`` from :meth:`timing`.
+            offset: Trunk offset, or None.
+        """
+        sx, sh, lift, progress = timing
+        s, sd, sdd = sx
+        coeffs = (1.0, s, sd, sdd, progress[0], progress[1], lift[0], lift[1])
+        rise = self._rise(sx, sh, offset)
+        if rise is None:
+            vectors = (np.array(coeffs) @ self.world_basis).reshape(17, 3)
+        else:
+            vectors = (np.array(coeffs + rise) @ self.raised_basis).reshape(17, 3)
+        if not self.rotating and (offset is None or not offset.tilts):
             return vectors, self.fixed_world_rotation
+        _, _, roll, pitch = self.trunk(sx, sh, offset)
+        w, e, rot = posture.attitude_motion(roll, pitch)
         rt = self.terrain_rotation
-        w, e, rot = self._attitude(s, sd, sdd)
         vectors[3], vectors[4] = rt @ w, rt @ e
         return vectors, rt @ rot
 
-    def _attitude(self, s, sd, sdd):
-        """Angular velocity, angular acceleration (terrain frame) and attitude matrix at ``s``."""
-        _, _, r0, p0 = self.body0
-        _, _, dr, dp = self.body_delta
-        pitch = p0 + s * dp
-        cp, sp = math.cos(pitch), math.sin(pitch)
-        rd, pd, rdd, pdd = sd * dr, sd * dp, sdd * dr, sdd * dp
-        w = (rd * cp, pd, -rd * sp)
-        e = (rdd * cp - rd * pd * sp, pdd, -rdd * sp - rd * pd * cp)
-        return w, e, attitude_matrix(r0 + s * dr, pitch)
-
-    def targets(self, scurve, lift, progress) -> list[tuple[float, ...]]:
+    def targets(self, timing, offset: BodyOffset | None = None) -> list[tuple[float, ...]]:
         """Leg-frame foot position, velocity and acceleration (9 floats) of every leg.
 
         Args:
-            scurve: ``(s, s', s'')`` of the trunk S-curve [-, 1/s, 1/s^2].
-            lift: ``(l, l', l'')`` of the swing lift [-, 1/s, 1/s^2].
-            progress: ``(p, p', p'')`` of the swing progress [-, 1/s, 1/s^2].
+            timing: ``(s_x, s_h, lift, progress)`` from :meth:`timing`.
+            offset: Trunk offset, or None.
         """
-        if self.affine is not None:
-            return self._affine_targets(scurve, lift, progress)
-        return self._rotating_targets(scurve, lift, progress)
+        sx, sh, lift, progress = timing
+        if self.affine is None or (offset is not None and offset.tilts):
+            return posture.leg_targets(self.feet, self.trunk(sx, sh, offset), lift, progress)
+        rise = self._rise(sx, sh, offset)
+        if rise is None:
+            return self._affine_targets(sx, lift, progress)
+        return self._raised_targets(sx, rise, lift, progress)
+
+    def _raised_targets(self, scurve, rise, lift, progress):
+        """:meth:`_affine_targets` with the trunk raised by ``rise`` (the ``- r Z_i`` term)."""
+        s, sd, sdd = scurve
+        r, rd, rdd = rise
+        lf, lfd, lfdd = lift
+        pg, pgd, pgdd = progress
+        out = []
+        for ((a0, a1, a2), (k0, k1, k2), swing), (z0, z1, z2) in zip(
+            self.affine, self.up, strict=True
+        ):
+            (b0, b1, b2), (h0, h1, h2) = swing or _NO_SWING
+            out.append(
+                (
+                    a0 + pg * b0 + lf * h0 - s * k0 - r * z0,
+                    a1 + pg * b1 + lf * h1 - s * k1 - r * z1,
+                    a2 + pg * b2 + lf * h2 - s * k2 - r * z2,
+                    pgd * b0 + lfd * h0 - sd * k0 - rd * z0,
+                    pgd * b1 + lfd * h1 - sd * k1 - rd * z1,
+                    pgd * b2 + lfd * h2 - sd * k2 - rd * z2,
+                    pgdd * b0 + lfdd * h0 - sdd * k0 - rdd * z0,
+                    pgdd * b1 + lfdd * h1 - sdd * k1 - rdd * z1,
+                    pgdd * b2 + lfdd * h2 - sdd * k2 - rdd * z2,
+                )
+            )
+        return out
 
     def _affine_targets(self, scurve, lift, progress):
         s, sd, sdd = scurve
@@ -186,49 +242,6 @@ class PhaseKernel:
                     pgdd * b0 + lfdd * h0 - sdd * k0,
                     pgdd * b1 + lfdd * h1 - sdd * k1,
                     pgdd * b2 + lfdd * h2 - sdd * k2,
-                )
-            )
-        return out
-
-    def _rotating_targets(self, scurve, lift, progress):
-        s, sd, sdd = scurve
-        x0, h0, _, _ = self.body0
-        dxb, dhb, _, _ = self.body_delta
-        bx, bz, vx, vz, ax, az = (
-            x0 + s * dxb,
-            h0 + s * dhb,
-            sd * dxb,
-            sd * dhb,
-            sdd * dxb,
-            sdd * dhb,
-        )
-        (wx, wy, wz), (ex, ey, ez), rot = self._attitude(s, sd, sdd)
-        lf, lfd, lfdd = lift
-        pg, pgd, pgdd = progress
-        out = []
-        for (f0, df, h), m in zip(self.feet, _leg_matrices(rot.tolist()), strict=True):
-            # d = f - b, u = d', and the foot's own acceleration (zero for support feet).
-            dx, dy, dz = f0[0] + pg * df[0] - bx, f0[1] + pg * df[1], f0[2] + pg * df[2] - bz
-            dz += lf * h
-            ux, uy, uz = pgd * df[0] - vx, pgd * df[1], pgd * df[2] + lfd * h - vz
-            fx, fy, fz = pgdd * df[0] - ax, pgdd * df[1], pgdd * df[2] + lfdd * h - az
-            gx, gy, gz = ux - wy * dz + wz * dy, uy - wz * dx + wx * dz, uz - wx * dy + wy * dx
-            sx, sy, sz = ux + gx, uy + gy, uz + gz
-            hx = fx - (ey * dz - ez * dy + wy * sz - wz * sy)
-            hy = fy - (ez * dx - ex * dz + wz * sx - wx * sz)
-            hz = fz - (ex * dy - ey * dx + wx * sy - wy * sx)
-            m0, m1, m2, m3, m4, m5, m6, m7, m8 = m
-            out.append(
-                (
-                    m0 * dx + m1 * dy + m2 * dz - _TRUNK_RADIUS,
-                    m3 * dx + m4 * dy + m5 * dz,
-                    m6 * dx + m7 * dy + m8 * dz,
-                    m0 * gx + m1 * gy + m2 * gz,
-                    m3 * gx + m4 * gy + m5 * gz,
-                    m6 * gx + m7 * gy + m8 * gz,
-                    m0 * hx + m1 * hy + m2 * hz,
-                    m3 * hx + m4 * hy + m5 * hz,
-                    m6 * hx + m7 * hy + m8 * hz,
                 )
             )
         return out

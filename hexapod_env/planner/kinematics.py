@@ -98,7 +98,7 @@ def ik_point(x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
     Returns:
         ``(q1, q2, q3, qd1, qd2, qd3, qdd1, qdd2, qdd3, reach)`` [rad, rad/s, rad/s^2, -]; the
         knee argument ``reach`` lies within [-1, 1] for reachable targets, which otherwise give
-        NaN joint values.
+        NaN joint values; at ``|reach| = 1`` (singular, ``|q3| = pi/2``) the rates are NaN.
     """
     rho = math.hypot(x, y)
     u = rho - _LC
@@ -121,7 +121,10 @@ def ik_point(x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
     s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3
     r3, z3 = -_LS * c23, _LS * s23
     r2, z2 = -_LT * s2 + r3, -_LT * c2 + z3
-    inv_det = 1.0 / (r2 * z3 - r3 * z2)
+    det = r2 * z3 - r3 * z2
+    if det == 0.0:  # knee fully stretched or folded (|q3| = pi/2, beyond the shank limits)
+        return (math.atan2(y, x), q2, math.asin(s3)) + (math.nan,) * 6 + (reach,)
+    inv_det = 1.0 / det
     vr, vt = c1 * vx + s1 * vy, c1 * vy - s1 * vx
     w1 = vt / rho
     w2 = (z3 * vr - r3 * vz) * inv_det

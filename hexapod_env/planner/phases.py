@@ -7,10 +7,16 @@ symmetric about the neutral foot position: a leg supports the trunk for ``n - 1`
 relative to the trunk pose at the end of the phase, and lifts off the same distance behind it.
 The robot starts with every foot at its neutral position (the home stance).
 
-Within a phase the trunk moves from its start to its end pose along the normalised S-curve
-``s(t)`` (Fig. 12): position along terrain x, height along the normal, roll and pitch all
-interpolate linearly in ``s``. The attitude is ``R = R_y(pitch) R_x(roll)`` (no yaw), so its
-angular velocity in the terrain frame is ``w = roll' R_y(pitch) e_x + pitch' e_y``.
+Within a phase the trunk moves from its start to its end pose: height along the normal, roll
+and pitch interpolate linearly in the normalised S-curve ``s(t)`` (Fig. 12); so does the
+position along terrain x in the ``"stop_and_go"`` body motion, while ``"continuous"`` motion
+uses :class:`hexapod_env.planner.blend.RateBlend` with the end rates :attr:`Phase.x_rates`.
+The attitude is ``R = R_y(pitch) R_x(roll)`` (no yaw), so its angular velocity in the terrain
+frame is ``w = roll' R_y(pitch) e_x + pitch' e_y``.
+
+Each phase is generated with the configuration current at the time (see
+:meth:`PhaseSequence.set_config`): its end pose takes the configured height and attitude, its
+swing legs land on the configured neutral positions, its duration is ``step_length / speed``.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexapod_env import robot
-from hexapod_env.planner.config import PlannerConfig
+from hexapod_env.planner.config import CONTINUOUS, PlannerConfig
 from hexapod_env.planner.gaits import Gait, get_gait
 
 _G = robot.GEOMETRY
@@ -78,6 +84,11 @@ class Phase:
         feet_start: Foot centres at the start of the phase (6, 3) [m].
         feet_delta: Displacement of each foot over the phase (6, 3) [m]; zero for support legs.
         lift: Lift height of each foot (6,) [m]: the step height for swing legs, else 0.
+        duration: Phase duration ``step_length / speed`` [s].
+        config: Configuration the phase was generated with.
+        x_rates: Trunk rate along terrain x at the start and the end over the mean rate [-]
+            (continuous body motion, see :class:`hexapod_env.planner.blend.RateBlend`); (0, 0)
+            in stop-and-go motion.
     """
 
     index: int
@@ -88,36 +99,134 @@ class Phase:
     feet_start: np.ndarray
     feet_delta: np.ndarray
     lift: np.ndarray
+    duration: float
+    config: PlannerConfig
+    x_rates: tuple[float, float] = (0.0, 0.0)
 
     @property
     def feet_end(self) -> np.ndarray:
         """Foot centres at the end of the phase (6, 3) [m]."""
         return self.feet_start + self.feet_delta
 
+    @property
+    def swing_duration(self) -> float:
+        """Duration of the swing, from the phase start [s]."""
+        return self.config.swing_fraction * self.duration
+
 
 class PhaseSequence:
-    """Lazily generated, cached sequence of :class:`Phase` objects for one configuration."""
+    """Lazily generated, cached sequence of :class:`Phase` objects.
 
-    def __init__(self, config: PlannerConfig):
+    Phases are generated on first use with the current :attr:`config`. A run of phases generated
+    with one configuration forms a segment starting at phase ``m``, time ``t_m`` and trunk
+    position ``x_m``; in it phase ``k`` starts at ``t_m + (k - m) T`` and ends at
+    ``x_m + (k + 1 - m) L``, so an unchanged configuration repeats exactly (no summed rounding).
+
+    Args:
+        config: Configuration of the first phases; it also sets the home stance.
+        n_phases: Number of phases of a finite plan (the last one stops the trunk in continuous
+            body motion), or None.
+    """
+
+    def __init__(self, config: PlannerConfig, n_phases: int | None = None):
         self.config = config
         self.gait: Gait = get_gait(config.gait)
+        self.n_phases = n_phases
         self._phases: list[Phase] = []
-        self._feet = neutral_feet(0.0, config.stance_width)
-        self._pose = BodyPose(0.0, config.body_height, 0.0, 0.0)
+        self.starts: list[float] = []  # start times of the generated phases [s], read only
+        self._home = (neutral_feet(0.0, config.stance_width), BodyPose(0.0, config.body_height))
+        self._feet, self._pose = self._home
+        self._segment = (0, 0.0, 0.0)
+
+    def __len__(self) -> int:
+        """Number of phases generated so far."""
+        return len(self._phases)
 
     def __getitem__(self, k: int) -> Phase:
         """Phase ``k`` (k >= 0), generating all phases up to it on first use."""
         if k < 0:
             raise IndexError(f"phase index must be >= 0, got {k}")
         while len(self._phases) <= k:
-            self._phases.append(self._next_phase())
+            phase = self._next_phase()
+            self._phases.append(phase)
+            self.starts.append(phase.start_time)
         return self._phases[k]
+
+    def start_time(self, k: int) -> float:
+        """Start time of phase ``k`` [s]; predicted with :attr:`config` if not generated yet."""
+        if k < len(self._phases):
+            return self._phases[k].start_time
+        m, t_m, _ = self._segment
+        return t_m + (k - m) * self.config.phase_duration
+
+    def index_at(self, t: float) -> int:
+        """Phase ``k`` of the current segment with ``start_time(k) <= t < start_time(k + 1)``.
+
+        For times ``t`` [s] at or after the start of the first phase not generated yet.
+        """
+        m, t_m, _ = self._segment
+        k = max(m, m + int((t - t_m) // self.config.phase_duration))
+        if self.start_time(k + 1) <= t:
+            return k + 1
+        if k > m and self.start_time(k) > t:
+            return k - 1
+        return k
+
+    def truncate(self, n: int) -> None:
+        """Forget the phases from ``n`` on (``n`` at least the start of the current segment)."""
+        if n < self._segment[0]:
+            raise ValueError(f"cannot truncate into an earlier configuration (phase {n})")
+        del self._phases[n:]
+        del self.starts[n:]
+        if n == 0:
+            self._feet, self._pose = self._home
+        else:
+            last = self._phases[-1]
+            self._feet, self._pose = last.feet_start + last.feet_delta, last.end
+
+    def set_config(self, config: PlannerConfig) -> None:
+        """Generate the phases not generated yet with ``config``, starting a new segment.
+
+        Call :meth:`truncate` first to regenerate phases that already exist.
+        """
+        k = len(self._phases)
+        self._segment = (k, self.start_time(k), self._pose.x)
+        self.config = config
+
+    def repeats(self, k: int) -> bool:
+        """True if generated phase ``k`` is phase ``k - n`` shifted by whole steps and phases.
+
+        That holds when the phases ``k - 2n`` to ``k`` (``n`` phases per period) share one
+        configuration and trunk timing: each depends only on the configurations of the period
+        before it, and from phase ``n`` on every foot has left the home stance.
+        """
+        n = self.gait.n_phases
+        if k < 2 * n:
+            return False
+        phases = self._phases
+        cfg = phases[k].config
+        if phases[k].x_rates != phases[k - n].x_rates:
+            return False
+        return all(phases[j].config == cfg for j in range(k - 2 * n, k))
+
+    def _x_rates(self, k: int, cfg: PlannerConfig) -> tuple[float, float]:
+        """Start and end rate of the continuous trunk law of phase ``k`` (see Phase)."""
+        if cfg.body_motion != CONTINUOUS:
+            return 0.0, 0.0
+        end = 0.0 if self.n_phases is not None and k == self.n_phases - 1 else 1.0
+        if k == 0:
+            return 0.0, end
+        prev = self._phases[k - 1]
+        prev_speed = prev.config.step_length / prev.duration
+        return prev_speed / (cfg.step_length / cfg.phase_duration), end
 
     def _next_phase(self) -> Phase:
         cfg = self.config
         k = len(self._phases)
+        m, t_m, x_m = self._segment
         start = self._pose
-        end = BodyPose((k + 1) * cfg.step_length, cfg.body_height, cfg.body_roll, cfg.body_pitch)
+        x_end = x_m + (k + 1 - m) * cfg.step_length
+        end = BodyPose(x_end, cfg.body_height, cfg.body_roll, cfg.body_pitch)
         swing = self.gait.swing_mask(k)
         target = neutral_feet(end.x, cfg.stance_width)
         target[:, 0] += 0.5 * (self.gait.n_phases - 1) * cfg.step_length
@@ -125,13 +234,16 @@ class PhaseSequence:
         delta = np.where(swing[:, None], target - feet_start, 0.0)
         phase = Phase(
             index=k,
-            start_time=k * cfg.phase_duration,
+            start_time=t_m + (k - m) * cfg.phase_duration,
             start=start,
             end=end,
             swing=swing,
             feet_start=feet_start,
             feet_delta=delta,
             lift=np.where(swing, cfg.step_height, 0.0),
+            duration=cfg.phase_duration,
+            config=cfg,
+            x_rates=self._x_rates(k, cfg),
         )
         for arr in (swing, feet_start, delta, phase.lift):
             arr.flags.writeable = False

@@ -6,25 +6,28 @@ and ``p_G = T_Bi p_Bi`` (eq. 39), so its position in the trunk frame along the t
 ``p_Bi = T_Bi^-1 T_B0 p_B0 = T_Bi^-1 p_G`` (eq. 40). The same transform, differentiated, gives
 trunk-frame foot velocities and accelerations for support and swing feet alike, and the
 analytic leg kinematics turn them into joint targets.
+
+The plan is generated phase by phase, on first use, with the configuration current at the time
+(:meth:`Planner.set_config`), so an environment may pick the gait parameters once per phase.
+At sampling time a :class:`~hexapod_env.planner.offsets.BodyOffset` may shift the trunk and a
+time scaling may speed the plan up or slow it down (:meth:`Planner.sample`).
 """
 
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from typing import NamedTuple
 
 import numpy as np
 
 from hexapod_env import robot
-from hexapod_env.planner import kinematics
 from hexapod_env.planner.config import PlannerConfig
-from hexapod_env.planner.kernel import PhaseKernel
-from hexapod_env.planner.phases import Phase, PhaseSequence
-from hexapod_env.planner.scurve import SCurve
-from hexapod_env.planner.swing import SwingTiming
+from hexapod_env.planner.offsets import BodyOffset, as_offset, as_rate
+from hexapod_env.planner.schedule import PhaseSchedule
+from hexapod_env.planner.validation import VALIDATION_SAMPLES, check_sample
 
-VALIDATION_SAMPLES = 50
-"""Evenly spaced samples per phase checked by :meth:`Planner.validate` [-]."""
+__all__ = ["VALIDATION_SAMPLES", "BodyOffset", "PlanSample", "Planner"]
 
 _BELOW_ONE = math.nextafter(1.0, 0.0)
 _ALL_STANCE = np.ones(robot.N_LEGS, dtype=bool)
@@ -35,7 +38,7 @@ class PlanSample(NamedTuple):
     """Planner output at one instant; vectors are in the world frame.
 
     Attributes:
-        time: Sample time [s].
+        time: Sample time [s] (planner time).
         phase_index: Phase number k [-] (``n_phases`` once a finite plan has ended).
         phase_fraction: Elapsed fraction of the phase [-], in [0, 1).
         stance: (6,) bool, True for legs on the ground; a swinging leg is False from lift-off
@@ -70,115 +73,108 @@ class PlanSample(NamedTuple):
     foot_velocities: np.ndarray
 
 
-class Planner:
+class Planner(PhaseSchedule):
     """Plans a straight walk up the terrain, one phase after the other.
 
+    The phase queries, :meth:`set_config` and :meth:`ensure_phase` come from
+    :class:`~hexapod_env.planner.schedule.PhaseSchedule`; this class adds :meth:`sample`.
+
     Args:
-        config: Planner parameters.
+        config: Planner parameters of the first phases (and of all of them unless
+            :meth:`set_config` changes them).
         n_phases: Number of phases to plan, or None for an unbounded plan generated lazily.
 
     Raises:
-        ValueError: if ``n_phases`` is not a positive integer, or (from :meth:`validate`) if
-            any joint target of the plan is unreachable or outside the joint limits.
+        ValueError: if ``n_phases`` is not a positive integer, or if any joint target of the
+            first two periods is unreachable or outside the joint limits.
     """
 
     def __init__(self, config: PlannerConfig | None = None, n_phases: int | None = None):
-        self.config = config if config is not None else PlannerConfig()
-        if n_phases is not None and (
-            isinstance(n_phases, bool) or not isinstance(n_phases, int) or n_phases < 1
-        ):
-            raise ValueError(f"n_phases must be a positive integer or None, got {n_phases!r}")
-        self.n_phases = n_phases
-        cfg = self.config
-        self._phases = PhaseSequence(cfg)
-        self.gait = self._phases.gait
-        self.phase_duration = cfg.phase_duration
-        self.swing_duration = cfg.swing_fraction * self.phase_duration
-        self._scurve = SCurve(self.phase_duration, cfg.jerk_fraction, cfg.accel_fraction)
-        self._swing = SwingTiming(self.swing_duration, cfg.transition_fraction, cfg.swing_profile)
-        self.terrain_rotation = robot.terrain_rotation(cfg.slope_deg)
+        super().__init__(config, n_phases)
         self._end_sample: PlanSample | None = None
-        self._kernels: list[PhaseKernel] = []
-        self.validate()
 
-    @property
-    def period_phases(self) -> int:
-        """Phases per gait period [-]."""
-        return self.gait.n_phases
-
-    @property
-    def duration(self) -> float:
-        """Total planned time [s]; ``math.inf`` for an unbounded plan."""
-        return math.inf if self.n_phases is None else self.n_phases * self.phase_duration
-
-    def phase_start_time(self, k: int) -> float:
-        """Start time of phase ``k`` [s]."""
-        return k * self.phase_duration
-
-    def phase(self, k: int) -> Phase:
-        """Planned phase ``k`` (terrain-frame footholds and trunk poses)."""
-        return self._phases[k]
-
-    def swing_legs(self, k: int) -> tuple[str, ...]:
-        """Names of the legs that swing in phase ``k``."""
-        return self.gait.swing_legs(k)
-
-    def sample(self, t: float) -> PlanSample:
-        """Planned state at time ``t`` [s] (>= 0).
+    def sample(
+        self,
+        t: float,
+        offset: BodyOffset | None = None,
+        rate: tuple[float, float] | None = None,
+    ) -> PlanSample:
+        """Planned state at planner time ``t`` [s] (>= 0).
 
         Each call returns fresh arrays, except the shared read-only ones: ``stance``,
         ``body_rotation`` in phases of constant attitude, and every array of the held last pose
-        after the end of a finite plan. The first call in a new phase also builds that phase
-        (about 0.1 ms once).
+        after the end of a finite plan (without offset or rate). The first call in a new phase
+        also builds and checks that phase (about 0.1 ms, up to a few ms if it must be checked).
+
+        Args:
+            t: Planner time [s].
+            offset: Trunk offset added to the planned pose: the trunk pose and its rates, the
+                support-leg joints (eqs. 38-40 with the feet fixed in the world) and the
+                swing-leg joints (world foot paths unchanged) all include it. Its derivatives
+                are by real time.
+            rate: ``(sigma, sigma')`` [-, 1/s]: derivative of planner time by real time and its
+                derivative. Returned rates become ``sigma x'`` and accelerations
+                ``sigma^2 x'' + sigma' x'`` (trunk, joints, feet).
 
         Raises:
-            ValueError: if ``t`` is negative or not finite.
+            ValueError: if ``t`` is negative or not finite, ``offset`` or ``rate`` malformed, a
+                new phase unreachable (see :meth:`ensure_phase`), or a target with the offset
+                out of reach or off a joint limit (naming the leg).
         """
         if not t >= 0.0 or t == math.inf:
             raise ValueError(f"t must be a finite time >= 0 s, got {t!r}")
+        if offset is not None:
+            offset = as_offset(offset)
+        if rate is not None:
+            rate = as_rate(rate)
         k = self._phase_index(t)
         if self.n_phases is not None and k >= self.n_phases:
-            return self._final_sample(t)
-        tau = t - self.phase_start_time(k)
-        return self._evaluate(self._phases[k], tau, t)
+            return self._final_sample(t, offset, rate)
+        if k >= self._used:
+            self.ensure_phase(k)
+        return self._evaluate(k, t - self._phases.starts[k], t, offset, rate)
 
     def _phase_index(self, t: float) -> int:
         """Phase k holding ``t`` [s]: ``phase_start_time(k) <= t < phase_start_time(k + 1)``."""
-        k = int(t // self.phase_duration)
-        if self.phase_start_time(k + 1) <= t:
-            return k + 1
-        if k > 0 and self.phase_start_time(k) > t:
-            return k - 1
-        return k
+        phases = self._phases
+        starts = phases.starts
+        k = bisect_right(starts, t) - 1
+        n = len(starts)
+        if k + 1 < n or (k >= 0 and t < phases.start_time(n)):
+            return k
+        return phases.index_at(t)
 
-    def _final_sample(self, t: float) -> PlanSample:
+    def _final_sample(self, t: float, offset, rate) -> PlanSample:
+        last = self.n_phases - 1
+        if offset is not None or rate is not None:
+            self.ensure_phase(last)
+            held = self._evaluate(last, self._phases[last].duration, t, offset, rate)
+            return held._replace(phase_index=self.n_phases, phase_fraction=0.0)
         if self._end_sample is None:
-            last = self._evaluate(self._phases[self.n_phases - 1], self.phase_duration, 0.0)
-            for value in last:
+            self.ensure_phase(last)
+            held = self._evaluate(last, self._phases[last].duration, 0.0)
+            for value in held:
                 if isinstance(value, np.ndarray):
                     value.flags.writeable = False  # shared by every later call
-            self._end_sample = last._replace(phase_index=self.n_phases, phase_fraction=0.0)
+            self._end_sample = held._replace(phase_index=self.n_phases, phase_fraction=0.0)
         return self._end_sample._replace(time=float(t))
 
-    def _kernel(self, k: int) -> PhaseKernel:
-        """Float kernel of phase ``k``, built on first use and kept."""
-        kernels = self._kernels
-        while len(kernels) <= k:
-            kernels.append(PhaseKernel(self._phases[len(kernels)], self.terrain_rotation))
-        return kernels[k]
-
-    def _evaluate(self, phase: Phase, tau: float, t: float) -> PlanSample:
-        kernel = self._kernel(phase.index)
-        scurve, (lift, progress) = self._scurve.evaluate(tau), self._swing.evaluate(tau)
-        values = np.array(kernel.joints(kernel.targets(scurve, lift, progress)))
+    def _evaluate(self, k: int, tau: float, t: float, offset=None, rate=None) -> PlanSample:
+        kernel = self._kernel(k)
+        timing = kernel.timing(tau, rate)
+        targets = kernel.targets(timing, offset)
+        values = kernel.joints(targets)
+        if offset is not None:
+            check_sample(values, targets, t, k)
+        values = np.array(values)
         # (leg, q/qd/qdd + reach) -> (q/qd/qdd, leg, joint), contiguous.
         joints = values.reshape(6, 10)[:, :9].reshape(6, 3, 3).transpose(1, 0, 2).copy()
-        vectors, rotation = kernel.world(scurve, lift, progress)
+        vectors, rotation = kernel.world(timing, offset)
         return PlanSample(
             float(t),
-            phase.index,
-            min(tau / self.phase_duration, _BELOW_ONE),
-            kernel.swing_stance if tau < self.swing_duration else _ALL_STANCE,
+            k,
+            min(tau / kernel.duration, _BELOW_ONE),
+            kernel.swing_stance if tau < kernel.swing_duration else _ALL_STANCE,
             joints[0].reshape(-1),
             joints[1].reshape(-1),
             joints[2].reshape(-1),
@@ -191,45 +187,3 @@ class Planner:
             vectors[5:11],
             vectors[11:17],
         )
-
-    def validate(self) -> None:
-        """Check IK reachability and joint limits of the whole plan.
-
-        Every phase is sampled at :data:`VALIDATION_SAMPLES` evenly spaced times plus the swing
-        segment boundaries. From the second period on, the plan repeats itself relative to the
-        trunk, so an unbounded (or long) plan is fully covered by its first two periods.
-
-        Raises:
-            ValueError: naming the leg, the time and the offending target.
-        """
-        n_check = 2 * self.period_phases
-        if self.n_phases is not None:
-            n_check = min(n_check, self.n_phases)
-        frac = self.config.transition_fraction
-        knots = self.swing_duration * np.array([frac, 1.0 - frac, 1.0])
-        taus = np.union1d(np.linspace(0.0, self.phase_duration, VALIDATION_SAMPLES), knots)
-        for k in range(n_check):
-            self._validate_phase(self._phases[k], taus)
-
-    def _validate_phase(self, phase: Phase, taus: np.ndarray) -> None:
-        kernel = self._kernel(phase.index)
-        targets = []
-        for tau in taus.tolist():
-            scurve, (lift, progress) = self._scurve.evaluate(tau), self._swing.evaluate(tau)
-            targets.append(kernel.targets(scurve, lift, progress))
-        targets = np.array(targets)[..., :3].transpose(1, 0, 2)
-        zeros = np.zeros(targets.shape[1:])
-        failures = []
-        for leg, leg_targets in zip(robot.LEG_NAMES, targets, strict=True):
-            q, _, _, reach = kinematics.ik_points(leg_targets, zeros, zeros)
-            bad = kinematics.first_bad_target(leg, leg_targets, q, reach)
-            if bad is not None:
-                failures.append((bad[0], leg, bad[1]))
-        if failures:
-            idx, leg, why = min(failures)
-            t = phase.start_time + taus[idx]
-            where = np.round(targets[robot.leg_index(leg), idx], 4).tolist()
-            raise ValueError(
-                f"planner target unreachable: leg {leg} at t = {t:.3f} s (phase {phase.index},"
-                f" gait {self.gait.name}): foot target {where} m in the leg frame {why}"
-            )

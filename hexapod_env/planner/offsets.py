@@ -1,0 +1,98 @@
+"""Online trunk offsets and time scaling applied on top of the plan at sampling time.
+
+An environment may shape the planned trunk motion without replanning (see
+:meth:`hexapod_env.planner.Planner.sample`):
+
+- a :class:`BodyOffset` adds a height along the terrain normal and roll and pitch angles to
+  the planned trunk pose; support feet stay fixed in the world and swing-foot paths keep their
+  world paths, so the leg targets follow from eqs. 38-40 with the offset trunk pose;
+- a time scaling ``(sigma, sigma')`` maps real time ``t_r`` to planner time ``t`` with
+  ``dt / dt_r = sigma``: by the chain rule a planned quantity ``x(t)`` has the real-time
+  derivatives ``sigma x'`` and ``sigma^2 x'' + sigma' x'``.
+
+Offsets are functions of real time: their derivatives are taken as given, not scaled.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+Triple = tuple[float, float, float]
+"""A value with its first and second time derivatives."""
+
+ZERO: Triple = (0.0, 0.0, 0.0)
+"""A triple at rest at zero."""
+
+
+class BodyOffset(NamedTuple):
+    """Offset added to the planned trunk pose at one instant (real-time derivatives).
+
+    Attributes:
+        height: ``(dh, dh', dh'')`` along the terrain normal [m, m/s, m/s^2].
+        roll: ``(droll, droll', droll'')`` added to the planned roll [rad, rad/s, rad/s^2].
+        pitch: ``(dpitch, dpitch', dpitch'')`` added to the planned pitch [rad, rad/s,
+            rad/s^2].
+    """
+
+    height: Triple = ZERO
+    roll: Triple = ZERO
+    pitch: Triple = ZERO
+
+    @property
+    def tilts(self) -> bool:
+        """True if the roll or pitch offset (or a derivative) is non-zero."""
+        return self.roll != ZERO or self.pitch != ZERO
+
+
+def _triple(name: str, value) -> Triple:
+    """``value`` as a triple of finite floats, else ``ValueError`` naming ``name``."""
+    try:
+        a, b, c = map(float, value)
+    except (TypeError, ValueError):
+        raise ValueError(f"offset {name} must be 3 numbers, got {value!r}") from None
+    if not math.isfinite(a + b + c):  # inf or NaN in any of them
+        raise ValueError(f"offset {name} must be finite, got {value!r}")
+    return a, b, c
+
+
+def as_offset(offset) -> BodyOffset:
+    """Validate an offset (a :class:`BodyOffset` or three triples) into float triples.
+
+    Raises:
+        ValueError: naming the component if it is not three finite numbers.
+    """
+    try:
+        height, roll, pitch = offset
+    except (TypeError, ValueError):
+        raise ValueError(f"offset must be (height, roll, pitch) triples, got {offset!r}") from None
+    return BodyOffset(_triple("height", height), _triple("roll", roll), _triple("pitch", pitch))
+
+
+def as_rate(rate) -> tuple[float, float] | None:
+    """Validate a time scaling ``(sigma, sigma')`` [-, 1/s]; None for the identity.
+
+    Raises:
+        ValueError: unless ``rate`` is two finite numbers.
+    """
+    try:
+        sigma, sigma_dot = (float(v) for v in rate)
+    except (TypeError, ValueError):
+        raise ValueError(f"rate must be (sigma, sigma_dot), got {rate!r}") from None
+    if not (math.isfinite(sigma) and math.isfinite(sigma_dot)):
+        raise ValueError(f"rate must be finite, got {rate!r}")
+    return None if (sigma, sigma_dot) == (1.0, 0.0) else (sigma, sigma_dot)
+
+
+def scale(values: Triple, rate: tuple[float, float]) -> Triple:
+    """Planner-time derivatives ``(x, x', x'')`` turned into real-time ones (chain rule)."""
+    sigma, sigma_dot = rate
+    x, d, dd = values
+    return x, sigma * d, sigma * sigma * dd + sigma_dot * d
+
+
+def add(values: Triple, offset: Triple) -> Triple:
+    """Element-wise sum of two triples, returning ``values`` itself for a zero offset."""
+    if offset == ZERO:
+        return values
+    return values[0] + offset[0], values[1] + offset[1], values[2] + offset[2]
