@@ -64,8 +64,15 @@ class CampaignConfig:
     @classmethod
     def quick(cls) -> CampaignConfig:
         """A reduced campaign (one speed, one slope, short walks) for tests and smoke runs."""
-        return cls(speeds=(0.1,), slopes=(0.0,), fig10_speeds=(0.1,), trace_speeds=(0.1,),
-                   numerical_phases=2, closed_phases=2, sensitivity=(2.0,))
+        return cls(
+            speeds=(0.1,),
+            slopes=(0.0,),
+            fig10_speeds=(0.1,),
+            trace_speeds=(0.1,),
+            numerical_phases=2,
+            closed_phases=2,
+            sensitivity=(2.0,),
+        )
 
 
 @dataclass(frozen=True)
@@ -116,25 +123,46 @@ def run_job(job: Job) -> dict:
         res = replay(planner, job.controller, job.phases, motors=motors, kappa=job.kappa)
         forces, stance, time, power = res.forces, res.stance, res.time, res.power
         energy = np.cumsum(power) * (time[1] - time[0])
-        row.update(average_power=res.average_power, cot=res.cot, distance=res.distance,
-                   solver_status=res.solver_status, stop_reason="")
+        row.update(
+            average_power=res.average_power,
+            cot=res.cot,
+            distance=res.distance,
+            solver_status=res.solver_status,
+            stop_reason="",
+        )
     else:
         motors = DEFAULT_MOTORS.scaled(resistance=job.resistance_scale)
-        walker = Walker(planner, WalkerConfig(controller=job.controller, kappa=job.kappa,
-                                              motors=motors, record=True))
+        walker = Walker(
+            planner,
+            WalkerConfig(controller=job.controller, kappa=job.kappa, motors=motors, record=True),
+        )
         res = walker.run_phases(job.phases)
         tr = res.traces.arrays()
-        forces, stance, time, power, energy = (tr["contact_forces"], tr["stance"], tr["time"],
-                                               tr["power"], tr["energy"])
-        row.update(average_power=res.average_power, cot=res.cot, distance=res.distance,
-                   average_speed=res.average_speed, solver_status=res.solver_status,
-                   stop_reason=res.stop_reason, max_slip=res.max_slip)
+        forces, stance, time, power, energy = (
+            tr["contact_forces"],
+            tr["stance"],
+            tr["time"],
+            tr["power"],
+            tr["energy"],
+        )
+        row.update(
+            average_power=res.average_power,
+            cot=res.cot,
+            distance=res.distance,
+            average_speed=res.average_speed,
+            solver_status=res.solver_status,
+            stop_reason=res.stop_reason,
+            max_slip=res.max_slip,
+        )
     for name, leg in LEGS_OF_INTEREST.items():
         row[f"ft_fn_{name}"] = _mean_ratio(forces, stance, rot, leg)
     if job.trace:
         sl = slice(None, None, TRACE_STEP)
-        row["trace"] = {"time": time[sl].tolist(), "power": power[sl].tolist(),
-                        "energy": energy[sl].tolist()}
+        row["trace"] = {
+            "time": time[sl].tolist(),
+            "power": power[sl].tolist(),
+            "energy": energy[sl].tolist(),
+        }
     return row
 
 
@@ -145,23 +173,63 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
     for slope in (0.0, 20.0):
         for v in cfg.speeds:
             for c in qp:
-                jobs.append(Job("numerical", c, v, slope, cfg.numerical_phases, cfg.body_motion,
-                                tag="table3", trace=v in cfg.trace_speeds))
+                jobs.append(
+                    Job(
+                        "numerical",
+                        c,
+                        v,
+                        slope,
+                        cfg.numerical_phases,
+                        cfg.body_motion,
+                        tag="table3",
+                        trace=v in cfg.trace_speeds,
+                    )
+                )
     for v in cfg.fig10_speeds:
         for slope in cfg.slopes:
             for c in qp:
-                jobs.append(Job("numerical", c, v, slope, cfg.numerical_phases, cfg.body_motion,
-                                tag="fig10"))
+                jobs.append(
+                    Job(
+                        "numerical", c, v, slope, cfg.numerical_phases, cfg.body_motion, tag="fig10"
+                    )
+                )
     for terrain, slope in (("flat", 0.0), ("slope", cfg.closed_slope)):
         for c in (*qp, "pd"):
-            jobs.append(Job("closed", c, cfg.closed_speed, slope, cfg.closed_phases,
-                            tag=f"table4_{terrain}", trace=True))
+            jobs.append(
+                Job(
+                    "closed",
+                    c,
+                    cfg.closed_speed,
+                    slope,
+                    cfg.closed_phases,
+                    tag=f"table4_{terrain}",
+                    trace=True,
+                )
+            )
     for c in qp:
-        jobs.append(Job("closed", c, cfg.closed_speed, 0.0, cfg.closed_phases,
-                        kappa=cfg.kappa_extension, tag="kappa"))
+        jobs.append(
+            Job(
+                "closed",
+                c,
+                cfg.closed_speed,
+                0.0,
+                cfg.closed_phases,
+                kappa=cfg.kappa_extension,
+                tag="kappa",
+            )
+        )
         for scale in cfg.sensitivity:
-            jobs.append(Job("closed", c, cfg.closed_speed, 0.0, cfg.closed_phases,
-                            resistance_scale=scale, tag="sensitivity"))
+            jobs.append(
+                Job(
+                    "closed",
+                    c,
+                    cfg.closed_speed,
+                    0.0,
+                    cfg.closed_phases,
+                    resistance_scale=scale,
+                    tag="sensitivity",
+                )
+            )
     return jobs
 
 
@@ -174,18 +242,28 @@ def run_campaign(out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool
         raise FileExistsError(f"results folder {out} exists and is not empty; choose another")
     out.mkdir(parents=True, exist_ok=True)
     jobs = campaign_jobs(cfg)
-    (out / "config.json").write_text(json.dumps(
-        {"campaign": dataclasses.asdict(cfg), "jobs": len(jobs),
-         "note": "deterministic: no random draws (seed-free); motors in hexapod_env/motors.py"},
-        indent=2))
+    (out / "config.json").write_text(
+        json.dumps(
+            {
+                "campaign": dataclasses.asdict(cfg),
+                "jobs": len(jobs),
+                "note": "deterministic: no random draws (seed-free); motors in hexapod_env/motors.py",
+            },
+            indent=2,
+        )
+    )
     # Longest jobs first keeps both workers busy to the end.
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i].phases / jobs[i].speed)
     rows: list[dict | None] = [None] * len(jobs)
     if cfg.workers > 1:
         with mp.get_context("fork").Pool(cfg.workers) as pool:
             it = pool.imap(run_job, [jobs[i] for i in order])
-            for i, row in tqdm(zip(order, it, strict=True), total=len(jobs), disable=not progress,
-                               desc="paper campaign"):
+            for i, row in tqdm(
+                zip(order, it, strict=True),
+                total=len(jobs),
+                disable=not progress,
+                desc="paper campaign",
+            ):
                 rows[i] = row
     else:
         for i in tqdm(order, disable=not progress, desc="paper campaign"):

@@ -33,17 +33,16 @@ def plot_table3(out: Path, t3: list[dict]) -> None:
             continue
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
         for c, st in STYLE.items():
-            mine = sorted((r["speed"], r["average_power_W"], r["cot"]) for r in rows
-                          if r["controller"] == c)
+            mine = sorted(
+                (r["speed"], r["average_power_W"], r["cot"]) for r in rows if r["controller"] == c
+            )
             if not mine:
                 continue
             v, p, cot = zip(*mine, strict=True)
             axes[0].plot(v, p, marker=st["marker"], color=st["color"], label=st["label"])
             axes[1].plot(v, cot, marker=st["marker"], color=st["color"], label=st["label"])
-            axes[0].plot(pv.SPEEDS, pv.TABLE3_POWER[(slope, c)], "--", color=st["color"],
-                         alpha=0.5)
-            axes[1].plot(pv.SPEEDS, pv.TABLE3_COT[(slope, c)], "--", color=st["color"],
-                         alpha=0.5)
+            axes[0].plot(pv.SPEEDS, pv.TABLE3_POWER[(slope, c)], "--", color=st["color"], alpha=0.5)
+            axes[1].plot(pv.SPEEDS, pv.TABLE3_COT[(slope, c)], "--", color=st["color"], alpha=0.5)
         axes[0].set(xlabel="speed [m/s]", ylabel="average power [W]", title="a) average power")
         axes[1].set(xlabel="speed [m/s]", ylabel="CoT [-]", title="b) CoT")
         axes[0].legend(fontsize=8, title="solid: ours, dashed: paper", title_fontsize=7)
@@ -65,8 +64,13 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
             for r in rows:
                 if r["speed"] == v:
                     st = STYLE[r["controller"]]
-                    ax.plot(r["trace"]["time"], r["trace"]["power"], color=st["color"],
-                            label=st["label"], lw=1)
+                    ax.plot(
+                        r["trace"]["time"],
+                        r["trace"]["power"],
+                        color=st["color"],
+                        label=st["label"],
+                        lw=1,
+                    )
             ax.set(ylabel="power [W]", title=f"{v} m/s")
             ax.grid(alpha=0.3)
         axes[-1, 0].set_xlabel("time [s]")
@@ -80,10 +84,12 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
         fig, ax = plt.subplots(figsize=(7, 3.6))
         for r in rows:
             st = STYLE[r["controller"]]
-            ax.plot(r["trace"]["time"], r["trace"]["energy"], color=st["color"],
-                    label=st["label"])
-        ax.set(xlabel="time [s]", ylabel="energy [J]",
-               title=f"cumulative energy, closed loop ({terrain})")
+            ax.plot(r["trace"]["time"], r["trace"]["energy"], color=st["color"], label=st["label"])
+        ax.set(
+            xlabel="time [s]",
+            ylabel="energy [J]",
+            title=f"cumulative energy, closed loop ({terrain})",
+        )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         _save(fig, out / f"{name}_energy.png")
@@ -91,8 +97,13 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
         for r in rows:
             if r["controller"] in ("energy", "pd"):
                 st = STYLE[r["controller"]]
-                axes[0].plot(r["trace"]["time"], r["trace"]["power"], color=st["color"],
-                             label=st["label"], lw=1)
+                axes[0].plot(
+                    r["trace"]["time"],
+                    r["trace"]["power"],
+                    color=st["color"],
+                    label=st["label"],
+                    lw=1,
+                )
                 axes[1].plot(r["trace"]["time"], r["trace"]["energy"], color=st["color"])
         axes[0].set(ylabel="power [W]", title=f"energy QP vs position control ({terrain})")
         axes[1].set(xlabel="time [s]", ylabel="energy [J]")
@@ -109,8 +120,11 @@ def plot_fig10(out: Path, fig10: list[dict]) -> None:
     fig, axes = plt.subplots(1, len(speeds), figsize=(4.5 * len(speeds), 3.6), squeeze=False)
     for ax, v in zip(axes[0], speeds, strict=True):
         for c, st in STYLE.items():
-            pts = sorted((r["slope_deg"], r["cot"]) for r in fig10
-                         if r["speed"] == v and r["controller"] == c)
+            pts = sorted(
+                (r["slope_deg"], r["cot"])
+                for r in fig10
+                if r["speed"] == v and r["controller"] == c
+            )
             if pts:
                 s, cot = zip(*pts, strict=True)
                 ax.plot(s, cot, marker=st["marker"], color=st["color"], label=st["label"])
@@ -132,8 +146,12 @@ def plot_table4(out: Path, t4: list[dict]) -> None:
             if r is None:
                 continue
             x = i * 5 + j
-            axes[0].bar(x, r["average_power_W"], color=STYLE[c]["color"],
-                        label=STYLE[c]["label"] if i == 0 else None)
+            axes[0].bar(
+                x,
+                r["average_power_W"],
+                color=STYLE[c]["color"],
+                label=STYLE[c]["label"] if i == 0 else None,
+            )
             if r["paper_power_W"] != "":
                 axes[0].plot(x, r["paper_power_W"], "k_", markersize=18)
             axes[1].bar(x - 0.2, r["ft_fn_LF"], 0.4, color=STYLE[c]["color"])

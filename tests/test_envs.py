@@ -99,8 +99,14 @@ def test_subproc_vec_env_two_workers():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env(hexapod_env.BODY_ENV_ID, n_envs=2, seed=5, vec_env_cls=SubprocVecEnv,
-                        env_kwargs={"speed": (0.1, 0.3), "reset_noise_scale": 0.01})
+    # "module:id" makes each worker process import the package (and so register the ids).
+    venv = make_vec_env(
+        f"hexapod_env:{hexapod_env.BODY_ENV_ID}",
+        n_envs=2,
+        seed=5,
+        vec_env_cls=SubprocVecEnv,
+        env_kwargs={"speed": (0.1, 0.3), "reset_noise_scale": 0.01},
+    )
     obs = venv.reset()
     assert obs.shape == (2, 56)
     assert not np.array_equal(obs[0], obs[1])  # different ranks differ
@@ -109,9 +115,10 @@ def test_subproc_vec_env_two_workers():
     venv.close()
 
 
-@pytest.mark.parametrize("env_id, n_steps", [(IDS[0], 60), (IDS[1], 2000)])
-def test_fuzz_random_extreme_and_non_finite_actions(env_id, n_steps):
-    env = make(env_id)
+@pytest.mark.parametrize("env_id, n_steps, speed", [(IDS[0], 100, 0.3), (IDS[1], 1900, 0.1)])
+def test_fuzz_random_extreme_and_non_finite_actions(env_id, n_steps, speed):
+    """2000 steps in all (100 gait phases + 1900 body steps), qp every 4th step for speed."""
+    env = make(env_id, speed=speed, qp_every=4)
     rng = np.random.default_rng(123)
     shape = env.action_space.shape
     env.reset(seed=0)
@@ -134,8 +141,10 @@ def test_fuzz_random_extreme_and_non_finite_actions(env_id, n_steps):
             continue
         obs, r, term, trunc, info = env.step(a.astype(np.float32))
         assert np.isfinite(obs).all() and np.isfinite(r)
-        assert info["reward_cot"] + info["reward_speed"] + info["reward_alive"] + info[
-            "reward_fall"] == r
+        assert (
+            info["reward_cot"] + info["reward_speed"] + info["reward_alive"] + info["reward_fall"]
+            == r
+        )
         steps += 1
         if term or trunc:
             assert info.get("termination_reason", "") != "" or trunc
@@ -145,7 +154,7 @@ def test_fuzz_random_extreme_and_non_finite_actions(env_id, n_steps):
 
 def test_zero_action_matches_walker_energy_per_metre():
     env = ElSpiderGaitEnv(speed=0.1)
-    env.reset(seed=0)
+    env.reset(seed=0)  # runs the nominal start-up phase 0
     energy = distance = 0.0
     for _ in range(10):
         obs, r, term, trunc, info = env.step(np.zeros(6, np.float32))
@@ -155,21 +164,28 @@ def test_zero_action_matches_walker_energy_per_metre():
     walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
     # The env's seeded reset draws its joint noise from default_rng(seed).
     walker.reset(np.random.default_rng(0), env.reset_noise_scale)
-    fresh = ElSpiderGaitEnv(speed=0.1)
-    fresh.reset(seed=0)
-    np.testing.assert_array_equal(walker.data.qpos, fresh.walker.data.qpos)
-    res = walker.run_phases(10)
+    first = walker.run_phases(1)
+    e0, d0 = first.energy, first.distance
+    res = walker.run(10 * walker.planner.phase_duration)
     assert res.stop_reason == ""
-    assert energy == pytest.approx(res.energy, rel=1e-9)
-    assert energy / distance == pytest.approx(res.energy / res.distance, rel=1e-9)
+    assert energy == pytest.approx(res.energy - e0, rel=1e-9)
+    assert energy / distance == pytest.approx((res.energy - e0) / (res.distance - d0), rel=1e-9)
 
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [({"controller": "mpc"}, "controller"), ({"slope_deg": 35.0}, "slope_deg"),
-     ({"speed": -0.1}, "speed"), ({"speed": (0.3, 0.1)}, "speed"), ({"gait": "gallop"}, "gait"),
-     ({"kappa": 1.5}, "kappa"), ({"friction": 0.0}, "friction"), ({"qp_every": 0}, "qp_every"),
-     ({"reward_weights": {"cot": -1.0}}, "cot"), ({"reset_noise_scale": 1.0}, "reset_noise")],
+    [
+        ({"controller": "mpc"}, "controller"),
+        ({"slope_deg": 35.0}, "slope_deg"),
+        ({"speed": -0.1}, "speed"),
+        ({"speed": (0.3, 0.1)}, "speed"),
+        ({"gait": "gallop"}, "gait"),
+        ({"kappa": 1.5}, "kappa"),
+        ({"friction": 0.0}, "friction"),
+        ({"qp_every": 0}, "qp_every"),
+        ({"reward_weights": {"cot": -1.0}}, "cot"),
+        ({"reset_noise_scale": 1.0}, "reset_noise"),
+    ],
 )
 @pytest.mark.parametrize("cls", [ElSpiderGaitEnv, ElSpiderBodyEnv])
 def test_bad_kwargs_name_the_argument(cls, kwargs, match):
@@ -180,8 +196,11 @@ def test_bad_kwargs_name_the_argument(cls, kwargs, match):
 def test_record_video(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(make(hexapod_env.BODY_ENV_ID, render_mode="rgb_array", width=64, height=48),
-                      str(tmp_path), episode_trigger=lambda e: True)
+    env = RecordVideo(
+        make(hexapod_env.BODY_ENV_ID, render_mode="rgb_array", width=64, height=48),
+        str(tmp_path),
+        episode_trigger=lambda e: True,
+    )
     env.reset(seed=0)
     for _ in range(5):
         env.step(np.zeros(4, np.float32))

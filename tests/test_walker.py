@@ -39,8 +39,9 @@ def test_tripod_slope_20deg(controller):
 
 @pytest.mark.parametrize("gait, step", [("quadruped", 0.1), ("wave", 0.05)])
 def test_other_gaits_two_periods(gait, step):
-    walker = Walker(PlannerConfig(gait=gait, step_length=step, speed=0.1),
-                    WalkerConfig(record=False))
+    walker = Walker(
+        PlannerConfig(gait=gait, step_length=step, speed=0.1), WalkerConfig(record=False)
+    )
     res = walker.run_phases(2 * walker.planner.period_phases)
     assert_good_walk(res, 0.1)
 
@@ -98,9 +99,13 @@ def test_fall_is_detected_and_stops_the_run():
 
 @pytest.mark.parametrize(
     "kwargs, match",
-    [({"qp_every": 0}, "qp_every"), ({"fall_height": 2.0}, "fall_height"),
-     ({"controller": "mpc"}, "controller"), ({"dynamics": "bullet"}, "backend"),
-     ({"friction": -1.0}, "friction")],
+    [
+        ({"qp_every": 0}, "qp_every"),
+        ({"fall_height": 2.0}, "fall_height"),
+        ({"controller": "mpc"}, "controller"),
+        ({"dynamics": "bullet"}, "backend"),
+        ({"friction": -1.0}, "friction"),
+    ],
 )
 def test_bad_config(kwargs, match):
     with pytest.raises(ValueError, match=match):

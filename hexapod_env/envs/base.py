@@ -8,7 +8,9 @@ lives here once.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -71,10 +73,20 @@ def speed_range(speed) -> tuple[float, float]:
     return lo, hi
 
 
+def has_display() -> bool:
+    """Whether a window can be opened (X11 or Wayland display present)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 class ElSpiderBase(gym.Env):
     """Common base; see :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv` for the arguments."""
 
-    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 30}
+    # "human" (MuJoCo's viewer) is offered only where a display exists: without one, GLFW
+    # cannot start and MuJoCo would end the process.
+    metadata = {
+        "render_modes": (["human"] if has_display() else []) + ["rgb_array", "depth_array"],
+        "render_fps": 30,
+    }
 
     def __init__(
         self,
@@ -98,6 +110,8 @@ class ElSpiderBase(gym.Env):
             raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
         if gait not in GAITS:
             raise ValueError(f"gait must be one of {tuple(GAITS)}, got {gait!r}")
+        if render_mode == "human" and not has_display():
+            raise ValueError("render_mode 'human' needs a display (DISPLAY is not set)")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
         if not math.isfinite(reset_noise_scale) or not 0.0 <= reset_noise_scale <= 0.05:
@@ -275,9 +289,8 @@ class ElSpiderBase(gym.Env):
         w = self.walker
         if self.render_mode == "human":
             if self._viewer is None:
-                import mujoco.viewer
-
-                self._viewer = mujoco.viewer.launch_passive(w.model, w.data)
+                viewer = importlib.import_module("mujoco.viewer")
+                self._viewer = viewer.launch_passive(w.model, w.data)
             self._viewer.sync()
             return None
         if self._renderer is None:

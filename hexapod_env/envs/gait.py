@@ -75,6 +75,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     Terminated on a fall (trunk below 0.3 m or tilted over 30° from the terrain normal) or
     physics divergence (MuJoCo warning, non-finite state), with ``info["termination_reason"]``.
     Truncated only by ``TimeLimit`` (``max_episode_steps=16`` phases when made with gym.make).
+    ``reset`` runs the first (nominal, start-up) phase of the plan, so every action sets one
+    whole later phase.
 
     ## Arguments
     ``controller`` ("energy" | "torque" | "pinv" | "pd"), ``gait`` ("tripod" | "quadruped" |
@@ -125,4 +127,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
         return self.finish_step(seg, {"unreachable_action": unreachable, "phase": k})
 
     def on_reset(self) -> None:
-        self._next_phase = 0
+        # Phase 0 starts from the initial pose that reset() already fixed, so it is the
+        # nominal start-up phase and runs here; each action then sets one later phase.
+        self.run_walker(self.walker.planner.phase_end_time(0))
+        self._next_phase = 1

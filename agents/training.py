@@ -1,0 +1,218 @@
+"""Stable-Baselines3 training on the ElSpider environments (driven by ``train.py``).
+
+One folder per run: ``config.json`` (the command line and every setting), ``checkpoints/``
+(model + ``vecnormalize.pkl`` at each checkpoint), ``best/`` (best model on a held-out eval
+env, with its ``vecnormalize.pkl``), ``final/`` and TensorBoard logs under ``tb/`` with the
+energy metrics of every episode (energy, CoT, average power, speed error, falls, solver
+failures), not only the reward.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import yaml
+
+import hexapod_env  # noqa: F401  (registers the environments)
+
+ALGOS = ("ppo", "sac")
+HYPERPARAM_DIR = Path(__file__).resolve().parent / "hyperparams"
+REQUIRED_KEYS = {
+    "ppo": (
+        "n_envs",
+        "normalize",
+        "policy",
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "gamma",
+        "gae_lambda",
+        "learning_rate",
+        "clip_range",
+        "ent_coef",
+        "policy_kwargs",
+    ),
+    "sac": (
+        "n_envs",
+        "normalize",
+        "policy",
+        "learning_rate",
+        "buffer_size",
+        "batch_size",
+        "learning_starts",
+        "gamma",
+        "tau",
+        "train_freq",
+        "gradient_steps",
+        "policy_kwargs",
+    ),
+}
+EVAL_SEED_OFFSET = 10_000
+"""Eval env seeds start here, away from the training seeds."""
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs (saved as the run's config.json).
+
+    Attributes:
+        env_id: Registered environment id. algo: "ppo" or "sac".
+        run_dir: Folder of this run (must not exist unless resuming).
+        total_steps: Environment steps to train for. seed: Base seed.
+        n_envs: Parallel environments (None: from the hyperparameters).
+        env_kwargs: Keyword arguments of the environment.
+        hyperparams: Algorithm hyperparameters (loaded from YAML when empty).
+        eval_freq: Env steps between evaluations. eval_episodes: Episodes per evaluation.
+        checkpoint_freq: Env steps between checkpoints.
+        resume: Checkpoint zip to continue from ("" for a fresh run).
+        progress: Show a progress bar.
+    """
+
+    env_id: str
+    algo: str = "ppo"
+    run_dir: str = ""
+    total_steps: int = 20_000
+    seed: int = 0
+    n_envs: int | None = None
+    env_kwargs: dict = field(default_factory=dict)
+    hyperparams: dict = field(default_factory=dict)
+    eval_freq: int = 2_000
+    eval_episodes: int = 4
+    checkpoint_freq: int = 2_000
+    resume: str = ""
+    progress: bool = True
+
+
+def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
+    """Hyperparameters of ``algo`` for ``env_id`` from YAML, checking every required key.
+
+    Raises:
+        ValueError: unknown algorithm, env id missing from the file, or a missing key.
+    """
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    file = Path(path) if path else HYPERPARAM_DIR / f"{algo}.yml"
+    table = yaml.safe_load(file.read_text()) or {}
+    if env_id not in table:
+        raise ValueError(f"no hyperparameters for env id {env_id!r} in {file}")
+    params = dict(table[env_id])
+    missing = [k for k in REQUIRED_KEYS[algo] if k not in params]
+    if missing:
+        raise ValueError(f"hyperparameters for {env_id!r} in {file} lack keys {missing}")
+    return params
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ValueError for an id that is not registered."""
+    import gymnasium as gym
+
+    if env_id not in gym.registry:
+        ours = [k for k in gym.registry if k.startswith("hexapod_env/")]
+        raise ValueError(f"unknown env id {env_id!r}; registered here: {ours}")
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool):
+    """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1)."""
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    cls = SubprocVecEnv if subproc and n_envs > 1 else DummyVecEnv
+    return sb3_make(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
+
+
+def episode_metrics(info: dict, mass: float) -> dict[str, float]:
+    """Energy metrics of a finished episode from its final info."""
+    distance = info.get("episode_distance", 0.0)
+    energy = info.get("episode_energy", 0.0)
+    cot = energy / (mass * 9.81 * distance) if distance > 1e-6 else math.nan
+    return {
+        "energy_J": energy,
+        "distance_m": distance,
+        "cot": cot,
+        "fell": float(info.get("termination_reason", "") != ""),
+    }
+
+
+def build_model(cfg: TrainConfig, env, tb_dir: Path):
+    from stable_baselines3 import PPO, SAC
+
+    params = {k: v for k, v in cfg.hyperparams.items() if k not in ("n_envs", "normalize")}
+    cls = PPO if cfg.algo == "ppo" else SAC
+    if cfg.resume:
+        return cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
+    return cls(env=env, seed=cfg.seed, tensorboard_log=str(tb_dir), verbose=0, **params)
+
+
+def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
+    """Run (or resume) a training run; returns the run folder."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.callbacks import EnergyMetricsCallback, SaveVecNormalizeCallback
+
+    torch.set_num_threads(1)  # the env step bounds training here; extra threads only contend
+    check_env_id(cfg.env_id)
+    if not cfg.hyperparams:
+        cfg.hyperparams = load_hyperparams(cfg.env_id, cfg.algo)
+    n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
+    run = Path(cfg.run_dir)
+    if cfg.resume:
+        if not run.exists():
+            raise ValueError(f"--resume needs the existing run folder, {run} is missing")
+    elif run.exists():
+        raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
+    run.mkdir(parents=True, exist_ok=True)
+    name = "config.json" if not cfg.resume else f"config-resume-{_count(run, 'config-resume')}.json"
+    (run / name).write_text(json.dumps({"argv": argv or sys.argv, **asdict(cfg)}, indent=2))
+
+    env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
+    eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
+    if cfg.hyperparams.get("normalize", True):
+        vn_path = Path(cfg.resume).with_name("vecnormalize.pkl") if cfg.resume else None
+        if vn_path is not None and vn_path.exists():
+            env = VecNormalize.load(str(vn_path), env)
+        else:
+            env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
+        eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
+    model = build_model(cfg, env, run / "tb")
+    per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731
+    checkpoint = CheckpointCallback(
+        per_env(cfg.checkpoint_freq),
+        str(run / "checkpoints"),
+        name_prefix="model",
+        save_vecnormalize=True,
+    )
+    best = EvalCallback(
+        eval_env,
+        best_model_save_path=str(run / "best"),
+        log_path=str(run / "eval"),
+        eval_freq=per_env(cfg.eval_freq),
+        n_eval_episodes=cfg.eval_episodes,
+        deterministic=True,
+        callback_on_new_best=SaveVecNormalizeCallback(run / "best"),
+    )
+    callbacks = CallbackList([EnergyMetricsCallback(), checkpoint, best])
+    model.learn(
+        cfg.total_steps,
+        callback=callbacks,
+        progress_bar=cfg.progress,
+        tb_log_name="run",
+        reset_num_timesteps=not cfg.resume,
+    )
+    final = run / "final"
+    final.mkdir(exist_ok=True)
+    model.save(final / "model.zip")
+    if isinstance(env, VecNormalize):
+        env.save(str(final / "vecnormalize.pkl"))
+    env.close()
+    eval_env.close()
+    return run
+
+
+def _count(folder: Path, prefix: str) -> int:
+    return len(list(folder.glob(f"{prefix}-*.json"))) + 1

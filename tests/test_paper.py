@@ -1,0 +1,67 @@
+"""The paper campaign end to end on a reduced configuration."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from agents.paper import CampaignConfig, campaign_jobs, run_campaign
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper") / "run"
+    summary = run_campaign(out, CampaignConfig.quick(), progress=False)
+    return out, summary
+
+
+def read_csv(path):
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_files_appear(campaign):
+    out, _ = campaign
+    for name in (
+        "report.md",
+        "config.json",
+        "summary.json",
+        "table3_numerical.csv",
+        "table4_closed_loop.csv",
+        "fig10_cot_vs_slope.csv",
+        "ft_fn_LF_RH.csv",
+        "traces_power_energy.csv",
+        "kappa_extension.csv",
+        "motor_sensitivity.csv",
+        "fig4_flat_power_cot.png",
+        "fig16_flat_energy.png",
+        "fig10_cot_vs_slope.png",
+        "table4_fig17_fig20.png",
+    ):
+        assert (out / name).exists(), name
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["jobs"] == len(campaign_jobs(CampaignConfig.quick()))
+
+
+def test_numbers_finite_and_consistent_with_report(campaign):
+    out, summary = campaign
+    report = (out / "report.md").read_text()
+    t3 = read_csv(out / "table3_numerical.csv")
+    t4 = read_csv(out / "table4_closed_loop.csv")
+    assert len(t3) == 6 and len(t4) == 8
+    for row in t3 + t4:
+        p, cot = float(row["average_power_W"]), float(row["cot"])
+        assert np.isfinite(p) and p > 0 and np.isfinite(cot) and cot > 0
+        assert f"{p:.4g}" in report and f"{cot:.4g}" in report
+    for row in t4:
+        assert row["stop_reason"] == ""
+    assert [r["average_power_W"] for r in summary["table4"]] == [
+        pytest.approx(float(r["average_power_W"])) for r in t4
+    ]
+
+
+def test_existing_folder_is_never_overwritten(campaign):
+    out, _ = campaign
+    with pytest.raises(FileExistsError):
+        run_campaign(out, CampaignConfig.quick(), progress=False)
