@@ -1,4 +1,4 @@
-"""Training callbacks: energy metrics per episode in TensorBoard, VecNormalize with the best model."""
+"""Training callbacks: per-episode energy metrics in TensorBoard; VecNormalize beside the best."""
 
 from __future__ import annotations
 

@@ -247,7 +247,7 @@ def run_campaign(out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool
             {
                 "campaign": dataclasses.asdict(cfg),
                 "jobs": len(jobs),
-                "note": "deterministic: no random draws (seed-free); motors in hexapod_env/motors.py",
+                "note": "deterministic (no random draws); motors: hexapod_env/motors.py",
             },
             indent=2,
         )

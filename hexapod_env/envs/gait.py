@@ -42,7 +42,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
     | 2 | step length (trunk advance per phase) | 0.06 | 0.10 | 0.14 | m |
     | 3 | step height | 0.04 | 0.08 | 0.12 | m |
     | 4 | body height above the terrain | 0.42 | 0.525 | 0.60 | m |
-    | 5 | stance width (radial foot offset; negative = feet closer to the trunk) | −0.25 | 0 | 0.12 | m |
+    | 5 | stance width (radial foot offset; < 0: feet nearer the trunk) | −0.25 | 0 | 0.12 | m |
 
     Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``. An action whose phase
     would leave the legs' workspace is replaced by the nominal phase and flagged with
