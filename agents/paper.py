@@ -158,7 +158,7 @@ def run_job(job: Job) -> dict:
         row[f"ft_fn_{name}"] = _mean_ratio(forces, stance, rot, leg)
     if job.trace:
         sl = slice(None, None, TRACE_STEP)
-        row["trace"] = {
+        row["trace_data"] = {
             "time": time[sl].tolist(),
             "power": power[sl].tolist(),
             "energy": energy[sl].tolist(),

@@ -65,8 +65,8 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
                 if r["speed"] == v:
                     st = STYLE[r["controller"]]
                     ax.plot(
-                        r["trace"]["time"],
-                        r["trace"]["power"],
+                        r["trace_data"]["time"],
+                        r["trace_data"]["power"],
                         color=st["color"],
                         label=st["label"],
                         lw=1,
@@ -84,7 +84,7 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
         fig, ax = plt.subplots(figsize=(7, 3.6))
         for r in rows:
             st = STYLE[r["controller"]]
-            ax.plot(r["trace"]["time"], r["trace"]["energy"], color=st["color"], label=st["label"])
+            ax.plot(r["trace_data"]["time"], r["trace_data"]["energy"], color=st["color"], label=st["label"])
         ax.set(
             xlabel="time [s]",
             ylabel="energy [J]",
@@ -98,13 +98,13 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
             if r["controller"] in ("energy", "pd"):
                 st = STYLE[r["controller"]]
                 axes[0].plot(
-                    r["trace"]["time"],
-                    r["trace"]["power"],
+                    r["trace_data"]["time"],
+                    r["trace_data"]["power"],
                     color=st["color"],
                     label=st["label"],
                     lw=1,
                 )
-                axes[1].plot(r["trace"]["time"], r["trace"]["energy"], color=st["color"])
+                axes[1].plot(r["trace_data"]["time"], r["trace_data"]["energy"], color=st["color"])
         axes[0].set(ylabel="power [W]", title=f"energy QP vs position control ({terrain})")
         axes[1].set(xlabel="time [s]", ylabel="energy [J]")
         axes[0].legend(fontsize=8)

@@ -199,7 +199,7 @@ def write_results(out: Path, cfg, rows: list[dict]) -> dict:
         }
         for r in t4
     ]
-    traces = [r for r in rows if "trace" in r]
+    traces = [r for r in rows if "trace_data" in r]
     _write_csv(out / "table3_numerical.csv", t3)
     _write_csv(out / "table4_closed_loop.csv", t4)
     _write_csv(out / "fig10_cot_vs_slope.csv", fig10)
@@ -209,7 +209,7 @@ def write_results(out: Path, cfg, rows: list[dict]) -> dict:
     trace_rows = []
     for r in traces:
         for t, p, e in zip(
-            r["trace"]["time"], r["trace"]["power"], r["trace"]["energy"], strict=True
+            r["trace_data"]["time"], r["trace_data"]["power"], r["trace_data"]["energy"], strict=True
         ):
             trace_rows.append(
                 {

@@ -54,6 +54,7 @@ def replay(
     limits: ForceLimits | None = None,
     dt: float = 1e-3,
     dynamics: str = "mujoco",
+    quasi_static: bool = False,
 ) -> ReplayResult:
     """Replay ``n_phases`` of the plan through ``controller`` (``pd`` is not applicable).
 
@@ -66,6 +67,10 @@ def replay(
         limits: Friction and normal-force floor of the QPs.
         dt: Sampling step [s].
         dynamics: ``"mujoco"`` or ``"pinocchio"``.
+        quasi_static: Distribute gravity alone (q̈_d = 0 and no velocity-dependent forces in
+            eq. 1) while the power model still uses the planned joint velocities. Table 3's
+            power grows linearly with speed (constant CoT), which is what this regime gives;
+            with the full dynamics the swing legs' inertia adds power that grows with v³.
     """
     if controller == "pd":
         raise ValueError("controller must be energy, torque or pinv for a replay (pd has no model)")
@@ -88,14 +93,18 @@ def replay(
         t = i * dt
         plan = planner.sample(t)
         set_plan_state(model, data, plan)
+        if quasi_static:
+            data.qvel[:] = 0.0
         mujoco.mj_fwdPosition(model, data)
         mujoco.mj_fwdVelocity(model, data)
         target = plan_target(plan, data.xmat[index.trunk_body], normal)
+        if quasi_static:
+            target.qdd = np.zeros_like(target.qdd)
         dyn = dyn_backend.compute(data, target.stance, with_jdot=False)
         tau, lam, info = ctrl.optimise(dyn, data.qvel, target)
         status[info.status] = status.get(info.status, 0) + 1
         forces[i, list(target.stance)] = lam.reshape(-1, 3)
-        powers[i] = meter.update(plan.qd, tau, dt)
+        powers[i] = meter.update(plan.qd, tau, dt)  # planned velocity: perfect tracking
         times[i], stances[i] = t, plan.stance
         if x0 is None:
             x0 = plan.body_position.copy()

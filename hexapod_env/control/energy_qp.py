@@ -25,8 +25,10 @@ from hexapod_env.control.qp import INF, QP
 from hexapod_env.control.qp_controller import QPController
 from hexapod_env.energy import PowerModel
 
-MIN_JOULE = 1e-9
-"""Floor on the Joule coefficient r [W/(N·m)²], keeping H positive definite for ideal motors."""
+MIN_JOULE = 1e-8
+"""Floor on the Joule coefficient r in the objective [W/(N·m)²], keeping H positive definite
+for ideal (R = 0) drives; it adds at most ~0.05 W at full torque on all joints (at 1e-9 DAQP
+met numerical errors in 4 of 1333 steps of the 0.3 m/s quasi-static replay, at 1e-8 none)."""
 U_REGULARISATION = 1e-7
 """Weight on u² relative to r, making H strictly convex for DAQP; u stays at max(τ, 0) at the
 optimum, so the objective is perturbed by at most this fraction of the Joule term."""
