@@ -41,8 +41,10 @@ class CampaignConfig:
         closed_speed: Commanded speed of the closed-loop study [m/s] (paper: 0.133 achieved).
         closed_slope: Slope of the closed-loop slope run [deg] (paper: 10).
         closed_phases: Gait phases walked per closed-loop run [-].
-        body_motion: Trunk profile of the numerical study, "stop_and_go" (the paper) or
-            "continuous".
+        body_motion: Trunk profile of the dynamic numerical regime: "continuous" (default; the
+            paper's rest-to-rest S-curve needs 6–18 m/s² at 0.3–0.5 m/s, beyond friction) or
+            "stop_and_go". The quasi-static regime and the closed loop use "stop_and_go".
+        regimes: Numerical regimes to run for Table 3 ("quasi_static", "dynamic").
         kappa_extension: Regeneration fraction of the κ > 0 extension row [-].
         sensitivity: Joule-resistance scale factors for the motor-constant sensitivity [-].
         workers: Worker processes.
@@ -57,6 +59,7 @@ class CampaignConfig:
     closed_slope: float = 10.0
     closed_phases: int = 10
     body_motion: str = "continuous"
+    regimes: tuple[str, ...] = ("quasi_static", "dynamic")
     kappa_extension: float = 0.5
     sensitivity: tuple[float, ...] = (0.5, 2.0)
     workers: int = 2
@@ -81,6 +84,8 @@ class Job:
 
     Attributes:
         kind: "numerical" (kinematic replay) or "closed" (MuJoCo closed loop).
+        regime: Numerical study only: "quasi_static" (gravity alone, the regime Table 3's
+            linear power-speed relation implies) or "dynamic" (full eq. 1 with q̈_d).
         controller: energy, torque, pinv or pd. speed [m/s]. slope [deg].
         phases: Gait phases. kappa: Regeneration fraction. resistance_scale: Factor on R.
         tag: Which study the job belongs to. trace: Keep down-sampled traces.
@@ -92,6 +97,7 @@ class Job:
     slope: float
     phases: int
     body_motion: str = "stop_and_go"
+    regime: str = "quasi_static"
     kappa: float = 0.0
     resistance_scale: float = 1.0
     tag: str = ""
@@ -120,7 +126,14 @@ def run_job(job: Job) -> dict:
     row.pop("extra")
     if job.kind == "numerical":
         motors = IDEAL_MOTORS
-        res = replay(planner, job.controller, job.phases, motors=motors, kappa=job.kappa)
+        res = replay(
+            planner,
+            job.controller,
+            job.phases,
+            motors=motors,
+            kappa=job.kappa,
+            quasi_static=job.regime == "quasi_static",
+        )
         forces, stance, time, power = res.forces, res.stance, res.time, res.power
         energy = np.cumsum(power) * (time[1] - time[0])
         row.update(
@@ -170,29 +183,29 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
     """Every job of the campaign, tagged by the study it feeds."""
     qp = ("energy", "torque", "pinv")
     jobs = []
-    for slope in (0.0, 20.0):
-        for v in cfg.speeds:
-            for c in qp:
-                jobs.append(
-                    Job(
-                        "numerical",
-                        c,
-                        v,
-                        slope,
-                        cfg.numerical_phases,
-                        cfg.body_motion,
-                        tag="table3",
-                        trace=v in cfg.trace_speeds,
+    for regime in cfg.regimes:
+        motion = "stop_and_go" if regime == "quasi_static" else cfg.body_motion
+        for slope in (0.0, 20.0):
+            for v in cfg.speeds:
+                for c in qp:
+                    trace = regime == "quasi_static" and v in cfg.trace_speeds
+                    jobs.append(
+                        Job(
+                            "numerical",
+                            c,
+                            v,
+                            slope,
+                            cfg.numerical_phases,
+                            motion,
+                            regime=regime,
+                            tag="table3",
+                            trace=trace,
+                        )
                     )
-                )
     for v in cfg.fig10_speeds:
         for slope in cfg.slopes:
             for c in qp:
-                jobs.append(
-                    Job(
-                        "numerical", c, v, slope, cfg.numerical_phases, cfg.body_motion, tag="fig10"
-                    )
-                )
+                jobs.append(Job("numerical", c, v, slope, cfg.numerical_phases, tag="fig10"))
     for terrain, slope in (("flat", 0.0), ("slope", cfg.closed_slope)):
         for c in (*qp, "pd"):
             jobs.append(

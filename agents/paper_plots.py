@@ -28,7 +28,7 @@ def _save(fig, path: Path) -> None:
 def plot_table3(out: Path, t3: list[dict]) -> None:
     """Figs. 4 and 7: average power and CoT against speed, ours (solid) and paper (dashed)."""
     for slope, name in ((0.0, "fig4_flat"), (20.0, "fig7_slope20")):
-        rows = [r for r in t3 if r["slope_deg"] == slope]
+        rows = [r for r in t3 if r["slope_deg"] == slope and r["regime"] == "quasi_static"]
         if not rows:
             continue
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
@@ -84,7 +84,12 @@ def plot_traces(out: Path, traces: list[dict]) -> None:
         fig, ax = plt.subplots(figsize=(7, 3.6))
         for r in rows:
             st = STYLE[r["controller"]]
-            ax.plot(r["trace_data"]["time"], r["trace_data"]["energy"], color=st["color"], label=st["label"])
+            ax.plot(
+                r["trace_data"]["time"],
+                r["trace_data"]["energy"],
+                color=st["color"],
+                label=st["label"],
+            )
         ax.set(
             xlabel="time [s]",
             ylabel="energy [J]",

@@ -49,6 +49,7 @@ def table3_rows(rows: list[dict]) -> list[dict]:
         key = (r["slope"], r["controller"])
         out.append(
             {
+                "regime": r["regime"],
                 "slope_deg": r["slope"],
                 "speed": r["speed"],
                 "controller": r["controller"],
@@ -209,7 +210,10 @@ def write_results(out: Path, cfg, rows: list[dict]) -> dict:
     trace_rows = []
     for r in traces:
         for t, p, e in zip(
-            r["trace_data"]["time"], r["trace_data"]["power"], r["trace_data"]["energy"], strict=True
+            r["trace_data"]["time"],
+            r["trace_data"]["power"],
+            r["trace_data"]["energy"],
+            strict=True,
         ):
             trace_rows.append(
                 {
@@ -234,9 +238,17 @@ def write_report(out, cfg, t3, t4, fig10, ft, kappa, sens) -> dict:
     lines = ["# Paper reproduction: energy QP against torque QP, pseudo-inverse and PD", ""]
     lines += [f"Campaign settings: `{json.dumps(cfg.__dict__)}`", ""]
     lines += ["## Table 3 / Figs. 4, 7: numerical study (kinematic replay, ideal drives)", ""]
+    lines += [
+        "Regimes: `quasi_static` distributes gravity alone (q̈_d = 0, no velocity terms) while the",
+        "power uses the planned joint velocities: the regime Table 3's constant CoT implies.",
+        "`dynamic` replays the full eq. (1) with the planned accelerations (continuous trunk",
+        "motion); the swing legs' inertia then adds power that grows faster than v.",
+        "",
+    ]
     lines += md_table(
         t3,
         [
+            "regime",
             "slope_deg",
             "speed",
             "controller",
@@ -247,7 +259,7 @@ def write_report(out, cfg, t3, t4, fig10, ft, kappa, sens) -> dict:
             "fallback_steps",
         ],
     )
-    lines += [""] + ordering_lines(t3, ("slope_deg", "speed"), "numerical") + [""]
+    lines += [""] + ordering_lines(t3, ("regime", "slope_deg", "speed"), "numerical") + [""]
     lines += ["## Fig. 10: CoT against slope", ""]
     lines += md_table(fig10, ["speed", "slope_deg", "controller", "cot", "fallback_steps"])
     lines += ["", "## Table 4 / Figs. 16, 19: closed loop in MuJoCo", ""]
@@ -309,7 +321,7 @@ def write_report(out, cfg, t3, t4, fig10, ft, kappa, sens) -> dict:
         "table3": t3,
         "table4": t4,
         "numerical_energy_lowest": all(
-            "yes" in s for s in ordering_lines(t3, ("slope_deg", "speed"), "")
+            "yes" in s for s in ordering_lines(t3, ("regime", "slope_deg", "speed"), "")
         ),
         "closed_energy_lowest": all(
             "yes" in s

@@ -49,7 +49,7 @@ def test_numbers_finite_and_consistent_with_report(campaign):
     report = (out / "report.md").read_text()
     t3 = read_csv(out / "table3_numerical.csv")
     t4 = read_csv(out / "table4_closed_loop.csv")
-    assert len(t3) == 6 and len(t4) == 8
+    assert len(t3) == 12 and len(t4) == 8  # 2 regimes x 2 slopes x 3 controllers
     for row in t3 + t4:
         p, cot = float(row["average_power_W"]), float(row["cot"])
         assert np.isfinite(p) and p > 0 and np.isfinite(cot) and cot > 0
