@@ -179,7 +179,7 @@ def write_results(out: Path, cfg, rows: list[dict]) -> dict:
     ]
     ft = [
         {
-            "study": "numerical",
+            "study": f"numerical ({r['regime']})",
             "slope_deg": r["slope"],
             "speed": r["speed"],
             "controller": r["controller"],
