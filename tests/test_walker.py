@@ -1,5 +1,7 @@
 """Closed-loop walking (planner → controller → MuJoCo), per controller and gait."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -110,3 +112,44 @@ def test_fall_is_detected_and_stops_the_run():
 def test_bad_config(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Walker(PlannerConfig(), WalkerConfig(**kwargs))
+
+
+FAST = {"body_motion": "continuous", "swing_fraction": 1.0, "step_height": 0.05}
+"""Settings for fast walking: the trunk keeps moving between phases (the paper's rest-to-rest
+S-curve needs 6.4 m/s² at 0.3 m/s, beyond friction), the swing uses the whole phase and
+lifts 5 cm."""
+
+
+def walk_after_ramp(controller, speed, step_length, n_phases=10):
+    """Phase 0 at half speed, then ``n_phases`` at ``speed``; returns (speed, result) of those."""
+    final = PlannerConfig(speed=speed, step_length=step_length, **FAST)
+    walker = Walker(
+        dataclasses.replace(final, speed=speed / 2),
+        WalkerConfig(controller=controller, record=False),
+    )
+    planner = walker.planner
+    planner.set_config(final)
+    walker.run(planner.phase_end_time(0))
+    t0, x0 = walker.time, walker.trunk_advance()
+    res = walker.run(planner.phase_end_time(n_phases) - walker.time)
+    return (walker.trunk_advance() - x0) / (walker.time - t0), res
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_tripod_flat_0p3(controller):
+    speed, res = walk_after_ramp(controller, 0.3, 0.15)
+    assert res.stop_reason == "" and res.warnings == {}
+    assert speed == pytest.approx(0.3, rel=0.05)
+    assert res.max_slip < SLIP_LIMIT
+    assert res.solver_failures == 0
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="0.5 m/s saturates the coxa and shank drives (400 and "
+    "800 N·m): the QPs fall back on ~1/3 of the steps and the feet slip",
+)
+def test_tripod_flat_0p5_energy():
+    speed, res = walk_after_ramp("energy", 0.5, 0.2)
+    assert res.solver_failures == 0 and res.max_slip < SLIP_LIMIT
+    assert speed == pytest.approx(0.5, rel=0.05)
