@@ -1,9 +1,13 @@
 """Evaluate controllers and policies on ElSpider. Sub-commands:
 
+- ``compare`` (the default): a saved policy (``--model``, or the shipped one under
+  ``agents/pretrained/<env id>/`` when present) against the pure-QP baselines (zero action
+  under energy, torque, pinv and pd) and optionally a tuned-constant baseline, over a grid of
+  speeds and slopes: ``episodes.csv``, ``summary.md``, ``cot_vs_speed.png``.
 - ``paper``: reproduce the paper's tables and figures (energy vs torque vs pseudo-inverse vs PD)
   into a results folder: CSV per figure, ``report.md``, PNG plots.
 
-Run ``python evaluate.py paper --help`` for the options.
+Run ``python evaluate.py <command> --help`` for the options.
 """
 
 from __future__ import annotations
@@ -31,11 +35,65 @@ def paper(args: argparse.Namespace) -> int:
     return 0
 
 
+def compare(args: argparse.Namespace) -> int:
+    from agents.evaluation import (
+        ConstantAgent,
+        PolicyAgent,
+        Setting,
+        ZeroAgent,
+        evaluate,
+        tune_constant,
+    )
+    from agents.training import check_env_id
+
+    check_env_id(args.env)
+    import gymnasium as gym
+
+    shape = gym.make(args.env).action_space.shape
+    settings = [Setting(v, s) for v in args.speeds for s in args.slopes]
+    agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
+    model = Path(args.model) if args.model else PRETRAINED / args.env.split("/")[-1] / "model.zip"
+    if model.exists():
+        vn = Path(args.vecnormalize) if args.vecnormalize else model.with_name("vecnormalize.pkl")
+        agents["policy"] = PolicyAgent(model, vn)
+    elif args.model:
+        raise SystemExit(f"--model {model} does not exist")
+    if args.tune > 0:
+
+        def tuned(setting):
+            return ConstantAgent(tune_constant(args.env, setting, {}, args.tune))
+
+        cache = {}
+        agents["tuned_constant"] = lambda s: cache.setdefault(s, tuned(s))
+    out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
+    summary = evaluate(
+        args.env, agents, settings, args.episodes, out, progress=not args.no_progress
+    )
+    print((out / "summary.md").read_text())
+    print(f"wrote {out} ({len(summary)} rows)")
+    return 0
+
+
+PRETRAINED = Path(__file__).resolve().parent / "agents" / "pretrained"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command")
+    c = sub.add_parser("compare", help="policy vs pure-QP baselines (default)")
+    c.add_argument("--env", default="hexapod_env/ElSpiderGait-v0", help="env id")
+    c.add_argument("--model", help="policy .zip (default: agents/pretrained/<env>/model.zip)")
+    c.add_argument("--vecnormalize", help="vecnormalize.pkl (default: beside the model)")
+    c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
+    c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
+    c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
+    c.add_argument("--controllers", nargs="+", default=["energy", "torque", "pinv", "pd"])
+    c.add_argument("--tune", type=int, default=0, help="tuned-constant baseline: candidates")
+    c.add_argument("--out", help="results folder (default results/compare-<time>); must not exist")
+    c.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    c.set_defaults(func=compare)
     p = sub.add_parser("paper", help="reproduce the paper's experiments")
     p.add_argument("--quick", action="store_true", help="reduced campaign (one speed and slope)")
     p.add_argument("--out", help="results folder (default results/paper-<time>); must not exist")
@@ -46,6 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["compare", *argv]
     args = build_parser().parse_args(argv)
     if getattr(args, "workers", 1) < 1:
         raise SystemExit("--workers must be >= 1")

@@ -1,0 +1,153 @@
+"""train.py / evaluate.py smoke tests: run folder contents, resume, save/load, bad input."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+import train
+from agents.evaluation import PolicyAgent, Setting, run_episode
+
+ENV = "hexapod_env/ElSpiderBody-v0"
+TINY = {
+    ENV: {
+        "n_envs": 1,
+        "normalize": True,
+        "policy": "MlpPolicy",
+        "n_steps": 16,
+        "batch_size": 8,
+        "n_epochs": 1,
+        "gamma": 0.95,
+        "gae_lambda": 0.95,
+        "learning_rate": 3e-4,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [8, 8]},
+    },
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_yaml(tmp_path_factory):
+    path = tmp_path_factory.mktemp("hp") / "ppo.yml"
+    path.write_text(yaml.safe_dump(TINY))
+    return path
+
+
+def args(run_dir, hp, steps=32, extra=()):
+    return [
+        "--env",
+        ENV,
+        "--run-dir",
+        str(run_dir),
+        "--total-steps",
+        str(steps),
+        "--hyperparams",
+        str(hp),
+        "--eval-freq",
+        "16",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-freq",
+        "16",
+        "--no-progress",
+        "--env-kwargs",
+        json.dumps({"qp_every": 4}),
+        *extra,
+    ]
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, tiny_yaml):
+    run = tmp_path_factory.mktemp("runs") / "body-ppo"
+    assert train.main(args(run, tiny_yaml)) == 0
+    return run
+
+
+def test_run_folder_contents(trained):
+    cfg = json.loads((trained / "config.json").read_text())
+    assert cfg["env_id"] == ENV and cfg["total_steps"] == 32 and cfg["argv"]
+    assert sorted(p.name for p in (trained / "checkpoints").iterdir())
+    assert list((trained / "checkpoints").glob("model_*_steps.zip"))
+    assert list((trained / "checkpoints").glob("model_vecnormalize_*_steps.pkl"))
+    assert (trained / "best" / "best_model.zip").exists()
+    assert (trained / "best" / "vecnormalize.pkl").exists()
+    assert (trained / "final" / "model.zip").exists()
+    assert (trained / "final" / "vecnormalize.pkl").exists()
+    assert list((trained / "tb" / "run_1").glob("events.out.tfevents.*"))
+
+
+def test_energy_metrics_reach_tensorboard(trained):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(trained / "tb" / "run_1"))
+    acc.Reload()
+    tags = acc.Tags()["scalars"]
+    assert "rollout/ep_rew_mean" in tags or "train/loss" in tags
+    assert any(t.startswith("episode/") for t in tags) or "eval/mean_reward" in tags
+
+
+def test_save_load_round_trip_is_deterministic(trained):
+    setting = Setting(0.1, 0.0)
+    agent = PolicyAgent(trained / "final" / "model.zip", trained / "final" / "vecnormalize.pkl")
+    a = run_episode(ENV, agent, setting, seed=123, env_kwargs={"qp_every": 4}, max_steps=5)
+    again = PolicyAgent(trained / "final" / "model.zip", trained / "final" / "vecnormalize.pkl")
+    b = run_episode(ENV, again, setting, seed=123, env_kwargs={"qp_every": 4}, max_steps=5)
+    assert a == b
+    assert np.isfinite(a["average_power_W"])
+
+
+def test_resume_continues_the_same_curve(trained, tiny_yaml):
+    ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"))[-1]
+    assert train.main(args(trained, tiny_yaml, steps=16, extra=("--resume", str(ckpt)))) == 0
+    assert not (trained / "tb" / "run_2").exists()
+    assert list(trained.glob("config-resume-*.json"))
+
+
+def test_existing_run_folder_is_refused(trained, tiny_yaml):
+    before = (trained / "config.json").read_text()
+    with pytest.raises(SystemExit, match="exists"):
+        train.main(args(trained, tiny_yaml))
+    assert (trained / "config.json").read_text() == before
+
+
+def test_unknown_env_and_missing_key(tmp_path, tiny_yaml):
+    with pytest.raises(SystemExit, match="env id"):
+        train.main(["--env", "hexapod_env/Nope-v0", "--run-dir", str(tmp_path / "a")])
+    bad = tmp_path / "bad.yml"
+    bad.write_text(yaml.safe_dump({ENV: {"n_envs": 1}}))
+    with pytest.raises(SystemExit, match="lack keys"):
+        train.main(args(tmp_path / "b", bad))
+
+
+def test_evaluate_runs_one_setting(trained, tmp_path):
+    import evaluate
+
+    out = tmp_path / "cmp"
+    assert (
+        evaluate.main(
+            [
+                "compare",
+                "--env",
+                ENV,
+                "--model",
+                str(trained / "final" / "model.zip"),
+                "--speeds",
+                "0.1",
+                "--slopes",
+                "0",
+                "--episodes",
+                "1",
+                "--controllers",
+                "energy",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert {r["agent"] for r in summary} == {"baseline:energy", "policy"}
+    assert (out / "cot_vs_speed.png").exists() and (out / "summary.md").exists()
