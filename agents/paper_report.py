@@ -119,6 +119,26 @@ def md_table(rows: list[dict], cols: list[str]) -> list[str]:
     return lines
 
 
+def variant_rows(rows, t4, tag: str, field: str, nominal: float) -> list[dict]:
+    """Closed-loop flat rows of a parameter study, followed by the nominal Table 4 rows."""
+
+    def row(r, value, power):
+        return {
+            "controller": r["controller"],
+            field: value,
+            "average_power_W": power,
+            "cot": r["cot"],
+        }
+
+    out = [row(r, r[field], r["average_power"]) for r in rows if r["tag"] == tag]
+    out += [
+        row(r, nominal, r["average_power_W"])
+        for r in t4
+        if r["terrain"] == "flat" and r["controller"] in QP
+    ]
+    return out
+
+
 def write_results(out: Path, cfg, rows: list[dict]) -> dict:
     """Write every CSV, the report and the plots; returns the headline summary."""
     from agents.paper_plots import make_plots
@@ -137,46 +157,8 @@ def write_results(out: Path, cfg, rows: list[dict]) -> dict:
         for r in rows
         if r["tag"] == "fig10"
     ]
-    kappa = [
-        {
-            "controller": r["controller"],
-            "kappa": r["kappa"],
-            "average_power_W": r["average_power"],
-            "cot": r["cot"],
-        }
-        for r in rows
-        if r["tag"] == "kappa"
-    ]
-    kappa += [
-        {
-            "controller": r["controller"],
-            "kappa": 0.0,
-            "average_power_W": r["average_power_W"],
-            "cot": r["cot"],
-        }
-        for r in t4
-        if r["terrain"] == "flat" and r["controller"] in QP
-    ]
-    sens = [
-        {
-            "controller": r["controller"],
-            "resistance_scale": r["resistance_scale"],
-            "average_power_W": r["average_power"],
-            "cot": r["cot"],
-        }
-        for r in rows
-        if r["tag"] == "sensitivity"
-    ]
-    sens += [
-        {
-            "controller": r["controller"],
-            "resistance_scale": 1.0,
-            "average_power_W": r["average_power_W"],
-            "cot": r["cot"],
-        }
-        for r in t4
-        if r["terrain"] == "flat" and r["controller"] in QP
-    ]
+    kappa = variant_rows(rows, t4, "kappa", "kappa", 0.0)
+    sens = variant_rows(rows, t4, "sensitivity", "resistance_scale", 1.0)
     ft = [
         {
             "study": f"numerical ({r['regime']})",
