@@ -121,7 +121,9 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     cls = SubprocVecEnv if subproc and n_envs > 1 else DummyVecEnv
-    return sb3_make(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
+    # "module:id" makes every worker process import the package, which registers the ids.
+    full_id = env_id if ":" in env_id else f"hexapod_env:{env_id}"
+    return sb3_make(full_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
 
 
 def episode_metrics(info: dict, mass: float) -> dict[str, float]:

@@ -35,7 +35,7 @@ def tiny_yaml(tmp_path_factory):
     return path
 
 
-def args(run_dir, hp, steps=32, extra=()):
+def args(run_dir, hp, steps=64, extra=()):
     return [
         "--env",
         ENV,
@@ -53,7 +53,7 @@ def args(run_dir, hp, steps=32, extra=()):
         "16",
         "--no-progress",
         "--env-kwargs",
-        json.dumps({"qp_every": 4}),
+        json.dumps({"qp_every": 4, "max_episode_steps": 8}),
         *extra,
     ]
 
@@ -61,13 +61,14 @@ def args(run_dir, hp, steps=32, extra=()):
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory, tiny_yaml):
     run = tmp_path_factory.mktemp("runs") / "body-ppo"
-    assert train.main(args(run, tiny_yaml)) == 0
+    # Two envs: SubprocVecEnv workers must find the registered ids.
+    assert train.main(args(run, tiny_yaml, extra=("--n-envs", "2"))) == 0
     return run
 
 
 def test_run_folder_contents(trained):
     cfg = json.loads((trained / "config.json").read_text())
-    assert cfg["env_id"] == ENV and cfg["total_steps"] == 32 and cfg["argv"]
+    assert cfg["env_id"] == ENV and cfg["total_steps"] == 64 and cfg["argv"]
     assert sorted(p.name for p in (trained / "checkpoints").iterdir())
     assert list((trained / "checkpoints").glob("model_*_steps.zip"))
     assert list((trained / "checkpoints").glob("model_vecnormalize_*_steps.pkl"))
@@ -84,8 +85,9 @@ def test_energy_metrics_reach_tensorboard(trained):
     acc = EventAccumulator(str(trained / "tb" / "run_1"))
     acc.Reload()
     tags = acc.Tags()["scalars"]
-    assert "rollout/ep_rew_mean" in tags or "train/loss" in tags
-    assert any(t.startswith("episode/") for t in tags) or "eval/mean_reward" in tags
+    assert "train/loss" in tags and "eval/mean_reward" in tags
+    for name in ("energy_J", "cot", "average_power_W", "speed_error", "fall", "solver_failures"):
+        assert f"episode/{name}" in tags
 
 
 def test_save_load_round_trip_is_deterministic(trained):
