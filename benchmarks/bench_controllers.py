@@ -25,8 +25,8 @@ from hexapod_env.control import EnergyQP, PseudoInverse, TorqueQP
 from hexapod_env.control.energy_qp import paper_qp
 from hexapod_env.control.reference import solve_reference
 from hexapod_env.dynamics import MujocoDynamics
+from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
-from hexapod_env.walker import plan_target, set_plan_state
 
 
 def replay_states(n_steps: int):

@@ -18,8 +18,8 @@ from hexapod_env.control import ForceLimits, make_controller
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.motors import IDEAL_MOTORS, RobotMotors
+from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
-from hexapod_env.walker import plan_target, set_plan_state
 
 
 @dataclass

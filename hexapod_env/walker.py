@@ -26,6 +26,7 @@ from hexapod_env.control.base import ControlTarget, all_finite
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
 
@@ -33,34 +34,6 @@ SLIP_EVERY = 10
 """Physics steps between slip and tracking-error samples when traces are off (also sampled
 at every stance change)."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
-
-
-def plan_target(plan, trunk_xmat: np.ndarray, normal: np.ndarray) -> ControlTarget:
-    """Controller target from a plan sample, accelerations in MuJoCo's convention.
-
-    The free joint's angular velocity is in the trunk frame, ω_b = Rᵀ ω_w, so its derivative
-    is ω̇_b = Rᵀ ω̇_w (the Ṙᵀ ω_w term is −ω_b × ω_b = 0); the linear part stays in the world.
-
-    Args:
-        plan: Planner sample. trunk_xmat: Trunk rotation, row-major (9,). normal: Terrain normal.
-    """
-    rot = trunk_xmat.reshape(3, 3)
-    qdd = np.empty(24)
-    qdd[:3] = plan.body_acceleration
-    qdd[3:6] = rot.T @ plan.body_angular_acceleration
-    qdd[6:] = plan.qdd
-    stance = tuple(np.flatnonzero(plan.stance).tolist())
-    return ControlTarget(stance, plan.q, plan.qd, qdd, normal)
-
-
-def set_plan_state(model: mujoco.MjModel, data: mujoco.MjData, plan) -> None:
-    """Write a plan sample's pose and velocities into ``data`` (MuJoCo's conventions)."""
-    data.qpos[:3] = plan.body_position
-    mujoco.mju_mat2Quat(data.qpos[3:7], plan.body_rotation.ravel())
-    data.qpos[7:] = plan.q
-    data.qvel[:3] = plan.body_velocity
-    data.qvel[3:6] = plan.body_rotation.T @ plan.body_angular_velocity
-    data.qvel[6:] = plan.qd
 
 
 @dataclass(frozen=True)

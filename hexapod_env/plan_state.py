@@ -1,0 +1,41 @@
+"""Between planner samples and MuJoCo states: the target of eq. (41) and state replay.
+
+The planner speaks world-frame trunk motion; MuJoCo's free joint takes world-frame linear
+velocity and trunk-frame angular velocity. These two functions are the only place where one
+is turned into the other.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hexapod_env.control.base import ControlTarget
+
+
+def plan_target(plan, trunk_xmat: np.ndarray, normal: np.ndarray) -> ControlTarget:
+    """Controller target from a plan sample, accelerations in MuJoCo's convention.
+
+    The free joint's angular velocity is in the trunk frame, ω_b = Rᵀ ω_w, so its derivative
+    is ω̇_b = Rᵀ ω̇_w (the Ṙᵀ ω_w term is −ω_b × ω_b = 0); the linear part stays in the world.
+
+    Args:
+        plan: Planner sample. trunk_xmat: Trunk rotation, row-major (9,). normal: Terrain normal.
+    """
+    rot = trunk_xmat.reshape(3, 3)
+    qdd = np.empty(24)
+    qdd[:3] = plan.body_acceleration
+    qdd[3:6] = rot.T @ plan.body_angular_acceleration
+    qdd[6:] = plan.qdd
+    stance = tuple(np.flatnonzero(plan.stance).tolist())
+    return ControlTarget(stance, plan.q, plan.qd, qdd, normal)
+
+
+def set_plan_state(model: mujoco.MjModel, data: mujoco.MjData, plan) -> None:
+    """Write a plan sample's pose and velocities into ``data`` (MuJoCo's conventions)."""
+    data.qpos[:3] = plan.body_position
+    mujoco.mju_mat2Quat(data.qpos[3:7], plan.body_rotation.ravel())
+    data.qpos[7:] = plan.q
+    data.qvel[:3] = plan.body_velocity
+    data.qvel[3:6] = plan.body_rotation.T @ plan.body_angular_velocity
+    data.qvel[6:] = plan.qd
