@@ -8,18 +8,16 @@ lives here once.
 
 from __future__ import annotations
 
-import importlib
 import math
-import os
 from dataclasses import dataclass
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from hexapod_env import robot
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
+from hexapod_env.envs.render import SceneView, has_display
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.planner import GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
@@ -71,11 +69,6 @@ def speed_range(speed) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi)) or not 0.05 <= lo <= hi <= 0.5:
         raise ValueError(f"speed must be within [0.05, 0.5] m/s (low <= high), got {speed!r}")
     return lo, hi
-
-
-def has_display() -> bool:
-    """Whether a window can be opened (X11 or Wayland display present)."""
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class ElSpiderBase(gym.Env):
@@ -139,10 +132,7 @@ class ElSpiderBase(gym.Env):
         self.walker = Walker(self.nominal_config(self.speed_range[0]), self.walker_config)
         self.mass = self.walker.mass
         self.render_mode = render_mode
-        self._render_size = (int(height), int(width))
-        self._camera = camera
-        self._renderer = None
-        self._viewer = None
+        self._view = SceneView(int(width), int(height), camera)
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
         self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.commanded_speed = self.speed_range[0]
@@ -286,36 +276,7 @@ class ElSpiderBase(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode")
             return None
-        w = self.walker
-        if self.render_mode == "human":
-            if self._viewer is None:
-                viewer = importlib.import_module("mujoco.viewer")
-                self._viewer = viewer.launch_passive(w.model, w.data)
-            self._viewer.sync()
-            return None
-        if self._renderer is None:
-            h, wd = self._render_size
-            self._renderer = mujoco.Renderer(w.model, h, wd)
-        r = self._renderer
-        if self.render_mode == "depth_array":
-            r.enable_depth_rendering()
-        r.update_scene(w.data, camera=self._camera)
-        img = r.render()
-        if self.render_mode == "depth_array":
-            r.disable_depth_rendering()
-        return img
+        return self._view.render(self.walker.model, self.walker.data, self.render_mode)
 
     def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
-
-    # ------------------------------------------------------------------ pickling
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None
-        state["_viewer"] = None
-        return state
+        self._view.close()

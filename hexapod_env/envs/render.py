@@ -1,0 +1,64 @@
+"""Rendering of an environment's MuJoCo scene: offscreen RGB/depth, or MuJoCo's viewer.
+
+Offscreen images use MuJoCo's renderer on whatever GL backend ``MUJOCO_GL`` selects; on a
+machine with no display that is ``egl`` (Mesa's software EGL: Debian packages libegl1,
+libegl-mesa0, libgl1-mesa-dri). The "human" viewer needs a display.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+
+import mujoco
+
+
+def has_display() -> bool:
+    """Whether a window can be opened (X11 or Wayland display present)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class SceneView:
+    """Lazily created renderer or viewer; dropped (not pickled) with its GL context.
+
+    Args:
+        width, height: Image size [pixels]. camera: Camera name (the model's ``track``).
+    """
+
+    def __init__(self, width: int, height: int, camera: str):
+        self.width, self.height, self.camera = width, height, camera
+        self._renderer = None
+        self._viewer = None
+
+    def render(self, model: mujoco.MjModel, data: mujoco.MjData, mode: str):
+        """An RGB (H, W, 3) uint8 or depth (H, W) float image, or None after a viewer sync."""
+        if mode == "human":
+            if self._viewer is None:
+                viewer = importlib.import_module("mujoco.viewer")
+                self._viewer = viewer.launch_passive(model, data)
+            self._viewer.sync()
+            return None
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(model, self.height, self.width)
+        r = self._renderer
+        if mode == "depth_array":
+            r.enable_depth_rendering()
+        r.update_scene(data, camera=self.camera)
+        img = r.render()
+        if mode == "depth_array":
+            r.disable_depth_rendering()
+        return img
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self):
+        return {"width": self.width, "height": self.height, "camera": self.camera}
+
+    def __setstate__(self, state):
+        self.__init__(**state)
