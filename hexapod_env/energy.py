@@ -20,6 +20,16 @@ STANDARD_GRAVITY = 9.81
 """g used for the cost of transport [m/s²]."""
 
 
+def electrical_power(c, r, regen, omega, tau) -> np.ndarray:
+    """Eq. (13) summand per joint [W]: Δ_κ(c ω τ) + r τ², with Δ_κ(x) = max(x, κη² x).
+
+    The max form equals Δ_κ because 0 ≤ κη² ≤ 1. Broadcasts over any shapes.
+    """
+    tau = np.asarray(tau, dtype=float)
+    x = c * np.asarray(omega, dtype=float) * tau
+    return np.maximum(x, regen * x) + r * tau * tau
+
+
 def check_kappa(kappa: float) -> float:
     """Validate a regeneration fraction κ ∈ [0, 1] and return it as float."""
     k = float(kappa)
@@ -56,10 +66,7 @@ class PowerModel:
             omega: Joint velocities, shape (..., 18) [rad/s].
             tau: Joint torques, shape (..., 18) [N·m].
         """
-        tau = np.asarray(tau, dtype=float)
-        x = self.c * np.asarray(omega, dtype=float) * tau
-        # Δ_κ(x) = max(x, κη² x) since 0 ≤ κη² ≤ 1.
-        return np.maximum(x, self.regen * x) + self.r * tau * tau
+        return electrical_power(self.c, self.r, self.regen, omega, tau)
 
     def power(self, omega, tau) -> np.ndarray:
         """Total electrical power, eq. (13) [W]; sums over the last axis."""
@@ -68,10 +75,8 @@ class PowerModel:
 
 def motor_power(omega, tau, params: MotorParams, kappa: float = 0.0) -> np.ndarray:
     """Electrical power of one motor type for any array shape, eq. (10) integrand [W]."""
-    k = check_kappa(kappa)
-    x = params.mech_coeff * np.asarray(omega, dtype=float) * np.asarray(tau, dtype=float)
-    regen = k * params.efficiency**2
-    return np.where(x >= 0.0, x, regen * x) + params.joule_coeff * np.square(tau)
+    regen = check_kappa(kappa) * params.efficiency**2
+    return electrical_power(params.mech_coeff, params.joule_coeff, regen, omega, tau)
 
 
 def cost_of_transport(energy: float, mass: float, distance: float) -> float:
