@@ -206,3 +206,12 @@ def test_record_video(tmp_path):
         env.step(np.zeros(4, np.float32))
     env.close()
     assert list(tmp_path.glob("*.mp4"))
+
+
+def test_extreme_gait_action_at_top_speed_is_handled():
+    env = ElSpiderGaitEnv(speed=0.5, qp_every=4)
+    env.reset(seed=0)
+    # duration scale 0.75 at 0.5 m/s asks for 0.67 m/s, beyond the planner's 0.6 m/s
+    obs, r, term, trunc, info = env.step(np.array([0, -1, 0, 0, 0, 0], np.float32))
+    assert info["unreachable_action"] is True
+    assert np.isfinite(obs).all() and np.isfinite(r)

@@ -115,10 +115,10 @@ class ElSpiderGaitEnv(ElSpiderBase):
         planner = self.walker.planner
         k = self._next_phase
         unreachable = False
-        planner.set_config(self.phase_config(a))
         try:
+            planner.set_config(self.phase_config(a))
             planner.ensure_phase(k)
-        except ValueError:
+        except ValueError:  # outside the planner's ranges or the legs' workspace
             unreachable = True
             planner.set_config(self.nominal_config(self.commanded_speed))
             planner.ensure_phase(k)
