@@ -11,13 +11,12 @@ Usage: python benchmarks/bench_controllers.py [--steps 3000] [--out FILE.json]
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
-from pathlib import Path
 
 import mujoco
 import numpy as np
+from common import write_json
 from tqdm import tqdm
 
 from hexapod_env import robot
@@ -117,10 +116,7 @@ def main(argv=None) -> None:
             f"{name}: power error vs Clarabel reference: median {e['median']:.2e},"
             f" max {e['max']:.2e} over {e['n']} states"
         )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(report, indent=2))
-    print(f"wrote {out}")
+    write_json(report, args.out)
 
 
 if __name__ == "__main__":

@@ -9,11 +9,10 @@ Usage: python benchmarks/bench_envs.py [--gait-steps 12] [--body-steps 200] [--o
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
+from common import write_json
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -76,10 +75,7 @@ def main(argv=None) -> None:
                     + (f", scaling {r['scaling']:.2f}x" if "scaling" in r else ""),
                     flush=True,
                 )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(rows, indent=2))
-    print(f"wrote {out}")
+    write_json(rows, args.out)
 
 
 if __name__ == "__main__":

@@ -9,10 +9,9 @@ Usage: python benchmarks/bench_walker.py [--seconds 5] [--out benchmarks/results
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
+from common import write_json
 from tqdm import tqdm
 
 from hexapod_env.planner import PlannerConfig
@@ -55,10 +54,7 @@ def main(argv=None) -> None:
             f"{r['controller']:10s} {r['dynamics']:10s} {r['qp_every']:8d}"
             f" {r['realtime_factor']:11.2f} {r['us_per_step']:8.1f} {r['stop_reason']}"
         )
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(rows, indent=2))
-    print(f"wrote {out}")
+    write_json(rows, args.out)
 
 
 if __name__ == "__main__":
