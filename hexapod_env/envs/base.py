@@ -19,7 +19,7 @@ from hexapod_env import robot
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
 from hexapod_env.envs.render import SceneView, has_display
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
-from hexapod_env.planner import GAITS, PlannerConfig
+from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
 CONTROLLERS = ("energy", "torque", "pinv", "pd")
@@ -94,6 +94,7 @@ class ElSpiderBase(gym.Env):
         reset_noise_scale: float = 0.005,
         reward_weights: RewardWeights | dict | None = None,
         dynamics: str = "mujoco",
+        body_motion: str = "stop_and_go",
         render_mode: str | None = None,
         width: int = 480,
         height: int = 320,
@@ -117,7 +118,10 @@ class ElSpiderBase(gym.Env):
         if isinstance(reward_weights, dict):
             reward_weights = RewardWeights(**reward_weights)
         self.weights = reward_weights or RewardWeights()
+        if body_motion not in BODY_MOTIONS:
+            raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {body_motion!r}")
         self.gait = gait
+        self.body_motion = body_motion
         self.slope_deg = float(slope_deg)
         self.reset_noise_scale = float(reset_noise_scale)
         self.walker_config = WalkerConfig(
@@ -141,7 +145,9 @@ class ElSpiderBase(gym.Env):
     # ------------------------------------------------------------------ episode
     def nominal_config(self, speed: float) -> PlannerConfig:
         """The paper's nominal plan at a commanded speed (what the zero action reproduces)."""
-        return PlannerConfig(gait=self.gait, speed=speed, slope_deg=self.slope_deg)
+        return PlannerConfig(
+            gait=self.gait, speed=speed, slope_deg=self.slope_deg, body_motion=self.body_motion
+        )
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

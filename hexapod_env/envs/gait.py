@@ -84,7 +84,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve), ``motors``
     (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
     ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
-    ("mujoco" | "pinocchio"), ``render_mode``, ``width``, ``height``, ``camera``.
+    ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,
+    or "continuous", needed above ~0.2 m/s), ``render_mode``, ``width``, ``height``, ``camera``.
 
     ## Version History
     - v0: initial release.
