@@ -153,3 +153,12 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert {r["agent"] for r in summary} == {"baseline:energy", "policy"}
     assert (out / "cot_vs_speed.png").exists() and (out / "summary.md").exists()
+
+
+def test_training_curve_plot(trained, tmp_path):
+    from agents.training_curve import plot, scalars
+
+    data = scalars(trained)
+    assert len(data["train/loss"]) >= 1
+    out = plot(trained, tmp_path / "curve.png")
+    assert out.stat().st_size > 1000
