@@ -118,16 +118,16 @@ def run_episode(
 def tune_constant(
     env_id: str, setting: Setting, env_kwargs: dict, candidates: int, seed: int = 0, steps: int = 4
 ) -> np.ndarray:
-    """Best fixed action by random search on training seeds (minimum CoT, no fall,
-    speed within 5 %); the zero action is always a candidate."""
+    """Best fixed action by random search on a training seed (minimum CoT, no fall, speed
+    within 5 %); every candidate runs on the same seed, and the zero action is one of them."""
     env = gym.make(env_id)
     shape = env.action_space.shape
     env.close()
     rng = np.random.default_rng(seed)
     best, best_cot = np.zeros(shape, np.float32), math.inf
     pool = [np.zeros(shape)] + [rng.uniform(-1, 1, shape) for _ in range(candidates - 1)]
-    for i, a in enumerate(pool):
-        res = run_episode(env_id, ConstantAgent(a), setting, seed + i, env_kwargs, steps)
+    for a in pool:
+        res = run_episode(env_id, ConstantAgent(a), setting, seed, env_kwargs, steps)
         ok = not res["fell"] and abs(res["speed"] - setting.speed) <= 0.05 * setting.speed
         if ok and res["cot"] < best_cot:
             best, best_cot = np.asarray(a, np.float32), res["cot"]

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 import train
-from agents.evaluation import PolicyAgent, Setting, run_episode
+from agents.evaluation import ConstantAgent, PolicyAgent, Setting, run_episode
 
 ENV = "hexapod_env/ElSpiderBody-v0"
 TINY = {
@@ -162,3 +162,16 @@ def test_training_curve_plot(trained, tmp_path):
     assert len(data["train/loss"]) >= 1
     out = plot(trained, tmp_path / "curve.png")
     assert out.stat().st_size > 1000
+
+
+def test_tuned_constant_baseline_search():
+    from agents.evaluation import tune_constant
+
+    best = tune_constant(ENV, Setting(0.1, 0.0), {"qp_every": 4}, candidates=3, steps=3)
+    assert best.shape == (4,) and np.all(np.abs(best) <= 1.0)
+    # The zero action is a candidate, so the search never returns something worse than it.
+    zero = run_episode(ENV, ConstantAgent(np.zeros(4)), Setting(0.1, 0.0), 0, {"qp_every": 4}, 3)
+    picked = run_episode(ENV, ConstantAgent(best), Setting(0.1, 0.0), 0, {"qp_every": 4}, 3)
+    if not np.array_equal(best, np.zeros(4)):  # it beat the nominal plan on the same seed
+        assert picked["cot"] < zero["cot"] and abs(picked["speed"] - 0.1) <= 0.005
+        assert not picked["fell"]
