@@ -108,7 +108,7 @@ def run_episode(
     return {
         "cot": energy / (MASS * 9.81 * distance) if distance > 1e-6 else math.inf,
         "average_power_W": energy / duration if duration > 0 else 0.0,
-        "speed": distance / duration if duration > 0 else 0.0,
+        "achieved_speed": distance / duration if duration > 0 else 0.0,
         "fell": fell,
         "solver_failures": failures,
         "mean_action": np.mean(actions, axis=0).tolist(),
@@ -128,7 +128,7 @@ def tune_constant(
     pool = [np.zeros(shape)] + [rng.uniform(-1, 1, shape) for _ in range(candidates - 1)]
     for a in pool:
         res = run_episode(env_id, ConstantAgent(a), setting, seed, env_kwargs, steps)
-        ok = not res["fell"] and abs(res["speed"] - setting.speed) <= 0.05 * setting.speed
+        ok = not res["fell"] and abs(res["achieved_speed"] - setting.speed) <= 0.05 * setting.speed
         if ok and res["cot"] < best_cot:
             best, best_cot = np.asarray(a, np.float32), res["cot"]
     return best
@@ -175,7 +175,7 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "episodes": len(rs),
                 "cot": float(np.mean(cots)) if cots else math.inf,
                 "average_power_W": float(np.mean([r["average_power_W"] for r in rs])),
-                "achieved_speed": float(np.mean([r["speed"] for r in rs])),
+                "achieved_speed": float(np.mean([r["achieved_speed"] for r in rs])),
                 "falls": int(sum(r["fell"] for r in rs)),
                 "solver_failures": int(sum(r["solver_failures"] for r in rs)),
                 "mean_action": np.mean([r["mean_action"] for r in rs], axis=0).round(3).tolist(),

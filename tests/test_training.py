@@ -152,6 +152,7 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
     )
     summary = json.loads((out / "summary.json").read_text())
     assert {r["agent"] for r in summary} == {"baseline:energy", "policy"}
+    assert len(summary) == 2 and all(r["speed"] == 0.1 and r["episodes"] == 1 for r in summary)
     assert (out / "cot_vs_speed.png").exists() and (out / "summary.md").exists()
 
 
@@ -173,5 +174,5 @@ def test_tuned_constant_baseline_search():
     zero = run_episode(ENV, ConstantAgent(np.zeros(4)), Setting(0.1, 0.0), 0, {"qp_every": 4}, 3)
     picked = run_episode(ENV, ConstantAgent(best), Setting(0.1, 0.0), 0, {"qp_every": 4}, 3)
     if not np.array_equal(best, np.zeros(4)):  # it beat the nominal plan on the same seed
-        assert picked["cot"] < zero["cot"] and abs(picked["speed"] - 0.1) <= 0.005
+        assert picked["cot"] < zero["cot"] and abs(picked["achieved_speed"] - 0.1) <= 0.005
         assert not picked["fell"]
