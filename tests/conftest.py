@@ -71,3 +71,17 @@ def control_case(model, rng, slope_deg, stance):
 @pytest.fixture(scope="session")
 def slope_models():
     return {0.0: robot.load_model(0.0), 20.0: robot.load_model(20.0)}
+
+
+def assert_trunk_and_feet_rates(lo, mid, hi, h):
+    """Central differences of three plan samples (t - h, t, t + h) match the sample's rates."""
+    assert np.allclose(mid.body_velocity, (hi.body_position - lo.body_position) / (2 * h))
+    fd_acc = (hi.body_velocity - lo.body_velocity) / (2 * h)
+    assert np.allclose(mid.body_acceleration, fd_acc, atol=1e-4)
+    fd_feet = (hi.foot_positions - lo.foot_positions) / (2 * h)
+    assert np.allclose(mid.foot_velocities, fd_feet, atol=1e-6)
+    # Angular velocity in the world frame: R' R^T = [w]x.
+    spin = (hi.body_rotation - lo.body_rotation) / (2 * h) @ mid.body_rotation.T
+    assert np.allclose(mid.body_angular_velocity, [spin[2, 1], spin[0, 2], spin[1, 0]])
+    fd_alpha = (hi.body_angular_velocity - lo.body_angular_velocity) / (2 * h)
+    assert np.allclose(mid.body_angular_acceleration, fd_alpha, atol=1e-4)

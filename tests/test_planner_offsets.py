@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import assert_trunk_and_feet_rates
 
 from hexapod_env import robot
 from hexapod_env.planner import (
@@ -93,15 +94,7 @@ def test_shaped_samples_match_finite_differences(planners, name, kind):
         lo, mid, hi = shaped(t - H), shaped(t), shaped(t + H)
         assert np.allclose(mid.qd, (hi.q - lo.q) / (2 * H), atol=1e-5)
         assert np.allclose(mid.qdd, (hi.qd - lo.qd) / (2 * H), atol=2e-3)
-        assert np.allclose(mid.body_velocity, (hi.body_position - lo.body_position) / (2 * H))
-        fd_acc = (hi.body_velocity - lo.body_velocity) / (2 * H)
-        assert np.allclose(mid.body_acceleration, fd_acc, atol=1e-4)
-        fd_feet = (hi.foot_positions - lo.foot_positions) / (2 * H)
-        assert np.allclose(mid.foot_velocities, fd_feet, atol=1e-6)
-        spin = (hi.body_rotation - lo.body_rotation) / (2 * H) @ mid.body_rotation.T
-        assert np.allclose(mid.body_angular_velocity, [spin[2, 1], spin[0, 2], spin[1, 0]])
-        fd_alpha = (hi.body_angular_velocity - lo.body_angular_velocity) / (2 * H)
-        assert np.allclose(mid.body_angular_acceleration, fd_alpha, atol=1e-4)
+        assert_trunk_and_feet_rates(lo, mid, hi, H)
         assert np.allclose(world_feet_from_joints(mid), mid.foot_positions, atol=1e-9)
 
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import assert_trunk_and_feet_rates
 
 from hexapod_env import robot
 from hexapod_env.planner import Planner, PlannerConfig, feet_in_trunk, neutral_feet
@@ -84,16 +85,7 @@ def test_body_and_feet_rates_match_finite_differences(fixture, request):
     planner = request.getfixturevalue(fixture)
     for t in times_of(planner, 60):
         lo, mid, hi = planner.sample(t - H), planner.sample(t), planner.sample(t + H)
-        assert np.allclose(mid.body_velocity, (hi.body_position - lo.body_position) / (2 * H))
-        fd_acc = (hi.body_velocity - lo.body_velocity) / (2 * H)
-        assert np.allclose(mid.body_acceleration, fd_acc, atol=1e-4)
-        fd_feet = (hi.foot_positions - lo.foot_positions) / (2 * H)
-        assert np.allclose(mid.foot_velocities, fd_feet, atol=1e-6)
-        # Angular velocity in the world frame: R' R^T = [w]x.
-        spin = (hi.body_rotation - lo.body_rotation) / (2 * H) @ mid.body_rotation.T
-        assert np.allclose(mid.body_angular_velocity, [spin[2, 1], spin[0, 2], spin[1, 0]])
-        fd_alpha = (hi.body_angular_velocity - lo.body_angular_velocity) / (2 * H)
-        assert np.allclose(mid.body_angular_acceleration, fd_alpha, atol=1e-4)
+        assert_trunk_and_feet_rates(lo, mid, hi, H)
 
 
 def test_attitude_reaches_its_offsets_in_the_first_phase(tilted):
