@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hexapod_env.motors import DEFAULT_MOTORS, IDEAL_MOTORS, RobotMotors
+from hexapod_env.motors import DEFAULT_MOTORS, IDEAL_MOTORS
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.replay import replay
 from hexapod_env.walker import Walker, WalkerConfig
@@ -219,30 +219,13 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
                     trace=True,
                 )
             )
+
+    def flat_closed(c: str, **kw) -> Job:
+        return Job("closed", c, cfg.closed_speed, 0.0, cfg.closed_phases, **kw)
+
     for c in qp:
-        jobs.append(
-            Job(
-                "closed",
-                c,
-                cfg.closed_speed,
-                0.0,
-                cfg.closed_phases,
-                kappa=cfg.kappa_extension,
-                tag="kappa",
-            )
-        )
-        for scale in cfg.sensitivity:
-            jobs.append(
-                Job(
-                    "closed",
-                    c,
-                    cfg.closed_speed,
-                    0.0,
-                    cfg.closed_phases,
-                    resistance_scale=scale,
-                    tag="sensitivity",
-                )
-            )
+        jobs.append(flat_closed(c, kappa=cfg.kappa_extension, tag="kappa"))
+        jobs += [flat_closed(c, resistance_scale=x, tag="sensitivity") for x in cfg.sensitivity]
     return jobs
 
 
@@ -285,4 +268,4 @@ def run_campaign(out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool
     return summary
 
 
-__all__ = ["CampaignConfig", "Job", "RobotMotors", "campaign_jobs", "run_campaign", "run_job"]
+__all__ = ["CampaignConfig", "Job", "campaign_jobs", "run_campaign", "run_job"]

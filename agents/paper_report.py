@@ -6,8 +6,6 @@ import csv
 import json
 from pathlib import Path
 
-import numpy as np
-
 from agents import paper_values as pv
 
 QP = ("energy", "torque", "pinv")
@@ -313,4 +311,4 @@ def write_report(out, cfg, t3, t4, fig10, ft, kappa, sens) -> dict:
     return summary
 
 
-__all__ = ["write_results", "np"]
+__all__ = ["write_results"]

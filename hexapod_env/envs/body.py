@@ -9,7 +9,7 @@ from gymnasium import spaces
 
 from hexapod_env.envs.base import ElSpiderBase
 from hexapod_env.envs.ranges import ActionRange, map_action
-from hexapod_env.planner import BodyOffset
+from hexapod_env.planner import BodyOffset, quintic
 
 BODY_ACTIONS = (
     ActionRange("speed_scale", 0.6, 1.0, 1.4, "-"),
@@ -24,14 +24,9 @@ ACTION_PERIOD = 0.1
 
 
 def quintic_blend(u: float) -> tuple[float, float, float, float]:
-    """Smoothstep 10u³ − 15u⁴ + 6u⁵, its first two derivatives and its integral, u ∈ [0, 1]."""
+    """The planner's smoothstep quintic (value, two derivatives) and its integral, u ∈ [0, 1]."""
     u2 = u * u
-    return (
-        u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
-        30.0 * u2 * (1.0 - u) ** 2,
-        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
-        u2 * u2 * (2.5 - 3.0 * u + u2),
-    )
+    return (*quintic(u), u2 * u2 * (2.5 - 3.0 * u + u2))
 
 
 class TrajectoryModulator:
