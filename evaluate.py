@@ -13,6 +13,7 @@ Run ``python evaluate.py <command> --help`` for the options.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -22,12 +23,17 @@ def paper(args: argparse.Namespace) -> int:
     import dataclasses
 
     from agents.paper import CampaignConfig, run_campaign
+    from agents.runners import make_runner
 
     cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
     cfg = dataclasses.replace(cfg, workers=args.workers)
     out = Path(args.out or f"results/paper-{time.strftime('%Y%m%d-%H%M%S')}")
     start = time.perf_counter()
-    summary = run_campaign(out, cfg, progress=not args.no_progress)
+    runner = make_runner(args.ray, args.ray_address, args.workers)
+    try:
+        summary = run_campaign(out, cfg, progress=not args.no_progress, runner=runner)
+    except (FileExistsError, RuntimeError) as e:
+        raise SystemExit(f"error: {e}") from None
     print((out / "report.md").read_text())
     print(f"numerical study: energy QP lowest everywhere: {summary['numerical_energy_lowest']}")
     print(f"closed loop: energy QP lowest everywhere: {summary['closed_energy_lowest']}")
@@ -36,17 +42,14 @@ def paper(args: argparse.Namespace) -> int:
 
 
 def compare(args: argparse.Namespace) -> int:
-    from agents.evaluation import (
-        ConstantAgent,
-        PolicyAgent,
-        Setting,
-        ZeroAgent,
-        evaluate,
-        tune_constant,
-    )
+    from agents.evaluation import PolicyAgent, Setting, ZeroAgent, evaluate
+    from agents.runners import make_runner
     from agents.training import check_env_id
 
-    check_env_id(args.env)
+    try:
+        check_env_id(args.env)
+    except ValueError as e:
+        raise SystemExit(f"--env: {e}") from None
     import gymnasium as gym
 
     shape = gym.make(args.env).action_space.shape
@@ -55,23 +58,43 @@ def compare(args: argparse.Namespace) -> int:
     model = Path(args.model) if args.model else PRETRAINED / args.env.split("/")[-1] / "model.zip"
     if model.exists():
         vn = Path(args.vecnormalize) if args.vecnormalize else model.with_name("vecnormalize.pkl")
-        agents["policy"] = PolicyAgent(model, vn)
+        agents["policy"] = PolicyAgent(model.resolve(), vn.resolve())
     elif args.model:
         raise SystemExit(f"--model {model} does not exist")
-    if args.tune > 0:
-
-        def tuned(setting):
-            return ConstantAgent(tune_constant(args.env, setting, {}, args.tune))
-
-        cache = {}
-        agents["tuned_constant"] = lambda s: cache.setdefault(s, tuned(s))
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
-    summary = evaluate(
-        args.env, agents, settings, args.episodes, out, progress=not args.no_progress
-    )
+    if out.exists():
+        raise SystemExit(f"--out {out} exists; choose a new results folder")
+    with make_runner(args.ray, args.ray_address, args.workers) as runner:
+        summary = evaluate(
+            args.env,
+            agents,
+            settings,
+            args.episodes,
+            out,
+            progress=not args.no_progress,
+            runner=runner,
+            tune_candidates=args.tune,
+            max_steps=args.max_steps,
+        )
     print((out / "summary.md").read_text())
-    print(f"wrote {out} ({len(summary)} rows)")
-    return 0
+    failures = json.loads((out / "failures.json").read_text())
+    print(f"wrote {out} ({len(summary)} rows, {len(failures)} failed jobs)")
+    return 1 if failures else 0
+
+
+def add_runner_options(p: argparse.ArgumentParser, default_workers: int) -> None:
+    """--workers, --ray and --ray-address, shared by the sub-commands."""
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=default_workers,
+        help=f"local worker processes, or CPUs of a local Ray instance (default {default_workers})",
+    )
+    p.add_argument("--ray", action="store_true", help="run the jobs as Ray tasks (local Ray)")
+    p.add_argument(
+        "--ray-address",
+        help="run the jobs on this running Ray cluster (e.g. auto, host:6379, ray://host:10001)",
+    )
 
 
 PRETRAINED = Path(__file__).resolve().parent / "agents" / "pretrained"
@@ -91,14 +114,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
     c.add_argument("--controllers", nargs="+", default=["energy", "torque", "pinv", "pd"])
     c.add_argument("--tune", type=int, default=0, help="tuned-constant baseline: candidates")
+    c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument("--out", help="results folder (default results/compare-<time>); must not exist")
     c.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    add_runner_options(c, default_workers=1)
     c.set_defaults(func=compare)
     p = sub.add_parser("paper", help="reproduce the paper's experiments")
     p.add_argument("--quick", action="store_true", help="reduced campaign (one speed and slope)")
     p.add_argument("--out", help="results folder (default results/paper-<time>); must not exist")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    add_runner_options(p, default_workers=2)
     p.set_defaults(func=paper)
     return parser
 
@@ -110,6 +135,10 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "workers", 1) < 1:
         raise SystemExit("--workers must be >= 1")
+    if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
+        raise SystemExit("--max-steps must be >= 1")
+    if getattr(args, "episodes", 1) < 1:
+        raise SystemExit("--episodes must be >= 1")
     return args.func(args)
 
 

@@ -9,7 +9,6 @@ setting; results go to CSV, a Markdown table and PNG plots.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from dataclasses import asdict, dataclass
@@ -17,7 +16,6 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 import hexapod_env  # noqa: F401  (registers the ids)
 
@@ -52,31 +50,49 @@ class ConstantAgent(ZeroAgent):
 
 
 class PolicyAgent:
-    """A saved SB3 model with its observation normalisation (deterministic actions)."""
+    """A saved SB3 model with its observation normalisation (deterministic actions).
+
+    The files load on the first ``act`` (and again after unpickling), so an agent travels to
+    a worker process or a Ray task as two paths, not as a model.
+    """
 
     def __init__(self, model_path: str | Path, vecnormalize_path: str | Path | None):
+        self.model_path = Path(model_path)
+        self.vecnormalize_path = Path(vecnormalize_path) if vecnormalize_path else None
+        if not self.model_path.exists():
+            raise ValueError(f"model_path {self.model_path} does not exist")
+        self.model = self.norm = None
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "model": None, "norm": None}
+
+    def __repr__(self) -> str:
+        return f"PolicyAgent({str(self.model_path)!r})"
+
+    def _load(self) -> None:
         import pickle
 
+        import torch
         from stable_baselines3 import PPO, SAC
 
-        path = Path(model_path)
-        self.model = None
+        torch.set_num_threads(1)
         for cls in (PPO, SAC):
             try:
-                self.model = cls.load(str(path), device="cpu")
+                self.model = cls.load(str(self.model_path), device="cpu")
                 break
             except Exception:  # noqa: BLE001 - try the next algorithm class
                 continue
         if self.model is None:
-            raise ValueError(f"{path} is not a PPO or SAC model")
-        self.norm = None
-        if vecnormalize_path and Path(vecnormalize_path).exists():
-            with open(vecnormalize_path, "rb") as f:
+            raise ValueError(f"{self.model_path} is not a PPO or SAC model")
+        if self.vecnormalize_path is not None and self.vecnormalize_path.exists():
+            with open(self.vecnormalize_path, "rb") as f:
                 self.norm = pickle.load(f)
             self.norm.training = False
             self.norm.norm_reward = False
 
     def act(self, obs):
+        if self.model is None:
+            self._load()
         if self.norm is not None:
             obs = self.norm.normalize_obs(obs)
         action, _ = self.model.predict(obs, deterministic=True)
@@ -134,6 +150,71 @@ def tune_constant(
     return best
 
 
+@dataclass(frozen=True)
+class EpisodeJob:
+    """One held-out episode of one agent in one setting (a picklable unit of a grid)."""
+
+    env_id: str
+    agent_name: str
+    agent: object
+    setting: Setting
+    episode: int
+    env_kwargs: dict
+    max_steps: int | None = None
+
+    def key(self) -> tuple:
+        return (self.agent_name, self.setting.speed, self.setting.slope, self.episode)
+
+
+def run_job(job: EpisodeJob) -> dict:
+    """The CSV row of one episode job."""
+    res = run_episode(
+        job.env_id,
+        job.agent,
+        job.setting,
+        HELD_OUT_SEED + job.episode,
+        job.env_kwargs,
+        job.max_steps,
+    )
+    return {"agent": job.agent_name, **asdict(job.setting), "episode": job.episode, **res}
+
+
+@dataclass(frozen=True)
+class TuneJob:
+    """Tuned-constant search for one setting (see :func:`tune_constant`)."""
+
+    env_id: str
+    setting: Setting
+    env_kwargs: dict
+    candidates: int
+    max_steps: int | None = None
+
+
+def run_tune_job(job: TuneJob) -> list[float]:
+    steps = job.max_steps or 4
+    best = tune_constant(job.env_id, job.setting, job.env_kwargs, job.candidates, steps=steps)
+    return best.tolist()
+
+
+def grid_jobs(env_id, agents, settings, episodes, env_kwargs, max_steps) -> list[EpisodeJob]:
+    """Every (agent, setting, episode); ``baseline:<c>`` agents run under controller ``c``.
+
+    An agent is either one object for every setting or a dict from Setting to object.
+    """
+    jobs = []
+    for name, agent in agents.items():
+        kwargs = dict(env_kwargs)
+        if name.startswith("baseline:"):
+            kwargs["controller"] = name.split(":", 1)[1]
+        for s in settings:
+            per_setting = agent[s] if isinstance(agent, dict) else agent
+            jobs += [
+                EpisodeJob(env_id, name, per_setting, s, e, kwargs, max_steps)
+                for e in range(episodes)
+            ]
+    return jobs
+
+
 def evaluate(
     env_id: str,
     agents: dict,
@@ -142,100 +223,50 @@ def evaluate(
     out_dir: Path,
     env_kwargs: dict | None = None,
     progress: bool = True,
+    runner=None,
+    tune_candidates: int = 0,
+    max_steps: int | None = None,
 ) -> list[dict]:
-    """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``."""
+    """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
+
+    Each finished episode is appended to ``episodes.jsonl`` at once, so an interrupted grid
+    keeps what it computed; jobs that failed are listed in ``failures.json`` and in the
+    Markdown table, and the other rows are still written.
+
+    Args:
+        runner: A :mod:`agents.runners` runner (default: this process). It must be open.
+        tune_candidates: Candidates of the tuned-constant baseline per setting (0: none).
+        max_steps: Cap on env steps per episode (None: the env's own limit).
+    """
+    from agents.runners import LocalRunner
+
+    runner = runner or LocalRunner()
     env_kwargs = env_kwargs or {}
     out_dir.mkdir(parents=True, exist_ok=False)
-    rows = []
-    jobs = [(name, s, e) for name in agents for s in settings for e in range(episodes)]
-    for name, s, e in tqdm(jobs, desc="episodes", disable=not progress):
-        agent = agents[name](s) if callable(agents[name]) else agents[name]
-        kwargs = dict(env_kwargs)
-        if name.startswith("baseline:"):
-            kwargs["controller"] = name.split(":", 1)[1]
-        res = run_episode(env_id, agent, s, HELD_OUT_SEED + e, kwargs)
-        rows.append({"agent": name, **asdict(s), "episode": e, **res})
+    agents = dict(agents)
+    failures = []
+    if tune_candidates > 0:
+        tjobs = [TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps) for s in settings]
+        actions, failed = runner.map(run_tune_job, tjobs, desc="tuning", progress=progress)
+        failures += failed
+        agents["tuned_constant"] = {
+            s: ConstantAgent(a) for s, a in zip(settings, actions, strict=True) if a is not None
+        }
+    jobs = grid_jobs(env_id, agents, settings, episodes, env_kwargs, max_steps)
+    log = (out_dir / "episodes.jsonl").open("a")
+
+    def keep(i: int, row: dict) -> None:
+        log.write(json.dumps(row) + "\n")
+        log.flush()
+
+    try:
+        rows, failed = runner.map(run_job, jobs, desc="episodes", progress=progress, on_result=keep)
+    finally:
+        log.close()
+    failures += failed
+    rows = [r for r in rows if r is not None]
+    from agents.evaluation_report import summarise, write_outputs
+
     summary = summarise(rows)
-    write_outputs(out_dir, env_id, rows, summary)
+    write_outputs(out_dir, env_id, rows, summary, failures)
     return summary
-
-
-def summarise(rows: list[dict]) -> list[dict]:
-    groups: dict[tuple, list[dict]] = {}
-    for r in rows:
-        groups.setdefault((r["agent"], r["speed"], r["slope"]), []).append(r)
-    out = []
-    for (agent, speed, slope), rs in groups.items():
-        cots = [r["cot"] for r in rs if math.isfinite(r["cot"])]
-        out.append(
-            {
-                "agent": agent,
-                "speed": speed,
-                "slope": slope,
-                "episodes": len(rs),
-                "cot": float(np.mean(cots)) if cots else math.inf,
-                "average_power_W": float(np.mean([r["average_power_W"] for r in rs])),
-                "achieved_speed": float(np.mean([r["achieved_speed"] for r in rs])),
-                "falls": int(sum(r["fell"] for r in rs)),
-                "solver_failures": int(sum(r["solver_failures"] for r in rs)),
-                "mean_action": np.mean([r["mean_action"] for r in rs], axis=0).round(3).tolist(),
-            }
-        )
-    return out
-
-
-def write_outputs(out: Path, env_id: str, rows: list[dict], summary: list[dict]) -> None:
-    with (out / "episodes.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    cols = [
-        "agent",
-        "speed",
-        "slope",
-        "episodes",
-        "cot",
-        "average_power_W",
-        "achieved_speed",
-        "falls",
-        "solver_failures",
-    ]
-    lines = [
-        f"# Evaluation on `{env_id}`",
-        "",
-        "| " + " | ".join(cols) + " |",
-        "|" + "---|" * len(cols),
-    ]
-    for r in summary:
-        lines.append(
-            "| "
-            + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols)
-            + " |"
-        )
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    plot_summary(out, summary)
-
-
-def plot_summary(out: Path, summary: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    slopes = sorted({r["slope"] for r in summary})
-    fig, axes = plt.subplots(1, len(slopes), figsize=(4.5 * len(slopes), 3.6), squeeze=False)
-    for ax, slope in zip(axes[0], slopes, strict=True):
-        for agent in sorted({r["agent"] for r in summary}):
-            pts = sorted(
-                (r["speed"], r["cot"])
-                for r in summary
-                if r["agent"] == agent and r["slope"] == slope
-            )
-            ax.plot(*zip(*pts, strict=True), marker="o", label=agent)
-        ax.set(xlabel="commanded speed [m/s]", ylabel="CoT [-]", title=f"slope {slope}°")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "cot_vs_speed.png", dpi=110)
-    plt.close(fig)

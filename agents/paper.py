@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import multiprocessing as mp
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
+from agents.runners import LocalRunner
 from hexapod_env.motors import DEFAULT_MOTORS, IDEAL_MOTORS
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.replay import replay
@@ -229,8 +228,15 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
     return jobs
 
 
-def run_campaign(out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool = True) -> dict:
-    """Run every job (in ``cfg.workers`` processes) and write the results folder."""
+def run_campaign(
+    out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool = True, runner=None
+) -> dict:
+    """Run every job and write the results folder.
+
+    Args:
+        runner: An :mod:`agents.runners` runner (default: ``cfg.workers`` local processes).
+            Each finished job is appended to ``jobs.jsonl`` as it arrives.
+    """
     from agents.paper_report import write_results
 
     out = Path(out_dir)
@@ -248,24 +254,41 @@ def run_campaign(out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool
             indent=2,
         )
     )
-    # Longest jobs first keeps both workers busy to the end.
+    # Longest jobs first keeps every worker busy to the end.
     order = sorted(range(len(jobs)), key=lambda i: -jobs[i].phases / jobs[i].speed)
+    runner = runner or LocalRunner(cfg.workers)
+    log = (out / "jobs.jsonl").open("a")
+
+    def keep(k: int, row: dict) -> None:
+        log.write(json.dumps({"job": order[k], **row}, default=_jsonable) + "\n")
+        log.flush()
+
+    with runner, log:
+        done, failures = runner.map(
+            run_job,
+            [jobs[i] for i in order],
+            desc="paper campaign",
+            progress=progress,
+            on_result=keep,
+        )
+    if failures:
+        (out / "failures.json").write_text(
+            json.dumps([dataclasses.asdict(f) for f in failures], indent=2)
+        )
+        raise RuntimeError(
+            f"{len(failures)} of {len(jobs)} campaign jobs failed (see {out / 'failures.json'}); "
+            f"the finished ones are in {out / 'jobs.jsonl'}"
+        )
     rows: list[dict | None] = [None] * len(jobs)
-    if cfg.workers > 1:
-        with mp.get_context("fork").Pool(cfg.workers) as pool:
-            it = pool.imap(run_job, [jobs[i] for i in order])
-            for i, row in tqdm(
-                zip(order, it, strict=True),
-                total=len(jobs),
-                disable=not progress,
-                desc="paper campaign",
-            ):
-                rows[i] = row
-    else:
-        for i in tqdm(order, disable=not progress, desc="paper campaign"):
-            rows[i] = run_job(jobs[i])
+    for k, row in enumerate(done):
+        rows[order[k]] = row
     summary = write_results(out, cfg, rows)
     return summary
 
 
 __all__ = ["CampaignConfig", "Job", "campaign_jobs", "run_campaign", "run_job"]
+
+
+def _jsonable(x):
+    """numpy values in a job's row, for the streamed ``jobs.jsonl``."""
+    return x.tolist() if hasattr(x, "tolist") else str(x)
