@@ -3,6 +3,9 @@
 Example:
     python train.py --env hexapod_env/ElSpiderGait-v0 --total-steps 20000 --run-dir runs/gait-ppo-0
     tensorboard --logdir runs/
+
+Seed and hyperparameter sweeps on Ray Tune (see `python train.py sweep --help`):
+    python train.py sweep --env hexapod_env/ElSpiderBody-v0 --sweep-dir runs/sweep-0
 """
 
 from __future__ import annotations
@@ -34,14 +37,87 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def build_sweep_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="train.py sweep",
+        description="Seed / hyperparameter sweep with Ray Tune: one SB3 run folder per trial "
+        "under <sweep-dir>/trials/, trials.csv and sweep.json, the best trial's model in "
+        "<sweep-dir>/best/.",
+    )
+    p.add_argument("--env", default="hexapod_env/ElSpiderGait-v0", help="registered env id")
+    p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
+    p.add_argument("--sweep-dir", required=True, help="sweep folder; must not exist")
+    p.add_argument(
+        "--space",
+        default=None,
+        help="search-space YAML (default agents/hyperparams/sweep.yml)",
+    )
+    p.add_argument("--num-samples", type=int, default=1, help="samples of the space (default 1)")
+    p.add_argument("--total-steps", type=int, default=20000, help="env steps per trial")
+    p.add_argument("--seed", type=int, default=0, help="seed where the space sets none")
+    p.add_argument("--n-envs", type=int, default=1, help="envs (= Ray CPUs) per trial")
+    p.add_argument("--env-kwargs", default="{}", help="JSON dict of env keyword arguments")
+    p.add_argument("--eval-freq", type=int, default=2000, help="env steps between evaluations")
+    p.add_argument("--eval-episodes", type=int, default=4, help="episodes per evaluation")
+    p.add_argument("--checkpoint-freq", type=int, default=2000, help="env steps per checkpoint")
+    p.add_argument("--max-failures", type=int, default=0, help="retries of a crashed trial")
+    p.add_argument("--max-concurrent", type=int, default=0, help="trials at once (0: no cap)")
+    p.add_argument("--workers", type=int, default=None, help="CPUs of a local Ray (default all)")
+    p.add_argument("--ray-address", default=None, help="running Ray cluster to use instead")
+    return p
+
+
+def sweep_main(argv: list[str]) -> int:
+    args = build_sweep_parser().parse_args(argv)
+    from agents.sweep import SweepConfig, load_space, run_sweep
+
+    env_kwargs = _json_arg(args.env_kwargs)
+    for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes"):
+        if getattr(args, flag) < 1:
+            raise SystemExit(f"--{flag.replace('_', '-')} must be >= 1")
+    try:
+        cfg = SweepConfig(
+            env_id=args.env,
+            algo=args.algo,
+            sweep_dir=args.sweep_dir,
+            space=load_space(args.env, args.algo, args.space),
+            num_samples=args.num_samples,
+            total_steps=args.total_steps,
+            seed=args.seed,
+            n_envs=args.n_envs,
+            env_kwargs=env_kwargs,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            checkpoint_freq=args.checkpoint_freq,
+            max_failures=args.max_failures,
+            max_concurrent=args.max_concurrent,
+        )
+        summary = run_sweep(cfg, address=args.ray_address, workers=args.workers)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"error: {e}") from None
+    print(json.dumps(summary, indent=2))
+    print(f"sweep folder: {cfg.sweep_dir}")
+    return 0 if summary["best"] is not None else 1
+
+
+def _json_arg(text: str) -> dict:
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise SystemExit(f"--env-kwargs is not valid JSON: {e}") from None
+    if not isinstance(value, dict):
+        raise SystemExit("--env-kwargs must be a JSON object")
+    return value
+
+
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "sweep":
+        return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
     from agents.training import TrainConfig, load_hyperparams, train
 
-    try:
-        env_kwargs = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as e:
-        raise SystemExit(f"--env-kwargs is not valid JSON: {e}") from None
+    env_kwargs = _json_arg(args.env_kwargs)
     if args.total_steps < 1:
         raise SystemExit("--total-steps must be >= 1")
     try:
@@ -60,7 +136,7 @@ def main(argv=None) -> int:
             resume=args.resume,
             progress=not args.no_progress,
         )
-        run = train(cfg, argv=sys.argv if argv is None else ["train.py", *argv])
+        run = train(cfg, argv=["train.py", *argv])
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     print(f"run folder: {run}")
