@@ -7,7 +7,9 @@
 - ``paper``: reproduce the paper's tables and figures (energy vs torque vs pseudo-inverse vs PD)
   into a results folder: CSV per figure, ``report.md``, PNG plots.
 
-Run ``python evaluate.py <command> --help`` for the options.
+Both run their grid in this process, in ``--workers`` local processes, or as Ray tasks
+(``--ray`` for a local Ray instance, ``--ray-address`` for a running cluster) with the same
+results; see docs/ray.md. Run ``python evaluate.py <command> --help`` for the options.
 """
 
 from __future__ import annotations
