@@ -215,3 +215,35 @@ def test_extreme_gait_action_at_top_speed_is_handled():
     obs, r, term, trunc, info = env.step(np.array([0, -1, 0, 0, 0, 0], np.float32))
     assert info["unreachable_action"] is True
     assert np.isfinite(obs).all() and np.isfinite(r)
+
+
+@pytest.mark.parametrize(
+    "env_id, steps", [(hexapod_env.GAIT_ENV_ID, 1), (hexapod_env.BODY_ENV_ID, 3)]
+)
+def test_frame_list_rendering_follows_simulated_time(env_id, steps):
+    env = make(env_id, render_mode="rgb_array_list", width=32, height=24, qp_every=4)
+    env.reset(seed=0)
+    start = env.unwrapped.walker.time
+    first = env.render()
+    assert len(first) == round(start * 30) + 1  # the reset's own walking, then the first obs
+    zero = np.zeros(env.action_space.shape, np.float32)
+    duration = sum(env.step(zero)[4]["duration"] for _ in range(steps))
+    frames = env.render()
+    assert abs(len(frames) - duration * 30) <= 1
+    assert all(f.shape == (24, 32, 3) and f.dtype == np.uint8 for f in frames)
+    assert env.render() == []  # taken: nothing new since the last call
+    env.close()
+
+
+def test_record_video_from_frame_lists(tmp_path):
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(
+        make(hexapod_env.GAIT_ENV_ID, render_mode="rgb_array_list", width=32, height=24),
+        str(tmp_path),
+        episode_trigger=lambda e: True,
+    )
+    env.reset(seed=0)
+    env.step(np.zeros(6, np.float32))
+    env.close()
+    assert list(tmp_path.glob("*.mp4"))

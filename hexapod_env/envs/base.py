@@ -17,7 +17,7 @@ from gymnasium import spaces
 
 from hexapod_env import robot
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
-from hexapod_env.envs.render import SceneView, has_display
+from hexapod_env.envs.render import FrameClock, SceneView, has_display
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
@@ -77,7 +77,8 @@ class ElSpiderBase(gym.Env):
     # "human" (MuJoCo's viewer) is offered only where a display exists: without one, GLFW
     # cannot start and MuJoCo would end the process.
     metadata = {
-        "render_modes": (["human"] if has_display() else []) + ["rgb_array", "depth_array"],
+        "render_modes": (["human"] if has_display() else [])
+        + ["rgb_array", "depth_array", "rgb_array_list"],
         "render_fps": 30,
     }
 
@@ -137,6 +138,8 @@ class ElSpiderBase(gym.Env):
         self.mass = self.walker.mass
         self.render_mode = render_mode
         self._view = SceneView(int(width), int(height), camera)
+        fps = self.metadata["render_fps"]
+        self._clock = FrameClock(fps) if render_mode == "rgb_array_list" else None
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
         self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.commanded_speed = self.speed_range[0]
@@ -157,6 +160,8 @@ class ElSpiderBase(gym.Env):
         self.walker.reset(self.np_random, self.reset_noise_scale)
         self._last_power = 0.0
         self._totals = {"energy": 0.0, "distance": 0.0, "solver_failures": 0}
+        if self._clock is not None:  # before on_reset: the gait env walks its first phase there
+            self._clock.start(self.walker.time, self._rgb_frame())
         self.on_reset()
         return self._observation(), self._info_reset()
 
@@ -186,8 +191,10 @@ class ElSpiderBase(gym.Env):
         f0 = sum(
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )
+        clock = self._clock
         while w.time < until_time - 0.5 * w.dt and w.step():
-            pass
+            if clock is not None:
+                clock.tick(w.time, self._rgb_frame)
         failures = sum(
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )
@@ -282,7 +289,12 @@ class ElSpiderBase(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode")
             return None
+        if self._clock is not None:
+            return self._clock.take()
         return self._view.render(self.walker.model, self.walker.data, self.render_mode)
+
+    def _rgb_frame(self):
+        return self._view.render(self.walker.model, self.walker.data, "rgb_array")
 
     def close(self):
         self._view.close()

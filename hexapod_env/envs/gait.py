@@ -87,6 +87,12 @@ class ElSpiderGaitEnv(ElSpiderBase):
     ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,
     or "continuous", needed above ~0.2 m/s), ``render_mode``, ``width``, ``height``, ``camera``.
 
+    ## Rendering
+    ``render_mode``: "rgb_array" or "depth_array" (offscreen, EGL; the frame after the step),
+    "rgb_array_list" (the frames at 30 Hz of simulated time during the steps since the last
+    ``render()``, for smooth videos: one step is a whole phase), or "human" (MuJoCo's viewer;
+    offered only where a display exists). Camera ``track`` follows the trunk.
+
     ## Version History
     - v0: initial release.
     """

@@ -3,6 +3,12 @@
 Offscreen images use MuJoCo's renderer on whatever GL backend ``MUJOCO_GL`` selects; on a
 machine with no display that is ``egl`` (Mesa's software EGL: Debian packages libegl1,
 libegl-mesa0, libgl1-mesa-dri). The "human" viewer needs a display.
+
+One env step covers a whole gait phase (about a second) or 0.1 s of walking, so one frame
+per step makes a slideshow. In ``rgb_array_list`` mode a :class:`FrameClock` therefore grabs
+frames at the env's ``render_fps`` of *simulated* time while the step runs, and ``render()``
+returns the frames taken since the last call (the first one after ``reset``), which is what
+``gymnasium.wrappers.RecordVideo`` expects of that mode.
 """
 
 from __future__ import annotations
@@ -59,6 +65,41 @@ class SceneView:
 
     def __getstate__(self):
         return {"width": self.width, "height": self.height, "camera": self.camera}
+
+    def __setstate__(self, state):
+        self.__init__(**state)
+
+
+class FrameClock:
+    """RGB frames at a fixed rate of simulated time, collected during env steps.
+
+    Args:
+        fps: Frames per simulated second [Hz].
+    """
+
+    def __init__(self, fps: float):
+        self.period = 1.0 / fps
+        self.frames: list = []
+        self._next = float("inf")  # no frames before the first start()
+
+    def start(self, time: float, frame) -> None:
+        """Begin an episode at ``time`` [s] with its first frame."""
+        self.frames = [frame]
+        self._next = time + self.period
+
+    def tick(self, time: float, grab) -> None:
+        """Call after every physics step; ``grab()`` makes a frame when one is due."""
+        if time >= self._next - 1e-9:
+            self.frames.append(grab())
+            self._next += self.period
+
+    def take(self) -> list:
+        """The frames since the last call (and forget them)."""
+        out, self.frames = self.frames, []
+        return out
+
+    def __getstate__(self):
+        return {"fps": 1.0 / self.period}
 
     def __setstate__(self, state):
         self.__init__(**state)
