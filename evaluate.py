@@ -77,11 +77,24 @@ def compare(args: argparse.Namespace) -> int:
             runner=runner,
             tune_candidates=args.tune,
             max_steps=args.max_steps,
+            video_agents=video_agents(args.video, agents, args.tune > 0),
         )
     print((out / "summary.md").read_text())
     failures = json.loads((out / "failures.json").read_text())
     print(f"wrote {out} ({len(summary)} rows, {len(failures)} failed jobs)")
     return 1 if failures else 0
+
+
+def video_agents(requested: list[str] | None, agents: dict, tuned: bool) -> tuple[str, ...]:
+    """Agents to film: none without --video; the policy (else the energy baseline) with a bare
+    --video; "all" for every agent."""
+    if requested is None:
+        return ()
+    if not requested:
+        return ("policy",) if "policy" in agents else (next(iter(agents)),)
+    if requested == ["all"]:
+        return (*agents, "tuned_constant") if tuned else tuple(agents)
+    return tuple(requested)
 
 
 def add_runner_options(p: argparse.ArgumentParser, default_workers: int) -> None:
@@ -117,6 +130,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--controllers", nargs="+", default=["energy", "torque", "pinv", "pd"])
     c.add_argument("--tune", type=int, default=0, help="tuned-constant baseline: candidates")
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
+    c.add_argument(
+        "--video",
+        nargs="*",
+        metavar="AGENT",
+        help="film episode 0 of every setting into <out>/videos/ for these agents (bare: the "
+        "policy, else the first baseline; 'all': every agent)",
+    )
     c.add_argument("--out", help="results folder (default results/compare-<time>); must not exist")
     c.add_argument("--no-progress", action="store_true", help="hide progress bars")
     add_runner_options(c, default_workers=1)

@@ -100,35 +100,69 @@ class PolicyAgent:
 
 
 def run_episode(
-    env_id: str, agent, setting: Setting, seed: int, env_kwargs: dict, max_steps: int | None = None
+    env_id: str,
+    agent,
+    setting: Setting,
+    seed: int,
+    env_kwargs: dict,
+    max_steps: int | None = None,
+    video: str | Path | None = None,
 ) -> dict:
-    """One episode; returns CoT, average power, achieved speed, fall and solver failures."""
-    env = gym.make(env_id, speed=setting.speed, slope_deg=setting.slope, **env_kwargs)
+    """One episode: CoT, average power, achieved speed, fall, solver failures, the mean
+    action and its physical values (``param_<name>``), and the per-step power trace.
+
+    Args:
+        video: MP4 file to write the episode to (frames at the env's ``render_fps`` of
+            simulated time), or None.
+    """
+    render = {"render_mode": "rgb_array_list", "width": 320, "height": 240} if video else {}
+    env = gym.make(env_id, speed=setting.speed, slope_deg=setting.slope, **env_kwargs, **render)
+    ranges = env.unwrapped.action_ranges
     obs, _ = env.reset(seed=seed)
+    frames = env.render() if video else []
     energy = distance = duration = 0.0
     failures, fell, steps, actions = 0, False, 0, []
+    trace = {"time": [], "power": []}
     while True:
-        action = agent.act(obs)
-        actions.append(np.asarray(action, float))
+        action = np.asarray(agent.act(obs), float)
+        actions.append(np.clip(action, -1.0, 1.0))
         obs, _, term, trunc, info = env.step(action)
         energy += info["energy"]
         distance += info["distance"]
         duration += info["duration"]
         failures += info["solver_failures"]
+        trace["time"].append(duration)
+        trace["power"].append(info["average_power"])
+        frames += env.render() if video else []
         steps += 1
-        if term:
-            fell = True
+        fell = fell or term
         if term or trunc or (max_steps is not None and steps >= max_steps):
             break
     env.close()
+    if video:
+        write_video(frames, Path(video), env.metadata["render_fps"])
+    mean_action = np.mean(actions, axis=0)
+    params = [np.mean([r.value(a[i]) for a in actions]) for i, r in enumerate(ranges)]
     return {
         "cot": energy / (MASS * 9.81 * distance) if distance > 1e-6 else math.inf,
         "average_power_W": energy / duration if duration > 0 else 0.0,
         "achieved_speed": distance / duration if duration > 0 else 0.0,
         "fell": fell,
         "solver_failures": failures,
-        "mean_action": np.mean(actions, axis=0).tolist(),
+        "mean_action": mean_action.tolist(),
+        **{f"param_{r.name}": float(v) for r, v in zip(ranges, params, strict=True)},
+        "power_trace": trace,
     }
+
+
+def write_video(frames: list, path: Path, fps: float) -> None:
+    """Frames as an MP4 (moviepy, as gymnasium's RecordVideo uses)."""
+    from moviepy import ImageSequenceClip
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    clip = ImageSequenceClip(frames, fps=fps)
+    clip.write_videofile(str(path), logger=None)
+    clip.close()
 
 
 def tune_constant(
@@ -161,13 +195,11 @@ class EpisodeJob:
     episode: int
     env_kwargs: dict
     max_steps: int | None = None
-
-    def key(self) -> tuple:
-        return (self.agent_name, self.setting.speed, self.setting.slope, self.episode)
+    video: str | None = None
 
 
 def run_job(job: EpisodeJob) -> dict:
-    """The CSV row of one episode job."""
+    """The row of one episode job (with its ``power_trace``)."""
     res = run_episode(
         job.env_id,
         job.agent,
@@ -175,6 +207,7 @@ def run_job(job: EpisodeJob) -> dict:
         HELD_OUT_SEED + job.episode,
         job.env_kwargs,
         job.max_steps,
+        job.video,
     )
     return {"agent": job.agent_name, **asdict(job.setting), "episode": job.episode, **res}
 
@@ -196,10 +229,13 @@ def run_tune_job(job: TuneJob) -> list[float]:
     return best.tolist()
 
 
-def grid_jobs(env_id, agents, settings, episodes, env_kwargs, max_steps) -> list[EpisodeJob]:
+def grid_jobs(
+    env_id, agents, settings, episodes, env_kwargs, max_steps, video_dir=None, video_agents=()
+) -> list[EpisodeJob]:
     """Every (agent, setting, episode); ``baseline:<c>`` agents run under controller ``c``.
 
     An agent is either one object for every setting or a dict from Setting to object.
+    Episode 0 of each agent in ``video_agents`` is filmed into ``video_dir`` in every setting.
     """
     jobs = []
     for name, agent in agents.items():
@@ -207,11 +243,14 @@ def grid_jobs(env_id, agents, settings, episodes, env_kwargs, max_steps) -> list
         if name.startswith("baseline:"):
             kwargs["controller"] = name.split(":", 1)[1]
         for s in settings:
+            if isinstance(agent, dict) and s not in agent:
+                continue  # e.g. the tuned-constant search failed there (reported as such)
             per_setting = agent[s] if isinstance(agent, dict) else agent
-            jobs += [
-                EpisodeJob(env_id, name, per_setting, s, e, kwargs, max_steps)
-                for e in range(episodes)
-            ]
+            for e in range(episodes):
+                film = video_dir is not None and e == 0 and name in video_agents
+                tag = f"{name.replace(':', '-')}_v{s.speed:g}_slope{s.slope:g}.mp4"
+                video = str(Path(video_dir) / tag) if film else None
+                jobs.append(EpisodeJob(env_id, name, per_setting, s, e, kwargs, max_steps, video))
     return jobs
 
 
@@ -226,6 +265,7 @@ def evaluate(
     runner=None,
     tune_candidates: int = 0,
     max_steps: int | None = None,
+    video_agents: tuple[str, ...] = (),
 ) -> list[dict]:
     """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
 
@@ -237,11 +277,15 @@ def evaluate(
         runner: A :mod:`agents.runners` runner (default: this process). It must be open.
         tune_candidates: Candidates of the tuned-constant baseline per setting (0: none).
         max_steps: Cap on env steps per episode (None: the env's own limit).
+        video_agents: Agents whose episode 0 in every setting is filmed into ``videos/``.
     """
     from agents.runners import LocalRunner
 
     runner = runner or LocalRunner()
     env_kwargs = env_kwargs or {}
+    names = set(agents) | ({"tuned_constant"} if tune_candidates > 0 else set())
+    if set(video_agents) - names:
+        raise ValueError(f"video agents {sorted(set(video_agents) - names)} not in {sorted(names)}")
     out_dir.mkdir(parents=True, exist_ok=False)
     agents = dict(agents)
     failures = []
@@ -252,7 +296,10 @@ def evaluate(
         agents["tuned_constant"] = {
             s: ConstantAgent(a) for s, a in zip(settings, actions, strict=True) if a is not None
         }
-    jobs = grid_jobs(env_id, agents, settings, episodes, env_kwargs, max_steps)
+    videos = (out_dir / "videos").resolve()
+    jobs = grid_jobs(
+        env_id, agents, settings, episodes, env_kwargs, max_steps, videos, tuple(video_agents)
+    )
     log = (out_dir / "episodes.jsonl").open("a")
 
     def keep(i: int, row: dict) -> None:
@@ -264,9 +311,9 @@ def evaluate(
     finally:
         log.close()
     failures += failed
-    rows = [r for r in rows if r is not None]
     from agents.evaluation_report import summarise, write_outputs
 
+    rows = [r for r in rows if r is not None]
     summary = summarise(rows)
     write_outputs(out_dir, env_id, rows, summary, failures)
     return summary

@@ -30,6 +30,11 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "falls": int(sum(r["fell"] for r in rs)),
                 "solver_failures": int(sum(r["solver_failures"] for r in rs)),
                 "mean_action": np.mean([r["mean_action"] for r in rs], axis=0).round(3).tolist(),
+                "params": {
+                    k[len("param_") :]: float(np.mean([r[k] for r in rs]))
+                    for k in rs[0]
+                    if k.startswith("param_")
+                },
             }
         )
     return out
@@ -38,13 +43,25 @@ def summarise(rows: list[dict]) -> list[dict]:
 def write_outputs(
     out: Path, env_id: str, rows: list[dict], summary: list[dict], failures=()
 ) -> None:
-    """``episodes.csv``, ``summary.md``, ``summary.json``, ``failures.json`` and the plot."""
+    """``episodes.csv``, ``power_traces.csv`` (episode 0 of each agent and setting),
+    ``summary.md``, ``summary.json``, ``failures.json`` and the plots."""
+    from agents.evaluation_plots import plot_all
+
     (out / "failures.json").write_text(json.dumps([asdict(f) for f in failures], indent=2))
-    if rows:
+    flat = [{k: v for k, v in r.items() if k != "power_trace"} for r in rows]
+    if flat:
         with (out / "episodes.csv").open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w = csv.DictWriter(f, fieldnames=list(flat[0]))
             w.writeheader()
-            w.writerows(rows)
+            w.writerows(flat)
+    traces = [r for r in rows if r["episode"] == 0 and "power_trace" in r]
+    with (out / "power_traces.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["agent", "speed", "slope", "time_s", "power_W"])
+        for r in traces:
+            t, p = r["power_trace"]["time"], r["power_trace"]["power"]
+            key = [r["agent"], r["speed"], r["slope"]]
+            w.writerows([*key, ti, pi] for ti, pi in zip(t, p, strict=True))
     cols = [
         "agent",
         "speed",
@@ -74,31 +91,7 @@ def write_outputs(
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     if summary:
-        plot_summary(out, summary)
-
-
-def plot_summary(out: Path, summary: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    slopes = sorted({r["slope"] for r in summary})
-    fig, axes = plt.subplots(1, len(slopes), figsize=(4.5 * len(slopes), 3.6), squeeze=False)
-    for ax, slope in zip(axes[0], slopes, strict=True):
-        for agent in sorted({r["agent"] for r in summary}):
-            pts = sorted(
-                (r["speed"], r["cot"])
-                for r in summary
-                if r["agent"] == agent and r["slope"] == slope
-            )
-            ax.plot(*zip(*pts, strict=True), marker="o", label=agent)
-        ax.set(xlabel="commanded speed [m/s]", ylabel="CoT [-]", title=f"slope {slope}°")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out / "cot_vs_speed.png", dpi=110)
-    plt.close(fig)
+        plot_all(out, summary, traces)
 
 
 def _last_line(text: str) -> str:

@@ -17,6 +17,8 @@ from __future__ import annotations
 import multiprocessing as mp
 import traceback
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -73,6 +75,10 @@ def _collect(
 class LocalRunner:
     """Jobs in this process (``workers == 1``) or in a forked process pool.
 
+    A worker process that dies (a crash in native code, a kill) fails the jobs it leaves
+    unfinished, which are reported; it never hangs the grid, and it is not retried (use
+    :class:`RayRunner` for retries).
+
     A context manager too (doing nothing), so that callers treat every runner alike.
 
     Args:
@@ -104,9 +110,9 @@ class LocalRunner:
         indexed = list(enumerate(items))
         if self.workers == 1 or len(items) <= 1:
             return _collect(len(items), map(guarded, indexed), items, on_result, desc, progress)
-        with mp.get_context("fork").Pool(self.workers) as pool:
-            stream = pool.imap_unordered(guarded, indexed)
-            return _collect(len(items), stream, items, on_result, desc, progress)
+        with ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork")) as pool:
+            futures = {pool.submit(guarded, x): x[0] for x in indexed}
+            return _collect(len(items), _pool_stream(futures), items, on_result, desc, progress)
 
 
 class RayRunner:
@@ -165,6 +171,15 @@ class RayRunner:
         task = ray.remote(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False)(fn)
         refs = {task.remote(item): i for i, item in enumerate(items)}
         return _collect(len(items), _ray_stream(refs), items, on_result, desc, progress)
+
+
+def _pool_stream(futures: dict):
+    """(index, ok, value) per job as they finish; a dead worker fails its jobs, never hangs."""
+    for future in as_completed(futures):
+        try:
+            yield future.result()
+        except BrokenProcessPool as e:  # a worker process died (crash, abort, killed)
+            yield futures[future], False, f"worker process died: {e!r}"
 
 
 def _ray_stream(refs: dict):

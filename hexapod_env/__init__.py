@@ -4,9 +4,19 @@ Importing the package registers the Gymnasium environments:
 
 - ``hexapod_env/ElSpiderGait-v0``: one action per gait phase (timing, step, posture).
 - ``hexapod_env/ElSpiderBody-v0``: trunk speed scaling, height, pitch and roll at 10 Hz.
+
+On a machine with no display (no ``DISPLAY`` or ``WAYLAND_DISPLAY``) and no ``MUJOCO_GL``
+set, importing the package sets ``MUJOCO_GL=egl``, so offscreen rendering works without a
+window system. MuJoCo reads the variable when it is first imported: set it yourself if you
+import ``mujoco`` before this package.
 """
 
-from gymnasium.envs.registration import register
+import os
+
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+from gymnasium.envs.registration import register  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -44,3 +44,19 @@ def test_make_runner_picks_ray_only_when_asked():
     assert isinstance(make_runner(False, None, 2), LocalRunner)
     assert isinstance(make_runner(True, None, 2), RayRunner)
     assert make_runner(False, "auto", 1).address == "auto"
+
+
+def _exit_on_two(x: int) -> int:
+    import os
+
+    if x == 2:
+        os._exit(3)  # a native crash: the worker process vanishes
+    return x
+
+
+def test_a_dead_pool_worker_fails_its_jobs_instead_of_hanging():
+    with LocalRunner(2) as runner:
+        results, failures = runner.map(_exit_on_two, list(range(4)), progress=False)
+    assert 2 in [f.index for f in failures]
+    assert all("worker process died" in f.error for f in failures)
+    assert all(results[i] == i for i in range(4) if i not in [f.index for f in failures])

@@ -146,6 +146,9 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
                 "--out",
                 str(out),
                 "--no-progress",
+                "--max-steps",
+                "2",
+                "--video",
             ]
         )
         == 0
@@ -153,7 +156,17 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert {r["agent"] for r in summary} == {"baseline:energy", "policy"}
     assert len(summary) == 2 and all(r["speed"] == 0.1 and r["episodes"] == 1 for r in summary)
-    assert (out / "cot_vs_speed.png").exists() and (out / "summary.md").exists()
+    for plot in ("cot_vs_speed", "cot_vs_slope", "power_traces", "params_vs_speed"):
+        assert (out / f"{plot}.png").stat().st_size > 1000
+    assert (out / "summary.md").exists()
+    # The baseline's physical parameters are the nominal plan's.
+    base = next(r for r in summary if r["agent"] == "baseline:energy")
+    assert base["params"] == pytest.approx(
+        {"speed_scale": 1.0, "height_offset": 0.0, "pitch_offset": 0.0, "roll_offset": 0.0}
+    )
+    traces = (out / "power_traces.csv").read_text().splitlines()
+    assert len(traces) == 1 + 2 * 2  # header, two agents, two env steps each
+    assert [v.name for v in (out / "videos").iterdir()] == ["policy_v0.1_slope0.mp4"]
 
 
 def test_training_curve_plot(trained, tmp_path):
