@@ -70,12 +70,14 @@ def build_sweep_parser() -> argparse.ArgumentParser:
 def sweep_main(argv: list[str]) -> int:
     args = build_sweep_parser().parse_args(argv)
     from agents.sweep import SweepConfig, load_space, run_sweep
+    from agents.training import check_env_id
 
     env_kwargs = _json_arg(args.env_kwargs)
     for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes"):
         if getattr(args, flag) < 1:
             raise SystemExit(f"--{flag.replace('_', '-')} must be >= 1")
     try:
+        check_env_id(args.env)
         cfg = SweepConfig(
             env_id=args.env,
             algo=args.algo,
