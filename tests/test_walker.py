@@ -117,12 +117,14 @@ def test_bad_config(kwargs, match):
 FAST = {"body_motion": "continuous", "swing_fraction": 1.0, "step_height": 0.05}
 """Settings for fast walking: the trunk keeps moving between phases (the paper's rest-to-rest
 S-curve needs 6.4 m/s² at 0.3 m/s, beyond friction), the swing uses the whole phase and
-lifts 5 cm."""
+lifts 5 cm. At 0.5 m/s the steps are 0.3 m long and the lift and lower transitions take 15 %
+of the swing each (not 25 %): with 0.1–0.2 m steps the phases are too short and the swing
+legs' coxa drives saturate (400 N·m), so the QP falls back on up to a quarter of the steps."""
 
 
-def walk_after_ramp(controller, speed, step_length, n_phases=10):
+def walk_after_ramp(controller, speed, step_length, n_phases=10, **planner):
     """Phase 0 at half speed, then ``n_phases`` at ``speed``; returns (speed, result) of those."""
-    final = PlannerConfig(speed=speed, step_length=step_length, **FAST)
+    final = PlannerConfig(speed=speed, step_length=step_length, **{**FAST, **planner})
     walker = Walker(
         dataclasses.replace(final, speed=speed / 2),
         WalkerConfig(controller=controller, record=False),
@@ -144,12 +146,10 @@ def test_tripod_flat_0p3(controller):
     assert res.solver_failures == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="0.5 m/s saturates the coxa and shank drives (400 and "
-    "800 N·m): the QPs fall back on ~1/3 of the steps and the feet slip",
-)
-def test_tripod_flat_0p5_energy():
-    speed, res = walk_after_ramp("energy", 0.5, 0.2)
-    assert res.solver_failures == 0 and res.max_slip < SLIP_LIMIT
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_tripod_flat_0p5(controller):
+    speed, res = walk_after_ramp(controller, 0.5, 0.3, transition_fraction=0.15)
+    assert res.stop_reason == "" and res.warnings == {}
     assert speed == pytest.approx(0.5, rel=0.05)
+    assert res.max_slip < SLIP_LIMIT
+    assert res.solver_failures == 0

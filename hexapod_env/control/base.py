@@ -54,16 +54,19 @@ class PDGains:
 
 
 POSITION_GAINS = PDGains(
-    kp_coxa=20000.0,
-    kp_thigh=60000.0,
-    kp_shank=30000.0,
-    kd_coxa=600.0,
-    kd_thigh=1200.0,
-    kd_shank=600.0,
+    kp_coxa=30000.0,
+    kp_thigh=90000.0,
+    kp_shank=45000.0,
+    kd_coxa=480.0,
+    kd_thigh=960.0,
+    kd_shank=480.0,
 )
 """Stiffer gains of the position-control-only baseline: with no feedforward, joint stiffness
-alone must carry the load (at the eq. 41 gains the feet of a PD-only robot slide on a 20° slope:
-measured 0.083 m/s against 0.1 commanded; at these, 0.096 m/s)."""
+alone must carry the load. Measured in closed loop (commanded → achieved speed, worst stance
+slip): at the eq. 41 gains the feet slide on a 20° slope (0.1 → 0.083 m/s). At K_P 20000/60000/
+30000 and K_D 600/1200/600 the slope walk reached 0.096 m/s, but at 0.5 m/s the damping fought
+the fast leg motion and the feet slid 18 cm per stance; at these gains: 20° slope 0.1 → 0.098
+m/s (slip 3 mm), 0.5 m/s → 0.512 m/s (slip 1.2 cm)."""
 
 
 @dataclass
