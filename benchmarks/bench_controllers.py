@@ -5,7 +5,11 @@ States come from a kinematic replay of the planner (tripod, quadruped and wave g
 Controllers are interleaved on every state. The energy QP's power is compared with a
 high-accuracy Clarabel solve of the paper's full formulation (eqs. 22–37).
 
-Usage: python benchmarks/bench_controllers.py [--steps 3000] [--out FILE.json]
+Interleaving makes every controller run with caches cooled by the others (an OSQP call
+between two DAQP steps roughly doubles a DAQP step's time on a 2-core VM); ``--only`` times
+a subset, e.g. ``--only energy/daqp`` for one controller with warm caches, as in a walk.
+
+Usage: python benchmarks/bench_controllers.py [--steps 3000] [--only NAMES] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -54,20 +58,27 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000, help="control steps (>= 2000)")
     parser.add_argument("--ref-every", type=int, default=10, help="reference solve every N")
+    parser.add_argument("--only", default="", help="comma-separated controllers to time")
     parser.add_argument("--out", default="benchmarks/results/controllers.json")
     args = parser.parse_args(argv)
-    controllers = {
-        "energy/daqp": EnergyQP(solver="daqp"),
-        "energy/osqp": EnergyQP(solver="osqp", solver_settings={"eps": 1e-6}),
-        "torque/daqp": TorqueQP(solver="daqp"),
-        "torque/osqp": TorqueQP(solver="osqp", solver_settings={"eps": 1e-6}),
-        "pinv": PseudoInverse(),
+    factories = {
+        "energy/daqp": lambda: EnergyQP(solver="daqp"),
+        "energy/osqp": lambda: EnergyQP(solver="osqp", solver_settings={"eps": 1e-6}),
+        "torque/daqp": lambda: TorqueQP(solver="daqp"),
+        "torque/osqp": lambda: TorqueQP(solver="osqp", solver_settings={"eps": 1e-6}),
+        "pinv": PseudoInverse,
     }
+    names = args.only.split(",") if args.only else list(factories)
+    unknown = set(names) - set(factories)
+    if unknown:
+        parser.error(f"unknown controllers {sorted(unknown)}; choose from {sorted(factories)}")
+    controllers = {name: factories[name]() for name in names}
+    reference = EnergyQP(solver="daqp")  # builds the reference problems (never timed)
     states = replay_states(args.steps)
     times = {name: {} for name in controllers}
     errors = {name: [] for name in controllers if name.startswith("energy")}
     failures = {name: 0 for name in controllers}
-    power = controllers["energy/daqp"].power_model
+    power = reference.power_model
     for i, (dyn, qpos, qvel, target) in enumerate(tqdm(states, desc="control steps")):
         k = len(dyn.stance)
         outs = {}
@@ -76,8 +87,8 @@ def main(argv=None) -> None:
             outs[name] = ctrl.compute(dyn, qpos, qvel, target)
             times[name].setdefault(k, []).append(time.perf_counter() - start)
             failures[name] += outs[name].info.status != "solved"
-        if i % args.ref_every == 0:
-            problem = controllers["energy/daqp"].problem(dyn, target)
+        if i % args.ref_every == 0 and errors:
+            problem = reference.problem(dyn, target)
             ref = solve_reference(paper_qp(problem, power, target.qd))
             p_ref = power.power(target.qd, ref.x[:18] - ref.x[18:36])
             for name in errors:
@@ -85,6 +96,7 @@ def main(argv=None) -> None:
                 errors[name].append(abs(p - p_ref) / max(abs(p_ref), 1.0))
     report = {
         "machine": platform.processor() or platform.machine(),
+        "interleaved": list(controllers),
         "steps": len(states),
         "rows": [],
     }

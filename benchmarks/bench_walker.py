@@ -1,7 +1,9 @@
 """Closed-loop speed: simulated seconds per wall-clock second, per controller (not a test).
 
 Runs the tripod walk at 0.1 m/s on flat ground for each controller, with the optimiser every
-physics step and every 4th step, in one process (one core), and writes a JSON table.
+physics step and every 4th step, in one process (one core), and writes a JSON table. A short
+untimed walk per controller first pays the one-time costs of the process (loading compiled
+kernels, first imports), which would otherwise land in whichever walk comes first.
 
 Usage: python benchmarks/bench_walker.py [--seconds 5] [--out benchmarks/results/walker.json]
 """
@@ -45,6 +47,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     runs = [(c, q, "mujoco") for c in ("energy", "torque", "pinv", "pd") for q in (1, 4)]
     runs += [("energy", 1, "pinocchio"), ("energy", 4, "pinocchio")]
+    for c, q, dyn in runs:  # warm-up, untimed
+        measure(c, q, 0.02, dyn)
     rows = [measure(c, q, args.seconds, dyn) for c, q, dyn in tqdm(runs, desc="walks")]
     print(
         f"{'controller':10s} {'dynamics':10s} {'qp_every':>8s} {'x real time':>11s} {'us/step':>8s}"

@@ -57,27 +57,28 @@ class MujocoDynamics:
     def __init__(self, model: mujoco.MjModel):
         self.model = model
         self.index = RobotIndex(model)
-        self._M = np.zeros((model.nv, model.nv))
         self._J = np.zeros((len(LEG_NAMES), 3, model.nv))
         self._Jdot = np.zeros((3, model.nv))
         self._foot_body = model.site_bodyid[self.index.foot_site].copy()
+        self._sites = tuple(int(s) for s in self.index.foot_site)
 
     def compute(self, data: mujoco.MjData, stance, with_jdot: bool = True) -> ContactDynamics:
         """Dynamics at the state held in ``data`` for the stance legs (indices)."""
         m = self.model
         stance = tuple(int(i) for i in stance)
-        mujoco.mj_fullM(m, data, self._M)
+        M = np.empty((m.nv, m.nv))
+        mujoco.mj_fullM(m, data, M)
         jc = np.empty((3 * len(stance), m.nv))
         jdv = np.zeros(3 * len(stance))
         for row, leg in enumerate(stance):
-            site = self.index.foot_site[leg]
+            site = self._sites[leg]
             mujoco.mj_jacSite(m, data, jc[3 * row : 3 * row + 3], None, site)
             if with_jdot:
                 mujoco.mj_jacDot(
                     m, data, self._Jdot, None, data.site_xpos[site], self._foot_body[leg]
                 )
                 jdv[3 * row : 3 * row + 3] = self._Jdot @ data.qvel
-        return ContactDynamics(self._M.copy(), data.qfrc_bias.copy(), jc, jdv, stance)
+        return ContactDynamics(M, data.qfrc_bias.copy(), jc, jdv, stance)
 
 
 class PinocchioDynamics:

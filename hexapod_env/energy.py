@@ -14,20 +14,58 @@ from __future__ import annotations
 
 import numpy as np
 
+from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, MotorParams, RobotMotors
 
 STANDARD_GRAVITY = 9.81
 """g used for the cost of transport [m/s²]."""
 
 
-def electrical_power(c, r, regen, omega, tau) -> np.ndarray:
+def power_terms(c, r, regen, omega, tau):
     """Eq. (13) summand per joint [W]: Δ_κ(c ω τ) + r τ², with Δ_κ(x) = max(x, κη² x).
 
-    The max form equals Δ_κ because 0 ≤ κη² ≤ 1. Broadcasts over any shapes.
+    The max form equals Δ_κ because 0 ≤ κη² ≤ 1. Plain arithmetic: broadcasts over arrays
+    and also runs on scalars inside compiled kernels.
     """
-    tau = np.asarray(tau, dtype=float)
-    x = c * np.asarray(omega, dtype=float) * tau
+    x = c * omega * tau
     return np.maximum(x, regen * x) + r * tau * tau
+
+
+_power_terms = kernel(power_terms)
+
+
+def electrical_power(c, r, regen, omega, tau) -> np.ndarray:
+    """Eq. (13) summand per joint [W] (:func:`power_terms`) for array-likes of any shape."""
+    return power_terms(c, r, regen, np.asarray(omega, dtype=float), np.asarray(tau, dtype=float))
+
+
+@kernel
+def total_power(c, r, regen, omega, tau) -> float:
+    """Σ_j of :func:`power_terms` over one joint vector, summed in NumPy's pairwise order.
+
+    For 8 ≤ n ≤ 128 NumPy's ``sum`` keeps eight partial sums and combines them pairwise;
+    repeating that order keeps the result bit-identical to ``power_terms(...).sum()``.
+    """
+    n = tau.shape[0]
+    if n < 8:
+        total = 0.0
+        for j in range(n):
+            total += _power_terms(c[j], r[j], regen[j], omega[j], tau[j])
+        return total
+    part = np.empty(8)
+    for j in range(8):
+        part[j] = _power_terms(c[j], r[j], regen[j], omega[j], tau[j])
+    i = 8
+    while i < n - n % 8:
+        for j in range(8):
+            part[j] += _power_terms(c[i + j], r[i + j], regen[i + j], omega[i + j], tau[i + j])
+        i += 8
+    total = (part[0] + part[1]) + (part[2] + part[3])
+    total += (part[4] + part[5]) + (part[6] + part[7])
+    while i < n:
+        total += _power_terms(c[i], r[i], regen[i], omega[i], tau[i])
+        i += 1
+    return total
 
 
 def check_kappa(kappa: float) -> float:
@@ -68,8 +106,15 @@ class PowerModel:
         """
         return electrical_power(self.c, self.r, self.regen, omega, tau)
 
-    def power(self, omega, tau) -> np.ndarray:
+    def power(self, omega, tau) -> np.ndarray | float:
         """Total electrical power, eq. (13) [W]; sums over the last axis."""
+        if (
+            type(omega) is np.ndarray
+            and type(tau) is np.ndarray
+            and omega.shape == tau.shape == self.c.shape
+            and omega.dtype == tau.dtype == np.float64
+        ):  # one state: the per-step hot path
+            return total_power(self.c, self.r, self.regen, omega, tau)
         return self.joint_power(omega, tau).sum(axis=-1)
 
 

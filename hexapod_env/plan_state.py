@@ -27,8 +27,21 @@ def plan_target(plan, trunk_xmat: np.ndarray, normal: np.ndarray) -> ControlTarg
     qdd[:3] = plan.body_acceleration
     qdd[3:6] = rot.T @ plan.body_angular_acceleration
     qdd[6:] = plan.qdd
-    stance = tuple(np.flatnonzero(plan.stance).tolist())
-    return ControlTarget(stance, plan.q, plan.qd, qdd, normal)
+    return ControlTarget(stance_indices(plan.stance), plan.q, plan.qd, qdd, normal)
+
+
+_STANCE_INDICES: dict[tuple[str, bytes], tuple[int, ...]] = {}
+
+
+def stance_indices(mask: np.ndarray) -> tuple[int, ...]:
+    """Indices of the legs set in a stance mask (6,), memoised (a mask has 64 values)."""
+    key = (mask.dtype.char, mask.tobytes())
+    stance = _STANCE_INDICES.get(key)
+    if stance is None:
+        stance = tuple(np.flatnonzero(mask).tolist())
+        if len(_STANCE_INDICES) < 1024:
+            _STANCE_INDICES[key] = stance
+    return stance
 
 
 def set_plan_state(model: mujoco.MjModel, data: mujoco.MjData, plan) -> None:

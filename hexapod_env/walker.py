@@ -251,7 +251,8 @@ class Walker:
 
     def _check(self, t_before: float, plan, target, out) -> None:
         d = self.data
-        if d.time <= t_before or d.warning.number[3:6].any():
+        warned = d.warning.number  # indices 3–5: mjWARN_BADQPOS, _BADQVEL, _BADQACC
+        if d.time <= t_before or warned[3] or warned[4] or warned[5]:
             self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
             return
         if not all_finite(d.qpos, d.qvel):

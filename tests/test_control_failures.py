@@ -1,5 +1,7 @@
 """Failure handling, stance changes, determinism and argument checks of the controllers."""
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -72,6 +74,37 @@ def test_nan_target_is_rejected(case):
     target.qdd[0] = np.inf
     with pytest.raises(ValueError, match="finite"):
         EnergyQP().compute(dyn, qpos, qvel, target)
+
+
+@pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
+def test_singular_stance_leg_falls_back_to_pinv(cls, case):
+    dyn, qpos, qvel, target = case
+    leg = dyn.stance[0]
+    jc = dyn.Jc.copy()
+    jc[0:3, 6 + 3 * leg : 9 + 3 * leg] = 0.0  # the leg's joints no longer move its foot
+    singular = dataclasses.replace(dyn, Jc=jc)
+    ctrl = cls()
+    out = ctrl.compute(singular, qpos, qvel, target)
+    assert_safe(ctrl, out)
+    assert out.info.status == "fallback_pinv" and out.info.failure == "singular_leg"
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_non_finite_dynamics_hold(bad, case):
+    dyn, qpos, qvel, target = case
+    ctrl = EnergyQP()
+    good = ctrl.compute(dyn, qpos, qvel, target)
+    m = dyn.M.copy()
+    m[3, 5] = bad
+    out = ctrl.compute(dataclasses.replace(dyn, M=m), qpos, qvel, target)
+    assert out.info.status == "fallback_hold" and out.info.failure == "non_finite_state"
+    np.testing.assert_array_equal(out.tau, good.tau)
+
+
+def test_hold_rejects_a_wrong_length_optimiser_term(case):
+    _, qpos, qvel, target = case
+    with pytest.raises(ValueError, match="18 joints"):
+        EnergyQP().hold(np.zeros(17), qpos, qvel, target)
 
 
 def test_stance_changes_mid_run_match_fresh_solves(flat_model):

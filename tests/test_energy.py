@@ -68,3 +68,11 @@ def test_meter_integrates_and_cot():
 def test_bad_kappa_names_parameter(kappa):
     with pytest.raises(ValueError, match="kappa"):
         PowerModel(kappa=kappa)
+
+
+def test_single_state_power_is_bit_identical_to_the_array_sum():
+    model = PowerModel(kappa=0.4)
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        omega, tau = rng.normal(size=18) * 2.0, rng.normal(size=18) * 500.0
+        assert model.power(omega, tau) == model.joint_power(omega, tau).sum()

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexapod_env.jit import kernel, unroll
 from hexapod_env.robot import JOINT_TYPES, N_JOINTS, N_LEGS
 
 
@@ -129,21 +130,105 @@ class ControlOutput:
     info: SolveInfo
 
 
+def pd_term(kp, kd, q_d, q, qd_d, qd):
+    """Joint PD term K_P (q_d − q) + K_D (q̇_d − q̇) of eq. (41) [N·m].
+
+    Plain arithmetic: applies to arrays (NumPy broadcasting) and to scalars inside kernels.
+    """
+    return kp * (q_d - q) + kd * (qd_d - qd)
+
+
+_pd_term = kernel(pd_term)
+
+
 def pd_torque(gains_kp, gains_kd, q, qd, target: ControlTarget) -> np.ndarray:
-    """Joint PD term K_P (q_d − q) + K_D (q̇_d − q̇) of eq. (41) [N·m]."""
-    return gains_kp * (target.q - q) + gains_kd * (target.qd - qd)
+    """Joint PD term of eq. (41) for the target's q_d, q̇_d [N·m] (see :func:`pd_term`)."""
+    return pd_term(gains_kp, gains_kd, target.q, q, target.qd, qd)
+
+
+@kernel
+def eq41_torque(tau_opt, kp, kd, q_d, q, qd_d, qd, limit, out) -> int:
+    """Write τ = τ_opt + PD (eq. 41) clipped to ±limit into ``out`` (18,) [N·m].
+
+    Returns:
+        0 when done, 2 if some unclipped torque was not finite, 3 if an input's length
+        differs from ``out``'s (nothing written).
+    """
+    n = out.shape[0]
+    for a in unroll((tau_opt, kp, kd, q_d, q, qd_d, qd, limit)):
+        if a.shape[0] != n:
+            return 3
+    finite = True
+    for j in range(n):
+        tau = tau_opt[j] + _pd_term(kp[j], kd[j], q_d[j], q[j], qd_d[j], qd[j])
+        finite = finite and math.isfinite(tau)
+        hi = limit[j]
+        out[j] = hi if tau > hi else (-hi if tau < -hi else tau)
+    return 0 if finite else 2
+
+
+@kernel
+def eq41_output(tau_opt, lam, flat_index, kp, kd, q_d, q, qd_d, qd, limit, tau, forces) -> int:
+    """The output stage of eq. (41): check the optimiser term, place forces, clip torques.
+
+    Scatters the stance forces ``lam`` (3k,) to ``forces.ravel()[flat_index]`` and writes τ
+    (:func:`eq41_torque`) into ``tau``.
+
+    Returns:
+        0 when done, 1 if τ_opt or the forces are not finite (nothing written), else the
+        code of :func:`eq41_torque`; 3 also if the forces have the wrong length.
+    """
+    if flat_index.size and lam.size != flat_index.size:
+        return 3
+    if not (_finite(tau_opt) and _finite(lam)):
+        return 1
+    flat = forces.ravel()
+    for i in range(flat_index.shape[0]):
+        flat[flat_index[i]] = lam[i]
+    return eq41_torque(tau_opt, kp, kd, q_d, q, qd_d, qd, limit, tau)
+
+
+@kernel
+def _finite(a) -> bool:
+    flat = a.ravel()
+    bad = False
+    for i in range(flat.shape[0]):
+        x = flat[i]
+        bad |= (x - x) != 0.0  # NaN exactly for ±inf and NaN; branch-free, vectorises
+    return not bad
+
+
+@kernel
+def _all_finite(arrays) -> bool:
+    for a in unroll(arrays):  # noqa: SIM110 - numba cannot unroll into a generator
+        if not _finite(a):
+            return False
+    return True
 
 
 def all_finite(*arrays: np.ndarray) -> bool:
-    """True when every entry of every array is finite (one reduction per array: hot path)."""
-    total = 0.0
-    for a in arrays:
-        total += np.add.reduce(a, axis=None)
-    return math.isfinite(total)
+    """True when every entry of every array is finite (one compiled pass: hot path)."""
+    return _all_finite(arrays)
+
+
+MAX_CHECKED_STANCES = 1024
+"""Bound on the memo of validated stance tuples (a walk meets a handful)."""
+_CHECKED_STANCES: set[tuple] = set()
 
 
 def check_target(target: ControlTarget) -> None:
     """Reject malformed or non-finite planner targets before they reach a solver."""
+    check_inputs(target)
+
+
+def check_inputs(target: ControlTarget, *state: np.ndarray) -> bool:
+    """Validate the target (as :func:`check_target`) and say whether ``state`` is finite.
+
+    Target and state are checked for finiteness in one pass.
+
+    Raises:
+        ValueError: for a malformed or non-finite target.
+    """
     if (
         target.q.shape != (N_JOINTS,)
         or target.qd.shape != (N_JOINTS,)
@@ -153,9 +238,17 @@ def check_target(target: ControlTarget) -> None:
             "target q, qd must have shape (18,) and qdd (24,), got "
             f"{np.shape(target.q)}, {np.shape(target.qd)}, {np.shape(target.qdd)}"
         )
-    if not all_finite(target.q, target.qd, target.qdd, target.normal):
+    normal = target.normal
+    if not isinstance(normal, np.ndarray):
+        normal = np.asarray(normal, dtype=float)
+    arrays = (target.q, target.qd, target.qdd, normal)
+    state_ok = _all_finite(arrays + state)
+    if not state_ok and not _all_finite(arrays):
         raise ValueError("target q, qd, qdd and normal must be finite")
-    if any(not 0 <= i < N_LEGS for i in target.stance):
-        raise ValueError(
-            f"target.stance must hold leg indices in [0, {N_LEGS}), got {target.stance}"
-        )
+    stance = target.stance if type(target.stance) is tuple else tuple(target.stance)
+    if stance not in _CHECKED_STANCES:
+        if any(not 0 <= i < N_LEGS for i in stance):
+            raise ValueError(f"target.stance must hold leg indices in [0, {N_LEGS}), got {stance}")
+        if len(_CHECKED_STANCES) < MAX_CHECKED_STANCES:
+            _CHECKED_STANCES.add(stance)
+    return state_ok

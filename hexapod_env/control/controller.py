@@ -12,14 +12,18 @@ from hexapod_env.control.base import (
     ControlTarget,
     PDGains,
     SolveInfo,
-    all_finite,
-    check_target,
-    pd_torque,
+    check_inputs,
+    eq41_output,
+    eq41_torque,
 )
+from hexapod_env.control.problem import stance_layout
 from hexapod_env.dynamics import ContactDynamics
 from hexapod_env.energy import PowerModel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.robot import N_JOINTS, N_LEGS
+
+_NO_FORCES = np.zeros(0, dtype=np.int64)
+"""Flat force indices of a controller without dynamics (no stance forces are placed)."""
 
 
 class Controller(ABC):
@@ -49,7 +53,6 @@ class Controller(ABC):
         self.gains = gains
         self.power_model = PowerModel(motors, kappa)
         self.tau_limit = motors.torque_limit
-        self._tau_lo = -self.tau_limit
         self._kp = gains.kp
         self._kd = gains.kd
         self.reset()
@@ -69,23 +72,39 @@ class Controller(ABC):
     ) -> ControlOutput:
         """Torque for the MuJoCo state (qpos (25,), qvel (24,)) and the planner target."""
         start = time.perf_counter()
-        check_target(target)
+        if dyn is None:
+            state_ok = check_inputs(target, qpos, qvel)
+        else:
+            state_ok = check_inputs(target, qpos, qvel, dyn.M, dyn.h, dyn.Jc)
         forces = np.zeros((N_LEGS, 3))
-        state_ok = all_finite(qpos, qvel)
-        if dyn is not None:
-            state_ok = state_ok and all_finite(dyn.M, dyn.h, dyn.Jc)
         if not state_ok:
             info = SolveInfo(status="fallback_hold", failure="non_finite_state")
             return self._hold(forces, info, start)
         tau_opt, lam, info = self.optimise(dyn, qvel, target)
-        if not all_finite(tau_opt, lam):
+        tau = np.empty(N_JOINTS)
+        code = eq41_output(
+            tau_opt,
+            lam,
+            _NO_FORCES if dyn is None else stance_layout(dyn.stance),
+            self._kp,
+            self._kd,
+            target.q,
+            qpos[7:],
+            target.qd,
+            qvel[6:],
+            self.tau_limit,
+            tau,
+            forces,
+        )
+        if code == 3:
+            raise ValueError(
+                f"eq. (41) needs 18 joints and 3 forces per stance foot, got tau_opt "
+                f"{np.shape(tau_opt)}, forces {np.shape(lam)}, q {np.shape(qpos)}"
+            )
+        if code:  # τ_opt, the forces or the applied torque not finite
             info.failure = info.failure or "non_finite_solution"
             info.status = "fallback_hold"
-            return self._hold(forces, info, start)
-        if dyn is not None:
-            forces[dyn.stance, :] = lam.reshape(-1, 3)
-        tau = tau_opt + pd_torque(self._kp, self._kd, qpos[7:], qvel[6:], target)
-        tau = tau.clip(self._tau_lo, self.tau_limit)
+            return self._hold(np.zeros((N_LEGS, 3)), info, start)
         self._last_tau = tau
         info.solve_time = time.perf_counter() - start
         return ControlOutput(tau, tau_opt, forces, info)
@@ -94,16 +113,24 @@ class Controller(ABC):
         self, tau_opt: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, target: ControlTarget
     ) -> ControlOutput:
         """Eq. (41) with a previously computed optimiser term (QP slower than the PD rate)."""
-        tau = tau_opt + pd_torque(self._kp, self._kd, qpos[7:], qvel[6:], target)
-        if not all_finite(tau):
+        tau = self._eq41(tau_opt, qpos, qvel, target)
+        if tau is None:
             return self._hold(
                 np.zeros((N_LEGS, 3)),
                 SolveInfo("fallback_hold", failure="non_finite_state"),
                 time.perf_counter(),
             )
-        tau = tau.clip(self._tau_lo, self.tau_limit)
         self._last_tau = tau
         return ControlOutput(tau, tau_opt, np.zeros((N_LEGS, 3)), SolveInfo(status="held"))
+
+    def _eq41(self, tau_opt, qpos, qvel, target: ControlTarget) -> np.ndarray | None:
+        """Eq. (41) clipped to the torque limits, or None where it is not finite."""
+        tau = np.empty(N_JOINTS)
+        kp, kd, limit = self._kp, self._kd, self.tau_limit
+        code = eq41_torque(tau_opt, kp, kd, target.q, qpos[7:], target.qd, qvel[6:], limit, tau)
+        if code == 3:
+            raise ValueError(f"eq. (41) needs 18 joints, got tau_opt {np.shape(tau_opt)}")
+        return None if code else tau
 
     def _hold(self, forces, info: SolveInfo, start: float) -> ControlOutput:
         tau = self._last_tau.copy()

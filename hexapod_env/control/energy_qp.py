@@ -24,6 +24,7 @@ from hexapod_env.control.problem import ForceProblem
 from hexapod_env.control.qp import INF, QP
 from hexapod_env.control.qp_controller import QPController
 from hexapod_env.energy import PowerModel
+from hexapod_env.jit import kernel
 
 MIN_JOULE = 1e-8
 """Floor on the Joule coefficient r in the objective [W/(N·m)²], keeping H positive definite
@@ -34,17 +35,41 @@ U_REGULARISATION = 1e-7
 optimum, so the objective is perturbed by at most this fraction of the Joule term."""
 
 
-def split_cost(power: PowerModel, omega: np.ndarray, joints=slice(None)):
+def split_terms(c, regen, omega):
     """Linear cost (g_u, g_v) of u and v, eq. (26) with the errata and κ [W/(N·m)].
+
+    Plain arithmetic on scalars (inside kernels) or arrays (NumPy broadcasting).
+
+    Args:
+        c: Mechanical-power coefficient [-]. regen: κη² [-]. omega: Joint velocity [rad/s].
+    """
+    w_pos = np.maximum(omega, 0.0)
+    w_neg = np.maximum(-omega, 0.0)
+    return c * (w_pos - regen * w_neg), c * (w_neg - regen * w_pos)
+
+
+_split_terms = kernel(split_terms)
+
+
+def split_cost(power: PowerModel, omega: np.ndarray, joints=slice(None)):
+    """Eq. (26)'s (g_u, g_v) of the selected joints (see :func:`split_terms`) [W/(N·m)].
 
     Args:
         power: Power model. omega: Velocities of the selected joints [rad/s].
         joints: Which of the 18 joints ``omega`` belongs to (index array or slice).
     """
-    w_pos = np.maximum(omega, 0.0)
-    w_neg = np.maximum(-omega, 0.0)
-    c, regen = power.c[joints], power.regen[joints]
-    return c * (w_pos - regen * w_neg), c * (w_neg - regen * w_pos)
+    return split_terms(power.c[joints], power.regen[joints], omega)
+
+
+@kernel
+def _energy_objective(c, regen, omega, sj, f) -> None:
+    """f = [−g_v; g_u + g_v] over the stance joints ``sj`` (x = [τ_s; u], v = u − τ_s)."""
+    nf = sj.shape[0]
+    for i in range(nf):
+        j = sj[i]
+        g_u, g_v = _split_terms(c[j], regen[j], omega[j])
+        f[i] = -g_v
+        f[nf + i] = g_u + g_v
 
 
 class EnergyQP(QPController):
@@ -60,13 +85,11 @@ class EnergyQP(QPController):
     def set_objective(self, qp: QP, problem: ForceProblem, omega: np.ndarray) -> bool:
         nf = problem.nf
         sj = problem.stance_joints
-        g_u, g_v = split_cost(self.power_model, omega)
-        g_u, g_v = g_u[sj], g_v[sj]
-        qp.f[:nf] = -g_v
-        qp.f[nf:] = g_u + g_v
+        power = self.power_model
+        _energy_objective(power.c, power.regen, omega, sj, qp.f)
         if qp.lower[nf] == 0.0:  # H and the u ≥ 0 bounds are constant once written
             return False
-        r_s = np.maximum(self.power_model.r[sj], MIN_JOULE)
+        r_s = np.maximum(power.r[sj], MIN_JOULE)
         qp.H[np.diag_indices(2 * nf)] = np.concatenate([2.0 * r_s, 2.0 * U_REGULARISATION * r_s])
         qp.lower[nf : 2 * nf] = 0.0
         return True

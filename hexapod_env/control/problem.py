@@ -9,6 +9,10 @@ Forces λ are expressed per stance foot in the contact frame (t₁, t₂, n), n 
 normal, so the unilateral constraint (34) bounds λ_n and the friction pyramid (35)–(36) is
 block sparse. Swing feet carry no force: their rows do not exist, and their joints' torque is
 the constant b_j of those rows (not an optimisation variable).
+
+The numbers themselves are computed once per step by the compiled kernels of
+:mod:`hexapod_env.control.force_kernels` into one flat buffer (:attr:`ForceProblem.data`);
+the attributes here are views of it.
 """
 
 from __future__ import annotations
@@ -18,13 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexapod_env.control import force_kernels as fk
 from hexapod_env.dynamics import ContactDynamics
+from hexapod_env.robot import N_JOINTS
 
 FRICTION_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
 """Rows of C_i in eq. (36) acting on (F_Tx, F_Ty); each row also has −μ on F_N."""
-
-SINGULAR_GAIN = 1e6
-"""Largest |entry| of a leg's force-from-torque map L_i accepted before calling it singular."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -42,24 +45,17 @@ def _contact_frame(normal: tuple[float, float, float]) -> np.ndarray:
 
 def contact_frame(normal) -> np.ndarray:
     """Rotation whose columns are (t₁, t₂, n): t₁ is world x projected onto the terrain."""
+    if isinstance(normal, np.ndarray):
+        return _contact_frame(tuple(normal.tolist()))
     return _contact_frame(tuple(float(v) for v in normal))
 
 
 @functools.lru_cache(maxsize=128)
-def stance_layout(stance: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Stance-joint indices (3k,) and the flat index of each leg's block Bᵢ in G (3k, 24).
-
-    Entry (i, a, b) of the returned (k, 3, 3) index addresses G[3i + b, 6 + sj[3i + a]], i.e.
-    Bᵢ[a, b] = ∂τ_a/∂λ_b of leg i (G = Jc rotated into the contact frame, row-major).
-    """
-    k = len(stance)
-    sj = np.array([3 * leg + j for leg in stance for j in range(3)], dtype=int)
-    rows = 3 * np.arange(k)[:, None, None] + np.arange(3)[None, None, :]
-    cols = 6 + sj.reshape(k, 3)[:, :, None]
-    flat = rows * 24 + cols
+def stance_layout(stance: tuple[int, ...]) -> np.ndarray:
+    """Indices of the stance legs' joints (3k,), leg by leg (read-only)."""
+    sj = np.array([3 * leg + j for leg in stance for j in range(3)], dtype=np.int64)
     sj.flags.writeable = False
-    flat.flags.writeable = False
-    return sj, flat
+    return sj
 
 
 @dataclass(frozen=True)
@@ -100,23 +96,46 @@ class ForceProblem:
         b: M q̈_d + h (24,). Gb_T: G_bᵀ (6, 3k). A: G_jᵀ (18, 3k), so τ = b_j − A λ.
         stance_joints: Indices of the stance legs' joints (3k,); the others have τ = b_j.
         rot: Contact frame (t₁, t₂, n) as a (3, 3) rotation.
+        data: Flat buffer of b, G, L, λ0 (:func:`~hexapod_env.control.force_kernels.problem_views`).
     """
 
     def __init__(self, dyn: ContactDynamics, qdd, normal, tau_limit, limits: ForceLimits):
         self.stance = dyn.stance
-        self.k = len(dyn.stance)
-        self.nf = 3 * self.k
+        self.k = k = len(dyn.stance)
+        self.nf = 3 * k
         self.limits = limits
         self.tau_limit = tau_limit
         self.rot = contact_frame(normal)
-        self.b = dyn.M @ qdd + dyn.h
-        jc = dyn.Jc if self.rot[2, 2] == 1.0 else (self.rot.T @ dyn.Jc.reshape(self.k, 3, -1))
-        g = jc.reshape(self.nf, -1)
-        self._g = g
-        self.Gb_T = g[:, :6].T
-        self.A = g[:, 6:].T
-        self.stance_joints, self._blocks = stance_layout(self.stance)
-        self._maps: tuple[np.ndarray, np.ndarray] | None = None
+        self.stance_joints = stance_layout(self.stance)
+        self.data = np.empty(fk.problem_size(k, dyn.h.shape[0]))
+        qdd = np.asarray(qdd, dtype=float)
+        self._regular = fk.fill_problem(
+            dyn.M, dyn.h, dyn.Jc, qdd, self.rot, self.stance_joints, self.data
+        )
+
+    @functools.cached_property
+    def _views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return fk.problem_views(self.data, self.k)
+
+    @property
+    def b(self) -> np.ndarray:
+        """M q̈_d + h (24,)."""
+        return self._views[0]
+
+    @property
+    def G(self) -> np.ndarray:
+        """Stance-foot Jacobians in the contact frame, (3k, 24): [G_bᵀ, G_jᵀ] stacked as rows."""
+        return self._views[1]
+
+    @property
+    def Gb_T(self) -> np.ndarray:
+        """G_bᵀ (6, 3k): base rows of eq. (28)."""
+        return self._views[1][:, :6].T
+
+    @property
+    def A(self) -> np.ndarray:
+        """G_jᵀ (18, 3k): τ = b_j − A λ."""
+        return self._views[1][:, 6:].T
 
     @property
     def b_base(self) -> np.ndarray:
@@ -130,11 +149,33 @@ class ForceProblem:
 
     def torque(self, lam: np.ndarray) -> np.ndarray:
         """Joint torque τ = b_j − G_jᵀ λ for contact-frame forces λ (3k,) [N·m]."""
-        return self.b_joint - self.A @ lam
+        tau = np.empty(self.b.shape[0] - 6)
+        fk.joint_torque(self.data, self.k, np.asarray(lam, dtype=float), tau)
+        return tau
 
     def world_forces(self, lam: np.ndarray) -> np.ndarray:
         """Contact forces in the world frame, (3k,) [N]."""
-        return (lam.reshape(-1, 3) @ self.rot.T).ravel()
+        world = np.empty(self.nf)
+        fk.to_world(self.rot, np.asarray(lam, dtype=float), world)
+        return world
+
+    def recover(self, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """Joint torques and world forces that follow from stance-joint torques, in one pass.
+
+        Args:
+            tau_s: Stance-joint torques (the first 3k entries are used) [N·m].
+
+        Returns:
+            (τ (18,) [N·m], world-frame forces (3k,) [N], eq. (28)'s base residual
+            ‖G_bᵀ λ − b_b‖² / (1 + ‖b_b‖²) [-]) at λ = λ0 − L τ_s.
+
+        Raises:
+            np.linalg.LinAlgError: if a stance leg is singular (see :meth:`leg_maps`).
+        """
+        self.check_legs()
+        tau, world = np.empty(N_JOINTS), np.empty(self.nf)
+        residual = fk.recover(self.data, self.k, self.rot, tau_s, tau, world)
+        return tau, world, residual
 
     def friction_matrix(self) -> np.ndarray:
         """Stacked C_i of eq. (36) acting on λ, (4k, 3k); rows must be ≤ 0."""
@@ -151,7 +192,8 @@ class ForceProblem:
 
         G_jᵀ is block diagonal — foot i's force only loads leg i's joints — so on the stance
         joints τ_s = b_s − Bλ with B = blockdiag(Bᵢ), Bᵢ = (foot-i rows of G_j, leg-i columns)ᵀ.
-        Away from leg singularities Bᵢ is invertible, Lᵢ = Bᵢ⁻¹ and λ0 = L b_s.
+        Away from leg singularities Bᵢ is invertible, Lᵢ = Bᵢ⁻¹ and λ0 = L b_s (computed with
+        the problem, :func:`~hexapod_env.control.force_kernels.fill_problem`).
 
         Returns:
             (L (k, 3, 3), λ0 (3k,)).
@@ -159,18 +201,20 @@ class ForceProblem:
         Raises:
             np.linalg.LinAlgError: if a stance leg is (numerically) singular.
         """
-        if self._maps is None:
-            inv = np.linalg.inv(self._g.take(self._blocks))
-            if not np.abs(inv).max() < SINGULAR_GAIN:
-                raise np.linalg.LinAlgError("stance leg Jacobian is singular")
-            b_s = self.b_joint[self.stance_joints].reshape(self.k, 3, 1)
-            self._maps = (inv, (inv @ b_s).reshape(self.nf))
-        return self._maps
+        self.check_legs()
+        return self._views[2], self._views[3]
+
+    def check_legs(self) -> None:
+        """Raise np.linalg.LinAlgError if a stance leg is singular (see :meth:`leg_maps`)."""
+        if not self._regular:
+            raise np.linalg.LinAlgError("stance leg Jacobian is singular")
 
     def forces_from_torque(self, tau_s: np.ndarray) -> np.ndarray:
         """Contact-frame forces λ = λ0 − L τ_s for stance-joint torques τ_s (3k,) [N]."""
-        inv, lam0 = self.leg_maps()
-        return lam0 - (inv @ tau_s.reshape(self.k, 3, 1)).reshape(self.nf)
+        self.check_legs()
+        lam = np.empty(self.nf)
+        fk.forces_from_torque(self.data, self.k, np.asarray(tau_s, dtype=float), lam)
+        return lam
 
     def violations(self, lam: np.ndarray, tau: np.ndarray) -> dict[str, float]:
         """Largest violation of each constraint for a candidate (λ, τ) [N or N·m]."""

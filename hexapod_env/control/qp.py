@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexapod_env.control.base import all_finite
+
 INF = 1e30
 """Stand-in for an infinite bound in solver calls."""
 
@@ -34,6 +36,9 @@ class QP:
     Args:
         n: Number of variables. m: Number of rows of C. n_eq: Leading equality rows.
         row_kinds: (name, count) of consecutive row groups of C, for active-set reporting.
+
+    Attributes:
+        n, m: Sizes (fixed: the arrays are written in place, never replaced).
     """
 
     def __init__(self, n: int, m: int, n_eq: int, row_kinds: list[tuple[str, int]]):
@@ -42,19 +47,13 @@ class QP:
         self.C = np.zeros((m, n))
         self.lower = np.full(n + m, -INF)
         self.upper = np.full(n + m, INF)
+        self.n, self.m = n, m
+        self.shape = (n, m)
         self.n_eq = n_eq
         self.row_kinds = row_kinds
         if sum(c for _, c in row_kinds) != m:
             raise ValueError("row_kinds must account for every row of C")
         self.kind_starts = np.cumsum([0] + [c for _, c in row_kinds[:-1]])
-
-    @property
-    def n(self) -> int:
-        return self.f.shape[0]
-
-    @property
-    def m(self) -> int:
-        return self.C.shape[0]
 
     @property
     def lb(self) -> np.ndarray:
@@ -93,7 +92,7 @@ class QPResult:
 
     @property
     def ok(self) -> bool:
-        return self.status == SOLVED and bool(np.all(np.isfinite(self.x)))
+        return self.status == SOLVED and all_finite(self.x)
 
 
 class DaqpBackend:
@@ -133,32 +132,28 @@ class DaqpBackend:
 
         ``update_h=False`` promises that H is unchanged since the key's last solve.
         """
-        n, m = qp.n, qp.m
+        n = qp.n
         start = time.perf_counter()
         model = self._models.get(key)
-        if model is None or model[1] != (n, m):
-            sense = np.zeros(n + m, dtype=np.int32)
+        if model is None or model[1] != qp.shape:
+            sense = np.zeros(n + qp.m, dtype=np.int32)
             sense[n : n + qp.n_eq] = 5
             ws = self._daqp.Model()
             ws.setup(qp.H, qp.f, qp.C, qp.upper, qp.lower, sense)
             ws.settings = self.settings
-            self._models[key] = (ws, (n, m))
-        elif update_h:
-            ws = model[0]
-            ws.update(H=qp.H, f=qp.f, A=qp.C, bupper=qp.upper, blower=qp.lower)
+            self._models[key] = (ws, qp.shape)
         else:
+            # In place: DAQP keeps pointers to these very arrays and refreshes its factors.
             ws = model[0]
-            ws.update(f=qp.f, A=qp.C, bupper=qp.upper, blower=qp.lower)
+            ws.update(qp.H if update_h else None, qp.f, qp.C, qp.upper, qp.lower)
         x, _, flag, info = ws.solve()
         elapsed = time.perf_counter() - start
-        status = self._STATUS.get(int(flag), NUMERICAL)
-        active = np.asarray(info["lam"])[n:] != 0.0
+        status = self._STATUS.get(flag, NUMERICAL)
+        active = info["lam"][n:] != 0.0
         if status != SOLVED:
             self._models.pop(key, None)
             x = np.full(n, np.nan)
-        return QPResult(
-            np.asarray(x, dtype=float), status, int(info["iterations"]), active, elapsed
-        )
+        return QPResult(x, status, info["iterations"], active, elapsed)
 
 
 class OsqpBackend:

@@ -14,6 +14,7 @@ from abc import abstractmethod
 
 import numpy as np
 
+from hexapod_env.control import qp_kernels as qk
 from hexapod_env.control.base import ControlTarget, PDGains, SolveInfo
 from hexapod_env.control.controller import Controller
 from hexapod_env.control.pinv import pinv_solution
@@ -21,10 +22,11 @@ from hexapod_env.control.problem import ForceLimits, ForceProblem
 from hexapod_env.control.qp import INF, QP, make_backend
 from hexapod_env.dynamics import ContactDynamics
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.robot import N_JOINTS
 
 VELOCITY_SOURCES = ("planned", "measured")
 DYNAMICS_TOL = 1e-6
-"""Largest accepted norm of eq. (28)'s base-row residual, relative to 1 + ‖base wrench‖."""
+"""Largest accepted norm of eq. (28)'s base-row residual, relative to √(1 + ‖base wrench‖²)."""
 
 
 class ForceController(Controller):
@@ -100,50 +102,29 @@ class ConstraintQP:
         m = 6 + n_rows_per_foot * k + n_extra_rows
         self.k, self.nf, self.relaxed, self.limits = k, nf, relaxed, limits
         self.qp = QP(nf + n_extra, m, 6, kinds)
-        # Per foot, the matrix turning λ_i into its row entries: 6 base rows, the normal row,
-        # and (unless relaxed) the 4 friction rows. The base part is filled every step.
-        self._w = np.zeros((k, 6 + n_rows_per_foot, 3))
-        self._w[:, 6, 2] = 1.0
-        if not relaxed:
-            self._w[:, 7:, :] = limits.friction_block()
-        self._scatter = self._scatter_index(k, n_rows_per_foot)
+        self._friction = limits.friction_block() if not relaxed else np.zeros((0, 3))
         self._mfoot = 6 + k + (0 if relaxed else 4 * k)
         if n_extra_rows:
             self.qp.C[self._mfoot :] = extra_rows
             self.qp.lo[self._mfoot :] = extra_lo
             self.qp.hi[self._mfoot :] = extra_hi
 
-    @staticmethod
-    def _scatter_index(k: int, per_foot: int) -> tuple[np.ndarray, np.ndarray]:
-        """Row and column of every entry of the (k, 6 + per_foot, 3) foot blocks in C."""
-        rows = np.empty((k, 6 + per_foot, 3), dtype=int)
-        cols = np.empty_like(rows)
-        for i in range(k):
-            rows[i, :6] = np.arange(6)[:, None]
-            rows[i, 6] = 6 + i  # normal row of foot i
-            for r in range(per_foot - 1):  # friction rows of foot i
-                rows[i, 7 + r] = 6 + k + 4 * i + r
-            cols[i] = 3 * i + np.arange(3)[None, :]
-        return rows.ravel(), cols.ravel()
-
     def fill(self, problem: ForceProblem) -> QP:
         """Write this step's constraint data into the QP and return it."""
-        k, nf, qp = self.k, self.nf, self.qp
-        inv, lam0 = problem.leg_maps()
-        self._w[:, :6, :] = problem.Gb_T.reshape(6, k, 3).transpose(1, 0, 2)
-        rows = self._w @ inv  # (k, 6 + per_foot, 3): λ_i-rows mapped onto τ_i
-        qp.C[self._scatter] = -rows.ravel()
-        offsets = (self._w @ lam0.reshape(k, 3, 1))[:, :, 0]  # each row's value at τ_s = 0
-        eq = problem.b_base - offsets[:, :6].sum(axis=0)
-        lo, hi = qp.lo, qp.hi
-        lo[:6] = eq
-        hi[:6] = eq
-        lo[6 : 6 + k] = self.limits.normal_min - offsets[:, 6]
-        if not self.relaxed:
-            hi[6 + k : self._mfoot] = -offsets[:, 7:].ravel()
-            limit = problem.tau_limit[problem.stance_joints]
-            qp.lower[:nf] = -limit
-            qp.upper[:nf] = limit
+        problem.check_legs()
+        qp = self.qp
+        qk.fill_constraints(
+            problem.data,
+            problem.k,
+            self._friction,
+            self.limits.normal_min,
+            problem.tau_limit,
+            problem.stance_joints,
+            qp.n,
+            qp.C,
+            qp.lower,
+            qp.upper,
+        )
         return qp
 
 
@@ -203,17 +184,12 @@ class QPController(ForceController):
             res = self.backend.solve(qp, (problem.stance, relaxed), h_changed)
             iterations += res.iterations
             if res.ok:
-                lam = problem.forces_from_torque(res.x[: problem.nf])
-                if self._consistent(problem, lam):
-                    tau = problem.torque(lam)
-                    info = SolveInfo(
-                        status="fallback_relaxed" if relaxed else "solved",
-                        iterations=iterations,
-                        predicted_power=float(self.power_model.power(omega, tau)),
-                        active=count_active(qp, res.active_rows),
-                        failure=failure,
-                    )
-                    return tau, problem.world_forces(lam), info
+                solution = self._solution(problem, qp, res.x, res.active_rows, omega)
+                if solution is not None:
+                    tau, world, predicted, active = solution
+                    status = "fallback_relaxed" if relaxed else "solved"
+                    info = SolveInfo(status, iterations, 0.0, predicted, active, failure)
+                    return tau, world, info
                 res.status = "inconsistent_solution"
             failure = failure or res.status
         tau, lam, info = pinv_solution(problem)
@@ -221,20 +197,48 @@ class QPController(ForceController):
         info.predicted_power = float(self.power_model.power(omega, tau))
         return tau, problem.world_forces(lam), info
 
-    @staticmethod
-    def _consistent(problem: ForceProblem, lam: np.ndarray) -> bool:
-        """Base rows of eq. (28) hold to :data:`DYNAMICS_TOL`."""
-        base = problem.b_base
-        residual = problem.Gb_T @ lam - base
-        return bool(residual @ residual <= DYNAMICS_TOL**2 * (1.0 + base @ base))
+    def _solution(self, problem: ForceProblem, qp: QP, x, active_rows, omega):
+        """(τ, world forces, predicted power [W], active rows per kind) of an optimal x.
+
+        Returns None where the base rows of eq. (28) miss :data:`DYNAMICS_TOL`.
+        """
+        problem.check_legs()
+        power = self.power_model
+        tau, world = np.empty(N_JOINTS), np.empty(problem.nf)
+        counts = np.empty(len(qp.row_kinds), dtype=np.int64)
+        residual, predicted = qk.solution(
+            problem.data,
+            problem.k,
+            problem.rot,
+            x,
+            power.c,
+            power.r,
+            power.regen,
+            omega,
+            active_rows,
+            qp.kind_starts,
+            tau,
+            world,
+            counts,
+        )
+        if not residual <= DYNAMICS_TOL**2:
+            return None
+        return tau, world, predicted, active_counts(qp, counts) if active_rows.size else {}
 
 
 def count_active(qp: QP, active_rows: np.ndarray) -> dict[str, int]:
     """Active rows per kind (equalities excluded)."""
     if not active_rows.size:
         return {}
-    sums = np.add.reduceat(active_rows, qp.kind_starts, dtype=np.int64).tolist()
-    return {kind: n for (kind, _), n in zip(qp.row_kinds, sums, strict=True) if kind != "dynamics"}
+    counts = np.empty(len(qp.row_kinds), dtype=np.int64)
+    qk.count_rows(active_rows, qp.kind_starts, counts)
+    return active_counts(qp, counts)
+
+
+def active_counts(qp: QP, counts: np.ndarray) -> dict[str, int]:
+    """The per-kind row counts as a dict by kind name (equalities excluded)."""
+    pairs = zip(qp.row_kinds, counts.tolist(), strict=True)
+    return {kind: n for (kind, _), n in pairs if kind != "dynamics"}
 
 
 __all__ = ["INF", "ConstraintQP", "ForceController", "QPController", "count_active"]

@@ -24,12 +24,15 @@ normal. A roll or pitch offset takes the general path of eq. 40.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from hexapod_env.jit import kernel
 from hexapod_env.planner import posture
 from hexapod_env.planner.blend import RateBlend
 from hexapod_env.planner.config import CONTINUOUS
-from hexapod_env.planner.kinematics import ik_point
+from hexapod_env.planner.kinematics import ik_legs
 from hexapod_env.planner.offsets import ZERO, BodyOffset, add, scale
 from hexapod_env.planner.phases import Phase, attitude_matrix
 from hexapod_env.planner.scurve import SCurve
@@ -80,6 +83,8 @@ class PhaseKernel:
         )
         legs = posture.leg_matrices(rot.tolist())
         self.affine = None if self.rotating else self._affine_terms(legs)
+        # The same terms as arrays for the compiled evaluation: (A, K, B, H) per leg, swing flag.
+        self._affine_arrays = None if self.affine is None else self._stack_affine(self.affine)
         self.up = tuple((m[2], m[5], m[8]) for m in legs)  # Z_i = C_i e_z
         self.world_basis = self._world_basis()
         # Three more rows for the rise (r, r', r'') along the normal.
@@ -99,6 +104,17 @@ class PhaseKernel:
             swing = None if h == 0.0 else (tuple((c @ df).tolist()), tuple((h * c[:, 2]).tolist()))
             terms.append((tuple(a.tolist()), tuple(k.tolist()), swing))
         return tuple(terms)
+
+    @staticmethod
+    def _stack_affine(affine) -> tuple[np.ndarray, np.ndarray]:
+        coef = np.zeros((len(affine), 4, 3))
+        swing = np.zeros(len(affine), dtype=np.bool_)
+        for i, (a, k, terms) in enumerate(affine):
+            coef[i, 0], coef[i, 1] = a, k
+            if terms is not None:
+                coef[i, 2], coef[i, 3] = terms
+                swing[i] = True
+        return coef, swing
 
     def _world_basis(self) -> np.ndarray:
         """Basis (8, 51) of the 17 world vectors over ``(1, s, s', s'', p, p', l, l')``.
@@ -218,38 +234,40 @@ class PhaseKernel:
             )
         return out
 
-    def _affine_targets(self, scurve, lift, progress):
-        s, sd, sdd = scurve
-        lf, lfd, lfdd = lift
-        pg, pgd, pgdd = progress
-        out = []
-        for (a0, a1, a2), (k0, k1, k2), swing in self.affine:
-            if swing is None:
-                out.append(
-                    (a0 - s * k0, a1 - s * k1, a2 - s * k2)
-                    + (-sd * k0, -sd * k1, -sd * k2, -sdd * k0, -sdd * k1, -sdd * k2)
-                )
-                continue
-            (b0, b1, b2), (h0, h1, h2) = swing
-            out.append(
-                (
-                    a0 + pg * b0 + lf * h0 - s * k0,
-                    a1 + pg * b1 + lf * h1 - s * k1,
-                    a2 + pg * b2 + lf * h2 - s * k2,
-                    pgd * b0 + lfd * h0 - sd * k0,
-                    pgd * b1 + lfd * h1 - sd * k1,
-                    pgd * b2 + lfd * h2 - sd * k2,
-                    pgdd * b0 + lfdd * h0 - sdd * k0,
-                    pgdd * b1 + lfdd * h1 - sdd * k1,
-                    pgdd * b2 + lfdd * h2 - sdd * k2,
-                )
-            )
+    def _affine_targets(self, scurve, lift, progress) -> np.ndarray:
+        """Leg-frame targets (6, 9) of the affine form ``x_leg = A + p B + l H - s K``."""
+        coef, swing = self._affine_arrays
+        out = np.empty((coef.shape[0], 9))
+        affine_targets(coef, swing, *scurve, *lift, *progress, out)
         return out
 
     @staticmethod
-    def joints(targets) -> list[float]:
-        """Flat list of the :func:`ik_point` 10-tuples (q, q̇, q̈, reach) for leg ``targets``."""
-        out = []
-        for target in targets:
-            out.extend(ik_point(*target))
-        return out
+    def joints(targets) -> np.ndarray:
+        """The :func:`ik_point` 10-tuples (q, q̇, q̈, reach) of the leg ``targets``, flat (60,)."""
+        rows = targets.tolist() if isinstance(targets, np.ndarray) else targets
+        rho = np.array([math.hypot(t[0], t[1]) for t in rows])
+        out = np.empty((len(rows), 10))
+        ik_legs(rho, np.asarray(targets, dtype=float), out)
+        return out.reshape(-1)
+
+
+@kernel
+def affine_targets(coef, swing, s, sd, sdd, lf, lfd, lfdd, pg, pgd, pgdd, out) -> None:
+    """Position, velocity, acceleration (9) per leg of ``A + p B + l H - s K`` into ``out``.
+
+    Args:
+        coef: (A, K, B, H) per leg (n, 4, 3); B and H are used for swing legs only.
+        swing: Swing flag per leg (n,).
+        s, sd, sdd: Trunk law and its rates. lf, lfd, lfdd: Lift. pg, pgd, pgdd: Progress.
+    """
+    for i in range(coef.shape[0]):
+        a, k, b, h = coef[i, 0], coef[i, 1], coef[i, 2], coef[i, 3]
+        for j in range(3):
+            if swing[i]:
+                out[i, j] = a[j] + pg * b[j] + lf * h[j] - s * k[j]
+                out[i, 3 + j] = pgd * b[j] + lfd * h[j] - sd * k[j]
+                out[i, 6 + j] = pgdd * b[j] + lfdd * h[j] - sdd * k[j]
+            else:
+                out[i, j] = a[j] - s * k[j]
+                out[i, 3 + j] = -sd * k[j]
+                out[i, 6 + j] = -sdd * k[j]

@@ -12,7 +12,8 @@ so ``q = 0`` puts the foot at ``(L_coxa + L_thigh, 0, -L_shank)``. The inverse k
 the branch ``|q3| <= pi/2`` (knee above the foot), the one holding ``q = 0``; the 2x2 planar
 Jacobian has determinant ``-L_thigh L_shank cos q3``, singular only at the shank limits.
 FK and Jacobians broadcast over leading axes (``(..., 3)`` arrays); :func:`ik_point` works on
-plain floats for speed and :func:`ik_points` loops it over rows.
+plain floats for speed, :func:`ik_points` loops it over rows and :func:`ik_legs` runs it
+compiled over the legs of one planner sample (bit-identical: only ``hypot`` stays in Python).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import math
 import numpy as np
 
 from hexapod_env import robot
+from hexapod_env.jit import kernel
 
 LIMIT_TOL = 1e-9
 """Slack allowed on joint limits and on the reach test [rad] / [-]."""
@@ -100,16 +102,25 @@ def ik_point(x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
         knee argument ``reach`` lies within [-1, 1] for reachable targets, which otherwise give
         NaN joint values; at ``|reach| = 1`` (singular, ``|q3| = pi/2``) the rates are NaN.
     """
-    rho = math.hypot(x, y)
+    return ik_radial(math.hypot(x, y), x, y, z, vx, vy, vz, ax, ay, az)
+
+
+def ik_radial(rho, x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
+    """:func:`ik_point` given the radial distance ``rho = hypot(x, y)`` [m].
+
+    Plain float arithmetic, so that it also compiles (:func:`ik_legs`); ``hypot`` stays with
+    the caller because Python's ``math.hypot`` and the C library's differ in the last bit.
+    """
+    nan = math.nan
     u = rho - _LC
     d2 = u * u + z * z
     reach = (d2 - _LT * _LT - _LS * _LS) / (2.0 * _LT * _LS)
     if not -1.0 <= reach <= 1.0:
         if not abs(reach) <= 1.0 + LIMIT_TOL:
-            return (math.nan,) * 9 + (reach,)
+            return (nan, nan, nan, nan, nan, nan, nan, nan, nan, reach)
         reach = max(-1.0, min(1.0, reach))
     if rho < MIN_RADIAL or d2 < MIN_RADIAL * MIN_RADIAL:
-        return (math.nan,) * 9 + (math.inf,)
+        return (nan, nan, nan, nan, nan, nan, nan, nan, nan, math.inf)
     c1, s1 = x / rho, y / rho
     s3 = -reach
     c3 = math.sqrt(1.0 - s3 * s3)
@@ -123,7 +134,7 @@ def ik_point(x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
     r2, z2 = -_LT * s2 + r3, -_LT * c2 + z3
     det = r2 * z3 - r3 * z2
     if det == 0.0:  # knee fully stretched or folded (|q3| = pi/2, beyond the shank limits)
-        return (math.atan2(y, x), q2, math.asin(s3)) + (math.nan,) * 6 + (reach,)
+        return (math.atan2(y, x), q2, math.asin(s3), nan, nan, nan, nan, nan, nan, reach)
     inv_det = 1.0 / det
     vr, vt = c1 * vx + s1 * vy, c1 * vy - s1 * vx
     w1 = vt / rho
@@ -145,6 +156,19 @@ def ik_point(x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
         (r2 * bz - z2 * br) * inv_det,
         reach,
     )
+
+
+_ik_radial = kernel(ik_radial)
+
+
+@kernel
+def ik_legs(rho, targets, out) -> None:
+    """:func:`ik_radial` of each row of ``targets`` (n, 9) at ``rho`` (n,), into ``out`` (n, 10)."""
+    for i in range(targets.shape[0]):
+        t = targets[i]
+        res = _ik_radial(rho[i], t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8])
+        for j in range(10):
+            out[i, j] = res[j]
 
 
 def ik_points(p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:

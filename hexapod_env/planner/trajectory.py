@@ -32,6 +32,10 @@ __all__ = ["VALIDATION_SAMPLES", "BodyOffset", "PlanSample", "Planner"]
 _BELOW_ONE = math.nextafter(1.0, 0.0)
 _ALL_STANCE = np.ones(robot.N_LEGS, dtype=bool)
 _ALL_STANCE.flags.writeable = False
+_JOINT_ROWS = np.array(
+    [[10 * leg + 3 * row + j for leg in range(robot.N_LEGS) for j in range(3)] for row in range(3)]
+)
+"""(q/qd/qdd, 18) positions of the joint values in the flat per-leg IK output (10 per leg)."""
 
 
 class PlanSample(NamedTuple):
@@ -166,18 +170,16 @@ class Planner(PhaseSchedule):
         values = kernel.joints(targets)
         if offset is not None:
             check_sample(values, targets, t, k)
-        values = np.array(values)
-        # (leg, q/qd/qdd + reach) -> (q/qd/qdd, leg, joint), contiguous.
-        joints = values.reshape(6, 10)[:, :9].reshape(6, 3, 3).transpose(1, 0, 2).copy()
+        joints = values[_JOINT_ROWS]  # (leg, q/qd/qdd + reach) -> (q/qd/qdd, 18)
         vectors, rotation = kernel.world(timing, offset)
         return PlanSample(
             float(t),
             k,
             min(tau / kernel.duration, _BELOW_ONE),
             kernel.swing_stance if tau < kernel.swing_duration else _ALL_STANCE,
-            joints[0].reshape(-1),
-            joints[1].reshape(-1),
-            joints[2].reshape(-1),
+            joints[0],
+            joints[1],
+            joints[2],
             vectors[0],
             rotation,
             vectors[1],

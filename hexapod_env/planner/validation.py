@@ -58,7 +58,7 @@ def check_phase(kernel: PhaseKernel, gait_name: str) -> None:
         )
 
 
-def check_sample(values: list[float], targets, t: float, k: int) -> None:
+def check_sample(values: np.ndarray, targets, t: float, k: int) -> None:
     """Check the joint targets of one sample taken with a trunk offset.
 
     Args:

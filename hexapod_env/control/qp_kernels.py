@@ -1,0 +1,76 @@
+"""Compiled kernels of the QP controllers (:mod:`hexapod_env.control.qp_controller`).
+
+:func:`fill_constraints` assembles the constraints of eqs. (28) and (33)–(36) over the
+stance-joint torques from a problem's leg maps; :func:`solution` maps the optimum back to
+joint torques, world-frame forces, predicted power (eq. 13) and active-set counts.
+"""
+
+from __future__ import annotations
+
+from hexapod_env.control import force_kernels as fk
+from hexapod_env.control.force_kernels import views as problem_views
+from hexapod_env.energy import total_power
+from hexapod_env.jit import kernel
+
+
+@kernel
+def fill_constraints(data, k, friction, normal_min, tau_limit, sj, n, C, lower, upper) -> None:
+    """Rows of eqs. (28), (34)–(36) and bounds (33) over x = [τ_s; …], written in place.
+
+    Foot i's force is λᵢ = λ0ᵢ − Lᵢ τᵢ, so a row wᵀλᵢ of foot i becomes −(wᵀLᵢ) τᵢ plus the
+    offset wᵀλ0ᵢ, which moves to the row's bounds. Per foot the rows are: the 6 base rows
+    G_bᵀ (eq. 28, equalities), the normal floor λ_n ≥ f_min (34) and, when ``friction`` has
+    rows, the pyramid C_i λᵢ ≤ 0 (35)–(36). Empty ``friction`` (relaxed) also leaves the
+    torque bounds (33) unwritten. Row j of C is bounded by lower[n + j], upper[n + j].
+    """
+    b, g, inv, lam0 = problem_views(data, k)
+    n_fric = friction.shape[0]
+    for r in range(6):
+        offset = 0.0
+        for f in range(k):
+            L = inv[f]
+            w0, w1, w2 = g[3 * f, r], g[3 * f + 1, r], g[3 * f + 2, r]
+            for c in range(3):
+                C[r, 3 * f + c] = -(w0 * L[0, c] + w1 * L[1, c] + w2 * L[2, c])
+            offset += w0 * lam0[3 * f] + w1 * lam0[3 * f + 1] + w2 * lam0[3 * f + 2]
+        lower[n + r] = upper[n + r] = b[r] - offset
+    for f in range(k):
+        L = inv[f]
+        row = 6 + f
+        for c in range(3):
+            C[row, 3 * f + c] = -L[2, c]
+        lower[n + row] = normal_min - lam0[3 * f + 2]
+        for j in range(n_fric):
+            row = 6 + k + n_fric * f + j
+            w0, w1, w2 = friction[j, 0], friction[j, 1], friction[j, 2]
+            for c in range(3):
+                C[row, 3 * f + c] = -(w0 * L[0, c] + w1 * L[1, c] + w2 * L[2, c])
+            upper[n + row] = -(w0 * lam0[3 * f] + w1 * lam0[3 * f + 1] + w2 * lam0[3 * f + 2])
+    if n_fric:
+        for i in range(sj.shape[0]):
+            lower[i] = -tau_limit[sj[i]]
+            upper[i] = tau_limit[sj[i]]
+
+
+@kernel
+def count_rows(active, starts, counts) -> None:
+    """counts[i] = number of true entries of ``active`` in [starts[i], starts[i + 1])."""
+    n_kinds, n_rows = starts.shape[0], active.shape[0]
+    for i in range(n_kinds):
+        end = min(starts[i + 1], n_rows) if i + 1 < n_kinds else n_rows
+        total = 0
+        for r in range(min(starts[i], n_rows), end):
+            total += active[r]
+        counts[i] = total
+
+
+@kernel
+def solution(data, k, rot, x, c, r, regen, omega, active, starts, tau, world, counts):
+    """Everything that follows from the optimal x = [τ_s; …], in one pass.
+
+    Writes τ (18,) and the world-frame forces (3k,) (:func:`force_kernels.recover`) and the
+    active rows per kind; returns (eq. 28's relative base residual, eq. 13's power of τ [W]).
+    """
+    residual = fk.recover(data, k, rot, x, tau, world)
+    count_rows(active, starts, counts)
+    return residual, total_power(c, r, regen, omega, tau)
