@@ -46,7 +46,7 @@ def paper(args: argparse.Namespace) -> int:
 def compare(args: argparse.Namespace) -> int:
     from agents.evaluation import PolicyAgent, Setting, ZeroAgent, evaluate
     from agents.runners import make_runner
-    from agents.training import check_env_id
+    from agents.training import check_env_id, vecnormalize_for
 
     try:
         check_env_id(args.env)
@@ -59,8 +59,8 @@ def compare(args: argparse.Namespace) -> int:
     agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
     model = Path(args.model) if args.model else PRETRAINED / args.env.split("/")[-1] / "model.zip"
     if model.exists():
-        vn = Path(args.vecnormalize) if args.vecnormalize else model.with_name("vecnormalize.pkl")
-        agents["policy"] = PolicyAgent(model.resolve(), vn.resolve())
+        vn = Path(args.vecnormalize) if args.vecnormalize else vecnormalize_for(model)
+        agents["policy"] = PolicyAgent(model.resolve(), vn.resolve() if vn else None)
     elif args.model:
         raise SystemExit(f"--model {model} does not exist")
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
@@ -123,7 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="policy vs pure-QP baselines (default)")
     c.add_argument("--env", default="hexapod_env/ElSpiderGait-v0", help="env id")
     c.add_argument("--model", help="policy .zip (default: agents/pretrained/<env>/model.zip)")
-    c.add_argument("--vecnormalize", help="vecnormalize.pkl (default: beside the model)")
+    c.add_argument(
+        "--vecnormalize",
+        help="VecNormalize statistics (default: vecnormalize.pkl beside the model, or the "
+        "checkpoint's model_vecnormalize_<N>_steps.pkl)",
+    )
     c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
     c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
     c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -175,9 +176,8 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
     eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
     if cfg.hyperparams.get("normalize", True):
-        vn_path = Path(cfg.resume).with_name("vecnormalize.pkl") if cfg.resume else None
-        if vn_path is not None and vn_path.exists():
-            env = VecNormalize.load(str(vn_path), env)
+        if cfg.resume:
+            env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
         else:
             env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
@@ -214,6 +214,34 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     env.close()
     eval_env.close()
     return run
+
+
+def vecnormalize_for(model_zip: Path) -> Path | None:
+    """The VecNormalize statistics saved with a model, or None.
+
+    ``vecnormalize.pkl`` beside it (best, final and shipped models), else the file
+    CheckpointCallback writes beside ``model_<N>_steps.zip``: ``model_vecnormalize_<N>_steps.pkl``.
+    """
+    beside = model_zip.with_name("vecnormalize.pkl")
+    if beside.exists():
+        return beside
+    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
+    if m:
+        checkpoint = model_zip.with_name(f"{m[1]}_vecnormalize_{m[2]}_steps.pkl")
+        if checkpoint.exists():
+            return checkpoint
+    return None
+
+
+def resume_statistics(model_zip: Path) -> Path:
+    """Statistics to resume a normalised run with; never silently start new ones."""
+    found = vecnormalize_for(model_zip)
+    if found is None:
+        raise ValueError(
+            f"--resume {model_zip}: no vecnormalize.pkl (or checkpoint statistics) beside it; "
+            "a normalised run cannot continue without its observation statistics"
+        )
+    return found
 
 
 def _count(folder: Path, prefix: str) -> int:

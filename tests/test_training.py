@@ -107,6 +107,25 @@ def test_resume_continues_the_same_curve(trained, tiny_yaml):
     assert list(trained.glob("config-resume-*.json"))
 
 
+def test_resume_keeps_the_checkpoint_statistics(trained, tmp_path):
+    import pickle
+
+    from agents.training import resume_statistics, vecnormalize_for
+
+    ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"))[0]
+    steps = ckpt.stem.split("_")[1]
+    stats = vecnormalize_for(ckpt)
+    assert stats == ckpt.with_name(f"model_vecnormalize_{steps}_steps.pkl")
+    with open(stats, "rb") as f:
+        assert pickle.load(f).obs_rms.count > 1  # real running statistics, not fresh ones
+    assert vecnormalize_for(trained / "final" / "model.zip").name == "vecnormalize.pkl"
+    lonely = tmp_path / "model_8_steps.zip"
+    lonely.write_bytes(ckpt.read_bytes())
+    assert vecnormalize_for(lonely) is None
+    with pytest.raises(ValueError, match="observation statistics"):
+        resume_statistics(lonely)
+
+
 def test_existing_run_folder_is_refused(trained, tiny_yaml):
     before = (trained / "config.json").read_text()
     with pytest.raises(SystemExit, match="exists"):
