@@ -193,17 +193,21 @@ def test_bad_kwargs_name_the_argument(cls, kwargs, match):
         cls(**kwargs)
 
 
-def test_record_video(tmp_path):
+@pytest.mark.parametrize(
+    "env_id, mode, steps",
+    [(hexapod_env.BODY_ENV_ID, "rgb_array", 5), (hexapod_env.GAIT_ENV_ID, "rgb_array_list", 1)],
+)
+def test_record_video(tmp_path, env_id, mode, steps):
     from gymnasium.wrappers import RecordVideo
 
     env = RecordVideo(
-        make(hexapod_env.BODY_ENV_ID, render_mode="rgb_array", width=64, height=48),
+        make(env_id, render_mode=mode, width=32, height=24, qp_every=4),
         str(tmp_path),
         episode_trigger=lambda e: True,
     )
     env.reset(seed=0)
-    for _ in range(5):
-        env.step(np.zeros(4, np.float32))
+    for _ in range(steps):
+        env.step(np.zeros(env.action_space.shape, np.float32))
     env.close()
     assert list(tmp_path.glob("*.mp4"))
 
@@ -233,17 +237,3 @@ def test_frame_list_rendering_follows_simulated_time(env_id, steps):
     assert all(f.shape == (24, 32, 3) and f.dtype == np.uint8 for f in frames)
     assert env.render() == []  # taken: nothing new since the last call
     env.close()
-
-
-def test_record_video_from_frame_lists(tmp_path):
-    from gymnasium.wrappers import RecordVideo
-
-    env = RecordVideo(
-        make(hexapod_env.GAIT_ENV_ID, render_mode="rgb_array_list", width=32, height=24),
-        str(tmp_path),
-        episode_trigger=lambda e: True,
-    )
-    env.reset(seed=0)
-    env.step(np.zeros(6, np.float32))
-    env.close()
-    assert list(tmp_path.glob("*.mp4"))
