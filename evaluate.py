@@ -132,7 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
     c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
     c.add_argument("--controllers", nargs="+", default=["energy", "torque", "pinv", "pd"])
-    c.add_argument("--tune", type=int, default=0, help="tuned-constant baseline: candidates")
+    c.add_argument(
+        "--tune",
+        type=int,
+        default=0,
+        help="tuned-constant baseline: CMA-ES episodes per setting (0: none)",
+    )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(
         "--video",

@@ -2,8 +2,8 @@
 
 Agents: a saved SB3 policy (with its ``vecnormalize.pkl``), the zero action under each
 controller (energy, torque, pinv, pd: the paper's nominal planner, the "pure QP" baselines),
-and optionally a tuned-constant baseline (the best fixed action per setting from a random
-search on the training seeds, energy QP underneath). Each agent runs N held-out episodes per
+and optionally a tuned-constant baseline (the best fixed action per setting from a CMA-ES
+search on a training seed, energy QP underneath). Each agent runs N held-out episodes per
 setting; results go to CSV, a Markdown table and PNG plots.
 """
 
@@ -165,23 +165,48 @@ def write_video(frames: list, path: Path, fps: float) -> None:
     clip.close()
 
 
+INFEASIBLE = 1e3
+"""CMA-ES score of a candidate that fell or missed the speed by more than 5 % [-]."""
+
+
 def tune_constant(
     env_id: str, setting: Setting, env_kwargs: dict, candidates: int, seed: int = 0, steps: int = 4
 ) -> np.ndarray:
-    """Best fixed action by random search on a training seed (minimum CoT, no fall, speed
-    within 5 %); every candidate runs on the same seed, and the zero action is one of them."""
-    env = gym.make(env_id)
-    shape = env.action_space.shape
-    env.close()
-    rng = np.random.default_rng(seed)
-    best, best_cot = np.zeros(shape, np.float32), math.inf
-    pool = [np.zeros(shape)] + [rng.uniform(-1, 1, shape) for _ in range(candidates - 1)]
-    for a in pool:
+    """Best fixed action by CMA-ES (pycma) on a training seed: minimum CoT with no fall and
+    the achieved speed within 5 % of the command.
+
+    The search starts at the zero action (the nominal plan, evaluated first) with step size
+    0.3 inside the [-1, 1] box, and spends ``candidates`` episodes in all; every candidate
+    runs on the same seed, so the result is never worse than the zero action there.
+    """
+    import cma
+
+    def score(a: np.ndarray) -> float:
         res = run_episode(env_id, ConstantAgent(a), setting, seed, env_kwargs, steps)
         ok = not res["fell"] and abs(res["achieved_speed"] - setting.speed) <= 0.05 * setting.speed
-        if ok and res["cot"] < best_cot:
-            best, best_cot = np.asarray(a, np.float32), res["cot"]
-    return best
+        return float(res["cot"]) if ok and math.isfinite(res["cot"]) else INFEASIBLE
+
+    env = gym.make(env_id)
+    n = env.action_space.shape[0]
+    env.close()
+    best, best_cot = np.zeros(n), score(np.zeros(n))
+    left = candidates - 1
+    if left < 2:
+        return best.astype(np.float32)
+    popsize = min(4 + int(3 * math.log(n)), left)
+    es = cma.CMAEvolutionStrategy(
+        np.zeros(n), 0.3, {"bounds": [-1, 1], "popsize": popsize, "seed": seed + 1, "verbose": -9}
+    )
+    while left > 0:
+        xs = es.ask()[:left]
+        fs = [score(np.asarray(x)) for x in xs]
+        left -= len(xs)
+        for x, f in zip(xs, fs, strict=True):
+            if f < best_cot:
+                best, best_cot = np.asarray(x), f
+        if len(xs) == popsize:
+            es.tell(xs, fs)
+    return best.astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -275,7 +300,7 @@ def evaluate(
 
     Args:
         runner: A :mod:`agents.runners` runner (default: this process). It must be open.
-        tune_candidates: Candidates of the tuned-constant baseline per setting (0: none).
+        tune_candidates: CMA-ES episodes of the tuned-constant search per setting (0: none).
         max_steps: Cap on env steps per episode (None: the env's own limit).
         video_agents: Agents whose episode 0 in every setting is filmed into ``videos/``.
     """

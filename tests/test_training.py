@@ -200,11 +200,20 @@ def test_training_curve_plot(trained, tmp_path):
 def test_tuned_constant_baseline_search():
     from agents.evaluation import tune_constant
 
-    best = tune_constant(ENV, Setting(0.1, 0.0), {"qp_every": 4}, candidates=3, steps=3)
+    setting, kw = Setting(0.1, 0.0), {"qp_every": 4}
+    best = tune_constant(ENV, setting, kw, candidates=5, steps=3)
     assert best.shape == (4,) and np.all(np.abs(best) <= 1.0)
-    # The zero action is a candidate, so the search never returns something worse than it.
-    zero = run_episode(ENV, ConstantAgent(np.zeros(4)), Setting(0.1, 0.0), 0, {"qp_every": 4}, 3)
-    picked = run_episode(ENV, ConstantAgent(best), Setting(0.1, 0.0), 0, {"qp_every": 4}, 3)
-    if not np.array_equal(best, np.zeros(4)):  # it beat the nominal plan on the same seed
-        assert picked["cot"] < zero["cot"] and abs(picked["achieved_speed"] - 0.1) <= 0.005
-        assert not picked["fell"]
+
+    def feasible(res):
+        return not res["fell"] and abs(res["achieved_speed"] - 0.1) <= 0.005
+
+    # The zero action is evaluated first on the same seed, so the search never returns
+    # something worse than it: a feasible pick, and a lower CoT than a feasible zero action.
+    zero = run_episode(ENV, ConstantAgent(np.zeros(4)), setting, 0, kw, 3)
+    picked = run_episode(ENV, ConstantAgent(best), setting, 0, kw, 3)
+    assert picked == run_episode(ENV, ConstantAgent(best), setting, 0, kw, 3)  # deterministic
+    if not np.array_equal(best, np.zeros(4)):
+        assert feasible(picked)
+        if feasible(zero):
+            assert picked["cot"] < zero["cot"]
+    assert np.array_equal(best, tune_constant(ENV, setting, kw, candidates=5, steps=3))
