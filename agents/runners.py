@@ -75,9 +75,9 @@ def _collect(
 class LocalRunner:
     """Jobs in this process (``workers == 1``) or in a forked process pool.
 
-    A worker process that dies (a crash in native code, a kill) fails the jobs it leaves
-    unfinished, which are reported; it never hangs the grid, and it is not retried (use
-    :class:`RayRunner` for retries).
+    A worker process that dies (a crash in native code, a kill) breaks the pool: every job
+    not yet finished is reported as failed, the finished ones are kept, and the grid never
+    hangs. Nothing is retried (use :class:`RayRunner` for retries).
 
     A context manager too (doing nothing), so that callers treat every runner alike.
 
