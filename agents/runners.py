@@ -72,7 +72,27 @@ def _collect(
     return results, failures
 
 
-class LocalRunner:
+class _Runner:
+    """What every runner shares: ``map`` over the (index, ok, value) stream of ``_stream``."""
+
+    def map(
+        self,
+        fn: Callable,
+        items: Sequence,
+        *,
+        desc: str = "jobs",
+        progress: bool = True,
+        on_result: OnResult | None = None,
+    ) -> tuple[list, list[TaskFailure]]:
+        """Run ``fn`` on every item; returns (results in item order, failures)."""
+        stream = self._stream(fn, items)
+        return _collect(len(items), stream, items, on_result, desc, progress)
+
+    def _stream(self, fn: Callable, items: Sequence):
+        raise NotImplementedError
+
+
+class LocalRunner(_Runner):
     """Jobs in this process (``workers == 1``) or in a forked process pool.
 
     A worker process that dies (a crash in native code, a kill) breaks the pool: every job
@@ -96,26 +116,17 @@ class LocalRunner:
     def __exit__(self, *exc) -> None:
         return None
 
-    def map(
-        self,
-        fn: Callable,
-        items: Sequence,
-        *,
-        desc: str = "jobs",
-        progress: bool = True,
-        on_result: OnResult | None = None,
-    ) -> tuple[list, list[TaskFailure]]:
-        """Run ``fn`` on every item; returns (results in item order, failures)."""
+    def _stream(self, fn: Callable, items: Sequence):
         guarded = _Guarded(fn)
         indexed = list(enumerate(items))
         if self.workers == 1 or len(items) <= 1:
-            return _collect(len(items), map(guarded, indexed), items, on_result, desc, progress)
+            yield from map(guarded, indexed)
+            return
         with ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork")) as pool:
-            futures = {pool.submit(guarded, x): x[0] for x in indexed}
-            return _collect(len(items), _pool_stream(futures), items, on_result, desc, progress)
+            yield from _pool_stream({pool.submit(guarded, x): x[0] for x in indexed})
 
 
-class RayRunner:
+class RayRunner(_Runner):
     """Jobs as Ray tasks, on a local Ray instance or on a running cluster.
 
     Use it as a context manager: it connects on entry (starting a local instance with
@@ -154,23 +165,13 @@ class RayRunner:
             ray.shutdown()
             self._started = False
 
-    def map(
-        self,
-        fn: Callable,
-        items: Sequence,
-        *,
-        desc: str = "jobs",
-        progress: bool = True,
-        on_result: OnResult | None = None,
-    ) -> tuple[list, list[TaskFailure]]:
-        """Run ``fn`` on every item as Ray tasks; returns (results in item order, failures)."""
+    def _stream(self, fn: Callable, items: Sequence):
         import ray
 
         if not ray.is_initialized():
             raise RuntimeError("RayRunner.map needs an open runner: use `with RayRunner(...)`")
         task = ray.remote(num_cpus=1, max_retries=self.max_retries, retry_exceptions=False)(fn)
-        refs = {task.remote(item): i for i, item in enumerate(items)}
-        return _collect(len(items), _ray_stream(refs), items, on_result, desc, progress)
+        yield from _ray_stream({task.remote(item): i for i, item in enumerate(items)})
 
 
 def _pool_stream(futures: dict):

@@ -141,11 +141,6 @@ def pd_term(kp, kd, q_d, q, qd_d, qd):
 _pd_term = kernel(pd_term)
 
 
-def pd_torque(gains_kp, gains_kd, q, qd, target: ControlTarget) -> np.ndarray:
-    """Joint PD term of eq. (41) for the target's q_d, q̇_d [N·m] (see :func:`pd_term`)."""
-    return pd_term(gains_kp, gains_kd, target.q, q, target.qd, qd)
-
-
 @kernel
 def eq41_torque(tau_opt, kp, kd, q_d, q, qd_d, qd, limit, out) -> int:
     """Write τ = τ_opt + PD (eq. 41) clipped to ±limit into ``out`` (18,) [N·m].
