@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexapod_env.control import active_set
 from hexapod_env.control.base import all_finite
 
 INF = 1e30
@@ -96,44 +97,107 @@ class QPResult:
 
 
 class DaqpBackend:
-    """DAQP, a dual active-set solver: exact at its tolerance.
+    """DAQP, a dual active-set solver: exact at its tolerance, with a warm active-set step.
 
     One workspace per key (stance set and variant) is set up once and then updated in place,
-    so each solve starts from the previous step's active set (warm start).
+    so each solve starts from the previous step's active set (warm start). Before that, where
+    H is diagonal, the previous optimal active set is tried directly
+    (:func:`~hexapod_env.control.active_set.solve_on_active_set`): if its solution passes the
+    full KKT check it is the optimum, and DAQP is not called at all (reported with
+    ``iterations=0``). Both paths give the same optimum to round-off.
 
     Args:
         iter_limit: Maximum active-set iterations.
-        primal_tol: Primal feasibility tolerance.
+        primal_tol: Primal feasibility tolerance (DAQP's, and the warm step's check).
+        warm_active_set: Try the previous optimal active set before DAQP.
+        dual_tol: Largest wrong-sign multiplier the warm step accepts.
     """
 
     name = "daqp"
     _STATUS = {1: SOLVED, 2: SOLVED, -1: INFEASIBLE, -4: MAX_ITER}
 
-    def __init__(self, iter_limit: int = 1000, primal_tol: float = 1e-7):
+    def __init__(
+        self,
+        iter_limit: int = 1000,
+        primal_tol: float = 1e-7,
+        warm_active_set: bool = True,
+        dual_tol: float = 1e-9,
+    ):
         import daqp
 
         self._daqp = daqp
         self.settings = {"iter_limit": int(iter_limit), "primal_tol": float(primal_tol)}
+        self.warm_active_set = bool(warm_active_set)
+        self.dual_tol = float(dual_tol)
+        self.warm_hits = 0
+        """Solves answered by the warm active-set step since the last reset."""
         self.reset()
 
     def reset(self) -> None:
         """Drop all workspaces and with them every warm start."""
         self._models: dict = {}
+        self._sides: dict = {}
+        self._diagonal: dict = {}
+        self._h_pending: dict = {}
+        self.warm_hits = 0
 
     def __getstate__(self):
         # Workspaces are warm-start caches (not picklable); a copy starts cold.
-        return {"settings": self.settings}
+        return {
+            "settings": self.settings,
+            "warm_active_set": self.warm_active_set,
+            "dual_tol": self.dual_tol,
+        }
 
     def __setstate__(self, state):
-        self.__init__(**state["settings"])
+        self.__init__(
+            **state["settings"],
+            warm_active_set=state.get("warm_active_set", True),
+            dual_tol=state.get("dual_tol", 1e-9),
+        )
 
     def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
         """Solve ``qp``; ``key`` identifies problems with the same structure for warm start.
 
         ``update_h=False`` promises that H is unchanged since the key's last solve.
         """
-        n = qp.n
         start = time.perf_counter()
+        if update_h or key not in self._diagonal:
+            self._diagonal[key] = active_set.is_diagonal(qp.H)
+        self._h_pending[key] = self._h_pending.get(key, False) or update_h
+        if self.warm_active_set and self._diagonal[key]:
+            result = self._warm(qp, key, start)
+            if result is not None:
+                return result
+        return self._daqp_solve(qp, key, self._h_pending.pop(key), start)
+
+    def _warm(self, qp: QP, key, start: float) -> QPResult | None:
+        side = self._sides.get(key)
+        if side is None or side.shape[0] != qp.n + qp.m:
+            return None
+        x, new_side = np.empty(qp.n), np.empty_like(side)
+        code = active_set.solve_on_active_set(
+            qp.H,
+            qp.f,
+            qp.C,
+            qp.lower,
+            qp.upper,
+            qp.n_eq,
+            side,
+            self.settings["primal_tol"],
+            self.dual_tol,
+            x,
+            new_side,
+        )
+        if code != active_set.ACCEPTED:
+            return None
+        self._sides[key] = new_side
+        self.warm_hits += 1
+        active = new_side[qp.n :] != 0
+        return QPResult(x, SOLVED, 0, active, time.perf_counter() - start)
+
+    def _daqp_solve(self, qp: QP, key, update_h: bool, start: float) -> QPResult:
+        n = qp.n
         model = self._models.get(key)
         if model is None or model[1] != qp.shape:
             sense = np.zeros(n + qp.m, dtype=np.int32)
@@ -149,10 +213,16 @@ class DaqpBackend:
         x, _, flag, info = ws.solve()
         elapsed = time.perf_counter() - start
         status = self._STATUS.get(flag, NUMERICAL)
-        active = info["lam"][n:] != 0.0
+        lam = info["lam"]
+        active = lam[n:] != 0.0
         if status != SOLVED:
             self._models.pop(key, None)
+            self._sides.pop(key, None)
             x = np.full(n, np.nan)
+        else:
+            side = active_set.sides_from_multipliers(lam)
+            side[n : n + qp.n_eq] = 1
+            self._sides[key] = side
         return QPResult(x, status, info["iterations"], active, elapsed)
 
 

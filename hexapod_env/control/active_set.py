@@ -1,0 +1,185 @@
+"""Warm active-set step: solve a QP exactly on the previous step's active set, if it is optimal.
+
+From one 1 kHz control step to the next the optimal active set of the force distribution
+rarely changes (DAQP needs 1.1 iterations per step on average along a replayed walk, and
+most of its time goes into refreshing its factorisation for new data). So before calling
+the full solver, :func:`solve_on_active_set` takes the last optimal active set 𝒜 as a guess
+and solves the equality-constrained QP it defines,
+
+    minimise ½ xᵀ D x + fᵀ x   subject to   a_iᵀ x = β_i  (i ∈ 𝒜),        D diagonal,
+
+by fixing the variables whose bounds are active and eliminating the rest through the Schur
+complement S = A_F D_F⁻¹ A_Fᵀ of the active rows (one small Cholesky factorisation). The
+result is accepted only if it satisfies the KKT conditions of the *whole* QP: every inactive
+bound and row holds within ``primal_tol`` and every active inequality's multiplier has the
+sign of a binding constraint (within ``dual_tol``). For a convex QP those conditions are
+sufficient for optimality, so an accepted step is the same optimum the full solver would
+return, to round-off. Otherwise nothing is returned and the caller runs the full solver.
+
+Conventions are those of :class:`~hexapod_env.control.qp.QP`: bounds on x and on the rows of
+C in one pair of arrays (``lower``, ``upper``) of length n + m, the first ``n_eq`` rows of C
+equalities. ``side[i]`` is +1 where constraint i is active at its upper bound, −1 at its
+lower bound, 0 where inactive.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hexapod_env.jit import kernel
+
+ACCEPTED = 0
+NOT_OPTIMAL = 1
+"""An inactive constraint is violated or an active one has a multiplier of the wrong sign."""
+DEPENDENT = 2
+"""The active rows are (numerically) linearly dependent: S is not positive definite."""
+
+
+@kernel
+def _cholesky(S, m) -> bool:
+    """In-place lower Cholesky factor of the leading m×m block of S; False if not PD."""
+    for j in range(m):
+        d = S[j, j]
+        for p in range(j):
+            d -= S[j, p] * S[j, p]
+        if not d > 1e-14 * (1.0 + abs(S[j, j])):
+            return False
+        d = math.sqrt(d)
+        S[j, j] = d
+        for i in range(j + 1, m):
+            s = S[i, j]
+            for p in range(j):
+                s -= S[i, p] * S[j, p]
+            S[i, j] = s / d
+    return True
+
+
+@kernel
+def _cho_solve(S, m, rhs) -> None:
+    """Solve (L Lᵀ) y = rhs in place, L the factor left in S by :func:`_cholesky`."""
+    for i in range(m):
+        s = rhs[i]
+        for p in range(i):
+            s -= S[i, p] * rhs[p]
+        rhs[i] = s / S[i, i]
+    for i in range(m - 1, -1, -1):
+        s = rhs[i]
+        for p in range(i + 1, m):
+            s -= S[p, i] * rhs[p]
+        rhs[i] = s / S[i, i]
+
+
+@kernel
+def solve_on_active_set(
+    H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_side
+) -> int:
+    """Solve the QP on the guessed active set ``side`` and check its optimality.
+
+    Args:
+        H: Diagonal Hessian as an (n, n) array (only the diagonal is read; must be > 0).
+        f: Linear cost (n,). C: Rows (m, n). lower, upper: Bounds (n + m,).
+        n_eq: Leading rows of C that are equalities (always active).
+        side: Guessed active set (n + m,) int: +1 upper, −1 lower, 0 inactive.
+        primal_tol: Largest accepted violation of an inactive bound or row.
+        dual_tol: Largest accepted multiplier of the wrong sign.
+        x: Output solution (n,), written whatever the outcome.
+        new_side: Output active set (n + m,) of the accepted solution (equalities as +1).
+
+    Returns:
+        :data:`ACCEPTED`, :data:`NOT_OPTIMAL` or :data:`DEPENDENT`.
+    """
+    n, m = C.shape[1], C.shape[0]
+    fixed = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        if side[i] > 0:
+            fixed[i], x[i] = True, upper[i]
+        elif side[i] < 0:
+            fixed[i], x[i] = True, lower[i]
+    rows = np.empty(m, dtype=np.int64)
+    na = 0
+    for r in range(m):
+        if r < n_eq or side[n + r] != 0:
+            rows[na] = r
+            na += 1
+    # β_a − (fixed part of row a), and the unconstrained free optimum −f/D.
+    rhs = np.empty(na)
+    for a in range(na):
+        r = rows[a]
+        s = upper[n + r] if (r < n_eq or side[n + r] > 0) else lower[n + r]
+        for i in range(n):
+            if fixed[i]:
+                s -= C[r, i] * x[i]
+        rhs[a] = s
+    dinv = np.zeros(n)
+    for i in range(n):
+        if not fixed[i]:
+            dinv[i] = 1.0 / H[i, i]
+    # S μ = −(β + A D⁻¹ f): the multipliers of the active rows.
+    S = np.empty((na, na))
+    for a in range(na):
+        ra = rows[a]
+        acc = 0.0
+        for i in range(n):
+            acc += C[ra, i] * dinv[i] * f[i]
+        rhs[a] = -(rhs[a] + acc)
+        for b in range(a + 1):
+            rb = rows[b]
+            s = 0.0
+            for i in range(n):
+                s += C[ra, i] * dinv[i] * C[rb, i]
+            S[a, b] = s
+            S[b, a] = s
+    if not _cholesky(S, na):
+        return DEPENDENT
+    _cho_solve(S, na, rhs)
+    mu = rhs
+    # x_F = −D_F⁻¹ (f + A_Fᵀ μ); bound multipliers ν = −(D x + f + Cᵀ μ) on fixed variables.
+    grad = f.copy()
+    for a in range(na):
+        r = rows[a]
+        for i in range(n):
+            grad[i] += C[r, i] * mu[a]
+    for i in range(n):
+        if fixed[i]:
+            nu = -(H[i, i] * x[i] + grad[i])
+            if nu * side[i] < -dual_tol:
+                return NOT_OPTIMAL
+            new_side[i] = side[i]
+        else:
+            x[i] = -dinv[i] * grad[i]
+            if x[i] < lower[i] - primal_tol or x[i] > upper[i] + primal_tol:
+                return NOT_OPTIMAL
+            new_side[i] = 0
+    for a in range(na):
+        r = rows[a]
+        if r >= n_eq and mu[a] * side[n + r] < -dual_tol:
+            return NOT_OPTIMAL
+    for r in range(m):
+        if r < n_eq:
+            new_side[n + r] = 1
+            continue
+        new_side[n + r] = side[n + r]
+        if side[n + r] != 0:
+            continue
+        v = 0.0
+        for i in range(n):
+            v += C[r, i] * x[i]
+        if v < lower[n + r] - primal_tol or v > upper[n + r] + primal_tol:
+            return NOT_OPTIMAL
+    return ACCEPTED
+
+
+def sides_from_multipliers(lam: np.ndarray) -> np.ndarray:
+    """Active set in :func:`solve_on_active_set`'s convention from DAQP's multipliers.
+
+    DAQP reports λ > 0 for a constraint at its upper bound and λ < 0 at its lower bound.
+    """
+    return np.sign(lam).astype(np.int64)
+
+
+def is_diagonal(H: np.ndarray) -> bool:
+    """Whether H is diagonal with a positive diagonal (the warm step's requirement)."""
+    d = np.diag(H)
+    return bool(np.all(d > 0.0) and np.count_nonzero(H) == np.count_nonzero(d))
