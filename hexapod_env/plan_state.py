@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from hexapod_env.control.base import ControlTarget
+from hexapod_env.jit import kernel
 
 
 def plan_target(plan, trunk_xmat: np.ndarray, normal: np.ndarray) -> ControlTarget:
@@ -22,12 +23,29 @@ def plan_target(plan, trunk_xmat: np.ndarray, normal: np.ndarray) -> ControlTarg
     Args:
         plan: Planner sample. trunk_xmat: Trunk rotation, row-major (9,). normal: Terrain normal.
     """
-    rot = trunk_xmat.reshape(3, 3)
     qdd = np.empty(24)
-    qdd[:3] = plan.body_acceleration
-    qdd[3:6] = rot.T @ plan.body_angular_acceleration
-    qdd[6:] = plan.qdd
+    _target_acceleration(
+        plan.body_acceleration,
+        plan.body_angular_acceleration,
+        plan.qdd,
+        trunk_xmat.reshape(-1),
+        qdd,
+    )
     return ControlTarget(stance_indices(plan.stance), plan.q, plan.qd, qdd, normal)
+
+
+@kernel
+def _target_acceleration(linear, angular_world, joints, xmat, out) -> None:
+    """out = [linear (world); Rᵀ angular_world (trunk frame); joints], R row-major ``xmat``."""
+    for i in range(3):
+        out[i] = linear[i]
+        out[3 + i] = (
+            xmat[i] * angular_world[0]
+            + xmat[3 + i] * angular_world[1]
+            + (xmat[6 + i] * angular_world[2])
+        )
+    for j in range(joints.shape[0]):
+        out[6 + j] = joints[j]
 
 
 _STANCE_INDICES: dict[tuple[str, bytes], tuple[int, ...]] = {}

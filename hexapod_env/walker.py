@@ -22,18 +22,43 @@ import numpy as np
 
 from hexapod_env import robot
 from hexapod_env.control import ForceLimits, PDGains, make_controller
-from hexapod_env.control.base import ControlTarget, all_finite
+from hexapod_env.control.base import ControlTarget
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
+from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
-from hexapod_env.plan_state import plan_target, set_plan_state
+from hexapod_env.plan_state import plan_target, set_plan_state, stance_indices
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
 
 SLIP_EVERY = 10
 """Physics steps between slip and tracking-error samples when traces are off (also sampled
 at every stance change)."""
+DIVERGED, FELL = 1, 2
+"""Codes of :func:`state_check`."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
+
+
+@kernel
+def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt) -> int:
+    """0 for a sound state, :data:`DIVERGED` if not finite, :data:`FELL` if fallen.
+
+    Fallen: the trunk centre lower than ``fall_height`` above the terrain plane through the
+    origin (along ``normal``), or the trunk's z axis (column 2 of the row-major
+    ``trunk_xmat``) tilted from the normal by more than arccos(``cos_tilt``).
+    """
+    bad = False
+    for i in range(qpos.shape[0]):
+        bad |= (qpos[i] - qpos[i]) != 0.0  # NaN exactly for ±inf and NaN
+    for i in range(qvel.shape[0]):
+        bad |= (qvel[i] - qvel[i]) != 0.0
+    if bad:
+        return DIVERGED
+    height = qpos[0] * normal[0] + qpos[1] * normal[1] + qpos[2] * normal[2]
+    up = trunk_xmat[2] * normal[0] + trunk_xmat[5] * normal[1] + trunk_xmat[8] * normal[2]
+    if height < fall_height or up < cos_tilt:
+        return FELL
+    return 0
 
 
 @dataclass(frozen=True)
@@ -202,10 +227,15 @@ class Walker:
         self.traces = Traces() if self.config.record else None
         self.last_output = None
         self.last_plan = None
+        # Live views into MjData (its buffers stay put across resets), fetched once.
+        self._warnings = self.data.warning.number
+        self._trunk_xmat = self.data.xmat[self.index.trunk_body]
+        self._joint_qvel = self.data.qvel[6:]
+        self._ctrl = self.data.ctrl
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
-        return plan_target(plan, self.data.xmat[self.index.trunk_body], self.normal)
+        return plan_target(plan, self._trunk_xmat, self.normal)
 
     def step(self) -> bool:
         """Advance one physics step; returns False once the walk has stopped."""
@@ -218,49 +248,50 @@ class Walker:
         else:
             plan = self.modulator.sample(self.planner, t_before)
         mujoco.mj_step1(m, d)
-        target = self.target(plan)
-        out = self._control(target)
-        d.ctrl[:] = out.tau
-        self.meter.update(d.qvel[6:], out.tau, self.dt)
+        out = self._control(plan)
+        self._ctrl[:] = out.tau
+        self.meter.update(self._joint_qvel, out.tau, self.dt)
         mujoco.mj_step2(m, d)
         self._steps += 1
         self.last_output = out
         self.last_plan = plan
-        self._check(t_before, plan, target, out)
+        self._check(t_before, plan, out)
         return not self.stop_reason
 
-    def _control(self, target: ControlTarget):
+    def _control(self, plan):
+        """Eq. (41) for this step: a new optimiser term, or the held one (``qp_every`` > 1)."""
         ctrl, d = self.controller, self.data
+        stance = stance_indices(plan.stance)
         resolve = (
             self._steps % self.config.qp_every == 0
-            or target.stance != self._last_stance
+            or stance != self._last_stance
             or self._last_opt is None
         )
         if resolve:
+            target = self.target(plan)
             dyn = None
             if ctrl.needs_dynamics:
-                dyn = self.dynamics.compute(d, target.stance, with_jdot=False)
+                dyn = self.dynamics.compute(d, stance, with_jdot=False)
             out = ctrl.compute(dyn, d.qpos, d.qvel, target)
             self._last_opt = out.tau_opt
-            self._last_stance = target.stance
-        else:
-            out = ctrl.hold(self._last_opt, d.qpos, d.qvel, target)
+            self._last_stance = stance
+        else:  # the PD term needs only q_d and q̇_d, which the plan sample carries
+            out = ctrl.hold(self._last_opt, d.qpos, d.qvel, plan)
         status = out.info.status
         self.status_counts[status] = self.status_counts.get(status, 0) + 1
         return out
 
-    def _check(self, t_before: float, plan, target, out) -> None:
+    def _check(self, t_before: float, plan, out) -> None:
         d = self.data
-        warned = d.warning.number  # indices 3–5: mjWARN_BADQPOS, _BADQVEL, _BADQACC
+        warned = self._warnings  # indices 3–5: mjWARN_BADQPOS, _BADQVEL, _BADQACC
         if d.time <= t_before or warned[3] or warned[4] or warned[5]:
             self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
             return
-        if not all_finite(d.qpos, d.qvel):
-            self.stop_reason = "divergence"
-            return
-        trunk_z = d.xmat[self.index.trunk_body][2::3]
-        if self.trunk_height() < self.config.fall_height or trunk_z @ self.normal < self._cos_tilt:
-            self.stop_reason = "fall"
+        code = state_check(
+            d.qpos, d.qvel, self._trunk_xmat, self.normal, self.config.fall_height, self._cos_tilt
+        )
+        if code:
+            self.stop_reason = "divergence" if code == DIVERGED else "fall"
             return
         if self.traces is not None:
             err = float(np.abs(plan.q - d.qpos[7:]).max())

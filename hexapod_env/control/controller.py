@@ -22,6 +22,9 @@ from hexapod_env.energy import PowerModel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.robot import N_JOINTS, N_LEGS
 
+_HELD_FORCES = np.zeros((N_LEGS, 3))
+_HELD_FORCES.flags.writeable = False
+"""Forces reported on a held step (no new distribution was computed): shared, read-only."""
 _NO_FORCES = np.zeros(0, dtype=np.int64)
 """Flat force indices of a controller without dynamics (no stance forces are placed)."""
 
@@ -110,9 +113,12 @@ class Controller(ABC):
         return ControlOutput(tau, tau_opt, forces, info)
 
     def hold(
-        self, tau_opt: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, target: ControlTarget
+        self, tau_opt: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, target
     ) -> ControlOutput:
-        """Eq. (41) with a previously computed optimiser term (QP slower than the PD rate)."""
+        """Eq. (41) with a previously computed optimiser term (QP slower than the PD rate).
+
+        ``target`` needs only ``q`` and ``qd`` (a :class:`ControlTarget` or a plan sample).
+        """
         tau = self._eq41(tau_opt, qpos, qvel, target)
         if tau is None:
             return self._hold(
@@ -121,7 +127,7 @@ class Controller(ABC):
                 time.perf_counter(),
             )
         self._last_tau = tau
-        return ControlOutput(tau, tau_opt, np.zeros((N_LEGS, 3)), SolveInfo(status="held"))
+        return ControlOutput(tau, tau_opt, _HELD_FORCES, SolveInfo(status="held"))
 
     def _eq41(self, tau_opt, qpos, qvel, target: ControlTarget) -> np.ndarray | None:
         """Eq. (41) clipped to the torque limits, or None where it is not finite."""
