@@ -13,7 +13,8 @@ class Traces:
     """Append-only per-step records, exposed as arrays.
 
     Attributes (as arrays after :meth:`arrays`):
-        time [s], power [W], energy [J], tau (n, 18) [N·m], planned_forces (n, 6, 3) [N],
+        time [s], power [W], energy [J], tau (n, 18) applied by the actuators [N·m],
+        planned_forces (n, 6, 3) [N] (zero on held steps),
         contact_forces (n, 6, 3) measured by MuJoCo in the world frame [N],
         tracking_error (n,) max |q_d − q| [rad], stance (n, 6), trunk (n, 3) [m],
         status (n,) names.
@@ -36,19 +37,25 @@ class Traces:
         self._rows = {name: [] for name in self.FIELDS}
         self._wrench = np.zeros(6)
 
-    def record(self, walker, plan, out, tracking_error: float) -> None:
-        """Append the state after one physics step of ``walker``."""
+    def record(self, walker, stance, forces, status: str, tracking_error: float) -> None:
+        """Append the state after one physics step of ``walker``.
+
+        Args:
+            walker: The walker, just stepped. stance: The step's stance mask (6,).
+            forces: Planned contact forces of the step (6, 3) [N]. status: Controller status.
+            tracking_error: max |q_d − q| [rad].
+        """
         rows = self._rows
         rows["time"].append(walker.data.time)
         rows["power"].append(walker.meter.last_power)
         rows["energy"].append(walker.meter.energy)
-        rows["tau"].append(out.tau.copy())
-        rows["planned_forces"].append(out.forces.copy())
+        rows["tau"].append(walker.data.actuator_force.copy())
+        rows["planned_forces"].append(np.array(forces))
         rows["contact_forces"].append(self.foot_forces(walker))
         rows["tracking_error"].append(tracking_error)
-        rows["stance"].append(plan.stance.copy())
+        rows["stance"].append(stance.copy())
         rows["trunk"].append(walker.data.qpos[:3].copy())
-        rows["status"].append(out.info.status)
+        rows["status"].append(status)
 
     def foot_forces(self, walker) -> np.ndarray:
         """Ground reaction force on each foot in the world frame, (6, 3) [N]."""

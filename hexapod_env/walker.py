@@ -6,10 +6,12 @@ Usable without Gymnasium::
     result = walker.run_phases(10)
     print(result.average_power, result.cot)
 
-Physics runs at the model's 1 kHz. The optimiser term of eq. (41) is recomputed every
-``qp_every`` physics steps (and whenever the stance set changes); the PD term always runs at
-the physics rate. Energy is metered every physics step from the torque actually applied and
-the measured joint velocity (eq. 12). Falls, MuJoCo warnings and divergence stop the run with
+Physics runs at the model's 1 kHz. The planner is sampled and the optimiser term of eq. (41)
+recomputed every ``qp_every`` physics steps, and whenever the plan's stance set changes; the
+PD term of eq. (41) runs at the physics rate inside MuJoCo's actuators, on references expanded
+to second order between samples (:mod:`hexapod_env.actuation`; exact with ``qp_every=1``, the
+default). Energy is metered every physics step from the torque the actuators applied and the
+joint velocity measured before the step (eq. 12). Falls, MuJoCo warnings and divergence stop the run with
 a reason; MuJoCo's silent reset after a bad acceleration is never continued from.
 """
 
@@ -21,19 +23,22 @@ import mujoco
 import numpy as np
 
 from hexapod_env import robot
+from hexapod_env.actuation import reference_controls, torque_control, use_pd_actuators
 from hexapod_env.control import ForceLimits, PDGains, make_controller
 from hexapod_env.control.base import ControlTarget
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
-from hexapod_env.plan_state import plan_target, set_plan_state, stance_indices
+from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
 
 SLIP_EVERY = 10
 """Physics steps between slip and tracking-error samples when traces are off (also sampled
 at every stance change)."""
+_NO_FORCES = np.zeros((robot.N_LEGS, 3))
+"""Planned forces recorded on held steps (no new distribution was computed)."""
 DIVERGED, FELL = 1, 2
 """Codes of :func:`state_check`."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
@@ -178,10 +183,13 @@ class Walker:
         if cfg.controller in ("energy", "torque"):
             kwargs["solver"] = cfg.solver
         self.controller = make_controller(cfg.controller, **kwargs)
+        ctrl = self.controller
+        use_pd_actuators(self.model, ctrl._kp, ctrl._kd, ctrl.tau_limit)
         self.meter = EnergyMeter(self.controller.power_model)
         self._cos_tilt = float(np.cos(np.deg2rad(cfg.fall_tilt_deg)))
         self.modulator = None
-        """Optional object with ``sample(planner, t)`` replacing ``planner.sample(t)``."""
+        """Optional object with ``sample(planner, t)`` and ``stance_mask(planner, t)``
+        replacing the planner's own (:class:`~hexapod_env.envs.body.TrajectoryModulator`)."""
         self.reset()
 
     # ----------------------------------------------------------------- state getters
@@ -216,8 +224,6 @@ class Walker:
         self.meter.reset()
         self._start_advance = self.trunk_advance()
         self._steps = 0
-        self._last_stance: tuple[int, ...] | None = None
-        self._last_opt: np.ndarray | None = None
         self.status_counts: dict[str, int] = {}
         self.stop_reason = ""
         self._anchor = self.foot_positions().copy()
@@ -232,57 +238,103 @@ class Walker:
         self._trunk_xmat = self.data.xmat[self.index.trunk_body]
         self._joint_qvel = self.data.qvel[6:]
         self._ctrl = self.data.ctrl
+        self._applied = self.data.actuator_force
+        self._qvel_before = np.zeros(robot.N_JOINTS)
+        # The block of steps between two solves: its controls and position references.
+        n = self.config.qp_every
+        self._controls = np.zeros((n, robot.N_JOINTS))
+        self._q_refs = np.zeros((n, robot.N_JOINTS))
+        self._q_ref = self._q_refs[0]
+        self._block_stance: np.ndarray | None = None
+        self._block_row = self._block_left = 0
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
         return plan_target(plan, self._trunk_xmat, self.normal)
 
+    def stance_mask(self, t: float) -> np.ndarray:
+        """The plan's stance mask at time ``t`` (the modulator's, if one is set)."""
+        if self.modulator is None:
+            return self.planner.stance_mask(t)
+        return self.modulator.stance_mask(self.planner, t)
+
     def step(self) -> bool:
-        """Advance one physics step; returns False once the walk has stopped."""
+        """Advance one physics step; returns False once the walk has stopped.
+
+        A new optimiser solve (and plan sample) starts a block of at most ``qp_every`` steps,
+        cut short when the plan's stance set changes; within it the actuators follow the
+        controls computed at its start (:mod:`hexapod_env.actuation`).
+        """
         if self.stop_reason:
             return False
         m, d = self.model, self.data
         t_before = d.time
-        if self.modulator is None:
-            plan = self.planner.sample(t_before)
+        stance = self.stance_mask(t_before)
+        self._qvel_before[:] = self._joint_qvel
+        if self._block_left == 0 or stance is not self._block_stance:
+            mujoco.mj_step1(m, d)
+            status = self._solve(t_before, stance)
+            mujoco.mj_step2(m, d)
         else:
-            plan = self.modulator.sample(self.planner, t_before)
-        mujoco.mj_step1(m, d)
-        out = self._control(plan)
-        self._ctrl[:] = out.tau
-        self.meter.update(self._joint_qvel, out.tau, self.dt)
-        mujoco.mj_step2(m, d)
+            row = self._block_row
+            self._ctrl[:] = self._controls[row]
+            self._q_ref = self._q_refs[row]
+            self._block_row = row + 1
+            self._block_left -= 1
+            status = "held"
+            mujoco.mj_step(m, d)
+        self.status_counts[status] = self.status_counts.get(status, 0) + 1
+        self.meter.update(self._qvel_before, self._applied, self.dt)
         self._steps += 1
-        self.last_output = out
-        self.last_plan = plan
-        self._check(t_before, plan, out)
+        self._check(t_before, stance, status)
         return not self.stop_reason
 
-    def _control(self, plan):
-        """Eq. (41) for this step: a new optimiser term, or the held one (``qp_every`` > 1)."""
+    def _solve(self, t: float, stance: np.ndarray) -> str:
+        """Plan sample, optimiser solve and the controls of a new block; returns the status."""
         ctrl, d = self.controller, self.data
-        stance = stance_indices(plan.stance)
-        resolve = (
-            self._steps % self.config.qp_every == 0
-            or stance != self._last_stance
-            or self._last_opt is None
+        plan = (
+            self.planner.sample(t)
+            if self.modulator is None
+            else self.modulator.sample(self.planner, t)
         )
-        if resolve:
-            target = self.target(plan)
-            dyn = None
-            if ctrl.needs_dynamics:
-                dyn = self.dynamics.compute(d, stance, with_jdot=False)
-            out = ctrl.compute(dyn, d.qpos, d.qvel, target)
-            self._last_opt = out.tau_opt
-            self._last_stance = stance
-        else:  # the PD term needs only q_d and q̇_d, which the plan sample carries
-            out = ctrl.hold(self._last_opt, d.qpos, d.qvel, plan)
-        status = out.info.status
-        self.status_counts[status] = self.status_counts.get(status, 0) + 1
-        return out
+        target = self.target(plan)
+        dyn = (
+            self.dynamics.compute(d, target.stance, with_jdot=False)
+            if ctrl.needs_dynamics
+            else None
+        )
+        out = ctrl.compute(dyn, d.qpos, d.qvel, target)
+        n = self.config.qp_every
+        controls, q_refs = self._controls[:n], self._q_refs[:n]
+        if out.info.status == "fallback_hold":  # apply the held torque itself, for one step
+            ok = torque_control(out.tau, ctrl._kp, ctrl._kd, d.qpos[7:], d.qvel[6:], controls[0])
+            q_refs[0] = plan.q
+            n = 1
+        else:
+            ok = reference_controls(
+                out.tau_opt,
+                ctrl._kp,
+                ctrl._kd,
+                plan.q,
+                plan.qd,
+                plan.qdd,
+                self.dt,
+                controls,
+                q_refs,
+            )
+        if not ok:  # never hand a non-finite control to the actuators
+            self.stop_reason = "divergence"
+            controls[0] = 0.0
+        self._ctrl[:] = controls[0]
+        self._q_ref = q_refs[0]
+        self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
+        self.last_output, self.last_plan = out, plan
+        return out.info.status
 
-    def _check(self, t_before: float, plan, out) -> None:
+    def _check(self, t_before: float, stance: np.ndarray, status: str) -> None:
         d = self.data
+        if self.stop_reason:
+            return
         warned = self._warnings  # indices 3–5: mjWARN_BADQPOS, _BADQVEL, _BADQACC
         if d.time <= t_before or warned[3] or warned[4] or warned[5]:
             self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
@@ -294,10 +346,10 @@ class Walker:
             self.stop_reason = "divergence" if code == DIVERGED else "fall"
             return
         if self.traces is not None:
-            err = float(np.abs(plan.q - d.qpos[7:]).max())
+            err = float(np.abs(self._q_ref - d.qpos[7:]).max())
             self.max_tracking_error = max(self.max_tracking_error, err)
-            self.traces.record(self, plan, out, err)
-        stance = plan.stance
+            forces = _NO_FORCES if status == "held" else self.last_output.forces
+            self.traces.record(self, stance, forces, status, err)
         if self._steps % SLIP_EVERY == 0 or stance is not self._was_stance:
             self._check_slip(stance)
 
@@ -313,7 +365,7 @@ class Walker:
         if drift.size:
             self.max_slip = max(self.max_slip, float(np.sqrt((drift * drift).sum(1)).max()))
         if self.traces is None:
-            err = float(np.abs(self.last_plan.q - self.data.qpos[7:]).max())
+            err = float(np.abs(self._q_ref - self.data.qpos[7:]).max())
             self.max_tracking_error = max(self.max_tracking_error, err)
 
     def warnings(self) -> dict[str, int]:

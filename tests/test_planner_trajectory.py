@@ -289,3 +289,15 @@ def test_outputs_are_independent_between_calls(tripod):
     assert np.array_equal(tripod.sample(1.3).q, q)
     with pytest.raises(ValueError):
         a.stance[0] = not a.stance[0]  # shared read-only masks cannot be corrupted
+
+
+@pytest.mark.parametrize("gait", ["tripod", "quadruped", "wave"])
+def test_stance_mask_is_the_sample_stance(gait):
+    step = 0.05 if gait == "wave" else 0.1
+    planner = Planner(PlannerConfig(gait=gait, step_length=step, speed=0.1), n_phases=3)
+    end = planner.phase_end_time(2)
+    for t in np.linspace(0.0, end + 0.5, 997):
+        mask = planner.stance_mask(float(t))
+        assert mask is planner.sample(float(t)).stance
+    with pytest.raises(ValueError, match="t must be"):
+        planner.stance_mask(-1.0)

@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from hexapod_env.control import PDGains
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
@@ -91,9 +92,10 @@ def test_traces_are_recorded_and_consistent():
 
 
 def test_fall_is_detected_and_stops_the_run():
-    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(controller="pd", record=False))
-    walker.controller._kp[:] = 0.0  # a robot with no position gains collapses
-    walker.controller._kd[:] = 0.0
+    no_gains = PDGains(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # a robot with no position gains collapses
+    walker = Walker(
+        PlannerConfig(speed=0.1), WalkerConfig(controller="pd", gains=no_gains, record=False)
+    )
     res = walker.run(3.0)
     assert res.stop_reason == "fall" and res.duration < 3.0
     assert not walker.step()
@@ -153,3 +155,35 @@ def test_tripod_flat_0p5(controller):
     assert speed == pytest.approx(0.5, rel=0.05)
     assert res.max_slip < SLIP_LIMIT
     assert res.solver_failures == 0
+
+
+def test_qp_every_fourth_step_matches_every_step():
+    """Holding the optimiser term over 4 ms (references expanded to second order) changes
+    the walk by far less than the differences between controllers."""
+    runs = {}
+    for qp_every in (1, 4):
+        walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=qp_every, record=True))
+        runs[qp_every] = walker.run_phases(2)
+    r1, r4 = runs[1], runs[4]
+    assert r4.energy == pytest.approx(r1.energy, rel=5e-3)
+    assert r4.distance == pytest.approx(r1.distance, abs=1e-3)
+    steps = len(r4.traces)
+    solves = steps - r4.solver_status["held"]
+    stance_changes = int(np.any(np.diff(r4.traces.arrays()["stance"], axis=0), axis=1).sum())
+    assert steps / 4 <= solves <= steps / 4 + stance_changes + 1
+    assert r4.max_tracking_error == pytest.approx(r1.max_tracking_error, rel=0.05)
+
+
+def test_metered_power_is_that_of_the_applied_torque():
+    walker, res = walk("energy", n_phases=1, record=True, speed=0.1)
+    tr = res.traces.arrays()
+    limit = walker.controller.tau_limit
+    assert np.all(np.abs(tr["tau"]) <= limit + 1e-9)
+    # Step i is metered with the torque MuJoCo applied and the velocity before integration.
+    walker2 = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    for i in range(300):
+        qvel = walker2.data.qvel[6:].copy()
+        walker2.step()
+        expected = walker2.controller.power_model.power(qvel, walker2.data.actuator_force)
+        assert walker2.meter.last_power == pytest.approx(expected, rel=1e-12)
+        assert tr["power"][i] == pytest.approx(expected, rel=1e-12)

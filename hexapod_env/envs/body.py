@@ -72,6 +72,10 @@ class TrajectoryModulator:
         integral = quintic_blend(u)[3] * ACTION_PERIOD + max(dt - ACTION_PERIOD, 0.0)
         return self._tau0 + self._start[0] * dt + (self._goal[0] - self._start[0]) * integral
 
+    def stance_mask(self, planner, t: float) -> np.ndarray:
+        """Stance mask of the plan at real time ``t`` (:meth:`Planner.stance_mask`)."""
+        return planner.stance_mask(self.planner_time(t))
+
     def sample(self, planner, t: float):
         """Plan sample at real time ``t`` with the blended offsets and clock rate."""
         v, vd, vdd = self.values(t)

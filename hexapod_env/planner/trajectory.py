@@ -138,6 +138,24 @@ class Planner(PhaseSchedule):
             self.ensure_phase(k)
         return self._evaluate(k, t - self._phases.starts[k], t, offset, rate)
 
+    def stance_mask(self, t: float) -> np.ndarray:
+        """The ``stance`` of :meth:`sample` at planner time ``t`` [s], without the rest.
+
+        The returned read-only mask is the very object :meth:`sample` would return, so two
+        instants of the same support phase give the identical object (``is`` compares them).
+        Like :meth:`sample`, the first query in a new phase builds that phase.
+        """
+        if not t >= 0.0 or t == math.inf:
+            raise ValueError(f"t must be a finite time >= 0 s, got {t!r}")
+        k = self._phase_index(t)
+        if self.n_phases is not None and k >= self.n_phases:
+            return _ALL_STANCE
+        if k >= self._used:
+            self.ensure_phase(k)
+        kernel = self._kernel(k)
+        tau = t - self._phases.starts[k]
+        return kernel.swing_stance if tau < kernel.swing_duration else _ALL_STANCE
+
     def _phase_index(self, t: float) -> int:
         """Phase k holding ``t`` [s]: ``phase_start_time(k) <= t < phase_start_time(k + 1)``."""
         phases = self._phases
