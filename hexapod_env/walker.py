@@ -11,145 +11,34 @@ recomputed every ``qp_every`` physics steps, and whenever the plan's stance set 
 PD term of eq. (41) runs at the physics rate inside MuJoCo's actuators, on references expanded
 to second order between samples (:mod:`hexapod_env.actuation`; exact with ``qp_every=1``, the
 default). Energy is metered every physics step from the torque the actuators applied and the
-joint velocity measured before the step (eq. 12). Falls, MuJoCo warnings and divergence stop the run with
-a reason; MuJoCo's silent reset after a bad acceleration is never continued from.
+joint velocity measured before the step (eq. 12). Falls, MuJoCo warnings and divergence stop
+the run with a reason; MuJoCo's silent reset after a bad acceleration is never continued from.
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from hexapod_env import robot
 from hexapod_env.actuation import reference_controls, torque_control, use_pd_actuators
-from hexapod_env.control import ForceLimits, PDGains, make_controller
+from hexapod_env.control import ForceLimits, make_controller
 from hexapod_env.control.base import ControlTarget
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
-from hexapod_env.jit import kernel
-from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
+from hexapod_env.walker_config import DIVERGED, WalkerConfig, WalkResult, state_check
+
+__all__ = ["SLIP_EVERY", "WalkResult", "Walker", "WalkerConfig"]
 
 SLIP_EVERY = 10
 """Physics steps between slip and tracking-error samples when traces are off (also sampled
 at every stance change)."""
 _NO_FORCES = np.zeros((robot.N_LEGS, 3))
 """Planned forces recorded on held steps (no new distribution was computed)."""
-DIVERGED, FELL = 1, 2
-"""Codes of :func:`state_check`."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
-
-
-@kernel
-def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt) -> int:
-    """0 for a sound state, :data:`DIVERGED` if not finite, :data:`FELL` if fallen.
-
-    Fallen: the trunk centre lower than ``fall_height`` above the terrain plane through the
-    origin (along ``normal``), or the trunk's z axis (column 2 of the row-major
-    ``trunk_xmat``) tilted from the normal by more than arccos(``cos_tilt``).
-    """
-    bad = False
-    for i in range(qpos.shape[0]):
-        bad |= (qpos[i] - qpos[i]) != 0.0  # NaN exactly for ±inf and NaN
-    for i in range(qvel.shape[0]):
-        bad |= (qvel[i] - qvel[i]) != 0.0
-    if bad:
-        return DIVERGED
-    height = qpos[0] * normal[0] + qpos[1] * normal[1] + qpos[2] * normal[2]
-    up = trunk_xmat[2] * normal[0] + trunk_xmat[5] * normal[1] + trunk_xmat[8] * normal[2]
-    if height < fall_height or up < cos_tilt:
-        return FELL
-    return 0
-
-
-@dataclass(frozen=True)
-class WalkerConfig:
-    """Low-level settings of a walk.
-
-    Attributes:
-        controller: ``"energy"``, ``"torque"``, ``"pinv"`` or ``"pd"``.
-        dynamics: Controller model, ``"mujoco"`` (default: measured ~10× cheaper) or
-            ``"pinocchio"``.
-        qp_every: Physics steps per optimiser solve [-], ≥ 1.
-        friction: Ground Coulomb friction of the simulated terrain [-].
-        controller_friction: μ assumed by the QPs' friction pyramid [-].
-        normal_min: Normal-force floor of the QPs [N].
-        kappa: Regeneration fraction of the power model [-].
-        motors: Motor constants (power model and torque limits).
-        gains: PD gains of eq. (41); None takes each controller's default (the position-control
-            baseline uses stiffer gains, see ``control.base.POSITION_GAINS``).
-        solver: QP backend, ``"daqp"`` or ``"osqp"``.
-        fall_height: Trunk height above the terrain below which the robot has fallen [m].
-        fall_tilt_deg: Trunk tilt from the terrain normal beyond which it has fallen [deg].
-        record: Keep per-step traces (power, forces, tracking error, ...).
-    """
-
-    controller: str = "energy"
-    dynamics: str = "mujoco"
-    qp_every: int = 1
-    friction: float = 0.8
-    controller_friction: float = 0.6
-    normal_min: float = 5.0
-    kappa: float = 0.0
-    motors: RobotMotors = DEFAULT_MOTORS
-    gains: PDGains | None = None
-    solver: str = "daqp"
-    fall_height: float = 0.3
-    fall_tilt_deg: float = 30.0
-    record: bool = True
-
-    def __post_init__(self):
-        if int(self.qp_every) != self.qp_every or self.qp_every < 1:
-            raise ValueError(f"qp_every must be an integer >= 1, got {self.qp_every!r}")
-        if not 0.0 < self.fall_height < robot.GEOMETRY.home_height:
-            raise ValueError(f"fall_height must be within (0, 0.525) m, got {self.fall_height!r}")
-        if not 0.0 < self.fall_tilt_deg < 90.0:
-            raise ValueError(f"fall_tilt_deg must be within (0, 90), got {self.fall_tilt_deg!r}")
-        robot.check_friction(self.friction)
-
-
-@dataclass
-class WalkResult:
-    """Summary of a walk (traces in :attr:`traces` when recorded).
-
-    Attributes:
-        duration: Simulated time [s]. distance: Trunk advance along the terrain x axis [m].
-        energy: Metered electrical energy [J]. average_power: energy / duration [W].
-        average_speed: distance / duration [m/s]. cot: E/(m g d) [-].
-        stop_reason: "" for a completed walk, else "fall", "divergence" or "mujoco_warning:…".
-        solver_status: Count of controller calls per status name.
-        warnings: MuJoCo warning counts by name (non-zero only).
-        max_slip: Largest in-plane displacement of any stance foot within one stance
-            phase [m]. max_tracking_error: Largest |q_d − q| [rad]. Both are sampled every
-            step when traces are recorded, else every :data:`SLIP_EVERY` steps.
-    """
-
-    duration: float
-    distance: float
-    energy: float
-    average_power: float
-    average_speed: float
-    cot: float
-    stop_reason: str
-    solver_status: dict[str, int]
-    warnings: dict[str, int]
-    max_slip: float
-    max_tracking_error: float
-    traces: Traces | None = None
-
-    @property
-    def fell(self) -> bool:
-        return self.stop_reason != ""
-
-    @property
-    def solver_failures(self) -> int:
-        """Controller calls whose optimiser did not solve the full problem."""
-        ok = {"solved", "held", "not_applicable"}
-        return sum(n for status, n in self.solver_status.items() if status not in ok)
 
 
 class Walker:

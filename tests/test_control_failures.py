@@ -172,3 +172,17 @@ def test_pd_is_position_control_only(case):
 def test_bad_arguments_name_the_parameter(factory, match):
     with pytest.raises(ValueError, match=match):
         factory()
+
+
+def test_pinv_without_a_unique_force_distribution_holds(flat_model):
+    """One stance foot cannot balance a base wrench: G_bᵀ has rank 3, so no (G_bᵀ)⁺ b_b."""
+    rng = np.random.default_rng(6)
+    data = mujoco.MjData(flat_model)
+    qpos, qvel, target = control_case(flat_model, rng, 0.0, (1,))
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mujoco.mj_forward(flat_model, data)
+    dyn = MujocoDynamics(flat_model).compute(data, target.stance, False)
+    ctrl = make_controller("pinv")
+    out = ctrl.compute(dyn, qpos, qvel, target)
+    assert_safe(ctrl, out)
+    assert out.info.status == "fallback_hold" and out.info.failure == "rank_deficient"

@@ -24,10 +24,9 @@ lower bound, 0 where inactive.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from hexapod_env.control.cholesky import cho_solve, cholesky
 from hexapod_env.jit import kernel
 
 ACCEPTED = 0
@@ -35,40 +34,6 @@ NOT_OPTIMAL = 1
 """An inactive constraint is violated or an active one has a multiplier of the wrong sign."""
 DEPENDENT = 2
 """The active rows are (numerically) linearly dependent: S is not positive definite."""
-
-
-@kernel
-def _cholesky(S, m) -> bool:
-    """In-place lower Cholesky factor of the leading m×m block of S; False if not PD."""
-    for j in range(m):
-        d = S[j, j]
-        for p in range(j):
-            d -= S[j, p] * S[j, p]
-        if not d > 1e-14 * (1.0 + abs(S[j, j])):
-            return False
-        d = math.sqrt(d)
-        S[j, j] = d
-        for i in range(j + 1, m):
-            s = S[i, j]
-            for p in range(j):
-                s -= S[i, p] * S[j, p]
-            S[i, j] = s / d
-    return True
-
-
-@kernel
-def _cho_solve(S, m, rhs) -> None:
-    """Solve (L Lᵀ) y = rhs in place, L the factor left in S by :func:`_cholesky`."""
-    for i in range(m):
-        s = rhs[i]
-        for p in range(i):
-            s -= S[i, p] * rhs[p]
-        rhs[i] = s / S[i, i]
-    for i in range(m - 1, -1, -1):
-        s = rhs[i]
-        for p in range(i + 1, m):
-            s -= S[p, i] * rhs[p]
-        rhs[i] = s / S[i, i]
 
 
 @kernel
@@ -131,9 +96,9 @@ def solve_on_active_set(
                 s += C[ra, i] * dinv[i] * C[rb, i]
             S[a, b] = s
             S[b, a] = s
-    if not _cholesky(S, na):
+    if not cholesky(S, na):
         return DEPENDENT
-    _cho_solve(S, na, rhs)
+    cho_solve(S, na, rhs)
     mu = rhs
     # x_F = −D_F⁻¹ (f + A_Fᵀ μ); bound multipliers ν = −(D x + f + Cᵀ μ) on fixed variables.
     grad = f.copy()

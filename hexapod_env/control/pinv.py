@@ -14,14 +14,50 @@ from __future__ import annotations
 
 import numpy as np
 
+from hexapod_env.control import force_kernels as fk
 from hexapod_env.control.base import SolveInfo
+from hexapod_env.control.cholesky import cho_solve, cholesky
 from hexapod_env.control.problem import ForceProblem
+from hexapod_env.jit import kernel
 
 
 def min_norm_forces(problem: ForceProblem) -> np.ndarray:
-    """λ = (G_bᵀ)⁺ b_b: the least-squares-smallest forces that produce the base wrench."""
-    g = problem.Gb_T
-    return g.T @ np.linalg.solve(g @ g.T, problem.b_base)
+    """λ = (G_bᵀ)⁺ b_b: the least-squares-smallest forces that produce the base wrench.
+
+    Raises:
+        np.linalg.LinAlgError: if G_bᵀ is rank deficient (fewer than 3 stance feet, or feet
+            in a line).
+    """
+    lam = np.empty(problem.nf)
+    if not _min_norm_forces(problem.data, problem.k, lam):
+        raise np.linalg.LinAlgError("G_b is rank deficient: no unique minimum-norm forces")
+    return lam
+
+
+@kernel
+def _min_norm_forces(data, k, lam) -> bool:
+    """λ = G_b (G_bᵀ G_b)⁻¹ b_b into ``lam`` (Cholesky of the 6×6 normal matrix)."""
+    b, g, _, _ = fk.views(data, k)
+    nf = 3 * k
+    S = np.empty((6, 6))
+    y = np.empty(6)
+    for r in range(6):
+        y[r] = b[r]
+        for c in range(r + 1):
+            acc = 0.0
+            for i in range(nf):
+                acc += g[i, r] * g[i, c]
+            S[r, c] = acc
+            S[c, r] = acc
+    if not cholesky(S, 6):
+        return False
+    cho_solve(S, 6, y)
+    for i in range(nf):
+        acc = 0.0
+        for r in range(6):
+            acc += g[i, r] * y[r]
+        lam[i] = acc
+    return True
 
 
 def min_norm_torque(problem: ForceProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -44,7 +80,12 @@ VARIANTS = ("contact", "torque")
 def pinv_solution(problem: ForceProblem, variant: str = "contact"):
     """(τ_opt (18,), λ (3k,), info) of the chosen pseudo-inverse variant."""
     if variant == "contact":
-        lam = min_norm_forces(problem)
+        try:
+            lam = min_norm_forces(problem)
+        except np.linalg.LinAlgError:  # non-finite below: the controller holds the last torque
+            lam = np.full(problem.nf, np.nan)
+            info = SolveInfo(status="solved", failure="rank_deficient")
+            return problem.torque(lam), lam, info
         tau = problem.torque(lam)
     elif variant == "torque":
         tau, lam = min_norm_torque(problem)
