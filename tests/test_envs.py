@@ -177,6 +177,8 @@ def test_zero_action_matches_walker_energy_per_metre():
     [
         ({"controller": "mpc"}, "controller"),
         ({"slope_deg": 35.0}, "slope_deg"),
+        ({"slope_deg": (10.0, 5.0)}, "slope_deg"),
+        ({"slope_deg": (0.0, 31.0)}, "slope_deg"),
         ({"speed": -0.1}, "speed"),
         ({"speed": (0.3, 0.1)}, "speed"),
         ({"gait": "gallop"}, "gait"),
@@ -237,3 +239,23 @@ def test_frame_list_rendering_follows_simulated_time(env_id, steps):
     assert all(f.shape == (24, 32, 3) and f.dtype == np.uint8 for f in frames)
     assert env.render() == []  # taken: nothing new since the last call
     env.close()
+
+
+@pytest.mark.parametrize("cls", [ElSpiderGaitEnv, ElSpiderBodyEnv])
+def test_slope_range_draws_a_terrain_per_episode(cls):
+    env = cls(slope_deg=(0.0, 10.0), qp_every=4)
+    slope_index = list(env.observation_structure).index("slope")
+    offset = sum(list(env.observation_structure.values())[:slope_index])
+    slopes = []
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        assert 0.0 <= info["slope_deg"] <= 10.0
+        assert obs[offset] == pytest.approx(np.radians(info["slope_deg"]), rel=1e-6)
+        normal = env.unwrapped.walker.normal
+        assert np.degrees(np.arccos(normal[2])) == pytest.approx(info["slope_deg"], abs=1e-9)
+        obs, _, terminated, _, step_info = env.step(np.zeros(env.action_space.shape))
+        assert not terminated and step_info["energy"] > 0
+        slopes.append(info["slope_deg"])
+    assert len(set(slopes)) == 3
+    again = cls(slope_deg=(0.0, 10.0), qp_every=4)
+    assert again.reset(seed=1)[1]["slope_deg"] == slopes[1]

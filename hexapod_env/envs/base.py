@@ -71,6 +71,20 @@ def speed_range(speed) -> tuple[float, float]:
     return lo, hi
 
 
+def slope_range(slope_deg) -> tuple[float, float]:
+    """Terrain slope as a (low, high) range [deg]; a number gives a fixed slope."""
+    if np.ndim(slope_deg) == 0:
+        slope = robot.check_slope(slope_deg)
+        return slope, slope
+    lo, hi = tuple(slope_deg)
+    lo, hi = robot.check_slope(lo), robot.check_slope(hi)
+    if lo > hi:
+        raise ValueError(
+            f"slope_deg must be a number or (low, high) with low <= high, got {slope_deg!r}"
+        )
+    return lo, hi
+
+
 class ElSpiderBase(gym.Env):
     """Common base; see :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv` for the arguments."""
 
@@ -87,7 +101,7 @@ class ElSpiderBase(gym.Env):
         controller: str = "energy",
         gait: str = "tripod",
         speed=0.1,
-        slope_deg: float = 0.0,
+        slope_deg=0.0,
         friction: float = 0.8,
         qp_every: int = 1,
         motors: RobotMotors = DEFAULT_MOTORS,
@@ -113,7 +127,7 @@ class ElSpiderBase(gym.Env):
             raise ValueError(
                 f"reset_noise_scale must be within [0, 0.05] rad, got {reset_noise_scale!r}"
             )
-        robot.check_slope(slope_deg)
+        self.slope_range = slope_range(slope_deg)
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
         if isinstance(reward_weights, dict):
@@ -123,7 +137,7 @@ class ElSpiderBase(gym.Env):
             raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {body_motion!r}")
         self.gait = gait
         self.body_motion = body_motion
-        self.slope_deg = float(slope_deg)
+        self.slope_deg = self.slope_range[0]
         self.reset_noise_scale = float(reset_noise_scale)
         self.walker_config = WalkerConfig(
             controller=controller,
@@ -134,7 +148,7 @@ class ElSpiderBase(gym.Env):
             motors=motors,
             record=False,
         )
-        self.walker = Walker(self.nominal_config(self.speed_range[0]), self.walker_config)
+        self._make_walker()
         self.mass = self.walker.mass
         self.render_mode = render_mode
         self._view = SceneView(int(width), int(height), camera)
@@ -146,6 +160,14 @@ class ElSpiderBase(gym.Env):
         self._last_power = 0.0
 
     # ------------------------------------------------------------------ episode
+    def _make_walker(self) -> None:
+        """(Re)build the walker, and with it the MuJoCo model, for ``self.slope_deg``."""
+        self.walker = Walker(self.nominal_config(self.speed_range[0]), self.walker_config)
+        self.on_new_walker()
+
+    def on_new_walker(self) -> None:
+        """Hook for subclasses: called whenever a walker (and model) has been built."""
+
     def nominal_config(self, speed: float) -> PlannerConfig:
         """The paper's nominal plan at a commanded speed (what the zero action reproduces)."""
         return PlannerConfig(
@@ -156,6 +178,11 @@ class ElSpiderBase(gym.Env):
         super().reset(seed=seed)
         lo, hi = self.speed_range
         self.commanded_speed = float(self.np_random.uniform(lo, hi)) if hi > lo else lo
+        lo, hi = self.slope_range
+        if hi > lo:  # a new terrain, so a new model: ~50 ms, once per episode
+            self.slope_deg = float(self.np_random.uniform(lo, hi))
+            self._view.close()  # the renderer is bound to the old model
+            self._make_walker()
         self.walker.planner_config = self.nominal_config(self.commanded_speed)
         self.walker.reset(self.np_random, self.reset_noise_scale)
         self._last_power = 0.0
@@ -169,7 +196,7 @@ class ElSpiderBase(gym.Env):
         """Hook for subclasses (called at the end of :meth:`reset`)."""
 
     def _info_reset(self) -> dict:
-        return {"commanded_speed": self.commanded_speed}
+        return {"commanded_speed": self.commanded_speed, "slope_deg": self.slope_deg}
 
     def check_action(self, action) -> np.ndarray:
         """Validate an action: shape and finiteness; out-of-box values are clipped to [-1, 1].

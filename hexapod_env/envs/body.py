@@ -116,10 +116,12 @@ class ElSpiderBodyEnv(ElSpiderBase):
     """
 
     def __init__(self, **kwargs):
+        self.modulator = TrajectoryModulator()
         super().__init__(**kwargs)
         self.action_space = spaces.Box(-1.0, 1.0, (len(BODY_ACTIONS),), np.float32)
         self.action_ranges = BODY_ACTIONS
-        self.modulator = TrajectoryModulator()
+
+    def on_new_walker(self) -> None:
         self.walker.modulator = self.modulator
 
     def on_reset(self) -> None:

@@ -80,9 +80,10 @@ class ElSpiderGaitEnv(ElSpiderBase):
 
     ## Arguments
     ``controller`` ("energy" | "torque" | "pinv" | "pd"), ``gait`` ("tripod" | "quadruped" |
-    "wave"), ``speed`` (m/s, number or (low, high) within [0.05, 0.5]), ``slope_deg`` (0–30),
-    ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve), ``motors``
-    (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
+    "wave"), ``speed`` (m/s, number or (low, high) within [0.05, 0.5]), ``slope_deg`` (deg,
+    number or (low, high) within [0, 30]; a range is drawn per episode, with a new terrain
+    model at each reset), ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve),
+    ``motors`` (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
     ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
     ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,
     or "continuous", needed above ~0.2 m/s), ``render_mode``, ``width``, ``height``, ``camera``.
