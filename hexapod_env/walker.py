@@ -147,6 +147,10 @@ class Walker:
             return self.planner.stance_mask(t)
         return self.modulator.stance_mask(self.planner, t)
 
+    def replan(self) -> None:
+        """Make the next step sample the plan and solve anew (e.g. after a new action)."""
+        self._block_left = 0
+
     def step(self) -> bool:
         """Advance one physics step; returns False once the walk has stopped.
 

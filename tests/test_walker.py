@@ -187,3 +187,13 @@ def test_metered_power_is_that_of_the_applied_torque():
         expected = walker2.controller.power_model.power(qvel, walker2.data.actuator_force)
         assert walker2.meter.last_power == pytest.approx(expected, rel=1e-12)
         assert tr["power"][i] == pytest.approx(expected, rel=1e-12)
+
+
+def test_replan_forces_a_solve_on_the_next_step():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=4, record=False))
+    walker.step()  # solves, then holds for 3 steps
+    walker.step()
+    assert walker.status_counts == {"solved": 1, "held": 1}
+    walker.replan()
+    walker.step()
+    assert walker.status_counts == {"solved": 2, "held": 1}

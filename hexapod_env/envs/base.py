@@ -214,6 +214,7 @@ class ElSpiderBase(gym.Env):
     def run_walker(self, until_time: float) -> dict:
         """Run physics until ``until_time`` [s]; returns energy, distance, time and failures."""
         w = self.walker
+        w.replan()  # the action just taken applies from this very step
         e0, x0, t0 = w.meter.energy, w.trunk_advance(), w.time
         f0 = sum(
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
