@@ -10,9 +10,10 @@ and solves the equality-constrained QP it defines,
 
 by fixing the variables whose bounds are active and eliminating the rest through the Schur
 complement S = A_F D_F⁻¹ A_Fᵀ of the active rows (one small Cholesky factorisation). The
-result is accepted only if it satisfies the KKT conditions of the *whole* QP: every inactive
-bound and row holds within ``primal_tol`` and every active inequality's multiplier has the
-sign of a binding constraint (within ``dual_tol``). For a convex QP those conditions are
+result is accepted only if it satisfies the KKT conditions of the *whole* QP: every bound and
+row, active or not, holds within ``primal_tol`` (the active ones as equalities, so round-off
+from an ill-conditioned S cannot slip through) and every active inequality's multiplier has
+the sign of a binding constraint (within ``dual_tol``). For a convex QP those conditions are
 sufficient for optimality, so an accepted step is the same optimum the full solver would
 return, to round-off. Otherwise nothing is returned and the caller runs the full solver.
 
@@ -68,27 +69,28 @@ def solve_on_active_set(
         if r < n_eq or side[n + r] != 0:
             rows[na] = r
             na += 1
-    # β_a − (fixed part of row a), and the unconstrained free optimum −f/D.
-    rhs = np.empty(na)
+    # β_a − (fixed part of row a).
+    beta = np.empty(na)
     for a in range(na):
         r = rows[a]
         s = upper[n + r] if (r < n_eq or side[n + r] > 0) else lower[n + r]
         for i in range(n):
             if fixed[i]:
                 s -= C[r, i] * x[i]
-        rhs[a] = s
+        beta[a] = s
     dinv = np.zeros(n)
     for i in range(n):
         if not fixed[i]:
             dinv[i] = 1.0 / H[i, i]
     # S μ = −(β + A D⁻¹ f): the multipliers of the active rows.
     S = np.empty((na, na))
+    mu = np.empty(na)
     for a in range(na):
         ra = rows[a]
         acc = 0.0
         for i in range(n):
             acc += C[ra, i] * dinv[i] * f[i]
-        rhs[a] = -(rhs[a] + acc)
+        mu[a] = -(beta[a] + acc)
         for b in range(a + 1):
             rb = rows[b]
             s = 0.0
@@ -98,14 +100,34 @@ def solve_on_active_set(
             S[b, a] = s
     if not cholesky(S, na):
         return DEPENDENT
-    cho_solve(S, na, rhs)
-    mu = rhs
-    # x_F = −D_F⁻¹ (f + A_Fᵀ μ); bound multipliers ν = −(D x + f + Cᵀ μ) on fixed variables.
-    grad = f.copy()
-    for a in range(na):
-        r = rows[a]
+    cho_solve(S, na, mu)
+    # x_F = −D_F⁻¹ (f + A_Fᵀ μ), then one step of iterative refinement on the active rows:
+    # D ranges over ~7 decades (the u variables' regularisation), so the first μ leaves
+    # residuals of ~1e-7 there; S δ = A x − β removes them.
+    grad = np.empty(n)
+    resid = np.empty(na)
+    for sweep in range(2):
         for i in range(n):
-            grad[i] += C[r, i] * mu[a]
+            grad[i] = f[i]
+        for a in range(na):
+            r = rows[a]
+            for i in range(n):
+                grad[i] += C[r, i] * mu[a]
+        for i in range(n):
+            if not fixed[i]:
+                x[i] = -dinv[i] * grad[i]
+        if sweep == 1:
+            break
+        for a in range(na):
+            r = rows[a]
+            v = -beta[a]
+            for i in range(n):
+                if not fixed[i]:
+                    v += C[r, i] * x[i]
+            resid[a] = v
+        cho_solve(S, na, resid)
+        for a in range(na):
+            mu[a] += resid[a]
     for i in range(n):
         if fixed[i]:
             nu = -(H[i, i] * x[i] + grad[i])
@@ -113,7 +135,6 @@ def solve_on_active_set(
                 return NOT_OPTIMAL
             new_side[i] = side[i]
         else:
-            x[i] = -dinv[i] * grad[i]
             if x[i] < lower[i] - primal_tol or x[i] > upper[i] + primal_tol:
                 return NOT_OPTIMAL
             new_side[i] = 0
@@ -122,16 +143,17 @@ def solve_on_active_set(
         if r >= n_eq and mu[a] * side[n + r] < -dual_tol:
             return NOT_OPTIMAL
     for r in range(m):
-        if r < n_eq:
-            new_side[n + r] = 1
-            continue
-        new_side[n + r] = side[n + r]
-        if side[n + r] != 0:
-            continue
+        # Every row is checked, the active ones too: an ill-conditioned S would show here.
+        new_side[n + r] = 1 if r < n_eq else side[n + r]
         v = 0.0
         for i in range(n):
             v += C[r, i] * x[i]
         if v < lower[n + r] - primal_tol or v > upper[n + r] + primal_tol:
+            return NOT_OPTIMAL
+        if r < n_eq or side[n + r] > 0:
+            if v < upper[n + r] - primal_tol:  # active at the upper bound: must sit on it
+                return NOT_OPTIMAL
+        elif side[n + r] < 0 and v > lower[n + r] + primal_tol:
             return NOT_OPTIMAL
     return ACCEPTED
 
