@@ -65,7 +65,8 @@ class MujocoDynamics:
     def compute(self, data: mujoco.MjData, stance, with_jdot: bool = True) -> ContactDynamics:
         """Dynamics at the state held in ``data`` for the stance legs (indices)."""
         m = self.model
-        stance = tuple(int(i) for i in stance)
+        if type(stance) is not tuple or not all(type(i) is int for i in stance):
+            stance = tuple(int(i) for i in stance)
         M = np.empty((m.nv, m.nv))
         mujoco.mj_fullM(m, data, M)
         jc = np.empty((3 * len(stance), m.nv))

@@ -43,10 +43,20 @@ def _contact_frame(normal: tuple[float, float, float]) -> np.ndarray:
     return rot
 
 
+_LAST_FRAME: list = [None, None, None]
+"""(normal array, its values, frame) of the last call: a walker passes the same array."""
+
+
 def contact_frame(normal) -> np.ndarray:
     """Rotation whose columns are (t₁, t₂, n): t₁ is world x projected onto the terrain."""
     if isinstance(normal, np.ndarray):
-        return _contact_frame(tuple(normal.tolist()))
+        last, values, frame = _LAST_FRAME
+        if normal is last and values == (normal[0], normal[1], normal[2]):
+            return frame
+        frame = _contact_frame(tuple(normal.tolist()))
+        if normal.shape == (3,):
+            _LAST_FRAME[:] = [normal, (normal[0], normal[1], normal[2]), frame]
+        return frame
     return _contact_frame(tuple(float(v) for v in normal))
 
 
