@@ -126,3 +126,18 @@ def test_reset_forgets_the_active_sets():
     ctrl.reset()
     out = ctrl.compute(*states[0])
     assert ctrl.backend.warm_hits == 0 and out.info.iterations > 0
+
+
+@pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
+def test_compiled_warm_path_is_the_general_path(cls):
+    """The one-call warm path chains the general path's kernels: bit-identical results."""
+    states = replay_states(300)
+    fused, general = cls(), cls()
+    general._warm_optimise = lambda *args: (None, False)
+    for state in states:
+        a, b = fused.compute(*state), general.compute(*state)
+        np.testing.assert_array_equal(a.tau, b.tau)
+        np.testing.assert_array_equal(a.forces, b.forces)
+        assert a.info.predicted_power == b.info.predicted_power
+        assert a.info.active == b.info.active and a.info.status == b.info.status
+    assert fused.backend.warm_hits == general.backend.warm_hits > 250

@@ -82,9 +82,8 @@ class EnergyQP(QPController):
         rows = np.hstack([-np.eye(nf), np.eye(nf)])  # v = u − τ_s ≥ 0
         return {"n_extra": nf, "extra_rows": rows, "extra_lo": 0.0, "extra_hi": INF}
 
-    def set_objective(self, qp: QP, problem: ForceProblem, omega: np.ndarray) -> bool:
-        nf = problem.nf
-        sj = problem.stance_joints
+    def set_objective(self, qp: QP, sj: np.ndarray, omega: np.ndarray) -> bool:
+        nf = sj.shape[0]
         power = self.power_model
         _energy_objective(power.c, power.regen, omega, sj, qp.f)
         if qp.lower[nf] == 0.0:  # H and the u ≥ 0 bounds are constant once written

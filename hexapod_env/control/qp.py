@@ -156,20 +156,32 @@ class DaqpBackend:
             dual_tol=state.get("dual_tol", 1e-9),
         )
 
-    def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
+    def solve(self, qp: QP, key, update_h: bool = True, warm: bool = True) -> QPResult:
         """Solve ``qp``; ``key`` identifies problems with the same structure for warm start.
 
-        ``update_h=False`` promises that H is unchanged since the key's last solve.
+        ``update_h=False`` promises that H is unchanged since the key's last solve;
+        ``warm=False`` skips the warm active-set step (the caller has just tried it).
         """
         start = time.perf_counter()
         if update_h or key not in self._diagonal:
             self._diagonal[key] = active_set.is_diagonal(qp.H)
         self._h_pending[key] = self._h_pending.get(key, False) or update_h
-        if self.warm_active_set and self._diagonal[key]:
+        if warm and self.warm_active_set and self._diagonal[key]:
             result = self._warm(qp, key, start)
             if result is not None:
                 return result
         return self._daqp_solve(qp, key, self._h_pending.pop(key), start)
+
+    def warm_side(self, key) -> np.ndarray | None:
+        """The last optimal active set of ``key`` if the warm step may use it, else None."""
+        if not (self.warm_active_set and self._diagonal.get(key, False)):
+            return None
+        return self._sides.get(key)
+
+    def accept_warm(self, key, side: np.ndarray) -> None:
+        """Record a solution that a caller obtained with the warm step on ``warm_side(key)``."""
+        self._sides[key] = side
+        self.warm_hits += 1
 
     def _warm(self, qp: QP, key, start: float) -> QPResult | None:
         side = self._sides.get(key)
@@ -255,8 +267,11 @@ class OsqpBackend:
     def __setstate__(self, state):
         self.__init__(**state)
 
-    def solve(self, qp: QP, key, update_h: bool = True) -> QPResult:
-        """Solve ``qp``; the first solve of a key sets up a workspace, later ones update it."""
+    def solve(self, qp: QP, key, update_h: bool = True, warm: bool = True) -> QPResult:
+        """Solve ``qp``; the first solve of a key sets up a workspace, later ones update it.
+
+        ``warm`` is accepted for interface compatibility (OSQP warm-starts its ADMM iterates).
+        """
         a = np.vstack([np.eye(qp.n), qp.C])
         lo, hi = qp.lower, qp.upper
         p_upper = np.triu(qp.H)

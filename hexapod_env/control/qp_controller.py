@@ -14,11 +14,12 @@ from abc import abstractmethod
 
 import numpy as np
 
+from hexapod_env.control import force_kernels as fk
 from hexapod_env.control import qp_kernels as qk
 from hexapod_env.control.base import ControlTarget, PDGains, SolveInfo
 from hexapod_env.control.controller import Controller
 from hexapod_env.control.pinv import pinv_solution
-from hexapod_env.control.problem import ForceLimits, ForceProblem
+from hexapod_env.control.problem import ForceLimits, ForceProblem, contact_frame, stance_layout
 from hexapod_env.control.qp import INF, QP, make_backend
 from hexapod_env.dynamics import ContactDynamics
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
@@ -150,6 +151,7 @@ class QPController(ForceController):
         super().reset()
         self.backend.reset()
         self._templates: dict = {}
+        self._buffers: dict = {}
 
     def extra_structure(self, k: int) -> dict:
         """Keyword arguments of :class:`ConstraintQP` for the controller's own variables."""
@@ -169,11 +171,14 @@ class QPController(ForceController):
             )
             self._templates[key] = template
         qp = template.fill(problem)
-        return qp, self.set_objective(qp, problem, omega)
+        return qp, self.set_objective(qp, problem.stance_joints, omega)
 
     def optimise(self, dyn: ContactDynamics, qvel: np.ndarray, target: ControlTarget):
-        problem = self.problem(dyn, target)
         omega = self.omega(qvel, target)
+        warm, tried = self._warm_optimise(dyn, target, omega)
+        if warm is not None:
+            return warm
+        problem = self.problem(dyn, target)
         failure, iterations = "", 0
         for relaxed in (False, True):
             try:
@@ -181,7 +186,8 @@ class QPController(ForceController):
             except np.linalg.LinAlgError:
                 failure = "singular_leg"
                 break
-            res = self.backend.solve(qp, (problem.stance, relaxed), h_changed)
+            key = (problem.stance, relaxed)
+            res = self.backend.solve(qp, key, h_changed, warm=not (tried and not relaxed))
             iterations += res.iterations
             if res.ok:
                 solution = self._solution(problem, qp, res.x, res.active_rows, omega)
@@ -196,6 +202,60 @@ class QPController(ForceController):
         info.status, info.failure, info.iterations = "fallback_pinv", failure, iterations
         info.predicted_power = float(self.power_model.power(omega, tau))
         return tau, problem.world_forces(lam), info
+
+    def _warm_optimise(self, dyn: ContactDynamics, target: ControlTarget, omega: np.ndarray):
+        """The step on the last optimal active set in one compiled call.
+
+        Same kernels and same result as the general path below when its warm step is
+        accepted; a None result (the general path then runs) for a new stance set, a backend
+        without the warm step, or a guess that fails the KKT check.
+
+        Returns:
+            ((τ, world forces, info) or None, whether the warm step was tried).
+        """
+        backend = self.backend
+        key = (dyn.stance, False)
+        side = backend.warm_side(key) if hasattr(backend, "warm_side") else None
+        template = self._templates.get(key)
+        if side is None or template is None:
+            return None, False
+        qp = template.qp
+        buffers = self._buffers.get(key)
+        if buffers is None or buffers[1].shape != side.shape:
+            buffers = (np.empty(fk.problem_size(template.k, dyn.h.shape[0])), np.empty_like(side))
+        data, new_side = buffers
+        sj = stance_layout(dyn.stance)
+        self.set_objective(qp, sj, omega)
+        power = self.power_model
+        x, tau, world = np.empty(qp.n), np.empty(N_JOINTS), np.empty(template.nf)
+        counts = np.empty(len(qp.row_kinds), dtype=np.int64)
+        code, residual, predicted = qk.warm_distribution(
+            (dyn.M, dyn.h, dyn.Jc),
+            np.asarray(target.qdd, dtype=float),
+            contact_frame(target.normal),
+            sj,
+            data,
+            template._friction,
+            self.limits.normal_min,
+            self.tau_limit,
+            (qp.H, qp.f, qp.C, qp.lower, qp.upper, qp.n_eq),
+            side,
+            (backend.settings["primal_tol"], backend.dual_tol),
+            (power.c, power.r, power.regen),
+            omega,
+            qp.kind_starts,
+            x,
+            new_side,
+            tau,
+            world,
+            counts,
+        )
+        if code != 0 or not residual <= DYNAMICS_TOL**2:
+            return None, code != 3
+        backend.accept_warm(key, new_side)
+        self._buffers[key] = (data, side)  # the old guess is the next call's output buffer
+        info = SolveInfo("solved", 0, 0.0, predicted, active_counts(qp, counts))
+        return (tau, world, info), True
 
     def _solution(self, problem: ForceProblem, qp: QP, x, active_rows, omega):
         """(τ, world forces, predicted power [W], active rows per kind) of an optimal x.

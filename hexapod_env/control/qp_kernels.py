@@ -2,12 +2,16 @@
 
 :func:`fill_constraints` assembles the constraints of eqs. (28) and (33)–(36) over the
 stance-joint torques from a problem's leg maps; :func:`solution` maps the optimum back to
-joint torques, world-frame forces, predicted power (eq. 13) and active-set counts.
+joint torques, world-frame forces, predicted power (eq. 13) and active-set counts;
+:func:`warm_distribution` chains them around the warm active-set step for the common case.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from hexapod_env.control import force_kernels as fk
+from hexapod_env.control.active_set import solve_on_active_set
 from hexapod_env.control.force_kernels import views as problem_views
 from hexapod_env.energy import total_power
 from hexapod_env.jit import kernel
@@ -74,3 +78,61 @@ def solution(data, k, rot, x, c, r, regen, omega, active, starts, tau, world, co
     residual = fk.recover(data, k, rot, x, tau, world)
     count_rows(active, starts, counts)
     return residual, total_power(c, r, regen, omega, tau)
+
+
+@kernel
+def warm_distribution(
+    dyn,
+    qdd,
+    rot,
+    sj,
+    data,
+    friction,
+    normal_min,
+    tau_limit,
+    qp,
+    side,
+    tols,
+    power,
+    omega,
+    starts,
+    x,
+    new_side,
+    tau,
+    world,
+    counts,
+):
+    """One whole control step on the warm path, with the kernels of the general path.
+
+    :func:`~hexapod_env.control.force_kernels.fill_problem`, :func:`fill_constraints`, the
+    warm active-set step (:func:`~hexapod_env.control.active_set.solve_on_active_set`) and
+    :func:`solution`, back to back without returning to Python in between.
+
+    Args:
+        dyn: (M, h, Jc). qdd, rot, sj, data: as for ``fill_problem``.
+        friction, normal_min, tau_limit: as for :func:`fill_constraints`.
+        qp: (H, f, C, lower, upper, n_eq) of the template, f already written. side: Guessed
+            active set. tols: (primal, dual). power: (c, r, regen). omega: Joint velocities.
+        starts: Row-kind starts. x, new_side, tau, world, counts: Outputs.
+
+    Returns:
+        (code, residual, power): code 0 when accepted, 3 for a singular leg, else the warm
+        step's refusal code; residual and power as for :func:`solution`.
+    """
+    M, h, Jc = dyn
+    H, f, C, lower, upper, n_eq = qp
+    k = sj.shape[0] // 3
+    if not fk.fill_problem(M, h, Jc, qdd, rot, sj, data):
+        return 3, 0.0, 0.0
+    fill_constraints(data, k, friction, normal_min, tau_limit, sj, x.shape[0], C, lower, upper)
+    code = solve_on_active_set(H, f, C, lower, upper, n_eq, side, tols[0], tols[1], x, new_side)
+    if code != 0:
+        return code, 0.0, 0.0
+    n = x.shape[0]
+    active = np.empty(C.shape[0], dtype=np.bool_)
+    for r in range(active.shape[0]):
+        active[r] = new_side[n + r] != 0
+    residual, predicted = solution(
+        data, k, rot, x, power[0], power[1], power[2], omega, active, starts, tau, world, counts
+    )
+    return 0, residual, predicted

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexapod_env.control.problem import ForceProblem
 from hexapod_env.control.qp import QP
 from hexapod_env.control.qp_controller import QPController
 
@@ -27,10 +26,9 @@ class TorqueQP(QPController):
         self.weights = weights
         super().__init__(*args, **kw)
 
-    def set_objective(self, qp: QP, problem: ForceProblem, omega: np.ndarray) -> bool:
+    def set_objective(self, qp: QP, sj: np.ndarray, omega: np.ndarray) -> bool:
         if qp.H[0, 0] != 0.0:  # constant once written
             return False
-        sj = problem.stance_joints
         w = self.power_model.r[sj] if self.weights == "joule" else np.ones(sj.size)
         qp.H[np.diag_indices(sj.size)] = 2.0 * w / w.max()
         return True
