@@ -24,15 +24,13 @@ normal. A roll or pitch offset takes the general path of eq. 40.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from hexapod_env.jit import kernel
 from hexapod_env.planner import posture
 from hexapod_env.planner.blend import RateBlend
 from hexapod_env.planner.config import CONTINUOUS
-from hexapod_env.planner.kinematics import ik_legs
+from hexapod_env.planner.kinematics import ik_targets
 from hexapod_env.planner.offsets import ZERO, BodyOffset, add, scale
 from hexapod_env.planner.phases import Phase, attitude_matrix
 from hexapod_env.planner.scurve import SCurve
@@ -244,10 +242,10 @@ class PhaseKernel:
     @staticmethod
     def joints(targets) -> np.ndarray:
         """The :func:`ik_point` 10-tuples (q, q̇, q̈, reach) of the leg ``targets``, flat (60,)."""
-        rows = targets.tolist() if isinstance(targets, np.ndarray) else targets
-        rho = np.array([math.hypot(t[0], t[1]) for t in rows])
-        out = np.empty((len(rows), 10))
-        ik_legs(rho, np.asarray(targets, dtype=float), out)
+        if type(targets) is not np.ndarray:
+            targets = np.asarray(targets, dtype=float)
+        out = np.empty((targets.shape[0], 10))
+        ik_targets(targets, out)
         return out.reshape(-1)
 
 

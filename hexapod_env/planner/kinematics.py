@@ -12,8 +12,8 @@ so ``q = 0`` puts the foot at ``(L_coxa + L_thigh, 0, -L_shank)``. The inverse k
 the branch ``|q3| <= pi/2`` (knee above the foot), the one holding ``q = 0``; the 2x2 planar
 Jacobian has determinant ``-L_thigh L_shank cos q3``, singular only at the shank limits.
 FK and Jacobians broadcast over leading axes (``(..., 3)`` arrays); :func:`ik_point` works on
-plain floats for speed, :func:`ik_points` loops it over rows and :func:`ik_legs` runs it
-compiled over the legs of one planner sample (bit-identical: only ``hypot`` stays in Python).
+plain floats for speed, :func:`ik_points` loops it over rows and :func:`ik_targets` runs it
+compiled over the legs of one planner sample (the same arithmetic, but for ``hypot``).
 """
 
 from __future__ import annotations
@@ -108,8 +108,8 @@ def ik_point(x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
 def ik_radial(rho, x, y, z, vx, vy, vz, ax, ay, az) -> tuple[float, ...]:
     """:func:`ik_point` given the radial distance ``rho = hypot(x, y)`` [m].
 
-    Plain float arithmetic, so that it also compiles (:func:`ik_legs`); ``hypot`` stays with
-    the caller because Python's ``math.hypot`` and the C library's differ in the last bit.
+    Plain float arithmetic, so that it also compiles (:func:`ik_targets`); ``hypot`` is left
+    to the caller because Python's ``math.hypot`` and the C library's differ in the last bit.
     """
     nan = math.nan
     u = rho - _LC
@@ -162,11 +162,17 @@ _ik_radial = kernel(ik_radial)
 
 
 @kernel
-def ik_legs(rho, targets, out) -> None:
-    """:func:`ik_radial` of each row of ``targets`` (n, 9) at ``rho`` (n,), into ``out`` (n, 10)."""
+def ik_targets(targets, out) -> None:
+    """:func:`ik_radial` of each row of ``targets`` (n, 9) into ``out`` (n, 10).
+
+    ``rho = hypot(x, y)`` comes from the C library here, which may differ from Python's
+    ``math.hypot`` (and so from :func:`ik_point`) in the last bit.
+    """
     for i in range(targets.shape[0]):
         t = targets[i]
-        res = _ik_radial(rho[i], t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8])
+        res = _ik_radial(
+            math.hypot(t[0], t[1]), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8]
+        )
         for j in range(10):
             out[i, j] = res[j]
 
