@@ -49,7 +49,9 @@ class WalkerConfig:
         controller: ``"energy"``, ``"torque"``, ``"pinv"`` or ``"pd"``.
         dynamics: Controller model, ``"mujoco"`` (default: measured ~10× cheaper) or
             ``"pinocchio"``.
-        qp_every: Physics steps per optimiser solve [-], ≥ 1.
+        qp_every: Physics steps per optimiser solve and plan sample [-], ≥ 1 (also at every
+            stance change); in between, the PD term follows references expanded to second
+            order (:mod:`hexapod_env.actuation`).
         friction: Ground Coulomb friction of the simulated terrain [-].
         controller_friction: μ assumed by the QPs' friction pyramid [-].
         normal_min: Normal-force floor of the QPs [N].

@@ -82,7 +82,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     ``controller`` ("energy" | "torque" | "pinv" | "pd"), ``gait`` ("tripod" | "quadruped" |
     "wave"), ``speed`` (m/s, number or (low, high) within [0.05, 0.5]), ``slope_deg`` (deg,
     number or (low, high) within [0, 30]; a range is drawn per episode, with a new terrain
-    model at each reset), ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve),
+    model at each reset), ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve
+    and plan sample; 4 runs about twice as fast, see the README's Speed section),
     ``motors`` (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
     ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
     ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,
