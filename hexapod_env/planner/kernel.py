@@ -79,6 +79,11 @@ class PhaseKernel:
             (tuple(f0.tolist()), tuple(df.tolist()), float(lift))
             for f0, df, lift in zip(phase.feet_start, phase.feet_delta, phase.lift, strict=True)
         )
+        self.feet_arrays = (
+            np.ascontiguousarray(phase.feet_start, dtype=float),
+            np.ascontiguousarray(phase.feet_delta, dtype=float),
+            np.ascontiguousarray(phase.lift, dtype=float),
+        )
         legs = posture.leg_matrices(rot.tolist())
         self.affine = None if self.rotating else self._affine_terms(legs)
         # The same terms as arrays for the compiled evaluation: (A, K, B, H) per leg, swing flag.
@@ -200,7 +205,7 @@ class PhaseKernel:
         """
         sx, sh, lift, progress = timing
         if self.affine is None or (offset is not None and offset.tilts):
-            return posture.leg_targets(self.feet, self.trunk(sx, sh, offset), lift, progress)
+            return posture.leg_targets(self.feet_arrays, self.trunk(sx, sh, offset), lift, progress)
         rise = self._rise(sx, sh, offset)
         if rise is None:
             return self._affine_targets(sx, lift, progress)

@@ -65,10 +65,15 @@ class BodyPose:
     pitch: float = 0.0
 
 
+def attitude_entries(roll: float, pitch: float):
+    """Rows of the rotation ``R_y(pitch) R_x(roll)`` as float triples (compilable)."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    return (cp, sp * sr, sp * cr), (0.0, cr, -sr), (-sp, cp * sr, cp * cr)
+
+
 def attitude_matrix(roll: float, pitch: float) -> np.ndarray:
     """Rotation ``R_y(pitch) R_x(roll)`` (3, 3) for angles [rad]."""
-    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
+    return np.array(attitude_entries(roll, pitch))
 
 
 @dataclass(frozen=True, eq=False)

@@ -17,8 +17,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from hexapod_env import robot
-from hexapod_env.planner.phases import attitude_matrix
+from hexapod_env.jit import kernel
+from hexapod_env.planner.phases import attitude_entries, attitude_matrix
 
 Triple = tuple[float, float, float]
 
@@ -30,31 +33,34 @@ MOUNT_COS_SIN = tuple(
 TRUNK_RADIUS = robot.GEOMETRY.trunk_radius
 
 
-def leg_matrices(rot) -> tuple[tuple[float, ...], ...]:
-    """Rows of ``M_i^T R^T`` for every leg, flattened to 9 floats each.
+def leg_matrix(rot, c: float, s: float) -> tuple[float, ...]:
+    """Rows of ``M_i^T R^T`` flattened to 9 floats, for a leg mounted at cos/sin ``(c, s)``.
 
-    Row 0 of ``M_i^T R^T`` is ``c_i R[:, 0] + s_i R[:, 1]``, row 1 ``c_i R[:, 1] - s_i R[:, 0]``
-    and row 2 ``R[:, 2]``, with ``(c_i, s_i)`` the cosine and sine of the mounting angle.
+    Row 0 of ``M_i^T R^T`` is ``c R[:, 0] + s R[:, 1]``, row 1 ``c R[:, 1] - s R[:, 0]`` and
+    row 2 ``R[:, 2]`` (compilable: ``rot`` is three float triples).
     """
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rot
-    return tuple(
-        (
-            c * r00 + s * r01,
-            c * r10 + s * r11,
-            c * r20 + s * r21,
-            c * r01 - s * r00,
-            c * r11 - s * r10,
-            c * r21 - s * r20,
-            r02,
-            r12,
-            r22,
-        )
-        for c, s in MOUNT_COS_SIN
+    return (
+        c * r00 + s * r01,
+        c * r10 + s * r11,
+        c * r20 + s * r21,
+        c * r01 - s * r00,
+        c * r11 - s * r10,
+        c * r21 - s * r20,
+        r02,
+        r12,
+        r22,
     )
 
 
-def attitude_motion(roll: Triple, pitch: Triple):
-    """Angular velocity, angular acceleration (terrain frame) and attitude matrix (3, 3).
+def leg_matrices(rot) -> tuple[tuple[float, ...], ...]:
+    """:func:`leg_matrix` of every leg, for the attitude ``rot`` (rows of R)."""
+    rot = tuple(tuple(row) for row in rot)
+    return tuple(leg_matrix(rot, c, s) for c, s in MOUNT_COS_SIN)
+
+
+def angular_motion(roll: Triple, pitch: Triple):
+    """Angular velocity and acceleration (terrain frame) of the attitude (compilable).
 
     Args:
         roll: ``(roll, roll', roll'')`` [rad, rad/s, rad/s^2].
@@ -65,48 +71,81 @@ def attitude_motion(roll: Triple, pitch: Triple):
     cp, sp = math.cos(p), math.sin(p)
     w = (rd * cp, pd, -rd * sp)
     e = (rdd * cp - rd * pd * sp, pdd, -rdd * sp - rd * pd * cp)
-    return w, e, attitude_matrix(r, p)
+    return w, e
 
 
-def leg_targets(feet, trunk, lift: Triple, progress: Triple) -> list[tuple[float, ...]]:
-    """Leg-frame foot position, velocity and acceleration (9 floats) of every leg.
+def attitude_motion(roll: Triple, pitch: Triple):
+    """Angular velocity, angular acceleration (terrain frame) and attitude matrix (3, 3).
 
-    Args:
-        feet: Per leg ``(f0, df, h)``: start position (3,) and displacement (3,) of the foot
-            [m] and its lift height [m] (0 for support legs).
-        trunk: ``(x, height, roll, pitch)`` triples of the trunk [m, m/s, m/s^2] and [rad,
-            rad/s, rad/s^2].
-        lift: ``(l, l', l'')`` of the swing lift [-, 1/s, 1/s^2].
-        progress: ``(p, p', p'')`` of the swing progress [-, 1/s, 1/s^2].
+    Args: as for :func:`angular_motion`.
     """
-    (bx, vx, ax), (bz, vz, az), roll, pitch = trunk
-    (wx, wy, wz), (ex, ey, ez), rot = attitude_motion(roll, pitch)
-    lf, lfd, lfdd = lift
-    pg, pgd, pgdd = progress
-    out = []
-    for (f0, df, h), m in zip(feet, leg_matrices(rot.tolist()), strict=True):
+    w, e = angular_motion(roll, pitch)
+    return w, e, attitude_matrix(roll[0], pitch[0])
+
+
+_angular_motion = kernel(angular_motion)
+_attitude_entries = kernel(attitude_entries)
+_leg_matrix = kernel(leg_matrix)
+_MOUNT_CS = np.array(MOUNT_COS_SIN)
+
+
+@kernel
+def _leg_targets(f0, df, h, mount, trunk, lift, progress, out) -> None:
+    """:func:`leg_targets` on arrays: feet (n, 3), (n, 3), (n,); mount cos/sin (n, 2);
+    trunk (4, 3); out (n, 9)."""
+    bx, vx, ax = trunk[0, 0], trunk[0, 1], trunk[0, 2]
+    bz, vz, az = trunk[1, 0], trunk[1, 1], trunk[1, 2]
+    roll = (trunk[2, 0], trunk[2, 1], trunk[2, 2])
+    pitch = (trunk[3, 0], trunk[3, 1], trunk[3, 2])
+    (wx, wy, wz), (ex, ey, ez) = _angular_motion(roll, pitch)
+    rot = _attitude_entries(roll[0], pitch[0])
+    lf, lfd, lfdd = lift[0], lift[1], lift[2]
+    pg, pgd, pgdd = progress[0], progress[1], progress[2]
+    for i in range(f0.shape[0]):
         # d = f - b, u = d', and the foot's own acceleration (zero for support feet).
-        dx, dy, dz = f0[0] + pg * df[0] - bx, f0[1] + pg * df[1], f0[2] + pg * df[2] - bz
-        dz += lf * h
-        ux, uy, uz = pgd * df[0] - vx, pgd * df[1], pgd * df[2] + lfd * h - vz
-        fx, fy, fz = pgdd * df[0] - ax, pgdd * df[1], pgdd * df[2] + lfdd * h - az
+        dx = f0[i, 0] + pg * df[i, 0] - bx
+        dy = f0[i, 1] + pg * df[i, 1]
+        dz = f0[i, 2] + pg * df[i, 2] - bz + lf * h[i]
+        ux, uy, uz = pgd * df[i, 0] - vx, pgd * df[i, 1], pgd * df[i, 2] + lfd * h[i] - vz
+        fx, fy, fz = pgdd * df[i, 0] - ax, pgdd * df[i, 1], pgdd * df[i, 2] + lfdd * h[i] - az
         gx, gy, gz = ux - wy * dz + wz * dy, uy - wz * dx + wx * dz, uz - wx * dy + wy * dx
         sx, sy, sz = ux + gx, uy + gy, uz + gz
         hx = fx - (ey * dz - ez * dy + wy * sz - wz * sy)
         hy = fy - (ez * dx - ex * dz + wz * sx - wx * sz)
         hz = fz - (ex * dy - ey * dx + wx * sy - wy * sx)
-        m0, m1, m2, m3, m4, m5, m6, m7, m8 = m
-        out.append(
-            (
-                m0 * dx + m1 * dy + m2 * dz - TRUNK_RADIUS,
-                m3 * dx + m4 * dy + m5 * dz,
-                m6 * dx + m7 * dy + m8 * dz,
-                m0 * gx + m1 * gy + m2 * gz,
-                m3 * gx + m4 * gy + m5 * gz,
-                m6 * gx + m7 * gy + m8 * gz,
-                m0 * hx + m1 * hy + m2 * hz,
-                m3 * hx + m4 * hy + m5 * hz,
-                m6 * hx + m7 * hy + m8 * hz,
-            )
-        )
+        m0, m1, m2, m3, m4, m5, m6, m7, m8 = _leg_matrix(rot, mount[i, 0], mount[i, 1])
+        out[i, 0] = m0 * dx + m1 * dy + m2 * dz - TRUNK_RADIUS
+        out[i, 1] = m3 * dx + m4 * dy + m5 * dz
+        out[i, 2] = m6 * dx + m7 * dy + m8 * dz
+        out[i, 3] = m0 * gx + m1 * gy + m2 * gz
+        out[i, 4] = m3 * gx + m4 * gy + m5 * gz
+        out[i, 5] = m6 * gx + m7 * gy + m8 * gz
+        out[i, 6] = m0 * hx + m1 * hy + m2 * hz
+        out[i, 7] = m3 * hx + m4 * hy + m5 * hz
+        out[i, 8] = m6 * hx + m7 * hy + m8 * hz
+
+
+def leg_targets(feet, trunk, lift: Triple, progress: Triple) -> np.ndarray:
+    """Leg-frame foot position, velocity and acceleration (9 floats) of every leg, (6, 9).
+
+    Args:
+        feet: ``(f0, df, h)``: start positions (6, 3) and displacements (6, 3) of the feet
+            [m] and their lift heights (6,) [m] (0 for support legs).
+        trunk: ``(x, height, roll, pitch)`` triples of the trunk [m, m/s, m/s^2] and [rad,
+            rad/s, rad/s^2].
+        lift: ``(l, l', l'')`` of the swing lift [-, 1/s, 1/s^2].
+        progress: ``(p, p', p'')`` of the swing progress [-, 1/s, 1/s^2].
+    """
+    f0, df, h = feet
+    out = np.empty((f0.shape[0], 9))
+    _leg_targets(
+        f0,
+        df,
+        h,
+        _MOUNT_CS,
+        np.array(trunk, dtype=float),
+        np.array(lift, dtype=float),
+        np.array(progress, dtype=float),
+        out,
+    )
     return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_env import robot
+from hexapod_env.jit import kernel
 from hexapod_env.planner import kinematics
 from hexapod_env.planner.kernel import PhaseKernel
 
@@ -22,6 +23,19 @@ _BOUNDS = tuple(
     for j, (low, high) in enumerate(zip(_LOW, _HIGH, strict=True))
 )
 """Index of every joint angle in the :meth:`PhaseKernel.joints` list and its bounds [rad]."""
+_BOUND_INDEX = np.array([i for i, _, _ in _BOUNDS], dtype=np.int64)
+_BOUND_LOW = np.array([low for _, low, _ in _BOUNDS])
+_BOUND_HIGH = np.array([high for _, _, high in _BOUNDS])
+
+
+@kernel
+def _within(values, index, low, high) -> bool:
+    """Whether every ``values[index[j]]`` lies in [low[j], high[j]] (NaN does not)."""
+    for j in range(index.shape[0]):
+        v = values[index[j]]
+        if not low[j] <= v <= high[j]:
+            return False
+    return True
 
 
 def validation_times(kernel: PhaseKernel) -> np.ndarray:
@@ -70,10 +84,7 @@ def check_sample(values: np.ndarray, targets, t: float, k: int) -> None:
     Raises:
         ValueError: naming the first leg whose target is out of reach or off a joint limit.
     """
-    for i, low, high in _BOUNDS:
-        if not low <= values[i] <= high:  # NaN (unreachable) fails, too
-            break
-    else:
+    if _within(values, _BOUND_INDEX, _BOUND_LOW, _BOUND_HIGH):  # NaN (unreachable) fails
         return
     rows = np.array(values).reshape(robot.N_LEGS, 10)
     for i, leg in enumerate(robot.LEG_NAMES):
