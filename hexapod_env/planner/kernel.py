@@ -191,10 +191,9 @@ class PhaseKernel:
         if not self.rotating and (offset is None or not offset.tilts):
             return vectors, self.fixed_world_rotation
         _, _, roll, pitch = self.trunk(sx, sh, offset)
-        w, e, rot = posture.attitude_motion(roll, pitch)
-        rt = self.terrain_rotation
-        vectors[3], vectors[4] = rt @ w, rt @ e
-        return vectors, rt @ rot
+        rotation = np.empty((3, 3))
+        posture.world_attitude(roll, pitch, self.terrain_rotation, vectors, rotation)
+        return vectors, rotation
 
     def targets(self, timing, offset: BodyOffset | None = None) -> list[tuple[float, ...]]:
         """Leg-frame foot position, velocity and acceleration (9 floats) of every leg.

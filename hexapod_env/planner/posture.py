@@ -84,6 +84,25 @@ def attitude_motion(roll: Triple, pitch: Triple):
 
 
 _angular_motion = kernel(angular_motion)
+
+
+@kernel
+def world_attitude(roll, pitch, terrain_rotation, vectors, rotation) -> None:
+    """World-frame trunk rates and attitude of :func:`attitude_motion`, written in place.
+
+    ``vectors[3]`` and ``vectors[4]`` become R_t w and R_t e, and ``rotation`` R_t R, with
+    R_t the terrain-to-world rotation.
+    """
+    w, e = _angular_motion(roll, pitch)
+    rot = _attitude_entries(roll[0], pitch[0])
+    rt = terrain_rotation
+    for a in range(3):
+        vectors[3, a] = rt[a, 0] * w[0] + rt[a, 1] * w[1] + rt[a, 2] * w[2]
+        vectors[4, a] = rt[a, 0] * e[0] + rt[a, 1] * e[1] + rt[a, 2] * e[2]
+        for b in range(3):
+            rotation[a, b] = rt[a, 0] * rot[0][b] + rt[a, 1] * rot[1][b] + rt[a, 2] * rot[2][b]
+
+
 _attitude_entries = kernel(attitude_entries)
 _leg_matrix = kernel(leg_matrix)
 _MOUNT_CS = np.array(MOUNT_COS_SIN)
