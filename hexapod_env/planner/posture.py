@@ -21,7 +21,7 @@ import numpy as np
 
 from hexapod_env import robot
 from hexapod_env.jit import kernel
-from hexapod_env.planner.phases import attitude_entries, attitude_matrix
+from hexapod_env.planner.phases import attitude_entries
 
 Triple = tuple[float, float, float]
 
@@ -74,21 +74,12 @@ def angular_motion(roll: Triple, pitch: Triple):
     return w, e
 
 
-def attitude_motion(roll: Triple, pitch: Triple):
-    """Angular velocity, angular acceleration (terrain frame) and attitude matrix (3, 3).
-
-    Args: as for :func:`angular_motion`.
-    """
-    w, e = angular_motion(roll, pitch)
-    return w, e, attitude_matrix(roll[0], pitch[0])
-
-
 _angular_motion = kernel(angular_motion)
 
 
 @kernel
 def world_attitude(roll, pitch, terrain_rotation, vectors, rotation) -> None:
-    """World-frame trunk rates and attitude of :func:`attitude_motion`, written in place.
+    """World-frame trunk rates (:func:`angular_motion`) and attitude, written in place.
 
     ``vectors[3]`` and ``vectors[4]`` become R_t w and R_t e, and ``rotation`` R_t R, with
     R_t the terrain-to-world rotation.
