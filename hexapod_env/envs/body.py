@@ -41,28 +41,38 @@ class TrajectoryModulator:
         self.reset()
 
     def reset(self) -> None:
-        self._start = np.array([1.0, 0.0, 0.0, 0.0])  # speed scale, height, pitch, roll
-        self._goal = self._start.copy()
+        self._start = (1.0, 0.0, 0.0, 0.0)  # speed scale, height, pitch, roll
+        self._goal = self._delta = None
+        self._set((1.0, 0.0, 0.0, 0.0))
         self._t0 = 0.0
         self._tau0 = 0.0
+
+    def _set(self, goal) -> None:
+        self._goal = tuple(float(g) for g in goal)
+        self._delta = tuple(g - s for g, s in zip(self._goal, self._start, strict=True))
 
     def set_target(self, t: float, values: np.ndarray) -> None:
         """From time ``t`` [s], blend towards ``values`` over :data:`ACTION_PERIOD`."""
         self._tau0 = self.planner_time(t)
         self._start = self.values(t)[0]
-        self._goal = np.asarray(values, dtype=float)
+        self._set(values)
         self._t0 = t
 
-    def values(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Blended (value, rate, acceleration) of the four quantities at time ``t``."""
+    def values(self, t: float) -> tuple[tuple[float, ...], ...]:
+        """Blended (value, rate, acceleration) of the four quantities at time ``t``.
+
+        Plain float 4-tuples (speed scale, height, pitch, roll): this runs every physics step.
+        """
         u = min(max((t - self._t0) / ACTION_PERIOD, 0.0), 1.0)
         b, bd, bdd, _ = quintic_blend(u)
-        delta = self._goal - self._start
         inside = 0.0 < u < 1.0
+        rate = bd / ACTION_PERIOD if inside else 0.0
+        acc = bdd / ACTION_PERIOD**2 if inside else 0.0
+        start, delta = self._start, self._delta
         return (
-            self._start + b * delta,
-            delta * (bd / ACTION_PERIOD if inside else 0.0),
-            delta * (bdd / ACTION_PERIOD**2 if inside else 0.0),
+            tuple(s + b * d for s, d in zip(start, delta, strict=True)),
+            tuple(d * rate for d in delta),
+            tuple(d * acc for d in delta),
         )
 
     def planner_time(self, t: float) -> float:
@@ -70,7 +80,7 @@ class TrajectoryModulator:
         dt = t - self._t0
         u = min(max(dt / ACTION_PERIOD, 0.0), 1.0)
         integral = quintic_blend(u)[3] * ACTION_PERIOD + max(dt - ACTION_PERIOD, 0.0)
-        return self._tau0 + self._start[0] * dt + (self._goal[0] - self._start[0]) * integral
+        return self._tau0 + self._start[0] * dt + self._delta[0] * integral
 
     def stance_mask(self, planner, t: float) -> np.ndarray:
         """Stance mask of the plan at real time ``t`` (:meth:`Planner.stance_mask`)."""
