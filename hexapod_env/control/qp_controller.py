@@ -220,42 +220,44 @@ class QPController(ForceController):
         if side is None or template is None:
             return None, False
         qp = template.qp
-        buffers = self._buffers.get(key)
-        if buffers is None or buffers[1].shape != side.shape:
-            buffers = (np.empty(fk.problem_size(template.k, dyn.h.shape[0])), np.empty_like(side))
-        data, new_side = buffers
-        sj = stance_layout(dyn.stance)
-        self.set_objective(qp, sj, omega)
-        power = self.power_model
+        cached = self._buffers.get(key)
+        if cached is None or cached[1].shape != side.shape:
+            cached = self._warm_buffers(key, template, dyn.h.shape[0], side)
+        static, new_side = cached
+        self.set_objective(qp, static[0], omega)
         x, tau, world = np.empty(qp.n), np.empty(N_JOINTS), np.empty(template.nf)
         counts = np.empty(len(qp.row_kinds), dtype=np.int64)
         code, residual, predicted = qk.warm_distribution(
             (dyn.M, dyn.h, dyn.Jc),
             np.asarray(target.qdd, dtype=float),
             contact_frame(target.normal),
-            sj,
-            data,
-            template._friction,
-            self.limits.normal_min,
-            self.tau_limit,
-            (qp.H, qp.f, qp.C, qp.lower, qp.upper, qp.n_eq),
+            static,
             side,
-            (backend.settings["primal_tol"], backend.dual_tol),
-            (power.c, power.r, power.regen),
             omega,
-            qp.kind_starts,
-            x,
-            new_side,
-            tau,
-            world,
-            counts,
+            (x, new_side, tau, world, counts),
         )
         if code != 0 or not residual <= DYNAMICS_TOL**2:
             return None, code != 3
         backend.accept_warm(key, new_side)
-        self._buffers[key] = (data, side)  # the old guess is the next call's output buffer
+        self._buffers[key] = (static, side)  # the old guess is the next call's output buffer
         info = SolveInfo("solved", 0, 0.0, predicted, active_counts(qp, counts))
         return (tau, world, info), True
+
+    def _warm_buffers(self, key, template: ConstraintQP, nv: int, side: np.ndarray):
+        """The per-stance-set arguments of :func:`qp_kernels.warm_distribution`, built once."""
+        qp, power, backend = template.qp, self.power_model, self.backend
+        static = (
+            stance_layout(key[0]),
+            np.empty(fk.problem_size(template.k, nv)),
+            template._friction,
+            self.limits.normal_min,
+            self.tau_limit,
+            (qp.H, qp.f, qp.C, qp.lower, qp.upper, qp.n_eq),
+            (backend.settings["primal_tol"], backend.dual_tol),
+            (power.c, power.r, power.regen),
+            qp.kind_starts,
+        )
+        return static, np.empty_like(side)
 
     def _solution(self, problem: ForceProblem, qp: QP, x, active_rows, omega):
         """(τ, world forces, predicted power [W], active rows per kind) of an optimal x.

@@ -81,27 +81,7 @@ def solution(data, k, rot, x, c, r, regen, omega, active, starts, tau, world, co
 
 
 @kernel
-def warm_distribution(
-    dyn,
-    qdd,
-    rot,
-    sj,
-    data,
-    friction,
-    normal_min,
-    tau_limit,
-    qp,
-    side,
-    tols,
-    power,
-    omega,
-    starts,
-    x,
-    new_side,
-    tau,
-    world,
-    counts,
-):
+def warm_distribution(dyn, qdd, rot, static, side, omega, out):
     """One whole control step on the warm path, with the kernels of the general path.
 
     :func:`~hexapod_env.control.force_kernels.fill_problem`, :func:`fill_constraints`, the
@@ -109,18 +89,22 @@ def warm_distribution(
     :func:`solution`, back to back without returning to Python in between.
 
     Args:
-        dyn: (M, h, Jc). qdd, rot, sj, data: as for ``fill_problem``.
-        friction, normal_min, tau_limit: as for :func:`fill_constraints`.
-        qp: (H, f, C, lower, upper, n_eq) of the template, f already written. side: Guessed
-            active set. tols: (primal, dual). power: (c, r, regen). omega: Joint velocities.
-        starts: Row-kind starts. x, new_side, tau, world, counts: Outputs.
+        dyn: (M, h, Jc). qdd: q̈_d (nv,). rot: Contact frame (3, 3).
+        static: What stays fixed for a stance set: (sj, problem buffer, friction block,
+            normal_min, tau_limit, (H, f, C, lower, upper, n_eq) of the template with f
+            already written, (primal_tol, dual_tol), (c, r, regen) of the power model,
+            row-kind starts).
+        side: Guessed active set. omega: Joint velocities of the objective.
+        out: (x, new_side, tau, world, counts), written.
 
     Returns:
         (code, residual, power): code 0 when accepted, 3 for a singular leg, else the warm
         step's refusal code; residual and power as for :func:`solution`.
     """
     M, h, Jc = dyn
+    sj, data, friction, normal_min, tau_limit, qp, tols, power, starts = static
     H, f, C, lower, upper, n_eq = qp
+    x, new_side, tau, world, counts = out
     k = sj.shape[0] // 3
     if not fk.fill_problem(M, h, Jc, qdd, rot, sj, data):
         return 3, 0.0, 0.0
