@@ -160,15 +160,7 @@ class EnergyMeter:
 
     def update(self, omega: np.ndarray, tau: np.ndarray, dt: float) -> float:
         """Add one step of duration ``dt`` [s] at constant power; returns that power [W]."""
-        m = self.model
-        if (
-            type(omega) is np.ndarray
-            and type(tau) is np.ndarray
-            and omega.shape == tau.shape == m.c.shape
-        ):
-            p = total_power(m.c, m.r, m.regen, omega, tau)  # one state: the per-step path
-        else:
-            p = float(m.power(omega, tau))
+        p = float(self.model.power(omega, tau))  # one state: compiled (PowerModel.power)
         self.energy += p * dt
         self.time += dt
         self.last_power = p

@@ -73,7 +73,8 @@ class Walker:
             kwargs["solver"] = cfg.solver
         self.controller = make_controller(cfg.controller, **kwargs)
         ctrl = self.controller
-        use_pd_actuators(self.model, ctrl._kp, ctrl._kd, ctrl.tau_limit)
+        self._kp, self._kd = ctrl.gains.kp, ctrl.gains.kd  # eq. (41)'s gains, also in MuJoCo
+        use_pd_actuators(self.model, self._kp, self._kd, ctrl.tau_limit)
         self.meter = EnergyMeter(self.controller.power_model)
         self._cos_tilt = float(np.cos(np.deg2rad(cfg.fall_tilt_deg)))
         self.modulator = None
@@ -198,16 +199,16 @@ class Walker:
         )
         out = ctrl.compute(dyn, d.qpos, d.qvel, target)
         n = self.config.qp_every
-        controls, q_refs = self._controls[:n], self._q_refs[:n]
+        controls, q_refs = self._controls, self._q_refs
         if out.info.status == "fallback_hold":  # apply the held torque itself, for one step
-            ok = torque_control(out.tau, ctrl._kp, ctrl._kd, d.qpos[7:], d.qvel[6:], controls[0])
+            ok = torque_control(out.tau, self._kp, self._kd, d.qpos[7:], d.qvel[6:], controls[0])
             q_refs[0] = plan.q
             n = 1
         else:
             ok = reference_controls(
                 out.tau_opt,
-                ctrl._kp,
-                ctrl._kd,
+                self._kp,
+                self._kd,
                 plan.q,
                 plan.qd,
                 plan.qdd,

@@ -166,7 +166,7 @@ class DaqpBackend:
         if update_h or key not in self._diagonal:
             self._diagonal[key] = active_set.is_diagonal(qp.H)
         self._h_pending[key] = self._h_pending.get(key, False) or update_h
-        if warm and self.warm_active_set and self._diagonal[key]:
+        if warm:
             result = self._warm(qp, key, start)
             if result is not None:
                 return result
@@ -184,7 +184,7 @@ class DaqpBackend:
         self.warm_hits += 1
 
     def _warm(self, qp: QP, key, start: float) -> QPResult | None:
-        side = self._sides.get(key)
+        side = self.warm_side(key)
         if side is None or side.shape[0] != qp.n + qp.m:
             return None
         x, new_side = np.empty(qp.n), np.empty_like(side)
@@ -203,8 +203,7 @@ class DaqpBackend:
         )
         if code != active_set.ACCEPTED:
             return None
-        self._sides[key] = new_side
-        self.warm_hits += 1
+        self.accept_warm(key, new_side)
         active = new_side[qp.n :] != 0
         return QPResult(x, SOLVED, 0, active, time.perf_counter() - start)
 

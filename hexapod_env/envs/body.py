@@ -42,8 +42,7 @@ class TrajectoryModulator:
 
     def reset(self) -> None:
         self._start = (1.0, 0.0, 0.0, 0.0)  # speed scale, height, pitch, roll
-        self._goal = self._delta = None
-        self._set((1.0, 0.0, 0.0, 0.0))
+        self._set(self._start)
         self._t0 = 0.0
         self._tau0 = 0.0
 
