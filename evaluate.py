@@ -66,6 +66,10 @@ def compare(args: argparse.Namespace) -> int:
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
     if out.exists():
         raise SystemExit(f"--out {out} exists; choose a new results folder")
+    if args.tune < 0 or args.tune_steps < 1:
+        raise SystemExit(
+            f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
+        )
     with make_runner(args.ray, args.ray_address, args.workers) as runner:
         summary = evaluate(
             args.env,
@@ -78,6 +82,7 @@ def compare(args: argparse.Namespace) -> int:
             tune_candidates=args.tune,
             max_steps=args.max_steps,
             video_agents=video_agents(args.video, agents, args.tune > 0),
+            tune_steps=args.tune_steps,
         )
     print((out / "summary.md").read_text())
     failures = json.loads((out / "failures.json").read_text())
@@ -137,6 +142,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=0,
         help="tuned-constant baseline: CMA-ES episodes per setting (0: none)",
+    )
+    c.add_argument(
+        "--tune-steps",
+        type=int,
+        default=8,
+        help="env steps of each tuned-constant candidate episode, on a training seed (default 8)",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(

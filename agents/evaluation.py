@@ -167,18 +167,33 @@ def write_video(frames: list, path: Path, fps: float) -> None:
 
 INFEASIBLE = 1e3
 """CMA-ES score of a candidate that fell or missed the speed by more than 5 % [-]."""
+TUNE_STEPS = 8
+"""Env steps (gait phases, or 0.1 s trunk steps) of each tuned-constant candidate episode."""
+TUNE_SIGMA = 0.5
+"""Initial CMA-ES step size of the tuned-constant search, in action units ([-1, 1] box)."""
 
 
 def tune_constant(
-    env_id: str, setting: Setting, env_kwargs: dict, candidates: int, seed: int = 0, steps: int = 4
+    env_id: str,
+    setting: Setting,
+    env_kwargs: dict,
+    candidates: int,
+    seed: int = 0,
+    steps: int = TUNE_STEPS,
+    sigma: float = TUNE_SIGMA,
 ) -> np.ndarray:
     """Best fixed action by CMA-ES (pycma) on a training seed: minimum CoT with no fall and
     the achieved speed within 5 % of the command.
 
     The search starts at the zero action (the nominal plan, evaluated first) with step size
-    0.3 inside the [-1, 1] box, and spends ``candidates`` episodes in all; every candidate
-    runs on the same seed, so the result is never worse than the zero action there.
+    ``sigma`` inside the [-1, 1] box, and spends ``candidates`` episodes of ``steps`` env
+    steps in all; every candidate runs on the same seed, so the result is never worse than
+    the zero action there.
     """
+    if candidates < 1 or steps < 1:
+        raise ValueError(f"candidates and steps must be >= 1, got {candidates}, {steps}")
+    if not 0.0 < sigma <= 1.0:
+        raise ValueError(f"sigma must be in (0, 1] (the action box is [-1, 1]), got {sigma}")
     import cma
 
     def score(a: np.ndarray) -> float:
@@ -195,7 +210,7 @@ def tune_constant(
         return best.astype(np.float32)
     popsize = min(4 + int(3 * math.log(n)), left)
     es = cma.CMAEvolutionStrategy(
-        np.zeros(n), 0.3, {"bounds": [-1, 1], "popsize": popsize, "seed": seed + 1, "verbose": -9}
+        np.zeros(n), sigma, {"bounds": [-1, 1], "popsize": popsize, "seed": seed + 1, "verbose": -9}
     )
     while left > 0:
         xs = es.ask()[:left]
@@ -246,10 +261,11 @@ class TuneJob:
     env_kwargs: dict
     candidates: int
     max_steps: int | None = None
+    steps: int = TUNE_STEPS
 
 
 def run_tune_job(job: TuneJob) -> list[float]:
-    steps = job.max_steps or 4
+    steps = min(job.steps, job.max_steps) if job.max_steps else job.steps
     best = tune_constant(job.env_id, job.setting, job.env_kwargs, job.candidates, steps=steps)
     return best.tolist()
 
@@ -291,6 +307,7 @@ def evaluate(
     tune_candidates: int = 0,
     max_steps: int | None = None,
     video_agents: tuple[str, ...] = (),
+    tune_steps: int = TUNE_STEPS,
 ) -> list[dict]:
     """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
 
@@ -301,6 +318,7 @@ def evaluate(
     Args:
         runner: A :mod:`agents.runners` runner (default: this process). It must be open.
         tune_candidates: CMA-ES episodes of the tuned-constant search per setting (0: none).
+        tune_steps: Env steps of each of those episodes (capped by ``max_steps``).
         max_steps: Cap on env steps per episode (None: the env's own limit).
         video_agents: Agents whose episode 0 in every setting is filmed into ``videos/``.
     """
@@ -315,7 +333,9 @@ def evaluate(
     agents = dict(agents)
     failures = []
     if tune_candidates > 0:
-        tjobs = [TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps) for s in settings]
+        tjobs = [
+            TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps, tune_steps) for s in settings
+        ]
         actions, failed = runner.map(run_tune_job, tjobs, desc="tuning", progress=progress)
         failures += failed
         agents["tuned_constant"] = {

@@ -217,3 +217,28 @@ def test_tuned_constant_baseline_search():
         if feasible(zero):
             assert picked["cot"] < zero["cot"]
     assert np.array_equal(best, tune_constant(ENV, setting, kw, candidates=5, steps=3))
+
+
+def test_tuned_constant_search_checks_its_arguments():
+    from agents.evaluation import tune_constant
+
+    setting = Setting(0.1, 0.0)
+    with pytest.raises(ValueError, match="candidates and steps"):
+        tune_constant(ENV, setting, {}, candidates=0)
+    with pytest.raises(ValueError, match="steps"):
+        tune_constant(ENV, setting, {}, candidates=3, steps=0)
+    with pytest.raises(ValueError, match=r"sigma must be in \(0, 1\]"):
+        tune_constant(ENV, setting, {}, candidates=3, sigma=1.5)
+
+
+def test_tune_job_episode_length_is_capped_by_max_steps(monkeypatch):
+    import agents.evaluation as ev
+
+    seen = []
+    monkeypatch.setattr(
+        ev, "tune_constant", lambda *a, steps, **k: seen.append(steps) or np.zeros(4)
+    )
+    ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4))
+    ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=3))
+    ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=30, steps=5))
+    assert seen == [ev.TUNE_STEPS, 3, 5]
