@@ -166,7 +166,8 @@ def write_video(frames: list, path: Path, fps: float) -> None:
 
 
 INFEASIBLE = 1e3
-"""CMA-ES score of a candidate that fell or missed the speed by more than 5 % [-]."""
+"""CMA-ES score offset of a candidate that fell or missed the speed by more than 5 % [-]; its
+violation is added, so the search still moves towards the feasible set."""
 TUNE_STEPS = 8
 """Env steps (gait phases, or 0.1 s trunk steps) of each tuned-constant candidate episode."""
 TUNE_SIGMA = 0.5
@@ -188,7 +189,9 @@ def tune_constant(
     The search starts at the zero action (the nominal plan, evaluated first) with step size
     ``sigma`` inside the [-1, 1] box, and spends ``candidates`` episodes of ``steps`` env
     steps in all; every candidate runs on the same seed, so the result is never worse than
-    the zero action there.
+    the zero action there. A candidate that falls or misses the speed scores
+    :data:`INFEASIBLE` plus its violation (1 for a fall, plus the relative speed error beyond
+    5 %): where no candidate is feasible, the least infeasible one is returned.
     """
     if candidates < 1 or steps < 1:
         raise ValueError(f"candidates and steps must be >= 1, got {candidates}, {steps}")
@@ -198,8 +201,11 @@ def tune_constant(
 
     def score(a: np.ndarray) -> float:
         res = run_episode(env_id, ConstantAgent(a), setting, seed, env_kwargs, steps)
-        ok = not res["fell"] and abs(res["achieved_speed"] - setting.speed) <= 0.05 * setting.speed
-        return float(res["cot"]) if ok and math.isfinite(res["cot"]) else INFEASIBLE
+        miss = abs(res["achieved_speed"] - setting.speed) / setting.speed - 0.05
+        violation = float(res["fell"]) + max(miss, 0.0)
+        if violation == 0.0 and math.isfinite(res["cot"]):
+            return float(res["cot"])
+        return INFEASIBLE + violation
 
     env = gym.make(env_id)
     n = env.action_space.shape[0]

@@ -40,11 +40,94 @@ def summarise(rows: list[dict]) -> list[dict]:
     return out
 
 
+REFERENCE = "baseline:energy"
+"""The agent the others are measured against: the zero action over the energy QP."""
+COT_CUT = 0.2
+"""Issue 7's target: CoT at least this fraction below the reference [-]..."""
+SPEED_TOLERANCE = 0.05
+"""...with the average speed within this fraction of the command [-], and no falls."""
+
+
+def target_rows(summary: list[dict], reference: str = REFERENCE) -> list[dict]:
+    """Every other agent against ``reference`` in each setting where both ran.
+
+    Each row: agent, speed, slope, CoT, the reference's CoT, the CoT change [%], the speed
+    error against the command [%], falls, the CoT change against the tuned constant [%] (None
+    without one) and ``meets_target``: CoT at least :data:`COT_CUT` below the reference, speed
+    within :data:`SPEED_TOLERANCE`, no falls.
+    """
+    by_key = {(r["agent"], r["speed"], r["slope"]): r for r in summary}
+    out = []
+    for r in summary:
+        ref = by_key.get((reference, r["speed"], r["slope"]))
+        if r["agent"] == reference or ref is None:
+            continue
+        tuned = by_key.get(("tuned_constant", r["speed"], r["slope"]))
+        change = _change(r["cot"], ref["cot"])
+        speed_error = 100.0 * (r["achieved_speed"] - r["speed"]) / r["speed"]
+        meets = (
+            change is not None
+            and change <= -100.0 * COT_CUT
+            and abs(speed_error) <= 100.0 * SPEED_TOLERANCE
+            and r["falls"] == 0
+        )
+        out.append(
+            {
+                "agent": r["agent"],
+                "speed": r["speed"],
+                "slope": r["slope"],
+                "cot": r["cot"],
+                "reference_cot": ref["cot"],
+                "cot_change_pct": change,
+                "speed_error_pct": speed_error,
+                "falls": r["falls"],
+                "vs_tuned_pct": None
+                if tuned is None or r["agent"] == "tuned_constant"
+                else _change(r["cot"], tuned["cot"]),
+                "meets_target": bool(meets),
+            }
+        )
+    return out
+
+
+def _change(value: float, reference: float) -> float | None:
+    """Relative change [%], None where either side is not finite or the reference is 0."""
+    if not (math.isfinite(value) and math.isfinite(reference)) or reference == 0.0:
+        return None
+    return 100.0 * (value - reference) / reference
+
+
+def _target_lines(rows: list[dict], reference: str) -> list[str]:
+    def pct(v):
+        return "–" if v is None else f"{v:+.1f} %"
+
+    lines = [
+        "",
+        f"## Against `{reference}`",
+        "",
+        f"Target: CoT at least {COT_CUT:.0%} below it, speed within {SPEED_TOLERANCE:.0%} of "
+        "the command, no falls.",
+        "",
+        "| agent | speed | slope | cot | reference cot | cot change | speed error | falls "
+        "| vs tuned constant | meets target |",
+        "|" + "---|" * 10,
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['agent']} | {r['speed']:g} | {r['slope']:g} | {r['cot']:.4g} "
+            f"| {r['reference_cot']:.4g} | {pct(r['cot_change_pct'])} "
+            f"| {pct(r['speed_error_pct'])} | {r['falls']} | {pct(r['vs_tuned_pct'])} "
+            f"| {'yes' if r['meets_target'] else 'no'} |"
+        )
+    return lines
+
+
 def write_outputs(
     out: Path, env_id: str, rows: list[dict], summary: list[dict], failures=()
 ) -> None:
     """``episodes.csv``, ``power_traces.csv`` (episode 0 of each agent and setting),
-    ``summary.md``, ``summary.json``, ``failures.json`` and the plots."""
+    ``summary.md``, ``summary.json``, ``targets.json`` (:func:`target_rows`), ``failures.json``
+    and the plots."""
     from agents.evaluation_plots import plot_all
 
     (out / "failures.json").write_text(json.dumps([asdict(f) for f in failures], indent=2))
@@ -85,11 +168,15 @@ def write_outputs(
             + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols)
             + " |"
         )
+    targets = target_rows(summary)
+    if targets:
+        lines += _target_lines(targets, REFERENCE)
     if failures:
         lines += ["", f"**{len(failures)} job(s) failed** (details in `failures.json`):", ""]
         lines += [f"- job {f.index}: {_last_line(f.error)}" for f in failures]
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "targets.json").write_text(json.dumps(targets, indent=2))
     if summary:
         plot_all(out, summary, traces)
 

@@ -178,6 +178,9 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
     for plot in ("cot_vs_speed", "cot_vs_slope", "power_traces", "params_vs_speed"):
         assert (out / f"{plot}.png").stat().st_size > 1000
     assert (out / "summary.md").exists()
+    targets = json.loads((out / "targets.json").read_text())
+    assert [(t["agent"], t["speed"]) for t in targets] == [("policy", 0.1)]
+    assert "## Against `baseline:energy`" in (out / "summary.md").read_text()
     # The baseline's physical parameters are the nominal plan's.
     base = next(r for r in summary if r["agent"] == "baseline:energy")
     assert base["params"] == pytest.approx(
@@ -208,14 +211,17 @@ def test_tuned_constant_baseline_search():
         return not res["fell"] and abs(res["achieved_speed"] - 0.1) <= 0.005
 
     # The zero action is evaluated first on the same seed, so the search never returns
-    # something worse than it: a feasible pick, and a lower CoT than a feasible zero action.
+    # something worse than it: with a feasible zero action, a feasible pick of lower CoT;
+    # otherwise a pick that misses the speed by no more than the zero action does.
     zero = run_episode(ENV, ConstantAgent(np.zeros(4)), setting, 0, kw, 3)
     picked = run_episode(ENV, ConstantAgent(best), setting, 0, kw, 3)
     assert picked == run_episode(ENV, ConstantAgent(best), setting, 0, kw, 3)  # deterministic
-    if not np.array_equal(best, np.zeros(4)):
+    if feasible(zero):
         assert feasible(picked)
-        if feasible(zero):
-            assert picked["cot"] < zero["cot"]
+        assert np.array_equal(best, np.zeros(4)) or picked["cot"] < zero["cot"]
+    else:
+        miss = abs(picked["achieved_speed"] - 0.1)
+        assert not picked["fell"] and miss <= abs(zero["achieved_speed"] - 0.1)
     assert np.array_equal(best, tune_constant(ENV, setting, kw, candidates=5, steps=3))
 
 
@@ -242,3 +248,20 @@ def test_tune_job_episode_length_is_capped_by_max_steps(monkeypatch):
     ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=3))
     ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=30, steps=5))
     assert seen == [ev.TUNE_STEPS, 3, 5]
+
+
+def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypatch):
+    import agents.evaluation as ev
+
+    # A fake episode: below a_0 = 0.5 the speed falls short by (0.5 - a_0) / 2 of the
+    # command, so the zero action misses it by 25 % and a_0 >= 0.4 is within 5 %.
+    def episode(env_id, agent, setting, seed, kw, steps):
+        a = float(agent.act(None)[0])
+        speed = setting.speed * (1.0 - 0.5 * max(0.5 - a, 0.0))
+        return {"fell": False, "achieved_speed": speed, "cot": 1.0 - 0.1 * a}
+
+    monkeypatch.setattr(ev, "run_episode", episode)
+    # The search must climb out of the infeasible region, which a flat penalty would not
+    # let CMA-ES see, and end on a feasible action.
+    best = ev.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=40, sigma=0.1)
+    assert best[0] >= 0.4

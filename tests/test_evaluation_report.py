@@ -1,0 +1,51 @@
+"""agents.evaluation_report: the comparison against the energy-QP baseline."""
+
+import math
+
+import pytest
+
+from agents.evaluation_report import target_rows
+
+
+def row(agent, cot, speed_achieved, falls=0, speed=0.1, slope=0.0):
+    return {
+        "agent": agent,
+        "speed": speed,
+        "slope": slope,
+        "cot": cot,
+        "achieved_speed": speed_achieved,
+        "falls": falls,
+    }
+
+
+def test_target_rows_measure_each_agent_against_the_baseline_and_tuned_constant():
+    summary = [
+        row("baseline:energy", 1.0, 0.1),
+        row("tuned_constant", 0.9, 0.1),
+        row("policy", 0.79, 0.0951),  # −21 %, −4.9 %: meets the target
+        row("baseline:energy", 2.0, 0.2, speed=0.2),
+        row("policy", 1.5, 0.2, speed=0.2),  # −25 % but one fall
+        row("policy", 0.5, 0.18, speed=0.3),  # no baseline in this setting: left out
+    ]
+    summary[4]["falls"] = 1
+    rows = {(r["agent"], r["speed"]): r for r in target_rows(summary)}
+    assert set(rows) == {("tuned_constant", 0.1), ("policy", 0.1), ("policy", 0.2)}
+    p = rows[("policy", 0.1)]
+    assert p["cot_change_pct"] == pytest.approx(-21.0)
+    assert p["speed_error_pct"] == pytest.approx(-4.9)
+    assert p["vs_tuned_pct"] == pytest.approx(100 * (0.79 - 0.9) / 0.9)
+    assert p["meets_target"] is True
+    assert rows[("policy", 0.2)]["meets_target"] is False  # the fall
+    assert rows[("policy", 0.2)]["vs_tuned_pct"] is None  # no tuned constant there
+    assert rows[("tuned_constant", 0.1)]["meets_target"] is False  # only −10 %
+
+
+def test_target_rows_with_speed_error_or_infinite_cot_fail_the_target():
+    summary = [
+        row("baseline:energy", 1.0, 0.1),
+        row("slow", 0.5, 0.094),  # −6 % speed
+        row("stuck", math.inf, 0.0),
+    ]
+    rows = {r["agent"]: r for r in target_rows(summary)}
+    assert rows["slow"]["meets_target"] is False and rows["slow"]["cot_change_pct"] == -50.0
+    assert rows["stuck"]["cot_change_pct"] is None and rows["stuck"]["meets_target"] is False
