@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from hexapod_env.jit import kernel
 from hexapod_env.robot import LEG_NAMES, ROBOT_XML, RobotIndex
 
 NV = 24
@@ -51,35 +52,106 @@ class MujocoDynamics:
     """M, h, J_c from MuJoCo's own computation (≈ 3 µs per call).
 
     Requires that ``data`` has been through ``mj_forward`` or ``mj_step1`` at the current
-    state (positions and velocities), which fills the inertia, ``qfrc_bias`` and ``cvel``.
+    state (positions and velocities), which fills the inertia, ``qfrc_bias``, ``cdof`` and
+    ``subtree_com``.
     """
 
     def __init__(self, model: mujoco.MjModel):
         self.model = model
         self.index = RobotIndex(model)
-        self._J = np.zeros((len(LEG_NAMES), 3, model.nv))
         self._Jdot = np.zeros((3, model.nv))
         self._foot_body = model.site_bodyid[self.index.foot_site].copy()
         self._sites = tuple(int(s) for s in self.index.foot_site)
+        self._chains = foot_chains(model, self._foot_body)
+        self._roots = model.body_rootid[self._foot_body].astype(np.int64)
+        # Per checked stance tuple: itself (ints), its leg and foot-site indices as arrays.
+        self._stances: dict[tuple, tuple[tuple[int, ...], np.ndarray, np.ndarray]] = {}
+        self._no_jdot: dict[int, np.ndarray] = {}
 
     def compute(self, data: mujoco.MjData, stance, with_jdot: bool = True) -> ContactDynamics:
-        """Dynamics at the state held in ``data`` for the stance legs (indices)."""
+        """Dynamics at the state held in ``data`` for the stance legs (indices).
+
+        Without ``with_jdot``, ``Jcdot_v`` is a shared read-only zero vector.
+        """
         m = self.model
-        if type(stance) is not tuple or not all(type(i) is int for i in stance):
-            stance = tuple(int(i) for i in stance)
+        known = self._stances.get(stance) if type(stance) is tuple else None
+        stance, legs, sites = known if known is not None else self._check_stance(stance)
         M = np.empty((m.nv, m.nv))
         mujoco.mj_fullM(m, data, M)
         jc = np.empty((3 * len(stance), m.nv))
-        jdv = np.zeros(3 * len(stance))
-        for row, leg in enumerate(stance):
-            site = self._sites[leg]
-            mujoco.mj_jacSite(m, data, jc[3 * row : 3 * row + 3], None, site)
-            if with_jdot:
-                mujoco.mj_jacDot(
-                    m, data, self._Jdot, None, data.site_xpos[site], self._foot_body[leg]
-                )
-                jdv[3 * row : 3 * row + 3] = self._Jdot @ data.qvel
+        cdof, com, xpos = data.cdof, data.subtree_com, data.site_xpos
+        foot_jacobians(cdof, com, xpos, sites, legs, self._chains, self._roots, jc)
+        jdv = self._jdot_v(data, stance) if with_jdot else self._zeros(3 * len(stance))
         return ContactDynamics(M, data.qfrc_bias.copy(), jc, jdv, stance)
+
+    def _jdot_v(self, data: mujoco.MjData, stance: tuple[int, ...]) -> np.ndarray:
+        """J̇_c q̇ of the stance feet (3k,) [m/s²]."""
+        jdv = np.empty(3 * len(stance))
+        for row, leg in enumerate(stance):
+            point = data.site_xpos[self._sites[leg]]
+            mujoco.mj_jacDot(self.model, data, self._Jdot, None, point, self._foot_body[leg])
+            jdv[3 * row : 3 * row + 3] = self._Jdot @ data.qvel
+        return jdv
+
+    def _check_stance(self, stance) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
+        """The stance as a tuple of ints with its leg and foot-site index arrays, memoised."""
+        stance = tuple(int(i) for i in stance)
+        if any(not 0 <= i < len(LEG_NAMES) for i in stance):
+            raise ValueError(f"stance must hold leg indices in [0, {len(LEG_NAMES)}), got {stance}")
+        legs = np.array(stance, dtype=np.int64)
+        known = (stance, legs, self.index.foot_site[legs].astype(np.int64))
+        if len(self._stances) < 64:  # a hexapod has 64 stance sets
+            self._stances[stance] = known
+        return known
+
+    def _zeros(self, n: int) -> np.ndarray:
+        z = self._no_jdot.get(n)
+        if z is None:
+            z = self._no_jdot[n] = np.zeros(n)
+            z.flags.writeable = False
+        return z
+
+
+def foot_chains(model: mujoco.MjModel, bodies: np.ndarray) -> np.ndarray:
+    """Per foot body, a mask over the dofs (nv,) that move it: its kinematic chain."""
+    chains = np.zeros((len(bodies), model.nv), dtype=np.bool_)
+    for row, body in enumerate(bodies):
+        dof = model.body_dofadr[body] + model.body_dofnum[body] - 1
+        if model.body_dofnum[body] == 0:  # a body without dofs: start at its parent's
+            b = body
+            while b > 0 and model.body_dofnum[b] == 0:
+                b = model.body_parentid[b]
+            dof = model.body_dofadr[b] + model.body_dofnum[b] - 1
+        while dof >= 0:
+            chains[row, dof] = True
+            dof = model.dof_parentid[dof]
+    return chains
+
+
+@kernel
+def foot_jacobians(cdof, subtree_com, site_xpos, sites, legs, chains, roots, out) -> None:
+    """World-frame translational Jacobians (3 rows each) of the foot sites, as mj_jacSite.
+
+    Column ``i`` of a foot's chain is ``cdof_lin + cdof_ang × (p − c)``, with ``p`` the site
+    and ``c`` the centre of mass of its tree (MuJoCo's motion vectors are about it); the other
+    columns are zero.
+    """
+    for r in range(legs.shape[0]):
+        leg, site = legs[r], sites[r]
+        root = roots[leg]
+        o0 = site_xpos[site, 0] - subtree_com[root, 0]
+        o1 = site_xpos[site, 1] - subtree_com[root, 1]
+        o2 = site_xpos[site, 2] - subtree_com[root, 2]
+        for i in range(out.shape[1]):
+            if chains[leg, i]:
+                c = cdof[i]
+                out[3 * r, i] = c[3] + (c[1] * o2 - c[2] * o1)
+                out[3 * r + 1, i] = c[4] + (c[2] * o0 - c[0] * o2)
+                out[3 * r + 2, i] = c[5] + (c[0] * o1 - c[1] * o0)
+            else:
+                out[3 * r, i] = 0.0
+                out[3 * r + 1, i] = 0.0
+                out[3 * r + 2, i] = 0.0
 
 
 class PinocchioDynamics:

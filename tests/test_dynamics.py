@@ -62,3 +62,34 @@ def test_unmapped_velocity_would_disagree(flat_model):
 def test_unknown_backend(flat_model):
     with pytest.raises(ValueError, match="backend"):
         make_dynamics("bullet", flat_model)
+
+
+def test_compiled_foot_jacobians_equal_mj_jac_site(flat_model):
+    rng = np.random.default_rng(7)
+    data = mujoco.MjData(flat_model)
+    dyn = MujocoDynamics(flat_model)
+    ref = np.empty((3, flat_model.nv))
+    for trial in range(10):
+        data.qpos[:], data.qvel[:] = random_state(flat_model, rng, vel_scale=2.0)
+        mujoco.mj_forward(flat_model, data)
+        stance = tuple(int(i) for i in sorted(rng.choice(6, size=1 + trial % 6, replace=False)))
+        out = dyn.compute(data, stance, with_jdot=False)
+        assert out.stance == stance
+        for row, leg in enumerate(stance):
+            mujoco.mj_jacSite(flat_model, data, ref, None, int(dyn.index.foot_site[leg]))
+            assert np.array_equal(out.Jc[3 * row : 3 * row + 3], ref)  # bit for bit
+
+
+def test_stance_forms_and_checks(flat_model):
+    data = mujoco.MjData(flat_model)
+    mujoco.mj_forward(flat_model, data)
+    dyn = MujocoDynamics(flat_model)
+    a = dyn.compute(data, (0, 2, 4))
+    b = dyn.compute(data, np.array([0, 2, 4]), with_jdot=False)
+    c = dyn.compute(data, (np.int64(0), np.int64(2), np.int64(4)))
+    assert a.stance == b.stance == c.stance == (0, 2, 4)
+    assert all(type(i) is int for i in b.stance + c.stance)
+    assert np.array_equal(a.Jc, b.Jc) and np.array_equal(a.Jc, c.Jc)
+    assert not b.Jcdot_v.any() and not b.Jcdot_v.flags.writeable  # shared zeros, read-only
+    with pytest.raises(ValueError, match=r"stance must hold leg indices in \[0, 6\)"):
+        dyn.compute(data, (0, 6))

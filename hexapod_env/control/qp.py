@@ -55,6 +55,8 @@ class QP:
         if sum(c for _, c in row_kinds) != m:
             raise ValueError("row_kinds must account for every row of C")
         self.kind_starts = np.cumsum([0] + [c for _, c in row_kinds[:-1]])
+        self.active_memo: dict[bytes, dict[str, int]] = {}
+        """Per-kind active-row dicts by their count vector's bytes (see ``active_counts``)."""
 
     @property
     def lb(self) -> np.ndarray:

@@ -298,9 +298,15 @@ def count_active(qp: QP, active_rows: np.ndarray) -> dict[str, int]:
 
 
 def active_counts(qp: QP, counts: np.ndarray) -> dict[str, int]:
-    """The per-kind row counts as a dict by kind name (equalities excluded)."""
-    pairs = zip(qp.row_kinds, counts.tolist(), strict=True)
-    return {kind: n for (kind, _), n in pairs if kind != "dynamics"}
+    """The per-kind row counts as a (new) dict by kind name (equalities excluded)."""
+    key = counts.tobytes()
+    memo = qp.active_memo.get(key)
+    if memo is None:
+        pairs = zip(qp.row_kinds, counts.tolist(), strict=True)
+        memo = {kind: n for (kind, _), n in pairs if kind != "dynamics"}
+        if len(qp.active_memo) < 256:
+            qp.active_memo[key] = memo
+    return dict(memo)
 
 
 __all__ = ["INF", "ConstraintQP", "ForceController", "QPController", "count_active"]

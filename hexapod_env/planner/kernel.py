@@ -184,10 +184,11 @@ class PhaseKernel:
         s, sd, sdd = sx
         coeffs = (1.0, s, sd, sdd, progress[0], progress[1], lift[0], lift[1])
         rise = self._rise(sx, sh, offset)
+        vectors = np.empty((17, 3))
         if rise is None:
-            vectors = (np.array(coeffs) @ self.world_basis).reshape(17, 3)
+            basis_product(coeffs, self.world_basis, vectors)
         else:
-            vectors = (np.array(coeffs + rise) @ self.raised_basis).reshape(17, 3)
+            basis_product(coeffs + rise, self.raised_basis, vectors)
         if not self.rotating and (offset is None or not offset.tilts):
             return vectors, self.fixed_world_rotation
         _, _, roll, pitch = self.trunk(sx, sh, offset)
@@ -251,6 +252,21 @@ class PhaseKernel:
         out = np.empty((targets.shape[0], 10))
         ik_targets(targets, out)
         return out.reshape(-1)
+
+
+@kernel
+def basis_product(coeffs, basis, out) -> None:
+    """``out`` (17, 3) = Σ_i coeffs[i] basis[i]: the world vectors of :meth:`PhaseKernel.world`.
+
+    Args:
+        coeffs: Tuple of floats, one per basis row. basis: (len(coeffs), 51).
+    """
+    flat = out.reshape(-1)
+    for j in range(flat.shape[0]):
+        acc = 0.0
+        for i in range(len(coeffs)):
+            acc += coeffs[i] * basis[i, j]
+        flat[j] = acc
 
 
 @kernel
