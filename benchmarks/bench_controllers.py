@@ -20,7 +20,7 @@ import time
 
 import mujoco
 import numpy as np
-from common import write_json
+from common import reference_mj_step_us, write_json
 from tqdm import tqdm
 
 from hexapod_env import robot
@@ -128,7 +128,9 @@ def main(argv=None) -> None:
             f"{name}: power error vs Clarabel reference: median {e['median']:.2e},"
             f" max {e['max']:.2e} over {e['n']} states"
         )
-    write_json(report, args.out)
+    ref = reference_mj_step_us()
+    print(f"reference: a bare mj_step of the standing robot takes {ref:.1f} us")
+    write_json(report, args.out, ref)
 
 
 if __name__ == "__main__":
