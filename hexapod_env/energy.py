@@ -134,9 +134,6 @@ def cost_of_transport(energy: float, mass: float, distance: float) -> float:
 class EnergyMeter:
     """Integrates electrical energy from applied torque and measured velocity (eq. 12).
 
-    Call :meth:`update` once per physics step with the torque actually applied to the joints
-    (optimiser term plus PD term, after clipping) and the measured joint velocities.
-
     Args:
         model: Power model to meter with.
 
@@ -149,25 +146,59 @@ class EnergyMeter:
 
     def __init__(self, model: PowerModel | None = None):
         self.model = model if model is not None else PowerModel()
+        self._acc = np.zeros(4)  # energy, time, last power, peak power
         self.reset()
 
     def reset(self) -> None:
         """Zero the accumulated energy and time."""
-        self.energy = 0.0
-        self.time = 0.0
-        self.last_power = 0.0
-        self.peak_power = 0.0
+        self._acc[:] = 0.0
+
+    @property
+    def energy(self) -> float:
+        return float(self._acc[0])
+
+    @property
+    def time(self) -> float:
+        return float(self._acc[1])
+
+    @property
+    def last_power(self) -> float:
+        return float(self._acc[2])
+
+    @property
+    def peak_power(self) -> float:
+        return float(self._acc[3])
 
     def update(self, omega: np.ndarray, tau: np.ndarray, dt: float) -> float:
         """Add one step of duration ``dt`` [s] at constant power; returns that power [W]."""
-        p = float(self.model.power(omega, tau))  # one state: compiled (PowerModel.power)
-        self.energy += p * dt
-        self.time += dt
-        self.last_power = p
-        self.peak_power = max(self.peak_power, p)
-        return p
+        m = self.model
+        if (
+            type(omega) is np.ndarray
+            and type(tau) is np.ndarray
+            and omega.shape == tau.shape == m.c.shape
+            and omega.dtype == tau.dtype == np.float64
+        ):  # one joint vector: the per-step hot path, in one compiled call
+            return meter_step(self._acc, m.c, m.r, m.regen, omega, tau, float(dt))
+        return _accumulate(self._acc, float(m.power(omega, tau)), float(dt))
 
     @property
     def average_power(self) -> float:
         """Energy divided by metered time [W] (0 before the first update)."""
         return self.energy / self.time if self.time > 0.0 else 0.0
+
+
+@kernel
+def _accumulate(acc, p, dt) -> float:
+    """One step at constant power ``p`` [W] into ``acc`` (energy, time, last, peak)."""
+    acc[0] += p * dt
+    acc[1] += dt
+    acc[2] = p
+    if p > acc[3]:  # as Python's max(peak, p): a NaN power leaves the peak alone
+        acc[3] = p
+    return p
+
+
+@kernel
+def meter_step(acc, c, r, regen, omega, tau, dt) -> float:
+    """:func:`total_power` of one joint vector accumulated into ``acc``; returns it [W]."""
+    return _accumulate(acc, total_power(c, r, regen, omega, tau), dt)

@@ -29,7 +29,15 @@ from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
-from hexapod_env.walker_config import DIVERGED, WalkerConfig, WalkResult, state_check
+from hexapod_env.walker_config import (
+    DIVERGED,
+    WARNED,
+    WalkerConfig,
+    WalkResult,
+    slip_sample,
+    state_check,
+    tracking_error,
+)
 
 __all__ = ["SLIP_EVERY", "WalkResult", "Walker", "WalkerConfig"]
 
@@ -229,18 +237,23 @@ class Walker:
         d = self.data
         if self.stop_reason:
             return
-        warned = self._warnings  # indices 3–5: mjWARN_BADQPOS, _BADQVEL, _BADQACC
-        if d.time <= t_before or warned[3] or warned[4] or warned[5]:
+        code = state_check(
+            d.qpos,
+            d.qvel,
+            self._trunk_xmat,
+            self.normal,
+            self.config.fall_height,
+            self._cos_tilt,
+            self._warnings,
+        )
+        if code == WARNED or d.time <= t_before:  # MuJoCo's reset leaves the clock at zero
             self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
             return
-        code = state_check(
-            d.qpos, d.qvel, self._trunk_xmat, self.normal, self.config.fall_height, self._cos_tilt
-        )
         if code:
             self.stop_reason = "divergence" if code == DIVERGED else "fall"
             return
         if self.traces is not None:
-            err = float(np.abs(self._q_ref - d.qpos[7:]).max())
+            err = tracking_error(self._q_ref, d.qpos)
             self.max_tracking_error = max(self.max_tracking_error, err)
             forces = _NO_FORCES if status == "held" else self.last_output.forces
             self.traces.record(self, stance, forces, status, err)
@@ -249,17 +262,14 @@ class Walker:
 
     def _check_slip(self, stance: np.ndarray) -> None:
         """Track each stance foot's in-plane drift from where it touched down (sampled)."""
-        feet = self.foot_positions()
-        touchdown = stance & ~self._was_stance
-        if touchdown.any():
-            self._anchor[touchdown] = feet[touchdown]
+        d = self.data
+        drift = slip_sample(
+            d.site_xpos, self.index.foot_site, stance, self._was_stance, self._anchor, self.normal
+        )
         self._was_stance = stance
-        drift = (feet - self._anchor)[stance]
-        drift -= np.outer(drift @ self.normal, self.normal)
-        if drift.size:
-            self.max_slip = max(self.max_slip, float(np.sqrt((drift * drift).sum(1)).max()))
+        self.max_slip = max(self.max_slip, drift)
         if self.traces is None:
-            err = float(np.abs(self._q_ref - self.data.qpos[7:]).max())
+            err = tracking_error(self._q_ref, d.qpos)
             self.max_tracking_error = max(self.max_tracking_error, err)
 
     def warnings(self) -> dict[str, int]:

@@ -2,11 +2,13 @@
 
 :class:`WalkerConfig` holds the low-level settings of :class:`~hexapod_env.walker.Walker`,
 :class:`WalkResult` its summary; :func:`state_check` is the compiled test for a diverged or
-fallen robot that the walker runs after every physics step.
+fallen robot that the walker runs after every physics step, :func:`slip_sample` and
+:func:`tracking_error` its sampled foot-slip and tracking measures.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from hexapod_env import robot
@@ -15,18 +17,25 @@ from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.traces import Traces
 
-DIVERGED, FELL = 1, 2
+DIVERGED, FELL, WARNED = 1, 2, 3
 """Codes of :func:`state_check`."""
+BAD_STATE_WARNINGS = (3, 4, 5)
+"""MuJoCo warnings that stop a walk: mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC."""
 
 
 @kernel
-def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt) -> int:
-    """0 for a sound state, :data:`DIVERGED` if not finite, :data:`FELL` if fallen.
+def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings) -> int:
+    """0 for a sound state, :data:`WARNED` after a MuJoCo bad-state warning (counts in
+    ``warnings``, MjData's ``warning.number``), :data:`DIVERGED` if not finite, :data:`FELL`
+    if fallen.
 
     Fallen: the trunk centre lower than ``fall_height`` above the terrain plane through the
     origin (along ``normal``), or the trunk's z axis (column 2 of the row-major
     ``trunk_xmat``) tilted from the normal by more than arccos(``cos_tilt``).
     """
+    for w in BAD_STATE_WARNINGS:
+        if warnings[w]:
+            return WARNED
     bad = False
     for i in range(qpos.shape[0]):
         bad |= (qpos[i] - qpos[i]) != 0.0  # NaN exactly for ±inf and NaN
@@ -39,6 +48,37 @@ def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt) -> int:
     if height < fall_height or up < cos_tilt:
         return FELL
     return 0
+
+
+@kernel
+def slip_sample(site_xpos, foot_site, stance, was_stance, anchor, normal) -> float:
+    """Largest in-plane drift of a stance foot from its touchdown point [m] (-1: none).
+
+    Feet that touch down now (``stance`` and not ``was_stance``) get their anchor (6, 3) set
+    to where they are. The drift is the foot's displacement from the anchor with its
+    component along the terrain ``normal`` removed.
+    """
+    worst = -1.0
+    for leg in range(stance.shape[0]):
+        if not stance[leg]:
+            continue
+        f = site_xpos[foot_site[leg]]
+        if not was_stance[leg]:
+            anchor[leg, 0], anchor[leg, 1], anchor[leg, 2] = f[0], f[1], f[2]
+        d0, d1, d2 = f[0] - anchor[leg, 0], f[1] - anchor[leg, 1], f[2] - anchor[leg, 2]
+        along = d0 * normal[0] + d1 * normal[1] + d2 * normal[2]
+        d0, d1, d2 = d0 - along * normal[0], d1 - along * normal[1], d2 - along * normal[2]
+        worst = max(worst, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+    return worst
+
+
+@kernel
+def tracking_error(q_ref, qpos) -> float:
+    """max_j |q_ref[j] − q[j]| over the joints, q = ``qpos[7:]`` [rad]."""
+    worst = 0.0
+    for j in range(q_ref.shape[0]):
+        worst = max(worst, abs(q_ref[j] - qpos[7 + j]))
+    return worst
 
 
 @dataclass(frozen=True)

@@ -76,3 +76,22 @@ def test_single_state_power_is_bit_identical_to_the_array_sum():
     for _ in range(200):
         omega, tau = rng.normal(size=18) * 2.0, rng.normal(size=18) * 500.0
         assert model.power(omega, tau) == model.joint_power(omega, tau).sum()
+
+
+def test_meter_compiled_and_general_paths_agree_bit_for_bit():
+    rng = np.random.default_rng(3)
+    fast, slow = EnergyMeter(PowerModel(kappa=0.3)), EnergyMeter(PowerModel(kappa=0.3))
+    energy, peak = 0.0, 0.0
+    for _ in range(200):
+        omega, tau = rng.normal(0, 2, 18), rng.normal(0, 200, 18)
+        p = fast.update(omega, tau, 1e-3)  # (18,) float64 arrays: the compiled path
+        assert slow.update(omega.tolist(), tau.tolist(), 1e-3) == p  # lists: the general path
+        energy += p * 1e-3
+        peak = max(peak, p)
+    assert fast.energy == slow.energy == energy  # same sums in the same order
+    assert fast.peak_power == slow.peak_power == peak
+    assert fast.time == pytest.approx(0.2) and fast.last_power == p
+    fast.update(np.full(18, np.nan), np.zeros(18), 1e-3)
+    assert fast.peak_power == peak and np.isnan(fast.last_power)  # NaN never becomes the peak
+    fast.reset()
+    assert fast.energy == fast.time == fast.peak_power == 0.0 and fast.average_power == 0.0

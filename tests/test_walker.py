@@ -101,6 +101,58 @@ def test_fall_is_detected_and_stops_the_run():
     assert not walker.step()
 
 
+def test_non_finite_state_stops_the_run_on_mujocos_warning():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    walker.run(0.05)
+    walker.data.qvel[8] = np.inf  # what a diverging integration leaves behind
+    assert not walker.step()  # MuJoCo resets the state and warns; the walk never goes on
+    assert walker.result().stop_reason == "mujoco_warning:mjWARN_BADQVEL"
+    assert not walker.step()
+
+
+def test_state_check_codes():
+    from hexapod_env.walker_config import DIVERGED, FELL, WARNED, state_check
+
+    qpos, qvel = np.zeros(25), np.zeros(24)
+    qpos[2], qpos[3] = 0.5, 1.0
+    up, normal, warnings = np.eye(3).ravel(), np.array([0.0, 0.0, 1.0]), np.zeros(8, np.int32)
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings) == 0
+    assert state_check(qpos, qvel, up, normal, 0.6, 0.9, warnings) == FELL  # too low
+    tilted = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float).ravel()  # rolled 90°
+    assert state_check(qpos, qvel, tilted, normal, 0.3, 0.9, warnings) == FELL
+    qvel[10] = np.nan
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings) == DIVERGED
+    warnings[5] = 2  # mjWARN_BADQACC comes first
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings) == WARNED
+
+
+def test_mujoco_bad_state_warning_stops_the_run():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    walker.run(0.05)
+    walker.data.warning[4].number = 1  # mjWARN_BADQVEL: MuJoCo reset the state
+    assert not walker.step()
+    assert walker.result().stop_reason == "mujoco_warning:mjWARN_BADQVEL"
+
+
+def test_slip_sample_anchors_at_touchdown_and_ignores_the_normal():
+    from hexapod_env.walker_config import slip_sample
+
+    normal = np.array([0.0, 0.0, 1.0])
+    sites = np.arange(6)
+    xpos = np.zeros((6, 3))
+    anchor = np.zeros((6, 3))
+    none, all_legs = np.zeros(6, dtype=bool), np.ones(6, dtype=bool)
+    assert slip_sample(xpos, sites, none, none, anchor, normal) == -1.0  # no stance foot
+    xpos[:, 0] = np.arange(6)  # touchdown: anchors where the feet are, no drift yet
+    assert slip_sample(xpos, sites, all_legs, none, anchor, normal) == 0.0
+    assert np.array_equal(anchor, xpos)
+    xpos[2] += (0.03, 0.04, 0.5)  # 5 cm in the plane, 0.5 m along the normal
+    assert slip_sample(xpos, sites, all_legs, all_legs, anchor, normal) == pytest.approx(0.05)
+    swing = all_legs.copy()
+    swing[2] = False  # a foot in the air does not count
+    assert slip_sample(xpos, sites, swing, all_legs, anchor, normal) == 0.0
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
