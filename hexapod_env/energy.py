@@ -76,6 +76,16 @@ def check_kappa(kappa: float) -> float:
     return k
 
 
+def one_state(coeffs: np.ndarray, omega, tau) -> bool:
+    """Whether ``omega`` and ``tau`` are one float64 joint vector each, shaped as ``coeffs``."""
+    return (
+        type(omega) is np.ndarray
+        and type(tau) is np.ndarray
+        and omega.shape == tau.shape == coeffs.shape
+        and omega.dtype == tau.dtype == np.float64
+    )
+
+
 class PowerModel:
     """Per-joint coefficients of the power model for all 18 joints.
 
@@ -108,12 +118,7 @@ class PowerModel:
 
     def power(self, omega, tau) -> np.ndarray | float:
         """Total electrical power, eq. (13) [W]; sums over the last axis."""
-        if (
-            type(omega) is np.ndarray
-            and type(tau) is np.ndarray
-            and omega.shape == tau.shape == self.c.shape
-            and omega.dtype == tau.dtype == np.float64
-        ):  # one state: the per-step hot path
+        if one_state(self.c, omega, tau):  # the per-step hot path
             return total_power(self.c, self.r, self.regen, omega, tau)
         return self.joint_power(omega, tau).sum(axis=-1)
 
@@ -172,12 +177,7 @@ class EnergyMeter:
     def update(self, omega: np.ndarray, tau: np.ndarray, dt: float) -> float:
         """Add one step of duration ``dt`` [s] at constant power; returns that power [W]."""
         m = self.model
-        if (
-            type(omega) is np.ndarray
-            and type(tau) is np.ndarray
-            and omega.shape == tau.shape == m.c.shape
-            and omega.dtype == tau.dtype == np.float64
-        ):  # one joint vector: the per-step hot path, in one compiled call
+        if one_state(m.c, omega, tau):  # the per-step hot path, in one compiled call
             return meter_step(self._acc, m.c, m.r, m.regen, omega, tau, float(dt))
         return _accumulate(self._acc, float(m.power(omega, tau)), float(dt))
 
