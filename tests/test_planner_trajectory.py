@@ -301,3 +301,22 @@ def test_stance_mask_is_the_sample_stance(gait):
         assert mask is planner.sample(float(t)).stance
     with pytest.raises(ValueError, match="t must be"):
         planner.stance_mask(-1.0)
+
+
+@pytest.mark.parametrize("body_motion", ["stop_and_go", "continuous"])
+def test_compiled_plain_path_equals_the_general_one(body_motion):
+    from hexapod_env.planner.trajectory import _JOINT_ROWS
+
+    planner = Planner(PlannerConfig(speed=0.2, body_motion=body_motion, body_height=0.5))
+    plain = 0
+    for t in np.linspace(0.0, 3 * planner.phase_duration, 97):
+        k = planner._phase_index(t)
+        planner.ensure_phase(k)
+        kernel = planner._kernel(k)
+        timing = kernel.timing(t - planner._phases.starts[k])
+        general = kernel.joints(kernel.targets(timing))[_JOINT_ROWS]
+        if kernel.plain:
+            plain += 1
+            assert np.array_equal(kernel.plain_joints(timing), general)  # bit for bit
+        assert np.array_equal(planner.sample(t).q, general[0])
+    assert plain > 0

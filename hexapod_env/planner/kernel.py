@@ -30,7 +30,7 @@ from hexapod_env.jit import kernel
 from hexapod_env.planner import posture
 from hexapod_env.planner.blend import RateBlend
 from hexapod_env.planner.config import CONTINUOUS
-from hexapod_env.planner.kinematics import ik_targets
+from hexapod_env.planner.kinematics import ik_joint_rows, ik_targets
 from hexapod_env.planner.offsets import ZERO, BodyOffset, add, scale
 from hexapod_env.planner.phases import Phase, attitude_matrix
 from hexapod_env.planner.scurve import SCurve
@@ -244,6 +244,20 @@ class PhaseKernel:
         affine_targets(coef, swing, *scurve, *lift, *progress, out)
         return out
 
+    @property
+    def plain(self) -> bool:
+        """Whether :meth:`plain_joints` serves this phase without an offset (affine targets,
+        no separate height law)."""
+        return self._affine_arrays is not None and not self.split_height
+
+    def plain_joints(self, timing) -> np.ndarray:
+        """Joint rows (3, 18): q, q̇, q̈ of the affine targets, without offset, in one call."""
+        sx, _, lift, progress = timing
+        coef, swing = self._affine_arrays
+        joints = np.empty((3, 3 * coef.shape[0]))
+        affine_joints(coef, swing, *sx, *lift, *progress, joints)
+        return joints
+
     @staticmethod
     def joints(targets) -> np.ndarray:
         """The :func:`ik_point` 10-tuples (q, q̇, q̈, reach) of the leg ``targets``, flat (60,)."""
@@ -267,6 +281,14 @@ def basis_product(coeffs, basis, out) -> None:
         for i in range(len(coeffs)):
             acc += coeffs[i] * basis[i, j]
         flat[j] = acc
+
+
+@kernel
+def affine_joints(coef, swing, s, sd, sdd, lf, lfd, lfdd, pg, pgd, pgdd, joints) -> None:
+    """:func:`affine_targets` then their IK, as joint rows (3, 3n) (see ``ik_joint_rows``)."""
+    targets = np.empty((coef.shape[0], 9))
+    affine_targets(coef, swing, s, sd, sdd, lf, lfd, lfdd, pg, pgd, pgdd, targets)
+    ik_joint_rows(targets, joints)
 
 
 @kernel

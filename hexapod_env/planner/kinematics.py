@@ -177,6 +177,20 @@ def ik_targets(targets, out) -> None:
             out[i, j] = res[j]
 
 
+@kernel
+def ik_joint_rows(targets, joints) -> None:
+    """:func:`ik_targets` of the legs' ``targets`` (n, 9), written as joint rows (3, 3n):
+    q, q̇, q̈ of every joint, leg by leg (the reach is dropped)."""
+    for i in range(targets.shape[0]):
+        t = targets[i]
+        res = _ik_radial(
+            math.hypot(t[0], t[1]), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8]
+        )
+        for row in range(3):
+            for j in range(3):
+                joints[row, 3 * i + j] = res[3 * row + j]
+
+
 def ik_points(p: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
     """:func:`ik_point` over arrays of foot positions, velocities, accelerations (N, 3).
 

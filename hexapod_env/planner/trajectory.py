@@ -184,11 +184,14 @@ class Planner(PhaseSchedule):
     def _evaluate(self, k: int, tau: float, t: float, offset=None, rate=None) -> PlanSample:
         kernel = self._kernel(k)
         timing = kernel.timing(tau, rate)
-        targets = kernel.targets(timing, offset)
-        values = kernel.joints(targets)
-        if offset is not None:
-            check_sample(values, targets, t, k)
-        joints = values[_JOINT_ROWS]  # (leg, q/qd/qdd + reach) -> (q/qd/qdd, 18)
+        if offset is None and kernel.plain:  # the common case, in one compiled call
+            joints = kernel.plain_joints(timing)
+        else:
+            targets = kernel.targets(timing, offset)
+            values = kernel.joints(targets)
+            if offset is not None:
+                check_sample(values, targets, t, k)
+            joints = values[_JOINT_ROWS]  # (leg, q/qd/qdd + reach) -> (q/qd/qdd, 18)
         vectors, rotation = kernel.world(timing, offset)
         return PlanSample(
             float(t),
