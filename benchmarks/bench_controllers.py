@@ -20,7 +20,7 @@ import time
 
 import mujoco
 import numpy as np
-from common import reference_mj_step_us, write_json
+from common import write_json
 from tqdm import tqdm
 
 from hexapod_env import robot
@@ -128,9 +128,7 @@ def main(argv=None) -> None:
             f"{name}: power error vs Clarabel reference: median {e['median']:.2e},"
             f" max {e['max']:.2e} over {e['n']} states"
         )
-    ref = reference_mj_step_us()
-    print(f"reference: a bare mj_step of the standing robot takes {ref:.1f} us")
-    write_json(report, args.out, ref)
+    write_json(report, args.out, reference=True)
 
 
 if __name__ == "__main__":

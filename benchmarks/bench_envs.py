@@ -15,7 +15,7 @@ import argparse
 import time
 
 import numpy as np
-from common import reference_mj_step_us, write_json
+from common import write_json
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -106,9 +106,7 @@ def main(argv=None) -> None:
                     ),
                     flush=True,
                 )
-    ref = reference_mj_step_us()
-    print(f"reference: a bare mj_step of the standing robot takes {ref:.1f} us")
-    write_json(rows, args.out, ref)
+    write_json(rows, args.out, reference=True)
 
 
 if __name__ == "__main__":

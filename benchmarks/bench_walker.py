@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from common import reference_mj_step_us, write_json
+from common import write_json
 from tqdm import tqdm
 
 from hexapod_env.planner import PlannerConfig
@@ -58,9 +58,7 @@ def main(argv=None) -> None:
             f"{r['controller']:10s} {r['dynamics']:10s} {r['qp_every']:8d}"
             f" {r['realtime_factor']:11.2f} {r['us_per_step']:8.1f} {r['stop_reason']}"
         )
-    ref = reference_mj_step_us()
-    print(f"reference: a bare mj_step of the standing robot takes {ref:.1f} us")
-    write_json(rows, args.out, ref)
+    write_json(rows, args.out, reference=True)
 
 
 if __name__ == "__main__":

@@ -55,8 +55,15 @@ def reference_mj_step_us(steps: int = 2000) -> float:
     return sorted(times)[2]
 
 
-def write_json(data, path: str, reference_us: float | None = None) -> Path:
-    """Write benchmark results (with the machine they ran on and its state) as JSON."""
+def write_json(data, path: str, reference: bool = False) -> Path:
+    """Write benchmark results (with the machine they ran on and its state) as JSON.
+
+    Args:
+        reference: Also measure, print and record :func:`reference_mj_step_us`.
+    """
+    reference_us = reference_mj_step_us() if reference else None
+    if reference_us is not None:
+        print(f"reference: a bare mj_step of the standing robot takes {reference_us:.1f} us")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     payload = {

@@ -139,6 +139,9 @@ def cost_of_transport(energy: float, mass: float, distance: float) -> float:
 class EnergyMeter:
     """Integrates electrical energy from applied torque and measured velocity (eq. 12).
 
+    Call :meth:`update` once per physics step with the torque actually applied to the joints
+    (optimiser term plus PD term, after clipping) and the measured joint velocities.
+
     Args:
         model: Power model to meter with.
 

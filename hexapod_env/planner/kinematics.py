@@ -162,30 +162,30 @@ _ik_radial = kernel(ik_radial)
 
 
 @kernel
-def ik_targets(targets, out) -> None:
-    """:func:`ik_radial` of each row of ``targets`` (n, 9) into ``out`` (n, 10).
+def _ik_target(t):
+    """:func:`ik_radial` of one leg-frame target (9,): position, velocity, acceleration.
 
     ``rho = hypot(x, y)`` comes from the C library here, which may differ from Python's
     ``math.hypot`` (and so from :func:`ik_point`) in the last bit.
     """
+    return _ik_radial(math.hypot(t[0], t[1]), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8])
+
+
+@kernel
+def ik_targets(targets, out) -> None:
+    """:func:`_ik_target` of each row of ``targets`` (n, 9) into ``out`` (n, 10)."""
     for i in range(targets.shape[0]):
-        t = targets[i]
-        res = _ik_radial(
-            math.hypot(t[0], t[1]), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8]
-        )
+        res = _ik_target(targets[i])
         for j in range(10):
             out[i, j] = res[j]
 
 
 @kernel
 def ik_joint_rows(targets, joints) -> None:
-    """:func:`ik_targets` of the legs' ``targets`` (n, 9), written as joint rows (3, 3n):
+    """:func:`_ik_target` of each row of ``targets`` (n, 9), written as joint rows (3, 3n):
     q, q̇, q̈ of every joint, leg by leg (the reach is dropped)."""
     for i in range(targets.shape[0]):
-        t = targets[i]
-        res = _ik_radial(
-            math.hypot(t[0], t[1]), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8]
-        )
+        res = _ik_target(targets[i])
         for row in range(3):
             for j in range(3):
                 joints[row, 3 * i + j] = res[3 * row + j]
