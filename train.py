@@ -20,7 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--env",
         default="hexapod_env/ElSpiderGait-v0",
-        help="registered env id (hexapod_env/ElSpiderGait-v0 or ElSpiderBody-v0)",
+        help="registered env id (hexapod_env/ElSpiderGait-v0, -v1 or ElSpiderBody-v0)",
     )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
     p.add_argument("--run-dir", required=True, help="run folder; must not exist unless --resume")
@@ -32,6 +32,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=2000, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=4, help="episodes per evaluation")
     p.add_argument("--checkpoint-freq", type=int, default=2000, help="env steps per checkpoint")
+    p.add_argument(
+        "--init-from",
+        default="",
+        help="model .zip whose weights and vecnormalize statistics start this new run "
+        "(warm start; same network and observation size)",
+    )
     p.add_argument("--resume", default="", help="checkpoint .zip to continue (same --run-dir)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
@@ -136,6 +142,7 @@ def main(argv=None) -> int:
             eval_episodes=args.eval_episodes,
             checkpoint_freq=args.checkpoint_freq,
             resume=args.resume,
+            init_from=args.init_from,
             progress=not args.no_progress,
         )
         run = train(cfg, argv=["train.py", *argv])

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import pickle
 import re
 import sys
 from dataclasses import asdict, dataclass, field
@@ -70,6 +71,8 @@ class TrainConfig:
         eval_freq: Env steps between evaluations. eval_episodes: Episodes per evaluation.
         checkpoint_freq: Env steps between checkpoints.
         resume: Checkpoint zip to continue from ("" for a fresh run).
+        init_from: Model zip whose weights (and observation statistics) start a new run,
+            a warm start on this run's env id and hyperparameters ("" for random weights).
         progress: Show a progress bar.
     """
 
@@ -85,6 +88,7 @@ class TrainConfig:
     eval_episodes: int = 4
     checkpoint_freq: int = 2_000
     resume: str = ""
+    init_from: str = ""
     progress: bool = True
 
 
@@ -147,7 +151,34 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
     cls = PPO if cfg.algo == "ppo" else SAC
     if cfg.resume:
         return cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
-    return cls(env=env, seed=cfg.seed, tensorboard_log=str(tb_dir), verbose=0, **params)
+    model = cls(env=env, seed=cfg.seed, tensorboard_log=str(tb_dir), verbose=0, **params)
+    if cfg.init_from:
+        try:
+            model.set_parameters(cfg.init_from, exact_match=True)
+        except (RuntimeError, ValueError) as e:  # other net shape or spaces
+            msg = f"--init-from {cfg.init_from}: weights do not fit this run: {e}"
+            raise ValueError(msg) from e
+    return model
+
+
+def warm_start_statistics(venv, model_zip: Path):
+    """Copy the observation statistics saved with ``model_zip`` into a new VecNormalize.
+
+    Raises:
+        ValueError: no statistics beside the model, or observations of another shape.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    found = vecnormalize_for(model_zip)
+    if found is None:
+        raise ValueError(f"--init-from {model_zip}: no vecnormalize.pkl (or checkpoint statistics)")
+    with open(found, "rb") as f:
+        saved = pickle.load(f)
+    if not isinstance(saved, VecNormalize) or saved.obs_rms.mean.shape != venv.obs_rms.mean.shape:
+        raise ValueError(f"--init-from {model_zip}: its statistics {found} do not fit this env")
+    venv.obs_rms = saved.obs_rms
+    venv.ret_rms = saved.ret_rms
+    return venv
 
 
 def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
@@ -164,6 +195,10 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         cfg.hyperparams = load_hyperparams(cfg.env_id, cfg.algo)
     n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
     run = Path(cfg.run_dir)
+    if cfg.resume and cfg.init_from:
+        raise ValueError("--resume and --init-from exclude each other")
+    if cfg.init_from and not Path(cfg.init_from).is_file():
+        raise ValueError(f"--init-from {cfg.init_from}: no such model file")
     if cfg.resume:
         if not run.exists():
             raise ValueError(f"--resume needs the existing run folder, {run} is missing")
@@ -180,6 +215,8 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
             env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
         else:
             env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
+            if cfg.init_from:
+                env = warm_start_statistics(env, Path(cfg.init_from))
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     model = build_model(cfg, env, run / "tb")
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731

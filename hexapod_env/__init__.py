@@ -3,6 +3,8 @@
 Importing the package registers the Gymnasium environments:
 
 - ``hexapod_env/ElSpiderGait-v0``: one action per gait phase (timing, step, posture).
+- ``hexapod_env/ElSpiderGait-v1``: the same with a wider action box (longer steps, lower
+  step height, taller stance).
 - ``hexapod_env/ElSpiderBody-v0``: trunk speed scaling, height, pitch and roll at 10 Hz.
 
 On a machine with no display (no ``DISPLAY`` or ``WAYLAND_DISPLAY``) and no ``MUJOCO_GL``
@@ -21,6 +23,7 @@ from gymnasium.envs.registration import register  # noqa: E402
 __version__ = "0.1.0"
 
 GAIT_ENV_ID = "hexapod_env/ElSpiderGait-v0"
+GAIT_V1_ENV_ID = "hexapod_env/ElSpiderGait-v1"
 BODY_ENV_ID = "hexapod_env/ElSpiderBody-v0"
 
 register(
@@ -29,9 +32,14 @@ register(
     max_episode_steps=16,
 )
 register(
+    id=GAIT_V1_ENV_ID,
+    entry_point="hexapod_env.envs.gait:ElSpiderGaitV1Env",
+    max_episode_steps=16,
+)
+register(
     id=BODY_ENV_ID,
     entry_point="hexapod_env.envs.body:ElSpiderBodyEnv",
     max_episode_steps=100,
 )
 
-__all__ = ["BODY_ENV_ID", "GAIT_ENV_ID", "__version__"]
+__all__ = ["BODY_ENV_ID", "GAIT_ENV_ID", "GAIT_V1_ENV_ID", "__version__"]

@@ -1,5 +1,5 @@
 # PPO hyperparameters per environment id (rl-baselines3-zoo style). Every key is required.
-hexapod_env/ElSpiderGait-v0:
+hexapod_env/ElSpiderGait-v0: &gait
   n_envs: 2
   normalize: true
   policy: MlpPolicy
@@ -12,6 +12,7 @@ hexapod_env/ElSpiderGait-v0:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+hexapod_env/ElSpiderGait-v1: *gait  # same observation and reward; only the action box differs
 hexapod_env/ElSpiderBody-v0:
   n_envs: 2
   normalize: true

@@ -1,5 +1,5 @@
 # SAC hyperparameters per environment id. Every key is required.
-hexapod_env/ElSpiderGait-v0:
+hexapod_env/ElSpiderGait-v0: &gait
   n_envs: 2
   normalize: true
   policy: MlpPolicy
@@ -12,6 +12,7 @@ hexapod_env/ElSpiderGait-v0:
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
+hexapod_env/ElSpiderGait-v1: *gait  # same observation and reward; only the action box differs
 hexapod_env/ElSpiderBody-v0:
   n_envs: 2
   normalize: true

@@ -4,7 +4,7 @@
 #   {grid: [a, b, ...]}      every value, each run --num-samples times
 #   {choice: [a, b, ...]}    one value drawn per sample
 #   {uniform: [lo, hi]}, {loguniform: [lo, hi]}, {randint: [lo, hi]}
-hexapod_env/ElSpiderGait-v0:
+hexapod_env/ElSpiderGait-v0: &gait
   ppo:
     seed: {grid: [0, 1, 2]}
     learning_rate: {loguniform: [1.0e-4, 1.0e-3]}
@@ -12,6 +12,7 @@ hexapod_env/ElSpiderGait-v0:
   sac:
     seed: {grid: [0, 1, 2]}
     learning_rate: {loguniform: [1.0e-4, 1.0e-3]}
+hexapod_env/ElSpiderGait-v1: *gait
 hexapod_env/ElSpiderBody-v0:
   ppo:
     seed: {grid: [0, 1, 2]}

@@ -2,13 +2,15 @@
 
 from hexapod_env.envs.base import OBSERVATION_STRUCTURE, RewardWeights
 from hexapod_env.envs.body import BODY_ACTIONS, ElSpiderBodyEnv
-from hexapod_env.envs.gait import GAIT_ACTIONS, ElSpiderGaitEnv
+from hexapod_env.envs.gait import GAIT_ACTIONS, GAIT_ACTIONS_V1, ElSpiderGaitEnv, ElSpiderGaitV1Env
 
 __all__ = [
     "BODY_ACTIONS",
     "GAIT_ACTIONS",
+    "GAIT_ACTIONS_V1",
     "OBSERVATION_STRUCTURE",
     "ElSpiderBodyEnv",
     "ElSpiderGaitEnv",
+    "ElSpiderGaitV1Env",
     "RewardWeights",
 ]

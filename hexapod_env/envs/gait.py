@@ -18,7 +18,22 @@ GAIT_ACTIONS = (
     ActionRange("body_height", 0.42, 0.525, 0.6, "m"),
     ActionRange("stance_width", -0.25, 0.0, 0.12, "m"),
 )
-"""Action dimensions: name, physical value at −1, 0 (the paper's nominal plan) and +1, unit."""
+"""Action dimensions of v0: name, value at −1, 0 (the paper's nominal plan) and +1, unit."""
+
+GAIT_ACTIONS_V1 = (
+    ActionRange("swing_fraction", 0.5, 0.8, 1.0, "-"),
+    ActionRange("duration_scale", 0.75, 1.0, 1.3, "-"),
+    ActionRange("step_length", 0.06, 0.1, 0.25, "m"),
+    ActionRange("step_height", 0.03, 0.08, 0.12, "m"),
+    ActionRange("body_height", 0.42, 0.525, 0.75, "m"),
+    ActionRange("stance_width", -0.25, 0.0, 0.12, "m"),
+)
+"""Action dimensions of v1: v0's with longer steps, lower step height and a taller stance.
+
+v0's best fixed actions at 0.1–0.3 m/s sat in its box's corners (step length 0.14 m, step
+height 0.04 m, body height 0.60 m); v1 opens those three edges (see the class's version
+history). The nominal values, so the zero action, are v0's.
+"""
 
 
 class ElSpiderGaitEnv(ElSpiderBase):
@@ -96,17 +111,22 @@ class ElSpiderGaitEnv(ElSpiderBase):
     offered only where a display exists). Camera ``track`` follows the trunk.
 
     ## Version History
+    - v1 (:class:`ElSpiderGaitV1Env`): wider action box, :data:`GAIT_ACTIONS_V1` (step length
+      up to 0.25 m, step height down to 0.03 m, body height up to 0.75 m); all else as v0.
     - v0: initial release.
     """
 
+    ACTION_RANGES = GAIT_ACTIONS
+    """The action box of this version (class attribute; v1 overrides it)."""
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.action_space = spaces.Box(-1.0, 1.0, (len(GAIT_ACTIONS),), np.float32)
-        self.action_ranges = GAIT_ACTIONS
+        self.action_ranges = self.ACTION_RANGES
+        self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
 
     def phase_config(self, action: np.ndarray):
         """The planner configuration of the next phase for an (already clipped) action."""
-        values = map_action(GAIT_ACTIONS, action)
+        values = map_action(self.action_ranges, action)
         base = self.nominal_config(self.commanded_speed)
         phase_time = values["step_length"] / self.commanded_speed * values["duration_scale"]
         return dataclasses.replace(
@@ -140,3 +160,22 @@ class ElSpiderGaitEnv(ElSpiderBase):
         # nominal start-up phase and runs here; each action then sets one later phase.
         self.run_walker(self.walker.planner.phase_end_time(0))
         self._next_phase = 1
+
+
+class ElSpiderGaitV1Env(ElSpiderGaitEnv):
+    """``ElSpiderGait-v1``: :class:`ElSpiderGaitEnv` with the wider action box of v1.
+
+    | # | action | −1 | 0 | +1 | unit |
+    |---|--------|----|---|----|------|
+    | 0 | swing duration as a fraction of the phase | 0.5 | 0.8 | 1.0 | - |
+    | 1 | support/body-move duration, × step_length / commanded speed | 0.75 | 1.0 | 1.3 | - |
+    | 2 | step length (trunk advance per phase) | 0.06 | 0.10 | 0.25 | m |
+    | 3 | step height | 0.03 | 0.08 | 0.12 | m |
+    | 4 | body height above the terrain | 0.42 | 0.525 | 0.75 | m |
+    | 5 | stance width (radial foot offset; < 0: feet nearer the trunk) | −0.25 | 0 | 0.12 | m |
+
+    Everything else (observation, reward, episode end, arguments) is v0's. The zero action is
+    still the paper's nominal plan, so the pure-QP baseline is the same in both versions.
+    """
+
+    ACTION_RANGES = GAIT_ACTIONS_V1
