@@ -259,3 +259,30 @@ def test_slope_range_draws_a_terrain_per_episode(cls):
     assert len(set(slopes)) == 3
     again = cls(slope_deg=(0.0, 10.0), qp_every=4)
     assert again.reset(seed=1)[1]["slope_deg"] == slopes[1]
+
+
+def test_gait_v1_widens_the_box_and_keeps_the_baseline():
+    from hexapod_env.envs import GAIT_ACTIONS, GAIT_ACTIONS_V1
+
+    v1 = make(hexapod_env.GAIT_V1_ENV_ID, speed=0.1, qp_every=4)
+    assert v1.unwrapped.action_ranges == GAIT_ACTIONS_V1
+    assert [r.nominal for r in GAIT_ACTIONS_V1] == [r.nominal for r in GAIT_ACTIONS]
+    wider = {r.name for r, o in zip(GAIT_ACTIONS_V1, GAIT_ACTIONS, strict=True) if r != o}
+    assert wider == {"step_length", "step_height", "body_height"}
+    cfg = v1.unwrapped.phase_config(np.array([1, 0, 1, -1, 1, 0], np.float32))
+    assert (cfg.step_length, cfg.step_height, cfg.body_height) == (0.25, 0.03, 0.75)
+    check_env(v1.unwrapped, skip_render_check=True)
+    # The zero action is the paper's nominal plan in both versions: same walk, bit for bit.
+    v0 = make(hexapod_env.GAIT_ENV_ID, speed=0.1, qp_every=4)
+    for env in (v0, v1):
+        env.reset(seed=3)
+    for _ in range(3):
+        a = v0.step(np.zeros(6, np.float32))
+        b = v1.step(np.zeros(6, np.float32))
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1] == b[1]
+    # The corner v0 cannot reach walks in v1 (no fallback to the nominal phase).
+    v1.reset(seed=4)
+    _, _, term, _, info = v1.step(np.array([-0.33, 0, 0.53, -0.8, 1, 0], np.float32))
+    assert not term and not info["unreachable_action"]
+    assert v1.unwrapped.walker.planner.config.body_height == pytest.approx(0.75)

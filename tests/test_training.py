@@ -265,3 +265,56 @@ def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypa
     # let CMA-ES see, and end on a feasible action.
     best = ev.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=40, sigma=0.1)
     assert best[0] >= 0.4
+
+
+def test_init_from_warm_starts_a_new_run(trained, tiny_yaml, tmp_path):
+    import pickle
+
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.training import (
+        TrainConfig,
+        build_model,
+        load_hyperparams,
+        make_vec_env,
+        warm_start_statistics,
+    )
+
+    source = trained / "final" / "model.zip"
+    hp = load_hyperparams(ENV, "ppo", str(tiny_yaml))
+    cfg = TrainConfig(ENV, hyperparams=hp, init_from=str(source))
+    env = make_vec_env(ENV, 1, 0, {"qp_every": 4}, subproc=False)
+
+    env = warm_start_statistics(VecNormalize(env), source)
+    with open(trained / "final" / "vecnormalize.pkl", "rb") as f:
+        saved = pickle.load(f)
+    np.testing.assert_array_equal(env.obs_rms.mean, saved.obs_rms.mean)
+    model = build_model(cfg, env, tmp_path / "tb")
+    want = PPO.load(source).policy.state_dict()
+    for name, tensor in model.policy.state_dict().items():
+        assert torch.equal(tensor, want[name]), name
+    env.close()
+    # Through the CLI: a new run folder, a fresh curve, the source recorded in its config.
+    run = tmp_path / "warm"
+    assert train.main(args(run, tiny_yaml, steps=16, extra=("--init-from", str(source)))) == 0
+    assert json.loads((run / "config.json").read_text())["init_from"] == str(source)
+    assert (run / "final" / "model.zip").exists() and (run / "tb" / "run_1").exists()
+
+
+def test_init_from_bad_input(trained, tiny_yaml, tmp_path):
+    source = str(trained / "final" / "model.zip")
+    with pytest.raises(SystemExit, match="exclude"):
+        train.main(
+            args(tmp_path / "a", tiny_yaml, extra=("--init-from", source, "--resume", source))
+        )
+    with pytest.raises(SystemExit, match="no such model"):
+        train.main(args(tmp_path / "b", tiny_yaml, extra=("--init-from", str(tmp_path / "x.zip"))))
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    # Weights of another network shape do not fit.
+    wide = {ENV: {**TINY[ENV], "policy_kwargs": {"net_arch": [16, 16]}}}
+    hp = tmp_path / "wide.yml"
+    hp.write_text(yaml.safe_dump(wide))
+    with pytest.raises(SystemExit, match="do not fit"):
+        train.main(args(tmp_path / "c", hp, steps=16, extra=("--init-from", source)))
