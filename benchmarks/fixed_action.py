@@ -7,6 +7,8 @@ Unnamed parameters stay at the nominal plan.
 Usage:
     python benchmarks/fixed_action.py --speed 0.1 --slopes 0 10 --episodes 20 \\
         --set swing_fraction=0.7 step_length=0.14 step_height=0.04 body_height=0.6
+    python benchmarks/fixed_action.py --env hexapod_env/ElSpiderGait-v1 --speed 0.1 \\
+        --set swing_fraction=0.7 step_length=0.18 step_height=0.03 body_height=0.75
 """
 
 from __future__ import annotations
@@ -14,22 +16,20 @@ from __future__ import annotations
 import argparse
 from multiprocessing import Pool
 
+import gymnasium as gym
 import numpy as np
 from common import write_json
 
 from agents.evaluation import HELD_OUT_SEED, ConstantAgent, Setting, run_episode
-from hexapod_env.envs.gait import GAIT_ACTIONS
-
-ENV = "hexapod_env/ElSpiderGait-v0"
 
 
-def to_action(values: dict[str, float]) -> np.ndarray:
+def to_action(ranges, values: dict[str, float]) -> np.ndarray:
     """The action in [-1, 1] whose mapped physical values are ``values`` (others nominal)."""
-    names = {r.name for r in GAIT_ACTIONS}
+    names = {r.name for r in ranges}
     if set(values) - names:
         raise SystemExit(f"--set: unknown parameters {sorted(set(values) - names)}, use {names}")
     action = []
-    for r in GAIT_ACTIONS:
+    for r in ranges:
         v = values.get(r.name, r.nominal)
         if not r.low <= v <= r.high:
             raise SystemExit(f"--set {r.name}={v}: must be within [{r.low}, {r.high}] {r.unit}")
@@ -39,9 +39,9 @@ def to_action(values: dict[str, float]) -> np.ndarray:
 
 
 def job(args) -> dict:
-    action, speed, slope, episode = args
+    env_id, action, speed, slope, episode = args
     res = run_episode(
-        ENV, ConstantAgent(action), Setting(speed, slope), HELD_OUT_SEED + episode, {}
+        env_id, ConstantAgent(action), Setting(speed, slope), HELD_OUT_SEED + episode, {}
     )
     return {
         "slope": slope,
@@ -53,6 +53,7 @@ def job(args) -> dict:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--env", default="hexapod_env/ElSpiderGait-v0", help="a gait env id")
     p.add_argument("--speed", type=float, default=0.1, help="commanded speed [m/s]")
     p.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="[deg]")
     p.add_argument("--episodes", type=int, default=20)
@@ -61,8 +62,10 @@ def main(argv=None) -> None:
     p.add_argument("--out", default="benchmarks/results/fixed_action.json")
     args = p.parse_args(argv)
     values = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
-    action = to_action(values)
-    jobs = [(action, args.speed, s, e) for s in args.slopes for e in range(args.episodes)]
+    env = gym.make(args.env)
+    action = to_action(env.unwrapped.action_ranges, values)
+    env.close()
+    jobs = [(args.env, action, args.speed, s, e) for s in args.slopes for e in range(args.episodes)]
     with Pool(args.workers) as pool:
         rows = pool.map(job, jobs)
     summary = []
@@ -79,7 +82,9 @@ def main(argv=None) -> None:
             }
         )
         print(summary[-1])
-    write_json({"values": values, "action": action.tolist(), "summary": summary}, args.out)
+    write_json(
+        {"env": args.env, "values": values, "action": action.tolist(), "summary": summary}, args.out
+    )
 
 
 if __name__ == "__main__":
