@@ -66,7 +66,7 @@ def compare(args: argparse.Namespace) -> int:
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
     if out.exists():
         raise SystemExit(f"--out {out} exists; choose a new results folder")
-    if args.tune < 0 or args.tune_steps < 1:
+    if args.tune < 0 or (args.tune_steps is not None and args.tune_steps < 1):
         raise SystemExit(
             f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
         )
@@ -141,13 +141,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--tune",
         type=int,
         default=0,
-        help="tuned-constant baseline: CMA-ES episodes per setting (0: none)",
+        help="tuned-constant baseline: search episodes per setting, a coordinate scan of the "
+        "action box then CMA-ES (0: none)",
     )
     c.add_argument(
         "--tune-steps",
         type=int,
-        default=8,
-        help="env steps of each tuned-constant candidate episode, on a training seed (default 8)",
+        default=None,
+        help="env steps of each tuned-constant candidate episode, on a training seed "
+        "(default: the env's episode length, as the held-out episodes)",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(

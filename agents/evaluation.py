@@ -2,9 +2,9 @@
 
 Agents: a saved SB3 policy (with its ``vecnormalize.pkl``), the zero action under each
 controller (energy, torque, pinv, pd: the paper's nominal planner, the "pure QP" baselines),
-and optionally a tuned-constant baseline (the best fixed action per setting from a CMA-ES
-search on a training seed, energy QP underneath). Each agent runs N held-out episodes per
-setting; results go to CSV, a Markdown table and PNG plots.
+and optionally a tuned-constant baseline (the best fixed action per setting from a black-box
+search on a training seed, energy QP underneath; :mod:`agents.tuning`). Each agent runs N
+held-out episodes per setting; results go to CSV, a Markdown table and PNG plots.
 """
 
 from __future__ import annotations
@@ -165,71 +165,6 @@ def write_video(frames: list, path: Path, fps: float) -> None:
     clip.close()
 
 
-INFEASIBLE = 1e3
-"""CMA-ES score offset of a candidate that fell or missed the speed by more than 5 % [-]; its
-violation is added, so the search still moves towards the feasible set."""
-TUNE_STEPS = 8
-"""Env steps (gait phases, or 0.1 s trunk steps) of each tuned-constant candidate episode."""
-TUNE_SIGMA = 0.5
-"""Initial CMA-ES step size of the tuned-constant search, in action units ([-1, 1] box)."""
-
-
-def tune_constant(
-    env_id: str,
-    setting: Setting,
-    env_kwargs: dict,
-    candidates: int,
-    seed: int = 0,
-    steps: int = TUNE_STEPS,
-    sigma: float = TUNE_SIGMA,
-) -> np.ndarray:
-    """Best fixed action by CMA-ES (pycma) on a training seed: minimum CoT with no fall and
-    the achieved speed within 5 % of the command.
-
-    The search starts at the zero action (the nominal plan, evaluated first) with step size
-    ``sigma`` inside the [-1, 1] box, and spends ``candidates`` episodes of ``steps`` env
-    steps in all; every candidate runs on the same seed, so the result is never worse than
-    the zero action there. A candidate that falls or misses the speed scores
-    :data:`INFEASIBLE` plus its violation (1 for a fall, plus the relative speed error beyond
-    5 %): where no candidate is feasible, the least infeasible one is returned.
-    """
-    if candidates < 1 or steps < 1:
-        raise ValueError(f"candidates and steps must be >= 1, got {candidates}, {steps}")
-    if not 0.0 < sigma <= 1.0:
-        raise ValueError(f"sigma must be in (0, 1] (the action box is [-1, 1]), got {sigma}")
-    import cma
-
-    def score(a: np.ndarray) -> float:
-        res = run_episode(env_id, ConstantAgent(a), setting, seed, env_kwargs, steps)
-        miss = abs(res["achieved_speed"] - setting.speed) / setting.speed - 0.05
-        violation = float(res["fell"]) + max(miss, 0.0)
-        if violation == 0.0 and math.isfinite(res["cot"]):
-            return float(res["cot"])
-        return INFEASIBLE + violation
-
-    env = gym.make(env_id)
-    n = env.action_space.shape[0]
-    env.close()
-    best, best_cot = np.zeros(n), score(np.zeros(n))
-    left = candidates - 1
-    if left < 2:
-        return best.astype(np.float32)
-    popsize = min(4 + int(3 * math.log(n)), left)
-    es = cma.CMAEvolutionStrategy(
-        np.zeros(n), sigma, {"bounds": [-1, 1], "popsize": popsize, "seed": seed + 1, "verbose": -9}
-    )
-    while left > 0:
-        xs = es.ask()[:left]
-        fs = [score(np.asarray(x)) for x in xs]
-        left -= len(xs)
-        for x, f in zip(xs, fs, strict=True):
-            if f < best_cot:
-                best, best_cot = np.asarray(x), f
-        if len(xs) == popsize:
-            es.tell(xs, fs)
-    return best.astype(np.float32)
-
-
 @dataclass(frozen=True)
 class EpisodeJob:
     """One held-out episode of one agent in one setting (a picklable unit of a grid)."""
@@ -256,24 +191,6 @@ def run_job(job: EpisodeJob) -> dict:
         job.video,
     )
     return {"agent": job.agent_name, **asdict(job.setting), "episode": job.episode, **res}
-
-
-@dataclass(frozen=True)
-class TuneJob:
-    """Tuned-constant search for one setting (see :func:`tune_constant`)."""
-
-    env_id: str
-    setting: Setting
-    env_kwargs: dict
-    candidates: int
-    max_steps: int | None = None
-    steps: int = TUNE_STEPS
-
-
-def run_tune_job(job: TuneJob) -> list[float]:
-    steps = min(job.steps, job.max_steps) if job.max_steps else job.steps
-    best = tune_constant(job.env_id, job.setting, job.env_kwargs, job.candidates, steps=steps)
-    return best.tolist()
 
 
 def grid_jobs(
@@ -313,7 +230,7 @@ def evaluate(
     tune_candidates: int = 0,
     max_steps: int | None = None,
     video_agents: tuple[str, ...] = (),
-    tune_steps: int = TUNE_STEPS,
+    tune_steps: int | None = None,
 ) -> list[dict]:
     """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
 
@@ -323,8 +240,10 @@ def evaluate(
 
     Args:
         runner: A :mod:`agents.runners` runner (default: this process). It must be open.
-        tune_candidates: CMA-ES episodes of the tuned-constant search per setting (0: none).
-        tune_steps: Env steps of each of those episodes (capped by ``max_steps``).
+        tune_candidates: Episodes of the tuned-constant search per setting (0: none; see
+            :func:`agents.tuning.tune_constant`).
+        tune_steps: Env steps of each of those episodes (None: the env's episode length;
+            capped by ``max_steps``).
         max_steps: Cap on env steps per episode (None: the env's own limit).
         video_agents: Agents whose episode 0 in every setting is filmed into ``videos/``.
     """
@@ -339,6 +258,8 @@ def evaluate(
     agents = dict(agents)
     failures = []
     if tune_candidates > 0:
+        from agents.tuning import TuneJob, run_tune_job
+
         tjobs = [
             TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps, tune_steps) for s in settings
         ]

@@ -201,7 +201,7 @@ def test_training_curve_plot(trained, tmp_path):
 
 
 def test_tuned_constant_baseline_search():
-    from agents.evaluation import tune_constant
+    from agents.tuning import tune_constant
 
     setting, kw = Setting(0.1, 0.0), {"qp_every": 4}
     best = tune_constant(ENV, setting, kw, candidates=5, steps=3)
@@ -226,7 +226,7 @@ def test_tuned_constant_baseline_search():
 
 
 def test_tuned_constant_search_checks_its_arguments():
-    from agents.evaluation import tune_constant
+    from agents.tuning import tune_constant
 
     setting = Setting(0.1, 0.0)
     with pytest.raises(ValueError, match="candidates and steps"):
@@ -237,21 +237,22 @@ def test_tuned_constant_search_checks_its_arguments():
         tune_constant(ENV, setting, {}, candidates=3, sigma=1.5)
 
 
-def test_tune_job_episode_length_is_capped_by_max_steps(monkeypatch):
-    import agents.evaluation as ev
+def test_tune_job_episode_length_is_the_envs_capped_by_max_steps(monkeypatch):
+    import agents.tuning as tu
 
     seen = []
     monkeypatch.setattr(
-        ev, "tune_constant", lambda *a, steps, **k: seen.append(steps) or np.zeros(4)
+        tu, "tune_constant", lambda *a, steps, **k: seen.append(steps) or np.zeros(4)
     )
-    ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4))
-    ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=3))
-    ev.run_tune_job(ev.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=30, steps=5))
-    assert seen == [ev.TUNE_STEPS, 3, 5]
+    tu.run_tune_job(tu.TuneJob(ENV, Setting(0.1, 0.0), {}, 4))
+    tu.run_tune_job(tu.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=3))
+    tu.run_tune_job(tu.TuneJob(ENV, Setting(0.1, 0.0), {}, 4, max_steps=30, steps=5))
+    tu.run_tune_job(tu.TuneJob("hexapod_env/ElSpiderGait-v1", Setting(0.1, 0.0), {}, 4))
+    assert seen == [100, 3, 5, 16]  # the body env's 100 steps, the gait env's 16 phases
 
 
 def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypatch):
-    import agents.evaluation as ev
+    import agents.tuning as ev
 
     # A fake episode: below a_0 = 0.5 the speed falls short by (0.5 - a_0) / 2 of the
     # command, so the zero action misses it by 25 % and a_0 >= 0.4 is within 5 %.
@@ -261,10 +262,34 @@ def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypa
         return {"fell": False, "achieved_speed": speed, "cot": 1.0 - 0.1 * a}
 
     monkeypatch.setattr(ev, "run_episode", episode)
-    # The search must climb out of the infeasible region, which a flat penalty would not
-    # let CMA-ES see, and end on a feasible action.
+    monkeypatch.setattr(ev, "SCAN_LEVELS", ())  # CMA-ES alone
+    # It must climb out of the infeasible region, which a flat penalty would not let it
+    # see, and end on a feasible action.
     best = ev.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=40, sigma=0.1)
     assert best[0] >= 0.4
+
+
+def test_coordinate_scan_combines_the_best_level_of_each_component(monkeypatch):
+    import agents.tuning as tu
+
+    calls = []
+
+    # Separable fake CoT; a_1 = -1 falls, so the scan must settle on a_1 = -0.5.
+    def episode(env_id, agent, setting, seed, kw, steps):
+        a = agent.act(None).astype(float)
+        calls.append(a)
+        cot = 1.0 - 0.1 * a[0] + 0.05 * a[1] - 0.02 * a[2]
+        return {"fell": a[1] <= -1.0, "achieved_speed": setting.speed, "cot": cot}
+
+    monkeypatch.setattr(tu, "run_episode", episode)
+    n = 4  # the body env's action size
+    best = tu.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=len(tu.SCAN_LEVELS) * n + 2)
+    np.testing.assert_array_equal(best, [1.0, -0.5, 1.0, 0.0])
+    assert len(calls) == len(tu.SCAN_LEVELS) * n + 2  # zero, the scan, the combination
+    np.testing.assert_array_equal(calls[0], np.zeros(n))
+    # With budget left, CMA-ES starts from there and never returns anything worse.
+    more = tu.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=40)
+    assert episode(ENV, tu.ConstantAgent(more), Setting(0.1, 0.0), 0, {}, 1)["cot"] <= 0.855
 
 
 def test_init_from_warm_starts_a_new_run(trained, tiny_yaml, tmp_path):
