@@ -167,19 +167,24 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
                 "--no-progress",
                 "--max-steps",
                 "2",
+                "--tune",
+                "2",
                 "--video",
             ]
         )
         == 0
     )
     summary = json.loads((out / "summary.json").read_text())
-    assert {r["agent"] for r in summary} == {"baseline:energy", "policy"}
-    assert len(summary) == 2 and all(r["speed"] == 0.1 and r["episodes"] == 1 for r in summary)
+    assert {r["agent"] for r in summary} == {"baseline:energy", "policy", "tuned_constant"}
+    assert len(summary) == 3 and all(r["speed"] == 0.1 and r["episodes"] == 1 for r in summary)
     for plot in ("cot_vs_speed", "cot_vs_slope", "power_traces", "params_vs_speed"):
         assert (out / f"{plot}.png").stat().st_size > 1000
     assert (out / "summary.md").exists()
     targets = json.loads((out / "targets.json").read_text())
-    assert [(t["agent"], t["speed"]) for t in targets] == [("policy", 0.1)]
+    assert sorted((t["agent"], t["speed"]) for t in targets) == [
+        ("policy", 0.1),
+        ("tuned_constant", 0.1),
+    ]
     assert "## Against `baseline:energy`" in (out / "summary.md").read_text()
     # The baseline's physical parameters are the nominal plan's.
     base = next(r for r in summary if r["agent"] == "baseline:energy")
@@ -187,7 +192,7 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
         {"speed_scale": 1.0, "height_offset": 0.0, "pitch_offset": 0.0, "roll_offset": 0.0}
     )
     traces = (out / "power_traces.csv").read_text().splitlines()
-    assert len(traces) == 1 + 2 * 2  # header, two agents, two env steps each
+    assert len(traces) == 1 + 3 * 2  # header, three agents, two env steps each
     assert [v.name for v in (out / "videos").iterdir()] == ["policy_v0.1_slope0.mp4"]
 
 
