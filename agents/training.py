@@ -13,6 +13,7 @@ import json
 import math
 import pickle
 import re
+import shutil
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -181,6 +182,22 @@ def warm_start_statistics(venv, model_zip: Path):
     return venv
 
 
+def normalise(cfg: TrainConfig, env, eval_env):
+    """Wrap both envs in VecNormalize when the hyperparameters ask for it: new statistics,
+    the resumed checkpoint's, or (``init_from``) the warm-start model's."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if not cfg.hyperparams.get("normalize", True):
+        return env, eval_env
+    if cfg.resume:
+        env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
+    else:
+        env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
+        if cfg.init_from:
+            env = warm_start_statistics(env, Path(cfg.init_from))
+    return env, VecNormalize(eval_env, training=False, norm_reward=False)
+
+
 def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     """Run (or resume) a training run; returns the run folder."""
     import torch
@@ -210,15 +227,15 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
 
     env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
     eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
-    if cfg.hyperparams.get("normalize", True):
-        if cfg.resume:
-            env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
-        else:
-            env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
-            if cfg.init_from:
-                env = warm_start_statistics(env, Path(cfg.init_from))
-        eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
-    model = build_model(cfg, env, run / "tb")
+    try:
+        env, eval_env = normalise(cfg, env, eval_env)
+        model = build_model(cfg, env, run / "tb")
+    except ValueError:  # statistics or weights that do not fit: no half-made run left behind
+        env.close()
+        eval_env.close()
+        if not cfg.resume:
+            shutil.rmtree(run)
+        raise
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731
     checkpoint = CheckpointCallback(
         per_env(cfg.checkpoint_freq),

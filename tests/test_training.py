@@ -348,3 +348,4 @@ def test_init_from_bad_input(trained, tiny_yaml, tmp_path):
     hp.write_text(yaml.safe_dump(wide))
     with pytest.raises(SystemExit, match="do not fit"):
         train.main(args(tmp_path / "c", hp, steps=16, extra=("--init-from", source)))
+    assert not (tmp_path / "c").exists()  # no half-made run folder left behind
