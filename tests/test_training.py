@@ -1,6 +1,7 @@
 """train.py / evaluate.py smoke tests: run folder contents, resume, save/load, bad input."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -349,3 +350,17 @@ def test_init_from_bad_input(trained, tiny_yaml, tmp_path):
     with pytest.raises(SystemExit, match="do not fit"):
         train.main(args(tmp_path / "c", hp, steps=16, extra=("--init-from", source)))
     assert not (tmp_path / "c").exists()  # no half-made run folder left behind
+
+
+@pytest.mark.parametrize(
+    "folder", sorted(p.name for p in (Path(train.__file__).parent / "agents/pretrained").iterdir())
+)
+def test_shipped_policies_load_and_walk_their_env(folder):
+    root = Path(train.__file__).parent / "agents" / "pretrained" / folder
+    env_id = f"hexapod_env/{folder}"
+    assert json.loads((root / "config.json").read_text())["env_id"] == env_id
+    agent = PolicyAgent(root / "model.zip", root / "vecnormalize.pkl")
+    res = run_episode(
+        env_id, agent, Setting(0.2, 0.0), seed=5, env_kwargs={"qp_every": 4}, max_steps=2
+    )
+    assert not res["fell"] and np.isfinite(res["cot"]) and res["cot"] > 0
