@@ -205,7 +205,15 @@ class Walker:
             if ctrl.needs_dynamics
             else None
         )
-        out = ctrl.compute(dyn, d.qpos, d.qvel, target)
+        try:
+            out = ctrl.compute(dyn, d.qpos, d.qvel, target)
+        except ValueError:
+            if all(np.isfinite(v).all() for v in (plan.q, plan.qd, plan.qdd)):
+                raise
+            # A plan sample at a singular leg pose (NaN rates): stop, never actuate NaN.
+            self.stop_reason = "plan_singular"
+            self._ctrl[:] = 0.0
+            return "plan_singular"
         n = self.config.qp_every
         controls, q_refs = self._controls, self._q_refs
         if out.info.status == "fallback_hold":  # apply the held torque itself, for one step

@@ -137,7 +137,8 @@ class WalkResult:
         duration: Simulated time [s]. distance: Trunk advance along the terrain x axis [m].
         energy: Metered electrical energy [J]. average_power: energy / duration [W].
         average_speed: distance / duration [m/s]. cot: E/(m g d) [-].
-        stop_reason: "" for a completed walk, else "fall", "divergence" or "mujoco_warning:…".
+        stop_reason: "" for a completed walk, else "fall", "divergence", "plan_singular" (a
+            plan sample with non-finite joint targets) or "mujoco_warning:…".
         solver_status: Count of controller calls per status name.
         warnings: MuJoCo warning counts by name (non-zero only).
         max_slip: Largest in-plane displacement of any stance foot within one stance

@@ -123,3 +123,14 @@ def test_trunk_to_leg_inverts_mounting():
     feet = kin.feet_in_trunk(q18)
     for i, leg in enumerate(robot.LEG_NAMES):
         assert np.allclose(kin.trunk_to_leg(leg, feet[i]), kin.leg_fk(q18[3 * i : 3 * i + 3]))
+
+
+def test_plan_validation_keeps_the_knee_off_the_singular_pose():
+    # Knee 5° from straight: the IK accepts it, a planned phase may not (rates blow up there).
+    q = np.array([[0.0, 0.3, np.pi / 2 - np.radians(5.0)]])
+    p = kin.leg_fk(q)
+    qi, _, _, reach = kin.ik_points(p, np.zeros((1, 3)), np.zeros((1, 3)))
+    assert 0.99 < abs(reach[0]) < 1.0
+    assert kin.first_bad_target("RM", p, qi, reach) is None
+    bad = kin.first_bad_target("RM", p, qi, reach, kin.PLAN_MAX_REACH)
+    assert bad is not None and "out of reach" in bad[1]

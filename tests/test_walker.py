@@ -249,3 +249,23 @@ def test_replan_forces_a_solve_on_the_next_step():
     walker.replan()
     walker.step()
     assert walker.status_counts == {"solved": 2, "held": 1}
+
+
+def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    walker.reset()
+    sample = walker.planner.sample
+    calls = []
+
+    def singular(t):  # a knee at full extension: finite angles, NaN rates
+        plan = sample(t)
+        calls.append(t)
+        if len(calls) > 50:
+            plan.qd[4] = np.nan
+        return plan
+
+    walker.planner.sample = singular
+    res = walker.run(0.5)
+    assert res.stop_reason == "plan_singular"
+    assert np.isfinite(walker.data.ctrl).all() and np.isfinite(walker.data.qpos).all()
+    assert 0.04 < walker.data.time < 0.5  # stopped at the 51st solve (1 ms steps)

@@ -29,6 +29,10 @@ LIMIT_TOL = 1e-9
 """Slack allowed on joint limits and on the reach test [rad] / [-]."""
 MIN_RADIAL = 1e-6
 """Smallest radial foot distance from the coxa axis accepted by the IK [m]."""
+PLAN_MAX_REACH = 0.99
+"""Largest |knee argument| of a planned phase's targets [-] (:mod:`~.validation`): the knee
+stays at least 8° from straight (and from folded), where the IK rates are singular (NaN at
+exactly 1); the margin also covers the motion between two validation samples."""
 
 _G = robot.GEOMETRY
 _LC, _LT, _LS = _G.coxa_length, _G.thigh_length, _G.shank_length
@@ -218,15 +222,16 @@ def check_leg_targets(leg: str, p: np.ndarray, q: np.ndarray, reach: np.ndarray)
 
 
 def first_bad_target(
-    leg: str, p: np.ndarray, q: np.ndarray, reach: np.ndarray
+    leg: str, p: np.ndarray, q: np.ndarray, reach: np.ndarray, max_reach: float = 1.0 + LIMIT_TOL
 ) -> tuple[int, str] | None:
     """Index of the first invalid target of ``leg`` and the reason, or None if all are valid.
 
-    Arguments as for :func:`check_leg_targets`.
+    Arguments as for :func:`check_leg_targets`; a target with ``|reach| > max_reach`` is out
+    of reach (the planner asks for :data:`PLAN_MAX_REACH`).
     """
     i = robot.leg_index(leg)
     rho = np.hypot(p[:, 0], p[:, 1])
-    unreachable = (np.abs(reach) > 1.0 + LIMIT_TOL) | (rho < MIN_RADIAL) | ~np.isfinite(reach)
+    unreachable = (np.abs(reach) > max_reach) | (rho < MIN_RADIAL) | ~np.isfinite(reach)
     unreachable |= ~np.isfinite(q).all(axis=1)
     if unreachable.any():
         return int(np.argmax(unreachable)), "is out of reach"

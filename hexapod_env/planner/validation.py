@@ -59,7 +59,7 @@ def check_phase(kernel: PhaseKernel, gait_name: str) -> None:
     failures = []
     for leg, leg_targets in zip(robot.LEG_NAMES, targets, strict=True):
         q, _, _, reach = kinematics.ik_points(leg_targets, zeros, zeros)
-        bad = kinematics.first_bad_target(leg, leg_targets, q, reach)
+        bad = kinematics.first_bad_target(leg, leg_targets, q, reach, kinematics.PLAN_MAX_REACH)
         if bad is not None:
             failures.append((bad[0], leg, bad[1]))
     if failures:
