@@ -70,6 +70,14 @@ def compare(args: argparse.Namespace) -> int:
         raise SystemExit(
             f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
         )
+    tuned = None
+    if args.tuned_from:
+        from agents.tuning import load_tuned
+
+        try:
+            tuned = load_tuned(Path(args.tuned_from), args.env, settings)
+        except ValueError as e:
+            raise SystemExit(str(e)) from None
     with make_runner(args.ray, args.ray_address, args.workers) as runner:
         summary = evaluate(
             args.env,
@@ -81,8 +89,9 @@ def compare(args: argparse.Namespace) -> int:
             runner=runner,
             tune_candidates=args.tune,
             max_steps=args.max_steps,
-            video_agents=video_agents(args.video, agents, args.tune > 0),
+            video_agents=video_agents(args.video, agents, args.tune > 0 or tuned is not None),
             tune_steps=args.tune_steps,
+            tuned=tuned,
         )
     print((out / "summary.md").read_text())
     failures = json.loads((out / "failures.json").read_text())
@@ -150,6 +159,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="env steps of each tuned-constant candidate episode, on a training seed "
         "(default: the env's episode length, as the held-out episodes)",
+    )
+    c.add_argument(
+        "--tuned-from",
+        metavar="DIR",
+        help="reuse the tuned constants of an earlier results folder (its tuned_actions.json) "
+        "instead of a new search",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(

@@ -231,6 +231,7 @@ def evaluate(
     max_steps: int | None = None,
     video_agents: tuple[str, ...] = (),
     tune_steps: int | None = None,
+    tuned: dict | None = None,
 ) -> list[dict]:
     """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
 
@@ -244,6 +245,8 @@ def evaluate(
             :func:`agents.tuning.tune_constant`).
         tune_steps: Env steps of each of those episodes (None: the env's episode length;
             capped by ``max_steps``).
+        tuned: Tuned constants found earlier (``{Setting: action}``, see
+            :func:`agents.tuning.load_tuned`), used instead of a new search.
         max_steps: Cap on env steps per episode (None: the env's own limit).
         video_agents: Agents whose episode 0 in every setting is filmed into ``videos/``.
     """
@@ -251,13 +254,13 @@ def evaluate(
 
     runner = runner or LocalRunner()
     env_kwargs = env_kwargs or {}
-    names = set(agents) | ({"tuned_constant"} if tune_candidates > 0 else set())
+    names = set(agents) | ({"tuned_constant"} if tune_candidates > 0 or tuned else set())
     if set(video_agents) - names:
         raise ValueError(f"video agents {sorted(set(video_agents) - names)} not in {sorted(names)}")
     out_dir.mkdir(parents=True, exist_ok=False)
     agents = dict(agents)
     failures = []
-    if tune_candidates > 0:
+    if tune_candidates > 0 and not tuned:
         from agents.tuning import TuneJob, run_tune_job
 
         tjobs = [
@@ -265,9 +268,12 @@ def evaluate(
         ]
         actions, failed = runner.map(run_tune_job, tjobs, desc="tuning", progress=progress)
         failures += failed
-        agents["tuned_constant"] = {
-            s: ConstantAgent(a) for s, a in zip(settings, actions, strict=True) if a is not None
-        }
+        tuned = {s: a for s, a in zip(settings, actions, strict=True) if a is not None}
+    if tuned:
+        from agents.tuning import save_tuned
+
+        save_tuned(out_dir, env_id, tuned)
+        agents["tuned_constant"] = {s: ConstantAgent(a) for s, a in tuned.items()}
     videos = (out_dir / "videos").resolve()
     jobs = grid_jobs(
         env_id, agents, settings, episodes, env_kwargs, max_steps, videos, tuple(video_agents)

@@ -8,8 +8,10 @@ training seed (the held-out evaluation seeds of :mod:`agents.evaluation` are nev
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -154,3 +156,37 @@ def run_tune_job(job: TuneJob) -> list[float]:
     steps = episode_steps(job.env_id, job.steps, job.max_steps)
     best = tune_constant(job.env_id, job.setting, job.env_kwargs, job.candidates, steps=steps)
     return best.tolist()
+
+
+TUNED_FILE = "tuned_actions.json"
+"""Where :func:`agents.evaluation.evaluate` writes the tuned constants of a results folder."""
+
+
+def save_tuned(out_dir: Path, env_id: str, actions: dict) -> Path:
+    """Write the tuned constant of every setting (``{Setting: action}``) to ``out_dir``."""
+    rows = [
+        {"speed": s.speed, "slope": s.slope, "action": np.asarray(a, float).tolist()}
+        for s, a in actions.items()
+    ]
+    path = Path(out_dir) / TUNED_FILE
+    path.write_text(json.dumps({"env_id": env_id, "settings": rows}, indent=2))
+    return path
+
+
+def load_tuned(folder: Path, env_id: str, settings: list[Setting]) -> dict:
+    """The tuned constants an earlier evaluation found, for reuse without a new search.
+
+    Raises:
+        ValueError: no tuned constants in ``folder``, another env id, or a missing setting.
+    """
+    path = Path(folder) / TUNED_FILE
+    if not path.is_file():
+        raise ValueError(f"--tuned-from {folder}: no {TUNED_FILE} there")
+    data = json.loads(path.read_text())
+    if data["env_id"] != env_id:
+        raise ValueError(f"--tuned-from {folder}: tuned on {data['env_id']}, not {env_id}")
+    found = {Setting(r["speed"], r["slope"]): np.array(r["action"]) for r in data["settings"]}
+    missing = [s for s in settings if s not in found]
+    if missing:
+        raise ValueError(f"--tuned-from {folder}: no tuned constant for {missing}")
+    return {s: found[s] for s in settings}

@@ -195,6 +195,21 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
     traces = (out / "power_traces.csv").read_text().splitlines()
     assert len(traces) == 1 + 3 * 2  # header, three agents, two env steps each
     assert [v.name for v in (out / "videos").iterdir()] == ["policy_v0.1_slope0.mp4"]
+    # The tuned constant is saved, and a later evaluation reuses it without a new search.
+    again = tmp_path / "again"
+    cli = ["compare", "--env", ENV, "--speeds", "0.1", "--slopes", "0", "--episodes", "1"]
+    cli += ["--controllers", "energy", "--max-steps", "2", "--no-progress"]
+    assert evaluate.main([*cli, "--out", str(again), "--tuned-from", str(out)]) == 0
+    first = json.loads((out / "tuned_actions.json").read_text())
+    assert json.loads((again / "tuned_actions.json").read_text()) == first
+    cot = {r["agent"]: r["cot"] for r in json.loads((again / "summary.json").read_text())}
+    assert cot["tuned_constant"] == next(
+        r["cot"] for r in summary if r["agent"] == "tuned_constant"
+    )
+    with pytest.raises(SystemExit, match="no tuned constant"):
+        evaluate.main(
+            [*cli, "--speeds", "0.2", "--out", str(tmp_path / "x"), "--tuned-from", str(out)]
+        )
 
 
 def test_training_curve_plot(trained, tmp_path):
