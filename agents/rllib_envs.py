@@ -1,7 +1,7 @@
 """The ElSpider environments under RLlib (``ray.tune.register_env``).
 
 RLlib builds environments from a name registered with Ray and a config dict, on every env
-runner process. :func:`register_envs` registers both ids under their short names, with the
+runner process. :func:`register_envs` registers every id under its short name, with the
 config dict passed to ``gymnasium.make`` as keyword arguments (any keyword of the env, plus
 ``max_episode_steps``)::
 
@@ -22,6 +22,7 @@ from __future__ import annotations
 
 RLLIB_NAMES = {
     "ElSpiderGait-v0": "hexapod_env/ElSpiderGait-v0",
+    "ElSpiderGait-v1": "hexapod_env/ElSpiderGait-v1",
     "ElSpiderBody-v0": "hexapod_env/ElSpiderBody-v0",
 }
 """RLlib env name -> Gymnasium id."""
@@ -47,7 +48,7 @@ class _Creator:
 
 
 def register_envs() -> dict[str, str]:
-    """Register both environments with Ray under their RLlib names; returns the mapping."""
+    """Register every environment with Ray under its RLlib name; returns the mapping."""
     from ray.tune.registry import register_env
 
     for name, env_id in RLLIB_NAMES.items():
