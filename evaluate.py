@@ -135,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command")
     c = sub.add_parser("compare", help="policy vs pure-QP baselines (default)")
-    c.add_argument("--env", default="hexapod_env/ElSpiderGait-v0", help="env id")
+    c.add_argument("--env", default="hexapod_env/ElSpiderGait-v1", help="env id")
     c.add_argument("--model", help="policy .zip (default: agents/pretrained/<env>/model.zip)")
     c.add_argument(
         "--vecnormalize",

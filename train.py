@@ -1,7 +1,7 @@
 """Train a PPO or SAC policy on an ElSpider environment (thin CLI over agents.training).
 
 Example:
-    python train.py --env hexapod_env/ElSpiderGait-v0 --total-steps 20000 --run-dir runs/gait-ppo-0
+    python train.py --env hexapod_env/ElSpiderGait-v1 --total-steps 20000 --run-dir runs/gait-ppo-0
     tensorboard --logdir runs/
 
 Seed and hyperparameter sweeps on Ray Tune (see `python train.py sweep --help`):
@@ -19,7 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument(
         "--env",
-        default="hexapod_env/ElSpiderGait-v0",
+        default="hexapod_env/ElSpiderGait-v1",
         help="registered env id (hexapod_env/ElSpiderGait-v0, -v1 or ElSpiderBody-v0)",
     )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
@@ -50,7 +50,7 @@ def build_sweep_parser() -> argparse.ArgumentParser:
         "under <sweep-dir>/trials/, trials.csv and sweep.json, the best trial's model in "
         "<sweep-dir>/best/.",
     )
-    p.add_argument("--env", default="hexapod_env/ElSpiderGait-v0", help="registered env id")
+    p.add_argument("--env", default="hexapod_env/ElSpiderGait-v1", help="registered env id")
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
     p.add_argument("--sweep-dir", required=True, help="sweep folder; must not exist")
     p.add_argument(
