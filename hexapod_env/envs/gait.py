@@ -165,17 +165,13 @@ class ElSpiderGaitEnv(ElSpiderBase):
 class ElSpiderGaitV1Env(ElSpiderGaitEnv):
     """``ElSpiderGait-v1``: :class:`ElSpiderGaitEnv` with the wider action box of v1.
 
-    | # | action | −1 | 0 | +1 | unit |
-    |---|--------|----|---|----|------|
-    | 0 | swing duration as a fraction of the phase | 0.5 | 0.8 | 1.0 | - |
-    | 1 | support/body-move duration, × step_length / commanded speed | 0.75 | 1.0 | 1.3 | - |
-    | 2 | step length (trunk advance per phase) | 0.06 | 0.10 | 0.25 | m |
-    | 3 | step height | 0.03 | 0.08 | 0.12 | m |
-    | 4 | body height above the terrain | 0.42 | 0.525 | 0.75 | m |
-    | 5 | stance width (radial foot offset; < 0: feet nearer the trunk) | −0.25 | 0 | 0.12 | m |
-
-    Everything else (observation, reward, episode end, arguments) is v0's. The zero action is
-    still the paper's nominal plan, so the pure-QP baseline is the same in both versions.
+    Three rows of v0's action table change (:data:`GAIT_ACTIONS_V1`): step length 0.06 /
+    0.10 / **0.25** m, step height **0.03** / 0.08 / 0.12 m and body height 0.42 / 0.525 /
+    **0.75** m at −1 / 0 / +1. Everything else (observation, reward, episode end, arguments)
+    is v0's. The zero action is still the paper's nominal plan, so the pure-QP baseline is
+    the same in both versions. Actions whose phase would bring a knee within 8° of straight
+    are unreachable (:data:`~hexapod_env.planner.kinematics.PLAN_MAX_REACH`), which the
+    taller stance makes possible with long steps and wide feet.
     """
 
     ACTION_RANGES = GAIT_ACTIONS_V1
