@@ -20,14 +20,12 @@ GAIT_ACTIONS = (
 )
 """Action dimensions of v0: name, value at −1, 0 (the paper's nominal plan) and +1, unit."""
 
-GAIT_ACTIONS_V1 = (
-    ActionRange("swing_fraction", 0.5, 0.8, 1.0, "-"),
-    ActionRange("duration_scale", 0.75, 1.0, 1.3, "-"),
-    ActionRange("step_length", 0.06, 0.1, 0.25, "m"),
-    ActionRange("step_height", 0.03, 0.08, 0.12, "m"),
-    ActionRange("body_height", 0.42, 0.525, 0.75, "m"),
-    ActionRange("stance_width", -0.25, 0.0, 0.12, "m"),
-)
+_V1_WIDER = {
+    "step_length": {"high": 0.25},
+    "step_height": {"low": 0.03},
+    "body_height": {"high": 0.75},
+}
+GAIT_ACTIONS_V1 = tuple(r._replace(**_V1_WIDER.get(r.name, {})) for r in GAIT_ACTIONS)
 """Action dimensions of v1: v0's with longer steps, lower step height and a taller stance.
 
 v0's best fixed actions at 0.1–0.3 m/s sat in its box's corners (step length 0.14 m, step
