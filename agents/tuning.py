@@ -17,12 +17,11 @@ import gymnasium as gym
 import numpy as np
 
 from agents.evaluation import ConstantAgent, Setting, run_episode
+from agents.evaluation_report import SPEED_TOLERANCE
 
 INFEASIBLE = 1e3
 """Search score offset of a candidate that fell or missed the speed by more than 5 % [-]; its
 violation is added, so the search still moves towards the feasible set."""
-SPEED_TOLERANCE = 0.05
-"""Largest relative speed error of a feasible candidate [-] (the project's target)."""
 TUNE_SIGMA = 0.3
 """Initial CMA-ES step size, in action units ([-1, 1] box), around the scan's best point."""
 SCAN_LEVELS = (-1.0, -0.5, 0.5, 1.0)
@@ -100,8 +99,10 @@ class _Search:
         self.left -= 1
         miss = abs(res["achieved_speed"] - self.setting.speed) / self.setting.speed
         violation = float(res["fell"]) + max(miss - SPEED_TOLERANCE, 0.0)
-        f = float(res["cot"]) if violation == 0.0 and math.isfinite(res["cot"]) else math.nan
-        f = INFEASIBLE + violation if math.isnan(f) else f
+        if violation == 0.0 and math.isfinite(res["cot"]):
+            f = float(res["cot"])
+        else:
+            f = INFEASIBLE + violation
         if f < self.best_score:
             self.best, self.best_score = np.array(a, dtype=float), f
         return f

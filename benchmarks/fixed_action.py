@@ -28,13 +28,10 @@ def to_action(ranges, values: dict[str, float]) -> np.ndarray:
     names = {r.name for r in ranges}
     if set(values) - names:
         raise SystemExit(f"--set: unknown parameters {sorted(set(values) - names)}, use {names}")
-    action = []
-    for r in ranges:
-        v = values.get(r.name, r.nominal)
-        if not r.low <= v <= r.high:
-            raise SystemExit(f"--set {r.name}={v}: must be within [{r.low}, {r.high}] {r.unit}")
-        span = (r.high - r.nominal) if v >= r.nominal else (r.nominal - r.low)
-        action.append((v - r.nominal) / span)
+    try:
+        action = [r.normalised(values.get(r.name, r.nominal)) for r in ranges]
+    except ValueError as e:
+        raise SystemExit(f"--set {e}") from None
     return np.array(action, np.float32)
 
 

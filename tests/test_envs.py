@@ -286,3 +286,13 @@ def test_gait_v1_widens_the_box_and_keeps_the_baseline():
     _, _, term, _, info = v1.step(np.array([-0.33, 0, 0.53, -0.8, 1, 0], np.float32))
     assert not term and not info["unreachable_action"]
     assert v1.unwrapped.walker.planner.config.body_height == pytest.approx(0.75)
+
+
+def test_action_range_normalised_inverts_value():
+    from hexapod_env.envs import GAIT_ACTIONS_V1
+
+    for r in GAIT_ACTIONS_V1:  # asymmetric about the nominal value
+        for a in (-1.0, -0.3, 0.0, 0.6, 1.0):
+            assert r.normalised(r.value(a)) == pytest.approx(a, abs=1e-12)
+        with pytest.raises(ValueError, match=r.name):
+            r.normalised(r.high + 0.01)

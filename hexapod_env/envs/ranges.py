@@ -26,6 +26,20 @@ class ActionRange(NamedTuple):
             return self.nominal + a * (self.high - self.nominal)
         return self.nominal + a * (self.nominal - self.low)
 
+    def normalised(self, v: float) -> float:
+        """The action component ``a`` ∈ [−1, 1] whose :meth:`value` is ``v`` (the inverse).
+
+        Raises:
+            ValueError: naming the dimension if ``v`` lies outside [low, high].
+        """
+        if not self.low <= v <= self.high:
+            raise ValueError(
+                f"{self.name}={v}: must be within [{self.low}, {self.high}] {self.unit}"
+            )
+        if v >= self.nominal:
+            return (v - self.nominal) / (self.high - self.nominal)
+        return (v - self.nominal) / (self.nominal - self.low)
+
 
 def map_action(ranges: tuple[ActionRange, ...], action: np.ndarray) -> dict[str, float]:
     """Physical values of every dimension of a clipped action, by name."""
