@@ -185,6 +185,12 @@ class EnergyMeter:
         return _accumulate(self._acc, float(m.power(omega, tau)), float(dt))
 
     @property
+    def accumulator(self) -> np.ndarray:
+        """The live (4,) state that :func:`meter_step` updates: energy [J], time [s], last
+        and peak power [W]."""
+        return self._acc
+
+    @property
     def average_power(self) -> float:
         """Energy divided by metered time [W] (0 before the first update)."""
         return self.energy / self.time if self.time > 0.0 else 0.0

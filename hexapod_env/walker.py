@@ -20,12 +20,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hexapod_env import robot
+from hexapod_env import held_steps, robot
 from hexapod_env.actuation import reference_controls, torque_control, use_pd_actuators
 from hexapod_env.control import ForceLimits, make_controller
 from hexapod_env.control.base import ControlTarget
 from hexapod_env.dynamics import make_dynamics
-from hexapod_env.energy import EnergyMeter, cost_of_transport
+from hexapod_env.energy import EnergyMeter, cost_of_transport, one_state
 from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
@@ -44,6 +44,8 @@ __all__ = ["SLIP_EVERY", "WalkResult", "Walker", "WalkerConfig"]
 SLIP_EVERY = 10
 """Physics steps between slip and tracking-error samples when traces are off (also sampled
 at every stance change)."""
+PROGRESS_EVERY = 1000
+"""Physics steps between two progress calls of :meth:`Walker.run`."""
 _NO_FORCES = np.zeros((robot.N_LEGS, 3))
 """Planned forces recorded on held steps (no new distribution was computed)."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
@@ -145,6 +147,11 @@ class Walker:
         self._q_ref = self._q_refs[0]
         self._block_stance: np.ndarray | None = None
         self._block_row = self._block_left = 0
+        self._compiled_held = (
+            held_steps.AVAILABLE
+            and self.traces is None
+            and one_state(self.meter.model.c, self._qvel_before, self._applied)
+        )
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
@@ -190,6 +197,79 @@ class Walker:
         self._steps += 1
         self._check(t_before, stance, status)
         return not self.stop_reason
+
+    def advance(self, n_steps: int) -> bool:
+        """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of
+        :meth:`step` would, bit for bit; returns False once the walk has stopped.
+
+        Runs of held steps go to one compiled call each (:mod:`hexapod_env.held_steps`)
+        where available, which is most steps with ``qp_every`` > 1.
+        """
+        left = int(n_steps)
+        while left > 0 and not self.stop_reason:
+            k = self._held_run(left) if self._compiled_held and self._block_left else 0
+            if k == 0:
+                self.step()
+                k = 1
+            left -= k
+        return not self.stop_reason
+
+    def steps_until(self, end_time: float) -> int:
+        """Physics steps until the clock reaches ``end_time`` [s] (to within half a step)."""
+        t, n, dt, stop = self.data.time, 0, self.dt, end_time - 0.5 * self.dt
+        while t < stop:  # MuJoCo's clock adds dt each step; so does this count
+            t += dt
+            n += 1
+        return n
+
+    def _held_run(self, limit: int) -> int:
+        """Up to ``limit`` held steps of the current block in one compiled call; returns how
+        many ran (0: the next step must go through :meth:`step`).
+
+        The run ends where the plan's stance set changes (a new block starts there) and after
+        a step that samples slip, which is then done here as :meth:`_check` would.
+        """
+        d, stance, dt = self.data, self._block_stance, self.dt
+        t, steps, count = d.time, self._steps, 0
+        for _ in range(min(limit, self._block_left)):
+            if self.stance_mask(t) is not stance:
+                break
+            t_before, t = t, t + dt
+            count += 1
+            steps += 1
+            if steps % SLIP_EVERY == 0:
+                break
+        if count == 0:
+            return 0
+        m, meter, row = self.model, self.meter, self._block_row
+        cfg, power = self.config, meter.model
+        ran, code = held_steps.held_steps(
+            held_steps.MJ_STEP,
+            m._address,
+            d._address,
+            (self._controls, row, count, self._ctrl, self._joint_qvel, self._qvel_before),
+            (
+                d.qpos,
+                d.qvel,
+                self._trunk_xmat,
+                self.normal,
+                cfg.fall_height,
+                self._cos_tilt,
+                self._warnings,
+            ),
+            (meter.accumulator, power.c, power.r, power.regen, self._applied, dt),
+        )
+        self.status_counts["held"] = self.status_counts.get("held", 0) + ran
+        self._steps += ran
+        self._block_row, self._block_left = row + ran, self._block_left - ran
+        self._q_ref = self._q_refs[row + ran - 1]
+        if code == WARNED or (code == 0 and d.time <= t_before):
+            self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
+        elif code:
+            self.stop_reason = "divergence" if code == DIVERGED else "fall"
+        elif self._steps % SLIP_EVERY == 0:
+            self._check_slip(stance)
+        return ran
 
     def _solve(self, t: float, stance: np.ndarray) -> str:
         """Plan sample, optimiser solve and the controls of a new block; returns the status."""
@@ -290,11 +370,11 @@ class Walker:
         if not np.isfinite(duration) or duration <= 0:
             raise ValueError(f"duration must be > 0 s, got {duration!r}")
         n = int(round(duration / self.dt))
-        for i in range(n):
-            if not self.step():
+        for start in range(0, n, PROGRESS_EVERY):
+            if progress is not None:
+                progress(start, n)
+            if not self.advance(min(PROGRESS_EVERY, n - start)):
                 break
-            if progress is not None and i % 1000 == 0:
-                progress(i, n)
         return self.result()
 
     def run_phases(self, n_phases: int, progress=None) -> WalkResult:

@@ -220,9 +220,10 @@ class ElSpiderBase(gym.Env):
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )
         clock = self._clock
-        while w.time < until_time - 0.5 * w.dt and w.step():
-            if clock is not None:
-                clock.tick(w.time, self._rgb_frame)
+        if clock is None:
+            w.advance(w.steps_until(until_time))
+        while clock is not None and w.time < until_time - 0.5 * w.dt and w.step():
+            clock.tick(w.time, self._rgb_frame)
         failures = sum(
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )

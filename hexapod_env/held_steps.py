@@ -1,0 +1,113 @@
+"""The held physics steps between two optimiser solves, run in one compiled call.
+
+With ``qp_every`` > 1 most physics steps only write the next precomputed control row, call
+``mj_step``, meter the power (eq. 12) and check the state. In Python that is about a dozen
+calls per step around MuJoCo's own work; here a run of such steps is one call of a numba
+kernel that calls MuJoCo's ``mj_step`` in its C library (the function the Python bindings
+wrap, found with ``ctypes``, called by address from compiled code on the bindings' own
+``mjModel`` / ``mjData`` memory), so the result is bit-identical to stepping from Python.
+
+:data:`AVAILABLE` is False where numba or MuJoCo's shared library cannot be loaded; the walker
+then steps from Python as before.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+import mujoco
+
+from hexapod_env import jit
+from hexapod_env.energy import meter_step
+from hexapod_env.jit import kernel
+from hexapod_env.walker_config import state_check
+
+
+def _mj_step_address() -> int | None:
+    """Address of ``mj_step`` in the MuJoCo library the bindings ship (None: not found)."""
+    folder = os.path.dirname(mujoco.__file__)
+    names = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")))
+    names += sorted(glob.glob(os.path.join(folder, "libmujoco*.dylib")))
+    names += sorted(glob.glob(os.path.join(folder, "mujoco.dll")))
+    for name in names:
+        try:
+            fn = ctypes.CDLL(name).mj_step
+        except (OSError, AttributeError):
+            continue
+        return ctypes.cast(fn, ctypes.c_void_p).value
+    return None
+
+
+MJ_STEP = _mj_step_address() if jit.ENABLED else None
+"""Address of MuJoCo's ``void mj_step(const mjModel*, mjData*)`` [-]."""
+AVAILABLE = MJ_STEP is not None
+"""Whether held steps can run compiled (numba and MuJoCo's C library both loaded)."""
+
+if jit.ENABLED:
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def call_pointer_pair(typingctx, address, first, second):
+        """Call the C function ``void f(void*, void*)`` at ``address`` (all three integers).
+
+        Compiled code may call a C function by address at no cost; passing a ``ctypes``
+        function object instead would cost about 3 µs of dispatch per kernel call.
+        """
+        if not all(isinstance(t, types.Integer) for t in (address, first, second)):
+            return None
+
+        def codegen(context, builder, signature, args):
+            ptr = ir.IntType(8).as_pointer()
+            fn = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [ptr, ptr]).as_pointer())
+            builder.call(fn, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+            return context.get_dummy_value()
+
+        return types.void(address, first, second), codegen
+
+
+@kernel
+def held_steps(mj_step, model_ptr, data_ptr, block, checks, meter):
+    """Run rows ``first .. first + count − 1`` of a block of held controls, stopping early.
+
+    Each step, exactly as the walker's Python step: save the joint velocity, write the row's
+    control, ``mj_step``, meter the power from the applied torque and the saved velocity,
+    check the state.
+
+    Args:
+        mj_step: Address of MuJoCo's ``mj_step`` (:data:`MJ_STEP`).
+        model_ptr, data_ptr: ``_address`` of the ``MjModel`` / ``MjData`` whose arrays are
+            passed below.
+        block: ``(controls (n, 18), first, count, ctrl, joint_qvel, qvel_before)``: the
+            block's control rows and views into ``MjData`` (``ctrl``, ``qvel[6:]``) plus a
+            scratch vector (18,).
+        checks: ``(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings)``, the
+            arguments of :func:`~hexapod_env.walker_config.state_check`.
+        meter: ``(acc, c, r, regen, applied, dt)``: the energy meter's accumulator and power
+            coefficients, ``actuator_force`` and the step [s] (:func:`energy.meter_step`).
+
+    Returns:
+        (steps run, state code of the last one): the run stops after the first step whose
+        code is not 0.
+    """
+    controls, first, count, ctrl, joint_qvel, qvel_before = block
+    qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings = checks
+    acc, c, r, regen, applied, dt = meter
+    for i in range(count):
+        for j in range(joint_qvel.shape[0]):
+            qvel_before[j] = joint_qvel[j]
+        row = controls[first + i]
+        for j in range(ctrl.shape[0]):
+            ctrl[j] = row[j]
+        call_pointer_pair(mj_step, model_ptr, data_ptr)
+        meter_step(acc, c, r, regen, qvel_before, applied, dt)
+        code = state_check(qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings)
+        if code != 0:
+            return i + 1, code
+    return count, 0
+
+
+__all__ = ["AVAILABLE", "MJ_STEP", "call_pointer_pair", "held_steps"]
