@@ -142,7 +142,11 @@ def test_fuzz_random_extreme_and_non_finite_actions(env_id, n_steps, speed):
         obs, r, term, trunc, info = env.step(a.astype(np.float32))
         assert np.isfinite(obs).all() and np.isfinite(r)
         assert (
-            info["reward_cot"] + info["reward_speed"] + info["reward_alive"] + info["reward_fall"]
+            info["reward_cot"]
+            + info["reward_speed"]
+            + info["reward_alive"]
+            + info["reward_fall"]
+            + info["reward_progress"]
             == r
         )
         steps += 1
@@ -172,9 +176,27 @@ def test_zero_action_matches_walker_energy_per_metre():
     assert energy / distance == pytest.approx((res.energy - e0) / (res.distance - d0), rel=1e-9)
 
 
+def test_progress_weight_pays_for_distance_walked_and_defaults_to_nothing():
+    rewards = {}
+    for progress in (0.0, 0.6):
+        env = ElSpiderGaitEnv(speed=0.1, reward_weights={"speed": 50.0, "progress": progress})
+        env.reset(seed=3)
+        obs, r, term, trunc, info = env.step(np.zeros(6, np.float32))
+        rewards[progress] = (r, info)
+    (r0, i0), (r1, i1) = rewards[0.0], rewards[0.6]
+    assert i0["reward_progress"] == 0.0 and i1["energy"] == i0["energy"]  # the same walk
+    assert i1["reward_progress"] == pytest.approx(0.6 * i1["speed"] / 0.1, rel=1e-12)
+    assert r1 == pytest.approx(r0 + i1["reward_progress"], rel=1e-12)
+    # CoT and progress terms together: -(E - w m g d) / (m g v* dt).
+    m_g = env.mass * 9.81
+    joint = -(i1["energy"] - 0.6 * m_g * i1["distance"]) / (m_g * 0.1 * i1["duration"])
+    assert i1["reward_cot"] + i1["reward_progress"] == pytest.approx(joint, rel=1e-9)
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
+        ({"reward_weights": {"progress": -0.5}}, "progress"),
         ({"controller": "mpc"}, "controller"),
         ({"slope_deg": 35.0}, "slope_deg"),
         ({"slope_deg": (10.0, 5.0)}, "slope_deg"),

@@ -49,12 +49,20 @@ class RewardWeights:
         speed: Weight of the squared relative speed error [-].
         alive: Reward per env step while not fallen [-].
         fall: Penalty on termination by fall or physics divergence [-].
+        progress: Reward per unit of relative speed v̄ / v* [-]. The CoT term charges the
+            energy of the step against the commanded distance, so alone it pays a policy for
+            walking slower; with this term the two read −(E − w m g d) / (m g v* Δt), d the
+            distance walked. The episode's cost of transport E / (m g d) is least where
+            E − c m g d is, c that least cost (Dinkelbach's argument), so a weight near the
+            CoT aimed at makes the per-step reward follow energy per distance to first order.
+            0 (the default) leaves the term out.
     """
 
     cot: float = 1.0
     speed: float = 2.0
     alive: float = 1.5
     fall: float = 20.0
+    progress: float = 0.0
 
     def __post_init__(self):
         for name, value in vars(self).items():
@@ -247,12 +255,14 @@ class ElSpiderBase(gym.Env):
             "reward_speed": -wt.speed * ((speed - v_cmd) / v_cmd) ** 2,
             "reward_alive": 0.0 if terminated else wt.alive,
             "reward_fall": -wt.fall if terminated else 0.0,
+            "reward_progress": wt.progress * speed / v_cmd if wt.progress else 0.0,
         }
         reward = (
             terms["reward_cot"]
             + terms["reward_speed"]
             + terms["reward_alive"]
             + terms["reward_fall"]
+            + terms["reward_progress"]
         )
         self._last_power = seg["energy"] / duration
         self._totals["energy"] += seg["energy"]

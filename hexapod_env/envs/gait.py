@@ -76,6 +76,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
     - ``reward_speed`` = −w_speed · ((v̄ − v*) / v*)²,
     - ``reward_alive`` = w_alive while not fallen,
     - ``reward_fall`` = −w_fall on a fall or physics divergence,
+    - ``reward_progress`` = w_progress · v̄ / v* (0 by default; see :class:`RewardWeights`),
 
     and reward = their sum (each is in ``info``). Default weights: ``RewardWeights()``.
 
