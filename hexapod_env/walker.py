@@ -148,7 +148,8 @@ class Walker:
         self._block_stance: np.ndarray | None = None
         self._block_row = self._block_left = 0
         self._compiled_held = (
-            held_steps.AVAILABLE
+            self.config.compiled_held
+            and held_steps.AVAILABLE
             and self.traces is None
             and one_state(self.meter.model.c, self._qvel_before, self._applied)
         )

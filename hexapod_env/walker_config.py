@@ -103,6 +103,9 @@ class WalkerConfig:
         fall_height: Trunk height above the terrain below which the robot has fallen [m].
         fall_tilt_deg: Trunk tilt from the terrain normal beyond which it has fallen [deg].
         record: Keep per-step traces (power, forces, tracking error, ...).
+        compiled_held: Run the held steps between two solves in one compiled call each
+            (:mod:`hexapod_env.held_steps`; bit-identical, used only without traces and where
+            numba and MuJoCo's C library load). False steps them from Python (for comparison).
     """
 
     controller: str = "energy"
@@ -118,6 +121,7 @@ class WalkerConfig:
     fall_height: float = 0.3
     fall_tilt_deg: float = 30.0
     record: bool = True
+    compiled_held: bool = True
 
     def __post_init__(self):
         if int(self.qp_every) != self.qp_every or self.qp_every < 1:

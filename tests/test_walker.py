@@ -272,8 +272,8 @@ def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
 
 
 def _walk_held(compiled: bool, n_steps: int) -> Walker:
-    walker = Walker(PlannerConfig(speed=0.3), WalkerConfig(qp_every=4, record=False))
-    walker._compiled_held = compiled
+    config = WalkerConfig(qp_every=4, record=False, compiled_held=compiled)
+    walker = Walker(PlannerConfig(speed=0.3), config)
     if compiled:
         walker.advance(n_steps)
     else:
@@ -287,7 +287,8 @@ def test_compiled_held_steps_walk_bit_identically_to_python_steps():
 
     assert held_steps.AVAILABLE  # numba and MuJoCo's library are both installed for the tests
     fast, slow = _walk_held(True, 1500), _walk_held(False, 1500)  # through a stance change
-    assert fast._compiled_held and fast.status_counts["held"] > 1000
+    assert fast._compiled_held and not slow._compiled_held
+    assert fast.status_counts["held"] > 1000
     assert fast.status_counts == slow.status_counts
     for name in ("qpos", "qvel", "ctrl", "actuator_force"):
         np.testing.assert_array_equal(getattr(fast.data, name), getattr(slow.data, name))
