@@ -38,6 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="model .zip whose weights and vecnormalize statistics start this new run "
         "(warm start; same network and observation size)",
     )
+    p.add_argument(
+        "--init-log-std",
+        type=float,
+        default=None,
+        help="with --init-from (PPO): reset the policy's log std to this value in [-5, 1], "
+        "so that fine-tuning explores again (default: keep the warm start's)",
+    )
     p.add_argument("--resume", default="", help="checkpoint .zip to continue (same --run-dir)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
@@ -143,6 +150,7 @@ def main(argv=None) -> int:
             checkpoint_freq=args.checkpoint_freq,
             resume=args.resume,
             init_from=args.init_from,
+            init_log_std=args.init_log_std,
             progress=not args.no_progress,
         )
         run = train(cfg, argv=["train.py", *argv])

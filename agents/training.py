@@ -74,6 +74,10 @@ class TrainConfig:
         resume: Checkpoint zip to continue from ("" for a fresh run).
         init_from: Model zip whose weights (and observation statistics) start a new run,
             a warm start on this run's env id and hyperparameters ("" for random weights).
+        init_log_std: With ``init_from`` (PPO): set the policy's log standard deviation to
+            this value [-] after loading the weights, so that fine-tuning explores again
+            (a warm start otherwise keeps the source's, which PPO has shrunk; the
+            ``log_std_init`` hyperparameter applies to fresh weights only). None keeps it.
         progress: Show a progress bar.
     """
 
@@ -90,6 +94,7 @@ class TrainConfig:
     checkpoint_freq: int = 2_000
     resume: str = ""
     init_from: str = ""
+    init_log_std: float | None = None
     progress: bool = True
 
 
@@ -110,6 +115,22 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
     if missing:
         raise ValueError(f"hyperparameters for {env_id!r} in {file} lack keys {missing}")
     return params
+
+
+LOG_STD_RANGE = (-5.0, 1.0)
+"""Allowed ``init_log_std`` [-]: standard deviations of about 0.007 to 2.7 on the [-1, 1] box."""
+
+
+def check_init_log_std(cfg: TrainConfig) -> None:
+    """Raise ValueError for an ``init_log_std`` without a PPO warm start or out of range."""
+    value = cfg.init_log_std
+    if value is None:
+        return
+    if not cfg.init_from or cfg.algo != "ppo":
+        raise ValueError("--init-log-std needs --init-from and --algo ppo")
+    lo, hi = LOG_STD_RANGE
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"--init-log-std must be within [{lo}, {hi}], got {value!r}")
 
 
 def check_env_id(env_id: str) -> None:
@@ -159,6 +180,8 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
         except (RuntimeError, ValueError) as e:  # other net shape or spaces
             msg = f"--init-from {cfg.init_from}: weights do not fit this run: {e}"
             raise ValueError(msg) from e
+        if cfg.init_log_std is not None:
+            model.policy.log_std.data.fill_(cfg.init_log_std)
     return model
 
 
@@ -216,6 +239,7 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         raise ValueError("--resume and --init-from exclude each other")
     if cfg.init_from and not Path(cfg.init_from).is_file():
         raise ValueError(f"--init-from {cfg.init_from}: no such model file")
+    check_init_log_std(cfg)
     if cfg.resume:
         if not run.exists():
             raise ValueError(f"--resume needs the existing run folder, {run} is missing")

@@ -1,5 +1,6 @@
 """train.py / evaluate.py smoke tests: run folder contents, resume, save/load, bad input."""
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -341,6 +342,13 @@ def test_init_from_warm_starts_a_new_run(trained, tiny_yaml, tmp_path):
     want = PPO.load(source).policy.state_dict()
     for name, tensor in model.policy.state_dict().items():
         assert torch.equal(tensor, want[name]), name
+    # --init-log-std resets only the exploration noise.
+    noisy = build_model(dataclasses.replace(cfg, init_log_std=-1.6), env, tmp_path / "tb")
+    for name, tensor in noisy.policy.state_dict().items():
+        if name == "log_std":
+            assert torch.all(tensor == -1.6) and not torch.equal(tensor, want[name])
+        else:
+            assert torch.equal(tensor, want[name]), name
     env.close()
     # Through the CLI: a new run folder, a fresh curve, the source recorded in its config.
     run = tmp_path / "warm"
@@ -365,6 +373,14 @@ def test_init_from_bad_input(trained, tiny_yaml, tmp_path):
     with pytest.raises(SystemExit, match="do not fit"):
         train.main(args(tmp_path / "c", hp, steps=16, extra=("--init-from", source)))
     assert not (tmp_path / "c").exists()  # no half-made run folder left behind
+    for extra, match in [
+        (("--init-log-std", "-1.0"), "needs --init-from"),
+        (("--init-from", source, "--init-log-std", "3.0"), r"within \[-5.0, 1.0\]"),
+        (("--init-from", source, "--init-log-std", "nan"), "init-log-std"),
+    ]:
+        with pytest.raises(SystemExit, match=match):
+            train.main(args(tmp_path / "d", tiny_yaml, steps=16, extra=extra))
+        assert not (tmp_path / "d").exists()
 
 
 @pytest.mark.parametrize(
