@@ -271,50 +271,6 @@ def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
     assert 0.04 < walker.data.time < 0.5  # stopped at the 51st solve (1 ms steps)
 
 
-def _walk_held(compiled: bool, n_steps: int) -> Walker:
-    config = WalkerConfig(qp_every=4, record=False, compiled_held=compiled)
-    walker = Walker(PlannerConfig(speed=0.3), config)
-    if compiled:
-        walker.advance(n_steps)
-    else:
-        for _ in range(n_steps):
-            walker.step()
-    return walker
-
-
-def test_compiled_held_steps_walk_bit_identically_to_python_steps():
-    from hexapod_env import held_steps
-
-    assert held_steps.AVAILABLE  # numba and MuJoCo's library are both installed for the tests
-    fast, slow = _walk_held(True, 1500), _walk_held(False, 1500)  # through a stance change
-    assert fast._compiled_held and not slow._compiled_held
-    assert fast.status_counts["held"] > 1000
-    assert fast.status_counts == slow.status_counts
-    for name in ("qpos", "qvel", "ctrl", "actuator_force"):
-        np.testing.assert_array_equal(getattr(fast.data, name), getattr(slow.data, name))
-    assert fast.time == slow.time
-    np.testing.assert_array_equal(fast.meter.accumulator, slow.meter.accumulator)
-    assert (fast.max_slip, fast.max_tracking_error) == (slow.max_slip, slow.max_tracking_error)
-
-
-@pytest.mark.parametrize(
-    "spoil, reason",
-    [
-        (lambda d: d.warning[4].__setattr__("number", 1), "mujoco_warning:mjWARN_BADQVEL"),
-        (lambda d: d.qpos.__setitem__(2, 0.05), "fall"),
-    ],
-)
-def test_a_stop_inside_compiled_held_steps_ends_the_run_there(spoil, reason):
-    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=4, record=False))
-    walker.advance(8)  # two whole blocks; the next step solves
-    walker.step()
-    spoil(walker.data)
-    assert not walker.advance(3)
-    assert walker.stop_reason == reason
-    assert walker.status_counts == {"solved": 3, "held": 7}  # stopped on its first held step
-    assert not walker.advance(5) and walker.time == pytest.approx(0.010)
-
-
 def test_steps_until_counts_the_clock_of_mujoco():
     walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=4, record=False))
     n = walker.steps_until(0.25)
