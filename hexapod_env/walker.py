@@ -217,6 +217,8 @@ class Walker:
 
     def steps_until(self, end_time: float) -> int:
         """Physics steps until the clock reaches ``end_time`` [s] (to within half a step)."""
+        if not np.isfinite(end_time):
+            raise ValueError(f"end_time must be a finite time in s, got {end_time!r}")
         t, n, dt, stop = self.data.time, 0, self.dt, end_time - 0.5 * self.dt
         while t < stop:  # MuJoCo's clock adds dt each step; so does this count
             t += dt

@@ -277,3 +277,5 @@ def test_steps_until_counts_the_clock_of_mujoco():
     walker.advance(n)
     assert n == 250 and walker.time < 0.25 + 0.5 * walker.dt
     assert walker.steps_until(0.25) == 0
+    with pytest.raises(ValueError, match="end_time"):
+        walker.steps_until(np.inf)
