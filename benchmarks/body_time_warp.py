@@ -19,7 +19,7 @@ import numpy as np
 from common import write_json
 
 import hexapod_env
-from hexapod_env.energy import STANDARD_GRAVITY
+from hexapod_env.energy import cost_of_transport
 from hexapod_env.envs.body import BODY_ACTIONS
 
 LOOK_AHEAD = 0.05
@@ -52,7 +52,7 @@ def episode(fast: float, slow: float, speed: float, slope: float, seed: int) -> 
         "speed": speed,
         "slope": slope,
         "seed": seed,
-        "cot": energy / (body.mass * STANDARD_GRAVITY * distance),
+        "cot": cost_of_transport(energy, body.mass, distance),
         "achieved_speed": distance / walker.time,
         "stop_reason": reason,
     }

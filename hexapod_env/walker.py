@@ -266,13 +266,19 @@ class Walker:
         self._steps += ran
         self._block_row, self._block_left = row + ran, self._block_left - ran
         self._q_ref = self._q_refs[row + ran - 1]
-        if code == WARNED or (code == 0 and d.time <= t_before):
+        stopped = self._stop_on(code, code == 0 and d.time <= t_before)
+        if not stopped and self._steps % SLIP_EVERY == 0:
+            self._check_slip(stance)
+        return ran
+
+    def _stop_on(self, code: int, clock_reset: bool) -> bool:
+        """Set :attr:`stop_reason` for a :func:`state_check` code, or for MuJoCo's silent
+        reset of the clock; returns whether the walk stopped."""
+        if code == WARNED or clock_reset:
             self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
         elif code:
             self.stop_reason = "divergence" if code == DIVERGED else "fall"
-        elif self._steps % SLIP_EVERY == 0:
-            self._check_slip(stance)
-        return ran
+        return bool(self.stop_reason)
 
     def _solve(self, t: float, stance: np.ndarray) -> str:
         """Plan sample, optimiser solve and the controls of a new block; returns the status."""
@@ -337,11 +343,7 @@ class Walker:
             self._cos_tilt,
             self._warnings,
         )
-        if code == WARNED or d.time <= t_before:  # MuJoCo's reset leaves the clock at zero
-            self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
-            return
-        if code:
-            self.stop_reason = "divergence" if code == DIVERGED else "fall"
+        if self._stop_on(code, d.time <= t_before):  # MuJoCo's reset leaves the clock at zero
             return
         if self.traces is not None:
             err = tracking_error(self._q_ref, d.qpos)
