@@ -84,6 +84,13 @@ class MujocoDynamics:
         jdv = self._jdot_v(data, stance) if with_jdot else self._zeros(3 * len(stance))
         return ContactDynamics(M, data.qfrc_bias.copy(), jc, jdv, stance)
 
+    def jacobian_args(self, stance: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        """``(sites, legs, chains, roots)``: the index arguments of :func:`foot_jacobians`
+        for the stance legs (indices), as :meth:`compute` passes them."""
+        known = self._stances.get(stance) if type(stance) is tuple else None
+        _, legs, sites = known if known is not None else self._check_stance(stance)
+        return sites, legs, self._chains, self._roots
+
     def _jdot_v(self, data: mujoco.MjData, stance: tuple[int, ...]) -> np.ndarray:
         """J̇_c q̇ of the stance feet (3k,) [m/s²]."""
         jdv = np.empty(3 * len(stance))

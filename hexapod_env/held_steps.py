@@ -25,48 +25,66 @@ from hexapod_env.jit import kernel
 from hexapod_env.walker_config import state_check
 
 
-def _mj_step_address() -> int | None:
-    """Address of ``mj_step`` in the MuJoCo library the bindings ship (None: not found)."""
+def _library() -> ctypes.CDLL | None:
+    """MuJoCo's C library as shipped with the Python bindings (None: not found)."""
     folder = os.path.dirname(mujoco.__file__)
     names = sorted(glob.glob(os.path.join(folder, "libmujoco.so*")))
     names += sorted(glob.glob(os.path.join(folder, "libmujoco*.dylib")))
     names += sorted(glob.glob(os.path.join(folder, "mujoco.dll")))
     for name in names:
         try:
-            fn = ctypes.CDLL(name).mj_step
+            lib = ctypes.CDLL(name)
+            lib.mj_step  # noqa: B018 - the library must export the step functions
         except (OSError, AttributeError):
             continue
-        return ctypes.cast(fn, ctypes.c_void_p).value
+        return lib
     return None
 
 
-MJ_STEP = _mj_step_address() if jit.ENABLED else None
+def mj_address(name: str) -> int | None:
+    """Address of MuJoCo's C function ``name`` (None where numba or the library is absent)."""
+    lib = _LIBRARY
+    if lib is None:
+        return None
+    try:
+        return ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+    except AttributeError:
+        return None
+
+
+_LIBRARY = _library() if jit.ENABLED else None
+MJ_STEP = mj_address("mj_step")
 """Address of MuJoCo's ``void mj_step(const mjModel*, mjData*)`` [-]."""
 AVAILABLE = MJ_STEP is not None
 """Whether held steps can run compiled (numba and MuJoCo's C library both loaded)."""
 
 if jit.ENABLED:
     from llvmlite import ir
-    from numba.core import types
+    from numba.core import cgutils, types
     from numba.extending import intrinsic
 
     @intrinsic
-    def call_pointer_pair(typingctx, address, first, second):
-        """Call the C function ``void f(void*, void*)`` at ``address`` (all three integers).
+    def call_void(typingctx, address, pointers):
+        """Call the C function ``void f(void*, ...)`` at ``address`` with ``pointers``, a
+        tuple of integer addresses (one per argument).
 
         Compiled code may call a C function by address at no cost; passing a ``ctypes``
         function object instead would cost about 3 µs of dispatch per kernel call.
         """
-        if not all(isinstance(t, types.Integer) for t in (address, first, second)):
+        if not isinstance(address, types.Integer) or not isinstance(pointers, types.UniTuple):
             return None
+        if not isinstance(pointers.dtype, types.Integer):
+            return None
+        n = pointers.count
 
         def codegen(context, builder, signature, args):
             ptr = ir.IntType(8).as_pointer()
-            fn = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [ptr, ptr]).as_pointer())
-            builder.call(fn, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+            fn = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [ptr] * n).as_pointer())
+            values = cgutils.unpack_tuple(builder, args[1], n)
+            builder.call(fn, [builder.inttoptr(v, ptr) for v in values])
             return context.get_dummy_value()
 
-        return types.void(address, first, second), codegen
+        return types.void(address, pointers), codegen
 
 
 @kernel
@@ -102,7 +120,7 @@ def held_steps(mj_step, model_ptr, data_ptr, block, checks, meter):
         row = controls[first + i]
         for j in range(ctrl.shape[0]):
             ctrl[j] = row[j]
-        call_pointer_pair(mj_step, model_ptr, data_ptr)
+        call_void(mj_step, (model_ptr, data_ptr))
         meter_step(acc, c, r, regen, qvel_before, applied, dt)
         code = state_check(qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings)
         if code != 0:
@@ -110,4 +128,4 @@ def held_steps(mj_step, model_ptr, data_ptr, block, checks, meter):
     return count, 0
 
 
-__all__ = ["AVAILABLE", "MJ_STEP", "call_pointer_pair", "held_steps"]
+__all__ = ["AVAILABLE", "MJ_STEP", "call_void", "held_steps", "mj_address"]

@@ -17,16 +17,19 @@ the run with a reason; MuJoCo's silent reset after a bad acceleration is never c
 
 from __future__ import annotations
 
+import time
+
 import mujoco
 import numpy as np
 
-from hexapod_env import held_steps, robot
+from hexapod_env import held_steps, robot, warm_step
 from hexapod_env.actuation import reference_controls, torque_control, use_pd_actuators
 from hexapod_env.control import ForceLimits, make_controller
 from hexapod_env.control.base import ControlTarget
+from hexapod_env.control.qp_controller import QPController
 from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport, one_state
-from hexapod_env.plan_state import plan_target, set_plan_state
+from hexapod_env.plan_state import plan_target, set_plan_state, stance_indices
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
 from hexapod_env.walker_config import (
@@ -147,12 +150,43 @@ class Walker:
         self._q_ref = self._q_refs[0]
         self._block_stance: np.ndarray | None = None
         self._block_row = self._block_left = 0
+        power = self.meter.model
+        self._power_args = (power.c, power.r, power.regen)
+        self._checks = (
+            self.data.qpos,
+            self.data.qvel,
+            self._trunk_xmat,
+            self.normal,
+            self.config.fall_height,
+            self._cos_tilt,
+            self._warnings,
+        )
         self._compiled_held = (
             self.config.compiled_held
             and held_steps.AVAILABLE
             and self.traces is None
             and one_state(self.meter.model.c, self._qvel_before, self._applied)
         )
+        self._compiled_solve = (
+            self._compiled_held
+            and self.config.compiled_solve
+            and warm_step.AVAILABLE
+            and isinstance(self.controller, QPController)
+            and self.config.dynamics == "mujoco"
+        )
+        self._warm_step = None
+        if self._compiled_solve:
+            self._warm_step = warm_step.WarmStep(
+                self.model,
+                self.data,
+                self.controller,
+                self.dynamics,
+                self.normal,
+                self.dt,
+                (self._controls, self._q_refs),
+                self._checks,
+                (self.meter.accumulator, *self._power_args, self._qvel_before, self._applied),
+            )
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
@@ -182,8 +216,14 @@ class Walker:
         stance = self.stance_mask(t_before)
         self._qvel_before[:] = self._joint_qvel
         if self._block_left == 0 or stance is not self._block_stance:
-            mujoco.mj_step1(m, d)
-            status = self._solve(t_before, stance)
+            plan, stepped = None, False
+            if self._compiled_solve:
+                plan, stepped = self._warm_solve(t_before, stance)
+                if plan is None:  # the whole step ran compiled
+                    return not self.stop_reason
+            if not stepped:
+                mujoco.mj_step1(m, d)
+            status = self._solve(t_before, stance, plan)
             mujoco.mj_step2(m, d)
         else:
             row = self._block_row
@@ -245,22 +285,13 @@ class Walker:
         if count == 0:
             return 0
         m, meter, row = self.model, self.meter, self._block_row
-        cfg, power = self.config, meter.model
         ran, code = held_steps.held_steps(
             held_steps.MJ_STEP,
             m._address,
             d._address,
             (self._controls, row, count, self._ctrl, self._joint_qvel, self._qvel_before),
-            (
-                d.qpos,
-                d.qvel,
-                self._trunk_xmat,
-                self.normal,
-                cfg.fall_height,
-                self._cos_tilt,
-                self._warnings,
-            ),
-            (meter.accumulator, power.c, power.r, power.regen, self._applied, dt),
+            self._checks,
+            (meter.accumulator, *self._power_args, self._applied, dt),
         )
         self.status_counts["held"] = self.status_counts.get("held", 0) + ran
         self._steps += ran
@@ -280,14 +311,48 @@ class Walker:
             self.stop_reason = "divergence" if code == DIVERGED else "fall"
         return bool(self.stop_reason)
 
-    def _solve(self, t: float, stance: np.ndarray) -> str:
-        """Plan sample, optimiser solve and the controls of a new block; returns the status."""
+    def _plan(self, t: float):
+        """The plan sample at time ``t`` [s] (the modulator's, if one is set)."""
+        if self.modulator is None:
+            return self.planner.sample(t)
+        return self.modulator.sample(self.planner, t)
+
+    def _warm_solve(self, t: float, stance: np.ndarray):
+        """The solve step in one compiled call (:mod:`hexapod_env.warm_step`) where the
+        controller's warm step is available and accepted.
+
+        Returns:
+            (plan sample, whether ``mj_step1`` ran): the plan is None when the whole step
+            ran (metered and checked); otherwise :meth:`_solve` must finish it with that plan.
+        """
+        plan = self._plan(t)
+        ctrl = self.controller
+        legs = stance_indices(plan.stance)
+        omega = plan.qd if ctrl.velocity == "planned" else self._joint_qvel
+        call = ctrl.warm_call(legs, omega)
+        if call is None:
+            return plan, False
+        start = time.perf_counter()
+        solved, code, predicted, tau, forces = self._warm_step(plan, legs, call, omega)
+        if solved == warm_step.REFUSED:
+            return plan, True
+        info = ctrl.accept_warm(call, predicted)
+        info.solve_time = time.perf_counter() - start  # here with MuJoCo's step around it
+        self.last_output, self.last_plan = ctrl.commit(tau, call.tau_opt, forces, info), plan
+        n = self.config.qp_every
+        self._q_ref = self._q_refs[0]
+        self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
+        self.status_counts["solved"] = self.status_counts.get("solved", 0) + 1
+        self._steps += 1
+        self._check(t, stance, "solved", code)
+        return None, True
+
+    def _solve(self, t: float, stance: np.ndarray, plan=None) -> str:
+        """Plan sample (unless given), optimiser solve and the controls of a new block;
+        returns the status."""
         ctrl, d = self.controller, self.data
-        plan = (
-            self.planner.sample(t)
-            if self.modulator is None
-            else self.modulator.sample(self.planner, t)
-        )
+        if plan is None:
+            plan = self._plan(t)
         target = self.target(plan)
         dyn = (
             self.dynamics.compute(d, target.stance, with_jdot=False)
@@ -330,19 +395,14 @@ class Walker:
         self.last_output, self.last_plan = out, plan
         return out.info.status
 
-    def _check(self, t_before: float, stance: np.ndarray, status: str) -> None:
+    def _check(self, t_before: float, stance: np.ndarray, status: str, code=None) -> None:
+        """After a step: stop on a bad state (``code`` of :func:`state_check`, computed here
+        if None), record traces, sample slip."""
         d = self.data
         if self.stop_reason:
             return
-        code = state_check(
-            d.qpos,
-            d.qvel,
-            self._trunk_xmat,
-            self.normal,
-            self.config.fall_height,
-            self._cos_tilt,
-            self._warnings,
-        )
+        if code is None:
+            code = state_check(*self._checks)
         if self._stop_on(code, d.time <= t_before):  # MuJoCo's reset leaves the clock at zero
             return
         if self.traces is not None:

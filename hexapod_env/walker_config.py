@@ -106,6 +106,10 @@ class WalkerConfig:
         compiled_held: Run the held steps between two solves in one compiled call each
             (:mod:`hexapod_env.held_steps`; bit-identical, used only without traces and where
             numba and MuJoCo's C library load). False steps them from Python (for comparison).
+        compiled_solve: Run each solve step whose warm optimiser step is accepted in one
+            compiled call (:mod:`hexapod_env.warm_step`; bit-identical, for the QP
+            controllers on the ``"mujoco"`` dynamics, under the same conditions as
+            ``compiled_held``). False solves every step from Python (for comparison).
     """
 
     controller: str = "energy"
@@ -122,6 +126,7 @@ class WalkerConfig:
     fall_tilt_deg: float = 30.0
     record: bool = True
     compiled_held: bool = True
+    compiled_solve: bool = True
 
     def __post_init__(self):
         if int(self.qp_every) != self.qp_every or self.qp_every < 1:

@@ -13,7 +13,7 @@ from hexapod_env.walker import Walker, WalkerConfig
 @kernel
 def _step_by_address(address, model_ptr, data_ptr, n):
     for _ in range(n):
-        held_steps.call_pointer_pair(address, model_ptr, data_ptr)
+        held_steps.call_void(address, (model_ptr, data_ptr))
 
 
 def test_mj_step_by_address_is_mujocos_own():

@@ -108,8 +108,13 @@ class Controller(ABC):
             info.failure = info.failure or "non_finite_solution"
             info.status = "fallback_hold"
             return self._hold(np.zeros((N_LEGS, 3)), info, start)
-        self._last_tau = tau
         info.solve_time = time.perf_counter() - start
+        return self.commit(tau, tau_opt, forces, info)
+
+    def commit(self, tau, tau_opt, forces, info: SolveInfo) -> ControlOutput:
+        """The output of a finished step, keeping ``tau`` as the torque to hold should a later
+        step fail (for callers that ran eq. (41) on their own, e.g. compiled)."""
+        self._last_tau = tau
         return ControlOutput(tau, tau_opt, forces, info)
 
     def hold(

@@ -11,6 +11,7 @@ QP without friction rows and torque bounds ("fallback_relaxed") → pseudo-inver
 from __future__ import annotations
 
 from abc import abstractmethod
+from typing import NamedTuple
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from hexapod_env.control.controller import Controller
 from hexapod_env.control.pinv import pinv_solution
 from hexapod_env.control.problem import ForceLimits, ForceProblem, contact_frame, stance_layout
 from hexapod_env.control.qp import INF, QP, make_backend
-from hexapod_env.dynamics import ContactDynamics
+from hexapod_env.dynamics import NV, ContactDynamics
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.robot import N_JOINTS
 
@@ -61,6 +62,22 @@ class ForceController(Controller):
     def omega(self, qvel: np.ndarray, target: ControlTarget) -> np.ndarray:
         """Joint velocities for the objective (see ``velocity``) [rad/s]."""
         return target.qd if self.velocity == "planned" else qvel[6:]
+
+
+class WarmCall(NamedTuple):
+    """One warm step's arguments (:meth:`QPController.warm_call`).
+
+    ``static``, ``side``, ``out`` are those of :func:`qp_kernels.warm_distribution`;
+    ``tau_opt`` (18,) and ``world`` (3k,) are the outputs within ``out``.
+    """
+
+    key: tuple
+    qp: QP
+    static: tuple
+    side: np.ndarray
+    out: tuple
+    tau_opt: np.ndarray
+    world: np.ndarray
 
 
 class ConstraintQP:
@@ -213,35 +230,50 @@ class QPController(ForceController):
         Returns:
             ((τ, world forces, info) or None, whether the warm step was tried).
         """
-        backend = self.backend
-        key = (dyn.stance, False)
-        side = backend.warm_side(key) if hasattr(backend, "warm_side") else None
-        template = self._templates.get(key)
-        if side is None or template is None:
+        call = self.warm_call(dyn.stance, omega)
+        if call is None:
             return None, False
-        qp = template.qp
-        cached = self._buffers.get(key)
-        if cached is None or cached[1].shape != side.shape:
-            cached = self._warm_buffers(key, template, dyn.h.shape[0], side)
-        static, new_side = cached
-        self.set_objective(qp, static[0], omega)
-        x, tau, world = np.empty(qp.n), np.empty(N_JOINTS), np.empty(template.nf)
-        counts = np.empty(len(qp.row_kinds), dtype=np.int64)
         code, residual, predicted = qk.warm_distribution(
             (dyn.M, dyn.h, dyn.Jc),
             np.asarray(target.qdd, dtype=float),
             contact_frame(target.normal),
-            static,
-            side,
+            call.static,
+            call.side,
             omega,
-            (x, new_side, tau, world, counts),
+            call.out,
         )
         if code != 0 or not residual <= DYNAMICS_TOL**2:
             return None, code != 3
-        backend.accept_warm(key, new_side)
-        self._buffers[key] = (static, side)  # the old guess is the next call's output buffer
-        info = SolveInfo("solved", 0, 0.0, predicted, active_counts(qp, counts))
-        return (tau, world, info), True
+        info = self.accept_warm(call, predicted)
+        return (call.tau_opt, call.world, info), True
+
+    def warm_call(self, stance: tuple[int, ...], omega: np.ndarray) -> WarmCall | None:
+        """The arguments of :func:`qp_kernels.warm_distribution` for ``stance``, with this
+        step's objective written (None where the warm step is not available: a new stance
+        set or a backend without it). Pass the result to :meth:`accept_warm` if the caller's
+        warm step is accepted."""
+        backend = self.backend
+        key = (stance, False)
+        side = backend.warm_side(key) if hasattr(backend, "warm_side") else None
+        template = self._templates.get(key)
+        if side is None or template is None:
+            return None
+        qp = template.qp
+        cached = self._buffers.get(key)
+        if cached is None or cached[1].shape != side.shape:
+            cached = self._warm_buffers(key, template, NV, side)
+        static, new_side = cached
+        self.set_objective(qp, static[0], omega)
+        tau_opt, world = np.empty(N_JOINTS), np.empty(template.nf)
+        counts = np.empty(len(qp.row_kinds), dtype=np.int64)
+        out = (np.empty(qp.n), new_side, tau_opt, world, counts)
+        return WarmCall(key, qp, static, side, out, tau_opt, world)
+
+    def accept_warm(self, call: WarmCall, predicted: float) -> SolveInfo:
+        """Keep an accepted warm step's active set as the next guess; returns its info."""
+        self.backend.accept_warm(call.key, call.out[1])
+        self._buffers[call.key] = (call.static, call.side)  # the old guess: next output buffer
+        return SolveInfo("solved", 0, 0.0, predicted, active_counts(call.qp, call.out[4]))
 
     def _warm_buffers(self, key, template: ConstraintQP, nv: int, side: np.ndarray):
         """The per-stance-set arguments of :func:`qp_kernels.warm_distribution`, built once."""
@@ -309,4 +341,11 @@ def active_counts(qp: QP, counts: np.ndarray) -> dict[str, int]:
     return dict(memo)
 
 
-__all__ = ["INF", "ConstraintQP", "ForceController", "QPController", "count_active"]
+__all__ = [
+    "INF",
+    "ConstraintQP",
+    "ForceController",
+    "QPController",
+    "WarmCall",
+    "count_active",
+]

@@ -1,0 +1,188 @@
+"""A whole physics step with a warm optimiser solve, in one compiled call.
+
+Where the controller's last optimal active set still holds (most steps of a walk, see
+:meth:`~hexapod_env.control.qp_controller.QPController.warm_call`), a solve step is a fixed
+chain of compiled kernels with Python in between: ``mj_step1``, the target of eq. (41)
+(:mod:`hexapod_env.plan_state`), MuJoCo's M, h and J_c (:mod:`hexapod_env.dynamics`), the warm
+force distribution (:func:`~hexapod_env.control.qp_kernels.warm_distribution`), eq. (41)'s
+output stage, the block's controls (:func:`~hexapod_env.actuation.reference_controls`),
+``mj_step2``, the energy meter and the state check. :func:`warm_step` runs that chain in one
+call, calling MuJoCo's C functions by address as :mod:`hexapod_env.held_steps` does, so the
+walk is bit-identical to the Python step.
+
+Anything the chain cannot finish (a non-finite input, a refused warm step, a residual over
+the tolerance, a non-finite output) returns :data:`REFUSED` right after ``mj_step1``, having
+changed nothing that the Python step reads: the walker then solves that step from Python.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hexapod_env import robot
+from hexapod_env.actuation import reference_controls
+from hexapod_env.control.base import _finite, eq41_output
+from hexapod_env.control.problem import contact_frame, stance_layout
+from hexapod_env.control.qp_controller import DYNAMICS_TOL, QPController, WarmCall
+from hexapod_env.control.qp_kernels import warm_distribution
+from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
+from hexapod_env.energy import meter_step
+from hexapod_env.held_steps import AVAILABLE as HELD_AVAILABLE
+from hexapod_env.held_steps import call_void, mj_address
+from hexapod_env.jit import kernel
+from hexapod_env.plan_state import _target_acceleration
+from hexapod_env.walker_config import state_check
+
+ACCEPTED, REFUSED = 0, 1
+"""Solve codes of :func:`warm_step`."""
+FUNCTIONS = tuple(mj_address(name) for name in ("mj_step1", "mj_step2", "mj_fullM"))
+"""Addresses of MuJoCo's ``mj_step1``, ``mj_step2`` and ``mj_fullM`` [-]."""
+FULL_M_TAKES_DATA = "d: mujoco._structs.MjData" in (mujoco.mj_fullM.__doc__ or "")
+"""Whether ``mj_fullM`` is ``(m, d, dst)`` (MuJoCo 4; before, ``(m, dst, qM)``)."""
+AVAILABLE = HELD_AVAILABLE and None not in FUNCTIONS and FULL_M_TAKES_DATA
+"""Whether solve steps can run compiled (also needs MuJoCo 4's ``mj_fullM``)."""
+
+
+@kernel
+def warm_step(pointers, plan, dyn, warm, control, checks, meter):
+    """One physics step whose optimiser term comes from the warm step, or a refusal.
+
+    Args:
+        pointers: ``(mj_step1, mj_step2, mj_fullM, model, data, M)`` addresses: the three
+            functions (:data:`FUNCTIONS`), the bindings' ``mjModel`` / ``mjData`` and the
+            (24, 24) buffer ``M`` below.
+        plan: ``(linear, angular, q, qd, qdd, trunk_xmat, target_qdd)``: the plan sample's
+            trunk acceleration (world) [m/s²], angular acceleration (world) [rad/s²], joint
+            targets [rad, rad/s, rad/s²], the live trunk rotation (9,) and a (24,) buffer.
+        dyn: ``(M, h, Jc, cdof, subtree_com, site_xpos, (sites, legs, chains, roots))``:
+            buffers for M (24, 24) and J_c (3k, 24), the live ``qfrc_bias``, ``cdof``,
+            ``subtree_com``, ``site_xpos``, and :meth:`MujocoDynamics.jacobian_args`.
+        warm: ``(rot, static, side, omega, out, tol)``: contact frame, the arguments of
+            :func:`warm_distribution` (:class:`~hexapod_env.control.qp_controller.WarmCall`)
+            and the largest accepted squared base residual.
+        control: ``(flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl)``:
+            eq. (41)'s force layout, gains and torque limit, its outputs τ (18,) and forces
+            (6, 3) (zeros off the stance feet), the step [s], the block's control rows and
+            references, and the live ``ctrl``.
+        checks: As for :func:`~hexapod_env.held_steps.held_steps`.
+        meter: ``(acc, c, r, regen, qvel_before, applied, dt)``: the energy meter's
+            accumulator and power coefficients, the joint velocity before the step,
+            ``actuator_force`` and the step [s] (:func:`energy.meter_step`).
+
+    Returns:
+        (solve code, state code, predicted power [W]): :data:`REFUSED` leaves the step after
+        ``mj_step1`` for Python to finish; on :data:`ACCEPTED` the step is done, metered and
+        checked (the state code as :func:`state_check`).
+    """
+    step1, step2, full_m, model_ptr, data_ptr, m_ptr = pointers
+    linear, angular, q, qd, qdd_joints, xmat, qdd = plan
+    M, h, Jc, cdof, com, xpos, jac_args = dyn
+    rot, static, side, omega, out, tol = warm
+    flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl = control
+    qpos, qvel = checks[0], checks[1]
+    call_void(step1, (model_ptr, data_ptr))
+    _target_acceleration(linear, angular, qdd_joints, xmat, qdd)
+    call_void(full_m, (model_ptr, data_ptr, m_ptr))
+    sites, legs, chains, roots = jac_args
+    foot_jacobians(cdof, com, xpos, sites, legs, chains, roots, Jc)
+    inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(checks[3])
+    state_finite = _finite(qpos) and _finite(qvel) and _finite(M) and _finite(h)
+    if not (inputs_finite and state_finite and _finite(Jc)):
+        return REFUSED, 0, 0.0
+    code, residual, predicted = warm_distribution((M, h, Jc), qdd, rot, static, side, omega, out)
+    if code != 0 or not residual <= tol:
+        return REFUSED, 0, 0.0
+    tau_opt, world = out[2], out[3]
+    joint_q, joint_qd = qpos[7:], qvel[6:]
+    if eq41_output(
+        tau_opt, world, flat_index, kp, kd, q, joint_q, qd, joint_qd, limit, tau, forces
+    ):
+        return REFUSED, 0, 0.0
+    if not reference_controls(tau_opt, kp, kd, q, qd, qdd_joints, dt, controls, q_refs):
+        return REFUSED, 0, 0.0
+    row = controls[0]
+    for j in range(ctrl.shape[0]):
+        ctrl[j] = row[j]
+    call_void(step2, (model_ptr, data_ptr))
+    acc, c, r, regen, qvel_before, applied, step = meter
+    meter_step(acc, c, r, regen, qvel_before, applied, step)
+    return ACCEPTED, state_check(*checks), predicted
+
+
+class WarmStep:
+    """:func:`warm_step` for one walker: its fixed arguments, built once per reset.
+
+    Args:
+        model, data: The walk's MuJoCo model and data (their buffers stay put).
+        controller: A QP controller. dynamics: The MuJoCo dynamics backend.
+        normal: Terrain normal (3,). dt: Physics step [s].
+        block: ``(controls, q_refs)``, the walker's block buffers (:func:`reference_controls`).
+        checks: The arguments of :func:`state_check`.
+        meter: ``(acc, c, r, regen, qvel_before, applied)``: see :func:`warm_step`.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        controller: QPController,
+        dynamics: MujocoDynamics,
+        normal: np.ndarray,
+        dt: float,
+        block: tuple,
+        checks: tuple,
+        meter: tuple,
+    ):
+        self.controller, self.dynamics, self.data = controller, dynamics, data
+        self._M = np.empty((model.nv, model.nv))
+        self._qdd = np.empty(model.nv)
+        self._rot = contact_frame(normal)
+        self._pointers = (*FUNCTIONS, model._address, data._address, self._M.ctypes.data)
+        self._trunk_xmat = checks[2]
+        gains = controller.gains
+        self._control = (gains.kp, gains.kd, controller.tau_limit, dt, *block, data.ctrl)
+        self._checks, self._meter = checks, (*meter, dt)
+        self._stances: dict[tuple, tuple] = {}
+
+    def __call__(self, plan, legs: tuple[int, ...], call: WarmCall, omega: np.ndarray):
+        """Run the step for a plan sample whose stance legs are ``legs``.
+
+        Returns:
+            (solve code, state code, predicted power [W], τ (18,), forces (6, 3)).
+        """
+        args = self._stances.get(legs)
+        if args is None:
+            args = self._stances[legs] = self._stance_args(legs)
+        dyn, flat_index = args
+        tau, forces = np.empty(robot.N_JOINTS), np.zeros((robot.N_LEGS, 3))
+        kp, kd, limit, dt, controls, q_refs, ctrl = self._control
+        solved, code, predicted = warm_step(
+            self._pointers,
+            (
+                plan.body_acceleration,
+                plan.body_angular_acceleration,
+                plan.q,
+                plan.qd,
+                plan.qdd,
+                self._trunk_xmat,
+                self._qdd,
+            ),
+            dyn,
+            (self._rot, call.static, call.side, omega, call.out, DYNAMICS_TOL**2),
+            (flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl),
+            self._checks,
+            self._meter,
+        )
+        return solved, code, predicted, tau, forces
+
+    def _stance_args(self, legs: tuple[int, ...]) -> tuple:
+        """The ``dyn`` argument and eq. (41)'s force layout for a stance set, built once."""
+        d = self.data
+        jc = np.empty((3 * len(legs), self._M.shape[0]))
+        jac = self.dynamics.jacobian_args(legs)
+        dyn = (self._M, d.qfrc_bias, jc, d.cdof, d.subtree_com, d.site_xpos, jac)
+        return dyn, stance_layout(legs)
+
+
+__all__ = ["ACCEPTED", "AVAILABLE", "FUNCTIONS", "REFUSED", "WarmStep", "warm_step"]

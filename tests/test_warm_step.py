@@ -1,0 +1,110 @@
+"""Solve steps in one compiled call: the same walk as solving from Python, bit for bit."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hexapod_env import warm_step
+from hexapod_env.planner import PlannerConfig
+from hexapod_env.walker import Walker, WalkerConfig
+
+
+@pytest.fixture
+def kernel_codes(monkeypatch):
+    """The solve codes that :func:`warm_step.warm_step` returned during the test."""
+    codes = []
+    inner = warm_step.warm_step
+
+    def counted(*args):
+        result = inner(*args)
+        codes.append(result[0])
+        return result
+
+    monkeypatch.setattr(warm_step, "warm_step", counted)
+    return codes
+
+
+def _walk(compiled: bool, controller: str, qp_every: int, n_steps: int = 1200) -> Walker:
+    config = WalkerConfig(
+        controller=controller, qp_every=qp_every, record=False, compiled_solve=compiled
+    )
+    walker = Walker(PlannerConfig(speed=0.3), config)
+    walker.advance(n_steps)
+    return walker
+
+
+def _assert_same_walk(a: Walker, b: Walker) -> None:
+    assert a.status_counts == b.status_counts
+    assert a.time == b.time and a.stop_reason == b.stop_reason == ""
+    for name in ("qpos", "qvel", "ctrl", "actuator_force"):
+        np.testing.assert_array_equal(getattr(a.data, name), getattr(b.data, name))
+    np.testing.assert_array_equal(a.meter.accumulator, b.meter.accumulator)
+    assert (a.max_slip, a.max_tracking_error) == (b.max_slip, b.max_tracking_error)
+    for name in ("tau", "tau_opt", "forces"):
+        np.testing.assert_array_equal(getattr(a.last_output, name), getattr(b.last_output, name))
+    np.testing.assert_array_equal(a.controller._last_tau, b.controller._last_tau)
+
+
+@pytest.mark.parametrize("controller", ["energy", "torque"])
+@pytest.mark.parametrize("qp_every", [1, 4])
+def test_compiled_solve_steps_walk_bit_identically(kernel_codes, controller, qp_every):
+    assert warm_step.AVAILABLE  # numba, MuJoCo's library and its mj_fullM(m, d, dst)
+    fast = _walk(True, controller, qp_every)
+    assert fast._compiled_solve
+    codes = list(kernel_codes)
+    slow = _walk(False, controller, qp_every)
+    assert not slow._compiled_solve and len(kernel_codes) == len(codes)  # slow: never called
+    # The 0.3 m/s start has warm steps that the KKT check refuses: both outcomes are met.
+    assert codes.count(warm_step.ACCEPTED) > 20 and codes.count(warm_step.REFUSED) > 0
+    assert fast.status_counts.get("fallback_relaxed", 0) > 0
+    _assert_same_walk(fast, slow)
+
+
+def test_a_refused_compiled_step_is_finished_from_python(kernel_codes, monkeypatch):
+    """With a tolerance no residual meets, every step refuses after mj_step1 and Python
+    solves it: the same walk."""
+    monkeypatch.setattr(warm_step, "warm_step", _refusing(warm_step.warm_step))
+    fast, slow = _walk(True, "energy", 1, 300), _walk(False, "energy", 1, 300)
+    _assert_same_walk(fast, slow)
+    assert len(kernel_codes) > 150 and set(kernel_codes) == {warm_step.REFUSED}
+    assert fast.status_counts["solved"] > 150  # solved from Python after each refusal
+
+
+def _refusing(inner):
+    def refuse(pointers, plan, dyn, warm, *rest):
+        warm = warm[:-1] + (-1.0,)  # a squared residual never below −1: always refused
+        return inner(pointers, plan, dyn, warm, *rest)
+
+    return refuse
+
+
+def test_a_stop_on_a_compiled_solve_step_ends_the_walk_there():
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=1, record=False))
+    walker.advance(5)
+    walker.data.qpos[2] = 0.05  # the trunk on the ground: the next step falls
+    assert not walker.step()
+    assert walker.stop_reason == "fall"
+    assert walker.status_counts == {"solved": 6}
+    assert not walker.advance(5) and walker.time == pytest.approx(0.006)
+
+
+def test_the_body_env_steps_the_same_with_and_without_compiled_solves(monkeypatch):
+    """The body env's modulated plan samples go through the compiled step too."""
+
+    def episode():
+        env = gym.make("hexapod_env/ElSpiderBody-v0", speed=0.2, qp_every=2)
+        obs, _ = env.reset(seed=3)
+        rng = np.random.default_rng(0)
+        rewards = []
+        for _ in range(4):
+            obs, reward, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+            rewards.append(reward)
+        env.close()
+        return obs, rewards, env.unwrapped.walker._compiled_solve
+
+    fast = episode()
+    monkeypatch.setattr(warm_step, "AVAILABLE", False)
+    slow = episode()
+    assert fast[2] and not slow[2]
+    np.testing.assert_array_equal(fast[0], slow[0])
+    assert fast[1] == slow[1]
