@@ -209,8 +209,14 @@ class Walker:
         cut short when the plan's stance set changes; within it the actuators follow the
         controls computed at its start (:mod:`hexapod_env.actuation`).
         """
+        self._step(1)
+        return not self.stop_reason
+
+    def _step(self, limit: int) -> int:
+        """One step as :meth:`step`; a compiled solve step also runs up to ``limit`` − 1 held
+        steps of its block. Returns the number of steps run."""
         if self.stop_reason:
-            return False
+            return 0
         m, d = self.model, self.data
         t_before = d.time
         stance = self.stance_mask(t_before)
@@ -218,9 +224,9 @@ class Walker:
         if self._block_left == 0 or stance is not self._block_stance:
             plan, stepped = None, False
             if self._compiled_solve:
-                plan, stepped = self._warm_solve(t_before, stance)
-                if plan is None:  # the whole step ran compiled
-                    return not self.stop_reason
+                plan, stepped, ran = self._warm_solve(t_before, stance, limit - 1)
+                if plan is None:  # the whole step (and ``ran`` held ones) ran compiled
+                    return ran
             if not stepped:
                 mujoco.mj_step1(m, d)
             status = self._solve(t_before, stance, plan)
@@ -237,21 +243,21 @@ class Walker:
         self.meter.update(self._qvel_before, self._applied, self.dt)
         self._steps += 1
         self._check(t_before, stance, status)
-        return not self.stop_reason
+        return 1
 
     def advance(self, n_steps: int) -> bool:
         """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of
         :meth:`step` would, bit for bit; returns False once the walk has stopped.
 
         Runs of held steps go to one compiled call each (:mod:`hexapod_env.held_steps`)
-        where available, which is most steps with ``qp_every`` > 1.
+        where available, which is most steps with ``qp_every`` > 1; with compiled solve steps
+        (:mod:`hexapod_env.warm_step`) a block's solve and held steps are often one call.
         """
         left = int(n_steps)
         while left > 0 and not self.stop_reason:
             k = self._held_run(left) if self._compiled_held and self._block_left else 0
             if k == 0:
-                self.step()
-                k = 1
+                k = max(self._step(left), 1)
             left -= k
         return not self.stop_reason
 
@@ -265,6 +271,21 @@ class Walker:
             n += 1
         return n
 
+    def _held_count(self, t: float, steps: int, stance, limit: int) -> int:
+        """How many held steps of the block may run in one call from time ``t`` [s] with
+        ``steps`` done: at most ``limit``, up to where the plan's stance set leaves ``stance``,
+        and through the next step that samples slip."""
+        count, dt = 0, self.dt
+        for _ in range(limit):
+            if self.stance_mask(t) is not stance:
+                break
+            t += dt
+            count += 1
+            steps += 1
+            if steps % SLIP_EVERY == 0:
+                break
+        return count
+
     def _held_run(self, limit: int) -> int:
         """Up to ``limit`` held steps of the current block in one compiled call; returns how
         many ran (0: the next step must go through :meth:`step`).
@@ -272,16 +293,9 @@ class Walker:
         The run ends where the plan's stance set changes (a new block starts there) and after
         a step that samples slip, which is then done here as :meth:`_check` would.
         """
-        d, stance, dt = self.data, self._block_stance, self.dt
-        t, steps, count = d.time, self._steps, 0
-        for _ in range(min(limit, self._block_left)):
-            if self.stance_mask(t) is not stance:
-                break
-            t_before, t = t, t + dt
-            count += 1
-            steps += 1
-            if steps % SLIP_EVERY == 0:
-                break
+        d, stance = self.data, self._block_stance
+        t_start = d.time
+        count = self._held_count(t_start, self._steps, stance, min(limit, self._block_left))
         if count == 0:
             return 0
         m, meter, row = self.model, self.meter, self._block_row
@@ -291,16 +305,25 @@ class Walker:
             d._address,
             (self._controls, row, count, self._ctrl, self._joint_qvel, self._qvel_before),
             self._checks,
-            (meter.accumulator, *self._power_args, self._applied, dt),
+            (meter.accumulator, *self._power_args, self._applied, self.dt),
         )
+        self._after_held(row, ran, code, stance, t_start)
+        return ran
+
+    def _after_held(self, row: int, ran: int, code: int, stance, t_start: float) -> None:
+        """Bookkeeping after ``ran`` compiled held steps from block row ``row`` and time
+        ``t_start`` [s] whose last state code was ``code``: counts, block position, stop
+        reason (also on MuJoCo's silent reset of the clock), slip sample."""
         self.status_counts["held"] = self.status_counts.get("held", 0) + ran
         self._steps += ran
         self._block_row, self._block_left = row + ran, self._block_left - ran
         self._q_ref = self._q_refs[row + ran - 1]
-        stopped = self._stop_on(code, code == 0 and d.time <= t_before)
+        t_before = t_start
+        for _ in range(ran - 1):  # the clock before the last step, as MuJoCo counts it
+            t_before += self.dt
+        stopped = self._stop_on(code, code == 0 and self.data.time <= t_before)
         if not stopped and self._steps % SLIP_EVERY == 0:
             self._check_slip(stance)
-        return ran
 
     def _stop_on(self, code: int, clock_reset: bool) -> bool:
         """Set :attr:`stop_reason` for a :func:`state_check` code, or for MuJoCo's silent
@@ -317,13 +340,15 @@ class Walker:
             return self.planner.sample(t)
         return self.modulator.sample(self.planner, t)
 
-    def _warm_solve(self, t: float, stance: np.ndarray):
-        """The solve step in one compiled call (:mod:`hexapod_env.warm_step`) where the
-        controller's warm step is available and accepted.
+    def _warm_solve(self, t: float, stance: np.ndarray, limit: int):
+        """The solve step, and up to ``limit`` held steps after it, in one compiled call
+        (:mod:`hexapod_env.warm_step`) where the controller's warm step is available and
+        accepted.
 
         Returns:
-            (plan sample, whether ``mj_step1`` ran): the plan is None when the whole step
-            ran (metered and checked); otherwise :meth:`_solve` must finish it with that plan.
+            (plan sample, whether ``mj_step1`` ran, steps run): the plan is None when the
+            steps ran (metered and checked); otherwise :meth:`_solve` must finish the solve
+            step with that plan.
         """
         plan = self._plan(t)
         ctrl = self.controller
@@ -331,21 +356,26 @@ class Walker:
         omega = plan.qd if ctrl.velocity == "planned" else self._joint_qvel
         call = ctrl.warm_call(legs, omega)
         if call is None:
-            return plan, False
+            return plan, False, 0
+        n, held, t_next = self.config.qp_every, 0, t + self.dt
+        if limit and n > 1 and (self._steps + 1) % SLIP_EVERY and stance is self._was_stance:
+            held = self._held_count(t_next, self._steps + 1, stance, min(limit, n - 1))
         start = time.perf_counter()
-        solved, code, predicted, tau, forces = self._warm_step(plan, legs, call, omega)
+        solved, code, predicted, ran, tau, forces = self._warm_step(plan, legs, call, omega, held)
         if solved == warm_step.REFUSED:
-            return plan, True
+            return plan, True, 0
         info = ctrl.accept_warm(call, predicted)
-        info.solve_time = time.perf_counter() - start  # here with MuJoCo's step around it
+        info.solve_time = time.perf_counter() - start  # here with MuJoCo's steps around it
         self.last_output, self.last_plan = ctrl.commit(tau, call.tau_opt, forces, info), plan
-        n = self.config.qp_every
         self._q_ref = self._q_refs[0]
         self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
         self.status_counts["solved"] = self.status_counts.get("solved", 0) + 1
         self._steps += 1
-        self._check(t, stance, "solved", code)
-        return None, True
+        if ran:  # the solve step's state was sound and it sampled no slip
+            self._after_held(1, ran, code, stance, t_next)
+        else:
+            self._check(t, stance, "solved", code)
+        return None, True, 1 + ran
 
     def _solve(self, t: float, stance: np.ndarray, plan=None) -> str:
         """Plan sample (unless given), optimiser solve and the controls of a new block;

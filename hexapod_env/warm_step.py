@@ -29,15 +29,15 @@ from hexapod_env.control.qp_kernels import warm_distribution
 from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
 from hexapod_env.energy import meter_step
 from hexapod_env.held_steps import AVAILABLE as HELD_AVAILABLE
-from hexapod_env.held_steps import call_void, mj_address
+from hexapod_env.held_steps import call_void, held_steps, mj_address
 from hexapod_env.jit import kernel
 from hexapod_env.plan_state import _target_acceleration
 from hexapod_env.walker_config import state_check
 
 ACCEPTED, REFUSED = 0, 1
 """Solve codes of :func:`warm_step`."""
-FUNCTIONS = tuple(mj_address(name) for name in ("mj_step1", "mj_step2", "mj_fullM"))
-"""Addresses of MuJoCo's ``mj_step1``, ``mj_step2`` and ``mj_fullM`` [-]."""
+FUNCTIONS = tuple(mj_address(f) for f in ("mj_step1", "mj_step2", "mj_fullM", "mj_step"))
+"""Addresses of MuJoCo's ``mj_step1``, ``mj_step2``, ``mj_fullM`` and ``mj_step`` [-]."""
 FULL_M_TAKES_DATA = "d: mujoco._structs.MjData" in (mujoco.mj_fullM.__doc__ or "")
 """Whether ``mj_fullM`` is ``(m, d, dst)`` (MuJoCo 4; before, ``(m, dst, qM)``)."""
 AVAILABLE = HELD_AVAILABLE and None not in FUNCTIONS and FULL_M_TAKES_DATA
@@ -45,13 +45,14 @@ AVAILABLE = HELD_AVAILABLE and None not in FUNCTIONS and FULL_M_TAKES_DATA
 
 
 @kernel
-def warm_step(pointers, plan, dyn, warm, control, checks, meter):
-    """One physics step whose optimiser term comes from the warm step, or a refusal.
+def warm_step(pointers, plan, dyn, warm, control, checks, meter, held):
+    """One physics step whose optimiser term comes from the warm step, or a refusal; then
+    up to ``held`` held steps of the new block.
 
     Args:
-        pointers: ``(mj_step1, mj_step2, mj_fullM, model, data, M)`` addresses: the three
-            functions (:data:`FUNCTIONS`), the bindings' ``mjModel`` / ``mjData`` and the
-            (24, 24) buffer ``M`` below.
+        pointers: ``(mj_step1, mj_step2, mj_fullM, mj_step, model, data, M)`` addresses:
+            the four functions (:data:`FUNCTIONS`), the bindings' ``mjModel`` / ``mjData``
+            and the (24, 24) buffer ``M`` below.
         plan: ``(linear, angular, q, qd, qdd, trunk_xmat, target_qdd)``: the plan sample's
             trunk acceleration (world) [m/s²], angular acceleration (world) [rad/s²], joint
             targets [rad, rad/s, rad/s²], the live trunk rotation (9,) and a (24,) buffer.
@@ -69,13 +70,15 @@ def warm_step(pointers, plan, dyn, warm, control, checks, meter):
         meter: ``(acc, c, r, regen, qvel_before, applied, dt)``: the energy meter's
             accumulator and power coefficients, the joint velocity before the step,
             ``actuator_force`` and the step [s] (:func:`energy.meter_step`).
+        held: Rows 1 .. ``held`` of the new block to run after the solve step (as
+            :func:`~hexapod_env.held_steps.held_steps`), unless the solve step stops the walk.
 
     Returns:
-        (solve code, state code, predicted power [W]): :data:`REFUSED` leaves the step after
-        ``mj_step1`` for Python to finish; on :data:`ACCEPTED` the step is done, metered and
-        checked (the state code as :func:`state_check`).
+        (solve code, state code, predicted power [W], held steps run): :data:`REFUSED` leaves
+        the step after ``mj_step1`` for Python to finish; on :data:`ACCEPTED` the steps are
+        done, metered and checked (the state code of the last, as :func:`state_check`).
     """
-    step1, step2, full_m, model_ptr, data_ptr, m_ptr = pointers
+    step1, step2, full_m, mj_step, model_ptr, data_ptr, m_ptr = pointers
     linear, angular, q, qd, qdd_joints, xmat, qdd = plan
     M, h, Jc, cdof, com, xpos, jac_args = dyn
     rot, static, side, omega, out, tol = warm
@@ -89,25 +92,32 @@ def warm_step(pointers, plan, dyn, warm, control, checks, meter):
     inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(checks[3])
     state_finite = _finite(qpos) and _finite(qvel) and _finite(M) and _finite(h)
     if not (inputs_finite and state_finite and _finite(Jc)):
-        return REFUSED, 0, 0.0
+        return REFUSED, 0, 0.0, 0
     code, residual, predicted = warm_distribution((M, h, Jc), qdd, rot, static, side, omega, out)
     if code != 0 or not residual <= tol:
-        return REFUSED, 0, 0.0
+        return REFUSED, 0, 0.0, 0
     tau_opt, world = out[2], out[3]
     joint_q, joint_qd = qpos[7:], qvel[6:]
     if eq41_output(
         tau_opt, world, flat_index, kp, kd, q, joint_q, qd, joint_qd, limit, tau, forces
     ):
-        return REFUSED, 0, 0.0
+        return REFUSED, 0, 0.0, 0
     if not reference_controls(tau_opt, kp, kd, q, qd, qdd_joints, dt, controls, q_refs):
-        return REFUSED, 0, 0.0
+        return REFUSED, 0, 0.0, 0
     row = controls[0]
     for j in range(ctrl.shape[0]):
         ctrl[j] = row[j]
     call_void(step2, (model_ptr, data_ptr))
     acc, c, r, regen, qvel_before, applied, step = meter
     meter_step(acc, c, r, regen, qvel_before, applied, step)
-    return ACCEPTED, state_check(*checks), predicted
+    code = state_check(*checks)
+    if code != 0 or held == 0:
+        return ACCEPTED, code, predicted, 0
+    block = (controls, 1, held, ctrl, qvel[6:], qvel_before)
+    ran, code = held_steps(
+        mj_step, model_ptr, data_ptr, block, checks, (acc, c, r, regen, applied, step)
+    )
+    return ACCEPTED, code, predicted, ran
 
 
 class WarmStep:
@@ -145,11 +155,13 @@ class WarmStep:
         self._checks, self._meter = checks, (*meter, dt)
         self._stances: dict[tuple, tuple] = {}
 
-    def __call__(self, plan, legs: tuple[int, ...], call: WarmCall, omega: np.ndarray):
-        """Run the step for a plan sample whose stance legs are ``legs``.
+    def __call__(self, plan, legs: tuple[int, ...], call: WarmCall, omega: np.ndarray, held=0):
+        """Run the step for a plan sample whose stance legs are ``legs``, then up to ``held``
+        held steps.
 
         Returns:
-            (solve code, state code, predicted power [W], τ (18,), forces (6, 3)).
+            (solve code, state code, predicted power [W], held steps run, τ (18,),
+            forces (6, 3)).
         """
         args = self._stances.get(legs)
         if args is None:
@@ -157,7 +169,7 @@ class WarmStep:
         dyn, flat_index = args
         tau, forces = np.empty(robot.N_JOINTS), np.zeros((robot.N_LEGS, 3))
         kp, kd, limit, dt, controls, q_refs, ctrl = self._control
-        solved, code, predicted = warm_step(
+        solved, code, predicted, ran = warm_step(
             self._pointers,
             (
                 plan.body_acceleration,
@@ -173,8 +185,9 @@ class WarmStep:
             (flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl),
             self._checks,
             self._meter,
+            held,
         )
-        return solved, code, predicted, tau, forces
+        return solved, code, predicted, ran, tau, forces
 
     def _stance_args(self, legs: tuple[int, ...]) -> tuple:
         """The ``dyn`` argument and eq. (41)'s force layout for a stance set, built once."""
