@@ -12,7 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hexapod_env
-from hexapod_env.envs import ElSpiderBodyEnv, ElSpiderGaitEnv
+from hexapod_env.envs import ElSpiderBodyEnv, ElSpiderGaitEnv, RewardWeights
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
@@ -193,10 +193,25 @@ def test_progress_weight_pays_for_distance_walked_and_defaults_to_nothing():
     assert i1["reward_cot"] + i1["reward_progress"] == pytest.approx(joint, rel=1e-9)
 
 
+def test_speed_tolerance_lets_small_speed_errors_pass_free():
+    weights = RewardWeights(speed=50.0, speed_tolerance=0.03)
+    assert weights.speed_term(0.102, 0.1) == 0.0 and weights.speed_term(0.0975, 0.1) == 0.0
+    assert weights.speed_term(0.105, 0.1) == pytest.approx(-50.0 * 0.02**2, rel=1e-9)
+    assert weights.speed_term(0.09, 0.1) == pytest.approx(-50.0 * 0.07**2, rel=1e-9)
+    plain = RewardWeights(speed=50.0)
+    assert plain.speed_term(0.103, 0.1) == -50.0 * ((0.103 - 0.1) / 0.1) ** 2
+    env = ElSpiderGaitEnv(speed=0.1, reward_weights={"speed": 50.0, "speed_tolerance": 0.5 - 1e-9})
+    env.reset(seed=3)
+    info = env.step(np.zeros(6, np.float32))[4]
+    assert info["reward_speed"] == 0.0 and abs(info["speed"] / 0.1 - 1.0) > 0.0
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
         ({"reward_weights": {"progress": -0.5}}, "progress"),
+        ({"reward_weights": {"speed_tolerance": 0.5}}, "speed_tolerance"),
+        ({"reward_weights": {"speed_tolerance": -0.01}}, "speed_tolerance"),
         ({"controller": "mpc"}, "controller"),
         ({"slope_deg": 35.0}, "slope_deg"),
         ({"slope_deg": (10.0, 5.0)}, "slope_deg"),

@@ -56,6 +56,12 @@ class RewardWeights:
             E − c m g d is, c that least cost (Dinkelbach's argument), so a weight near the
             CoT aimed at makes the per-step reward follow energy per distance to first order.
             0 (the default) leaves the term out.
+        speed_tolerance: Relative speed error the speed term lets pass free [-], in [0, 0.5):
+            it charges w_speed · max(|v̄ − v*| / v* − tol, 0)². The evaluation accepts a speed
+            within 5 % of the command and compares energy per metre; a quadratic charge from
+            zero error makes the policy pay for walking a few percent fast where that saves
+            energy per metre (and the tuned-constant search does not pay). 0 (the default):
+            the plain quadratic.
     """
 
     cot: float = 1.0
@@ -63,11 +69,22 @@ class RewardWeights:
     alive: float = 1.5
     fall: float = 20.0
     progress: float = 0.0
+    speed_tolerance: float = 0.0
 
     def __post_init__(self):
         for name, value in vars(self).items():
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"reward weight {name} must be finite and >= 0, got {value!r}")
+        if not self.speed_tolerance < 0.5:
+            raise ValueError(
+                f"speed_tolerance must be within [0, 0.5), got {self.speed_tolerance!r}"
+            )
+
+    def speed_term(self, speed: float, commanded: float) -> float:
+        """The speed term of the reward for an average speed ``speed`` against ``commanded``
+        [m/s]: −w_speed · max(|relative error| − tolerance, 0)²."""
+        excess = max(abs(speed - commanded) / commanded - self.speed_tolerance, 0.0)
+        return -self.speed * excess * excess
 
 
 def speed_range(speed) -> tuple[float, float]:
@@ -252,7 +269,7 @@ class ElSpiderBase(gym.Env):
         terminated = w.stop_reason != ""
         terms = {
             "reward_cot": -wt.cot * cot,
-            "reward_speed": -wt.speed * ((speed - v_cmd) / v_cmd) ** 2,
+            "reward_speed": wt.speed_term(speed, v_cmd),
             "reward_alive": 0.0 if terminated else wt.alive,
             "reward_fall": -wt.fall if terminated else 0.0,
             "reward_progress": wt.progress * speed / v_cmd if wt.progress else 0.0,

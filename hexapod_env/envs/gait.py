@@ -73,7 +73,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     duration, v̄ the trunk's average speed along the slope and v* the commanded speed:
 
     - ``reward_cot`` = −w_cot · E / (m g v* Δt) — cost of transport over the commanded distance,
-    - ``reward_speed`` = −w_speed · ((v̄ − v*) / v*)²,
+    - ``reward_speed`` = −w_speed · max(|v̄ − v*| / v* − tol, 0)², tol the
+      ``speed_tolerance`` (0 by default: the plain quadratic),
     - ``reward_alive`` = w_alive while not fallen,
     - ``reward_fall`` = −w_fall on a fall or physics divergence,
     - ``reward_progress`` = w_progress · v̄ / v* (0 by default; see :class:`RewardWeights`),
