@@ -17,21 +17,19 @@ the run with a reason; MuJoCo's silent reset after a bad acceleration is never c
 
 from __future__ import annotations
 
-import time
-
 import mujoco
 import numpy as np
 
-from hexapod_env import held_steps, robot, warm_step
+from hexapod_env import robot
 from hexapod_env.actuation import reference_controls, torque_control, use_pd_actuators
 from hexapod_env.control import ForceLimits, make_controller
 from hexapod_env.control.base import ControlTarget
-from hexapod_env.control.qp_controller import QPController
 from hexapod_env.dynamics import make_dynamics
-from hexapod_env.energy import EnergyMeter, cost_of_transport, one_state
-from hexapod_env.plan_state import plan_target, set_plan_state, stance_indices
+from hexapod_env.energy import EnergyMeter, cost_of_transport
+from hexapod_env.plan_state import plan_target, set_plan_state
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.traces import Traces
+from hexapod_env.walker_compiled import SLIP_EVERY, CompiledSteps
 from hexapod_env.walker_config import (
     DIVERGED,
     WARNED,
@@ -44,9 +42,6 @@ from hexapod_env.walker_config import (
 
 __all__ = ["SLIP_EVERY", "WalkResult", "Walker", "WalkerConfig"]
 
-SLIP_EVERY = 10
-"""Physics steps between slip and tracking-error samples when traces are off (also sampled
-at every stance change)."""
 PROGRESS_EVERY = 1000
 """Physics steps between two progress calls of :meth:`Walker.run`."""
 _NO_FORCES = np.zeros((robot.N_LEGS, 3))
@@ -54,7 +49,7 @@ _NO_FORCES = np.zeros((robot.N_LEGS, 3))
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
 
 
-class Walker:
+class Walker(CompiledSteps):
     """Planner, controller and MuJoCo physics in one loop.
 
     Args:
@@ -161,32 +156,7 @@ class Walker:
             self._cos_tilt,
             self._warnings,
         )
-        self._compiled_held = (
-            self.config.compiled_held
-            and held_steps.AVAILABLE
-            and self.traces is None
-            and one_state(self.meter.model.c, self._qvel_before, self._applied)
-        )
-        self._compiled_solve = (
-            self._compiled_held
-            and self.config.compiled_solve
-            and warm_step.AVAILABLE
-            and isinstance(self.controller, QPController)
-            and self.config.dynamics == "mujoco"
-        )
-        self._warm_step = None
-        if self._compiled_solve:
-            self._warm_step = warm_step.WarmStep(
-                self.model,
-                self.data,
-                self.controller,
-                self.dynamics,
-                self.normal,
-                self.dt,
-                (self._controls, self._q_refs),
-                self._checks,
-                (self.meter.accumulator, *self._power_args, self._qvel_before, self._applied),
-            )
+        self._setup_compiled()
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
@@ -271,60 +241,6 @@ class Walker:
             n += 1
         return n
 
-    def _held_count(self, t: float, steps: int, stance, limit: int) -> int:
-        """How many held steps of the block may run in one call from time ``t`` [s] with
-        ``steps`` done: at most ``limit``, up to where the plan's stance set leaves ``stance``,
-        and through the next step that samples slip."""
-        count, dt = 0, self.dt
-        for _ in range(limit):
-            if self.stance_mask(t) is not stance:
-                break
-            t += dt
-            count += 1
-            steps += 1
-            if steps % SLIP_EVERY == 0:
-                break
-        return count
-
-    def _held_run(self, limit: int) -> int:
-        """Up to ``limit`` held steps of the current block in one compiled call; returns how
-        many ran (0: the next step must go through :meth:`step`).
-
-        The run ends where the plan's stance set changes (a new block starts there) and after
-        a step that samples slip, which is then done here as :meth:`_check` would.
-        """
-        d, stance = self.data, self._block_stance
-        t_start = d.time
-        count = self._held_count(t_start, self._steps, stance, min(limit, self._block_left))
-        if count == 0:
-            return 0
-        m, meter, row = self.model, self.meter, self._block_row
-        ran, code = held_steps.held_steps(
-            held_steps.MJ_STEP,
-            m._address,
-            d._address,
-            (self._controls, row, count, self._ctrl, self._joint_qvel, self._qvel_before),
-            self._checks,
-            (meter.accumulator, *self._power_args, self._applied, self.dt),
-        )
-        self._after_held(row, ran, code, stance, t_start)
-        return ran
-
-    def _after_held(self, row: int, ran: int, code: int, stance, t_start: float) -> None:
-        """Bookkeeping after ``ran`` compiled held steps from block row ``row`` and time
-        ``t_start`` [s] whose last state code was ``code``: counts, block position, stop
-        reason (also on MuJoCo's silent reset of the clock), slip sample."""
-        self.status_counts["held"] = self.status_counts.get("held", 0) + ran
-        self._steps += ran
-        self._block_row, self._block_left = row + ran, self._block_left - ran
-        self._q_ref = self._q_refs[row + ran - 1]
-        t_before = t_start
-        for _ in range(ran - 1):  # the clock before the last step, as MuJoCo counts it
-            t_before += self.dt
-        stopped = self._stop_on(code, code == 0 and self.data.time <= t_before)
-        if not stopped and self._steps % SLIP_EVERY == 0:
-            self._check_slip(stance)
-
     def _stop_on(self, code: int, clock_reset: bool) -> bool:
         """Set :attr:`stop_reason` for a :func:`state_check` code, or for MuJoCo's silent
         reset of the clock; returns whether the walk stopped."""
@@ -339,43 +255,6 @@ class Walker:
         if self.modulator is None:
             return self.planner.sample(t)
         return self.modulator.sample(self.planner, t)
-
-    def _warm_solve(self, t: float, stance: np.ndarray, limit: int):
-        """The solve step, and up to ``limit`` held steps after it, in one compiled call
-        (:mod:`hexapod_env.warm_step`) where the controller's warm step is available and
-        accepted.
-
-        Returns:
-            (plan sample, whether ``mj_step1`` ran, steps run): the plan is None when the
-            steps ran (metered and checked); otherwise :meth:`_solve` must finish the solve
-            step with that plan.
-        """
-        plan = self._plan(t)
-        ctrl = self.controller
-        legs = stance_indices(plan.stance)
-        omega = plan.qd if ctrl.velocity == "planned" else self._joint_qvel
-        call = ctrl.warm_call(legs, omega)
-        if call is None:
-            return plan, False, 0
-        n, held, t_next = self.config.qp_every, 0, t + self.dt
-        if limit and n > 1 and (self._steps + 1) % SLIP_EVERY and stance is self._was_stance:
-            held = self._held_count(t_next, self._steps + 1, stance, min(limit, n - 1))
-        start = time.perf_counter()
-        solved, code, predicted, ran, tau, forces = self._warm_step(plan, legs, call, omega, held)
-        if solved == warm_step.REFUSED:
-            return plan, True, 0
-        info = ctrl.accept_warm(call, predicted)
-        info.solve_time = time.perf_counter() - start  # here with MuJoCo's steps around it
-        self.last_output, self.last_plan = ctrl.commit(tau, call.tau_opt, forces, info), plan
-        self._q_ref = self._q_refs[0]
-        self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
-        self.status_counts["solved"] = self.status_counts.get("solved", 0) + 1
-        self._steps += 1
-        if ran:  # the solve step's state was sound and it sampled no slip
-            self._after_held(1, ran, code, stance, t_next)
-        else:
-            self._check(t, stance, "solved", code)
-        return None, True, 1 + ran
 
     def _solve(self, t: float, stance: np.ndarray, plan=None) -> str:
         """Plan sample (unless given), optimiser solve and the controls of a new block;
