@@ -48,13 +48,50 @@ SPEED_TOLERANCE = 0.05
 """...with the average speed within this fraction of the command [-], and no falls."""
 
 
-def target_rows(summary: list[dict], reference: str = REFERENCE) -> list[dict]:
+CI_LEVEL = 0.95
+"""Confidence level of the paired interval on the change against the tuned constant."""
+
+
+def paired_change_ci(
+    rows: list[dict], agent: str, other: str, speed: float, slope: float, level: float = CI_LEVEL
+) -> tuple[float, float] | None:
+    """Confidence interval [%] of ``agent``'s mean CoT change against ``other``'s in one
+    setting, pairing episodes that ran on the same held-out seed (the same episode index).
+
+    Student's t interval of the mean per-episode difference, over ``other``'s mean CoT (taken
+    as exact). None with fewer than two finite pairs.
+    """
+    from scipy import stats
+
+    def cots(name):
+        return {
+            r["episode"]: r["cot"]
+            for r in rows
+            if (r["agent"], r["speed"], r["slope"]) == (name, speed, slope)
+        }
+
+    a, b = cots(agent), cots(other)
+    pairs = [(a[e], b[e]) for e in sorted(a.keys() & b.keys())]
+    pairs = [(x, y) for x, y in pairs if math.isfinite(x) and math.isfinite(y)]
+    if len(pairs) < 2:
+        return None
+    diff = np.array([x - y for x, y in pairs])
+    base = float(np.mean([y for _, y in pairs]))
+    t = stats.t.ppf(0.5 + level / 2, len(pairs) - 1)
+    half, mean = float(t * diff.std(ddof=1) / math.sqrt(len(diff))), float(diff.mean())
+    return 100.0 * (mean - half) / base, 100.0 * (mean + half) / base
+
+
+def target_rows(
+    summary: list[dict], reference: str = REFERENCE, rows: list[dict] | None = None
+) -> list[dict]:
     """Every other agent against ``reference`` in each setting where both ran.
 
     Each row: agent, speed, slope, CoT, the reference's CoT, the CoT change [%], the speed
     error against the command [%], falls, the CoT change against the tuned constant [%] (None
-    without one) and ``meets_target``: CoT at least :data:`COT_CUT` below the reference, speed
-    within :data:`SPEED_TOLERANCE`, no falls.
+    without one) with, given the episode ``rows``, its paired :data:`CI_LEVEL` interval
+    (:func:`paired_change_ci`; None otherwise), and ``meets_target``: CoT at least
+    :data:`COT_CUT` below the reference, speed within :data:`SPEED_TOLERANCE`, no falls.
     """
     by_key = {(r["agent"], r["speed"], r["slope"]): r for r in summary}
     out = []
@@ -71,6 +108,10 @@ def target_rows(summary: list[dict], reference: str = REFERENCE) -> list[dict]:
             and abs(speed_error) <= 100.0 * SPEED_TOLERANCE
             and r["falls"] == 0
         )
+        vs_tuned = tuned is not None and r["agent"] != "tuned_constant"
+        ci = None
+        if vs_tuned and rows is not None:
+            ci = paired_change_ci(rows, r["agent"], "tuned_constant", r["speed"], r["slope"])
         out.append(
             {
                 "agent": r["agent"],
@@ -81,9 +122,8 @@ def target_rows(summary: list[dict], reference: str = REFERENCE) -> list[dict]:
                 "cot_change_pct": change,
                 "speed_error_pct": speed_error,
                 "falls": r["falls"],
-                "vs_tuned_pct": None
-                if tuned is None or r["agent"] == "tuned_constant"
-                else _change(r["cot"], tuned["cot"]),
+                "vs_tuned_pct": _change(r["cot"], tuned["cot"]) if vs_tuned else None,
+                "vs_tuned_ci_pct": ci,
                 "meets_target": bool(meets),
             }
         )
@@ -101,12 +141,16 @@ def _target_lines(rows: list[dict], reference: str) -> list[str]:
     def pct(v):
         return "–" if v is None else f"{v:+.1f} %"
 
+    def with_ci(v, ci):
+        return pct(v) if ci is None else f"{pct(v)} [{ci[0]:+.1f}, {ci[1]:+.1f}]"
+
     lines = [
         "",
         f"## Against `{reference}`",
         "",
         f"Target: CoT at least {COT_CUT:.0%} below it, speed within {SPEED_TOLERANCE:.0%} of "
-        "the command, no falls.",
+        f"the command, no falls. In brackets: the {CI_LEVEL:.0%} confidence interval of the "
+        "change against the tuned constant, episodes paired by held-out seed.",
         "",
         "| agent | speed | slope | cot | reference cot | cot change | speed error | falls "
         "| vs tuned constant | meets target |",
@@ -116,7 +160,8 @@ def _target_lines(rows: list[dict], reference: str) -> list[str]:
         lines.append(
             f"| {r['agent']} | {r['speed']:g} | {r['slope']:g} | {r['cot']:.4g} "
             f"| {r['reference_cot']:.4g} | {pct(r['cot_change_pct'])} "
-            f"| {pct(r['speed_error_pct'])} | {r['falls']} | {pct(r['vs_tuned_pct'])} "
+            f"| {pct(r['speed_error_pct'])} | {r['falls']} "
+            f"| {with_ci(r['vs_tuned_pct'], r.get('vs_tuned_ci_pct'))} "
             f"| {'yes' if r['meets_target'] else 'no'} |"
         )
     return lines
@@ -168,7 +213,7 @@ def write_outputs(
             + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols)
             + " |"
         )
-    targets = target_rows(summary)
+    targets = target_rows(summary, rows=rows)
     if targets:
         lines += _target_lines(targets, REFERENCE)
     if failures:

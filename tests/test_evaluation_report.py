@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from agents.evaluation_report import target_rows
+from agents.evaluation_report import paired_change_ci, target_rows
 
 
 def row(agent, cot, speed_achieved, falls=0, speed=0.1, slope=0.0):
@@ -49,3 +49,30 @@ def test_target_rows_with_speed_error_or_infinite_cot_fail_the_target():
     rows = {r["agent"]: r for r in target_rows(summary)}
     assert rows["slow"]["meets_target"] is False and rows["slow"]["cot_change_pct"] == -50.0
     assert rows["stuck"]["cot_change_pct"] is None and rows["stuck"]["meets_target"] is False
+
+
+def test_the_change_against_the_tuned_constant_gets_a_paired_confidence_interval():
+    def episode(agent, e, cot):
+        return {"agent": agent, "speed": 0.1, "slope": 0.0, "episode": e, "cot": cot}
+
+    tuned = [1.0, 1.2, 0.8, 1.0]
+    offsets = [0.05, 0.03, 0.07, 0.05]  # paired differences: mean 0.05, sd 0.01633
+    rows = [episode("tuned_constant", e, c) for e, c in enumerate(tuned)]
+    rows += [
+        episode("policy", e, c + d) for e, (c, d) in enumerate(zip(tuned, offsets, strict=True))
+    ]
+    rows.append(episode("policy", 9, 5.0))  # no tuned episode on seed 9: unpaired, left out
+    lo, hi = paired_change_ci(rows, "policy", "tuned_constant", 0.1, 0.0)
+    half = 3.182446 * 0.0163299 / 2.0  # t(0.975, 3) sd / sqrt(4)
+    assert (lo, hi) == pytest.approx((100 * (0.05 - half), 100 * (0.05 + half)), rel=1e-5)
+    # The unpaired spread of the CoTs themselves (±0.2) would give a far wider interval.
+    assert hi - lo < 10.0
+    assert paired_change_ci(rows[:1] + rows[4:5], "policy", "tuned_constant", 0.1, 0.0) is None
+    summary = [
+        row("baseline:energy", 1.0, 0.1),
+        row("tuned_constant", 1.0, 0.1),
+        row("policy", 1.05, 0.1),
+    ]
+    (policy,) = [r for r in target_rows(summary, rows=rows) if r["agent"] == "policy"]
+    assert policy["vs_tuned_ci_pct"] == pytest.approx((lo, hi))
+    assert all(r["vs_tuned_ci_pct"] is None for r in target_rows(summary))  # without rows
