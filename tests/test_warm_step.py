@@ -7,17 +7,19 @@ import pytest
 from hexapod_env import warm_step
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
+from hexapod_env.walker_config import FELL
 
 
 @pytest.fixture
 def kernel_codes(monkeypatch):
-    """The solve codes that :func:`warm_step.warm_step` returned during the test."""
+    """(solve code, state code, held steps run) of each :func:`warm_step.warm_step` call
+    during the test."""
     codes = []
     inner = warm_step.warm_step
 
     def counted(*args):
         result = inner(*args)
-        codes.append(result[0])
+        codes.append((result[0], result[1], result[3]))
         return result
 
     monkeypatch.setattr(warm_step, "warm_step", counted)
@@ -51,7 +53,7 @@ def test_compiled_solve_steps_walk_bit_identically(kernel_codes, controller, qp_
     assert warm_step.AVAILABLE  # numba, MuJoCo's library and its mj_fullM(m, d, dst)
     fast = _walk(True, controller, qp_every)
     assert fast._compiled_solve
-    codes = list(kernel_codes)
+    codes = [c[0] for c in kernel_codes]
     slow = _walk(False, controller, qp_every)
     assert not slow._compiled_solve and len(kernel_codes) == len(codes)  # slow: never called
     # The 0.3 m/s start has warm steps that the KKT check refuses: both outcomes are met.
@@ -66,7 +68,7 @@ def test_a_refused_compiled_step_is_finished_from_python(kernel_codes, monkeypat
     monkeypatch.setattr(warm_step, "warm_step", _refusing(warm_step.warm_step))
     fast, slow = _walk(True, "energy", 1, 300), _walk(False, "energy", 1, 300)
     _assert_same_walk(fast, slow)
-    assert len(kernel_codes) > 150 and set(kernel_codes) == {warm_step.REFUSED}
+    assert len(kernel_codes) > 150 and {c[0] for c in kernel_codes} == {warm_step.REFUSED}
     assert fast.status_counts["solved"] > 150  # solved from Python after each refusal
 
 
@@ -86,6 +88,32 @@ def test_a_stop_on_a_compiled_solve_step_ends_the_walk_there():
     assert walker.stop_reason == "fall"
     assert walker.status_counts == {"solved": 6}
     assert not walker.advance(5) and walker.time == pytest.approx(0.006)
+
+
+def test_a_fall_on_a_held_step_inside_a_compiled_solve_call_stops_the_walk_there(kernel_codes):
+    """The trunk sinks as the walk starts: a fall height between its heights after steps 22
+    and 23 makes step 23, the second held step of the block solved on step 21, the first
+    fallen one."""
+    config = WalkerConfig(qp_every=4, record=False, compiled_held=False, compiled_solve=False)
+    probe = Walker(PlannerConfig(speed=0.1), config)
+    heights = [probe.step() and probe.trunk_height() for _ in range(24)]
+    fall_height = 0.5 * (heights[21] + heights[22])
+    assert min(heights[:22]) > fall_height > heights[22]
+    walks = []
+    for compiled in (True, False):
+        config = WalkerConfig(
+            qp_every=4, record=False, compiled_solve=compiled, fall_height=fall_height
+        )
+        walker = Walker(PlannerConfig(speed=0.1), config)
+        assert not walker.advance(100)
+        walks.append(walker)
+    fast, slow = walks
+    assert kernel_codes[-1] == (warm_step.ACCEPTED, FELL, 2)  # the call's 2nd held step fell
+    assert fast.stop_reason == slow.stop_reason == "fall"
+    assert fast.status_counts == slow.status_counts == {"solved": 6, "held": 17}
+    assert fast.time == slow.time == pytest.approx(0.023)
+    np.testing.assert_array_equal(fast.data.qpos, slow.data.qpos)
+    np.testing.assert_array_equal(fast.meter.accumulator, slow.meter.accumulator)
 
 
 def test_the_body_env_steps_the_same_with_and_without_compiled_solves(monkeypatch):
