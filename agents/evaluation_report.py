@@ -58,8 +58,9 @@ def paired_change_ci(
     """Confidence interval [%] of ``agent``'s mean CoT change against ``other``'s in one
     setting, pairing episodes that ran on the same held-out seed (the same episode index).
 
-    Student's t interval of the mean per-episode difference, over ``other``'s mean CoT (taken
-    as exact). None with fewer than two finite pairs.
+    Student's t interval of the mean per-episode difference, over ``other``'s mean CoT on the
+    same episodes (taken as exact): centred on the reported change where every episode of both
+    is finite and paired. None with fewer than two finite pairs or a zero reference.
     """
     from scipy import stats
 
@@ -77,6 +78,8 @@ def paired_change_ci(
         return None
     diff = np.array([x - y for x, y in pairs])
     base = float(np.mean([y for _, y in pairs]))
+    if base == 0.0:
+        return None
     t = stats.t.ppf(0.5 + level / 2, len(pairs) - 1)
     half, mean = float(t * diff.std(ddof=1) / math.sqrt(len(diff))), float(diff.mean())
     return 100.0 * (mean - half) / base, 100.0 * (mean + half) / base

@@ -86,6 +86,12 @@ if jit.ENABLED:
 
         return types.void(address, pointers), codegen
 
+else:  # pragma: no cover - exercised only where numba is absent
+
+    def call_void(address, pointers):
+        """Without numba nothing calls C by address (:data:`AVAILABLE` is False)."""
+        raise RuntimeError("calling MuJoCo's C functions by address needs numba")
+
 
 @kernel
 def held_steps(mj_step, model_ptr, data_ptr, block, checks, meter):

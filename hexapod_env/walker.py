@@ -131,13 +131,6 @@ class Walker(CompiledSteps):
         self.traces = Traces() if self.config.record else None
         self.last_output = None
         self.last_plan = None
-        # Live views into MjData (its buffers stay put across resets), fetched once.
-        self._warnings = self.data.warning.number
-        self._trunk_xmat = self.data.xmat[self.index.trunk_body]
-        self._joint_qvel = self.data.qvel[6:]
-        self._ctrl = self.data.ctrl
-        self._applied = self.data.actuator_force
-        self._qvel_before = np.zeros(robot.N_JOINTS)
         # The block of steps between two solves: its controls and position references.
         n = self.config.qp_every
         self._controls = np.zeros((n, robot.N_JOINTS))
@@ -145,6 +138,17 @@ class Walker(CompiledSteps):
         self._q_ref = self._q_refs[0]
         self._block_stance: np.ndarray | None = None
         self._block_row = self._block_left = 0
+        self._bind()
+
+    def _bind(self) -> None:
+        """Views into MjData and the compiled paths' arguments, fetched once per reset (MjData's
+        buffers stay put across resets); a copied or unpickled walker binds its own."""
+        self._warnings = self.data.warning.number
+        self._trunk_xmat = self.data.xmat[self.index.trunk_body]
+        self._joint_qvel = self.data.qvel[6:]
+        self._ctrl = self.data.ctrl
+        self._applied = self.data.actuator_force
+        self._qvel_before = np.zeros(robot.N_JOINTS)
         power = self.meter.model
         self._power_args = (power.c, power.r, power.regen)
         self._checks = (
@@ -157,6 +161,12 @@ class Walker(CompiledSteps):
             self._warnings,
         )
         self._setup_compiled()
+
+    def __setstate__(self, state: dict) -> None:
+        # A copy's arrays are its own: re-create the views into its MjData and, for the
+        # compiled paths, the addresses of its own MuJoCo structures and buffers.
+        self.__dict__.update(state)
+        self._bind()
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""

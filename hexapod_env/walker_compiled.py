@@ -39,6 +39,7 @@ class CompiledSteps:
             and self.config.compiled_solve
             and warm_step.AVAILABLE
             and isinstance(self.controller, QPController)
+            and hasattr(self.controller.backend, "warm_side")  # DAQP's warm active-set step
             and self.config.dynamics == "mujoco"
         )
         self._warm_step = None
@@ -122,7 +123,7 @@ class CompiledSteps:
         plan = self._plan(t)
         ctrl = self.controller
         legs = stance_indices(plan.stance)
-        omega = plan.qd if ctrl.velocity == "planned" else self._joint_qvel
+        omega = ctrl.omega(self.data.qvel, plan)  # the plan sample has the target's qd
         call = ctrl.warm_call(legs, omega)
         if call is None:
             return plan, False, 0

@@ -108,8 +108,8 @@ class WalkerConfig:
             numba and MuJoCo's C library load). False steps them from Python (for comparison).
         compiled_solve: Run each solve step whose warm optimiser step is accepted in one
             compiled call (:mod:`hexapod_env.warm_step`; bit-identical, for the QP
-            controllers on the ``"mujoco"`` dynamics, under the same conditions as
-            ``compiled_held``). False solves every step from Python (for comparison).
+            controllers with the DAQP solver on the ``"mujoco"`` dynamics, under the same
+            conditions as ``compiled_held``). False solves every step from Python.
     """
 
     controller: str = "energy"

@@ -11,8 +11,14 @@ call, calling MuJoCo's C functions by address as :mod:`hexapod_env.held_steps` d
 walk is bit-identical to the Python step.
 
 Anything the chain cannot finish (a non-finite input, a refused warm step, a residual over
-the tolerance, a non-finite output) returns :data:`REFUSED` right after ``mj_step1``, having
-changed nothing that the Python step reads: the walker then solves that step from Python.
+the tolerance, a non-finite output) returns :data:`REFUSED` right after ``mj_step1``; what it
+wrote by then (the warm step's output buffers, rows of the block's controls) the Python solve
+of that step writes again before reading it, so the walker then finishes the step from Python
+exactly as if the compiled call had not been tried.
+
+Calling MuJoCo by address bypasses the bindings' error handling: an ``mju_error`` inside the
+call (MuJoCo's own fatal errors, not the warnings the state check reads) is not turned into a
+Python exception.
 """
 
 from __future__ import annotations
@@ -39,9 +45,11 @@ ACCEPTED, REFUSED = 0, 1
 FUNCTIONS = tuple(mj_address(f) for f in ("mj_step1", "mj_step2", "mj_fullM", "mj_step"))
 """Addresses of MuJoCo's ``mj_step1``, ``mj_step2``, ``mj_fullM`` and ``mj_step`` [-]."""
 FULL_M_TAKES_DATA = "d: mujoco._structs.MjData" in (mujoco.mj_fullM.__doc__ or "")
-"""Whether ``mj_fullM`` is ``(m, d, dst)`` (MuJoCo 4; before, ``(m, dst, qM)``)."""
+"""Whether the bindings' ``mj_fullM`` is ``(m, d, dst)``, as in the MuJoCo this project needs
+(``pyproject.toml``; older releases had ``(m, dst, M)``): a check that the C function called
+by address has the arguments the kernel passes."""
 AVAILABLE = HELD_AVAILABLE and None not in FUNCTIONS and FULL_M_TAKES_DATA
-"""Whether solve steps can run compiled (also needs MuJoCo 4's ``mj_fullM``)."""
+"""Whether solve steps can run compiled."""
 
 
 @kernel

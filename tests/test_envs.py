@@ -198,8 +198,11 @@ def test_speed_tolerance_lets_small_speed_errors_pass_free():
     assert weights.speed_term(0.102, 0.1) == 0.0 and weights.speed_term(0.0975, 0.1) == 0.0
     assert weights.speed_term(0.105, 0.1) == pytest.approx(-50.0 * 0.02**2, rel=1e-9)
     assert weights.speed_term(0.09, 0.1) == pytest.approx(-50.0 * 0.07**2, rel=1e-9)
-    plain = RewardWeights(speed=50.0)
-    assert plain.speed_term(0.103, 0.1) == -50.0 * ((0.103 - 0.1) / 0.1) ** 2
+    rng = np.random.default_rng(0)  # at tolerance 0: the old −w e² to the last bit
+    draws = zip(rng.uniform(0, 80, 500).tolist(), rng.uniform(0, 0.6, 500).tolist(), strict=True)
+    for i, (w, v) in enumerate(draws):
+        v_cmd = (0.1, 0.3)[i % 2]
+        assert RewardWeights(speed=w).speed_term(v, v_cmd) == -w * ((v - v_cmd) / v_cmd) ** 2
     env = ElSpiderGaitEnv(speed=0.1, reward_weights={"speed": 50.0, "speed_tolerance": 0.5 - 1e-9})
     env.reset(seed=3)
     info = env.step(np.zeros(6, np.float32))[4]

@@ -1,5 +1,10 @@
 """Solve steps in one compiled call: the same walk as solving from Python, bit for bit."""
 
+import copy
+import pickle
+import subprocess
+import sys
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -136,3 +141,38 @@ def test_the_body_env_steps_the_same_with_and_without_compiled_solves(monkeypatc
     assert fast[2] and not slow[2]
     np.testing.assert_array_equal(fast[0], slow[0])
     assert fast[1] == slow[1]
+
+
+@pytest.mark.parametrize(
+    "duplicate", [copy.deepcopy, lambda w: pickle.loads(pickle.dumps(w))], ids=["copy", "pickle"]
+)
+def test_a_copied_walker_steps_its_own_mujoco_data(duplicate):
+    """The compiled paths hold addresses of MuJoCo's structures: a copy binds its own."""
+    original = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=4, record=False))
+    original.advance(200)
+    twin = duplicate(original)
+    assert twin._compiled_solve and np.shares_memory(twin._ctrl, twin.data.ctrl)
+    before = original.data.qpos.copy()
+    twin.advance(100)
+    assert original.time == pytest.approx(0.2) and twin.time == pytest.approx(0.3)
+    np.testing.assert_array_equal(original.data.qpos, before)  # untouched by the twin
+    original.advance(100)
+    # The same walk, to rounding: a copied DAQP backend rebuilds its workspaces.
+    np.testing.assert_allclose(original.data.qpos, twin.data.qpos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(original.meter.accumulator, twin.meter.accumulator, rtol=1e-12)
+    assert original.status_counts == twin.status_counts
+
+
+def test_the_walker_imports_and_walks_without_numba():
+    """Without numba the kernels run as Python and the compiled paths are off."""
+    code = (
+        "import sys; sys.modules['numba'] = None\n"
+        "from hexapod_env.planner import PlannerConfig\n"
+        "from hexapod_env.walker import Walker, WalkerConfig\n"
+        "w = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=4))\n"
+        "assert w.advance(20) and not (w._compiled_held or w._compiled_solve)\n"
+        "print(w.status_counts)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "{'solved': 5, 'held': 15}"

@@ -84,7 +84,7 @@ class RewardWeights:
         """The speed term of the reward for an average speed ``speed`` against ``commanded``
         [m/s]: −w_speed · max(|relative error| − tolerance, 0)²."""
         excess = max(abs(speed - commanded) / commanded - self.speed_tolerance, 0.0)
-        return -self.speed * excess * excess
+        return -self.speed * excess**2  # as −w e² was written before: the same bits at tol 0
 
 
 def speed_range(speed) -> tuple[float, float]:
