@@ -152,7 +152,7 @@ class WarmStep:
         checks: tuple,
         meter: tuple,
     ):
-        self.controller, self.dynamics, self.data = controller, dynamics, data
+        self.dynamics, self.data = dynamics, data
         self._M = np.empty((model.nv, model.nv))
         self._qdd = np.empty(model.nv)
         self._rot = contact_frame(normal)
@@ -161,6 +161,7 @@ class WarmStep:
         gains = controller.gains
         self._control = (gains.kp, gains.kd, controller.tau_limit, dt, *block, data.ctrl)
         self._checks, self._meter = checks, (*meter, dt)
+        self._tol = DYNAMICS_TOL**2
         self._stances: dict[tuple, tuple] = {}
 
     def __call__(self, plan, legs: tuple[int, ...], call: WarmCall, omega: np.ndarray, held=0):
@@ -189,7 +190,7 @@ class WarmStep:
                 self._qdd,
             ),
             dyn,
-            (self._rot, call.static, call.side, omega, call.out, DYNAMICS_TOL**2),
+            (self._rot, call.static, call.side, omega, call.out, self._tol),
             (flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl),
             self._checks,
             self._meter,

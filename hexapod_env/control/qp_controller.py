@@ -67,8 +67,7 @@ class ForceController(Controller):
 class WarmCall(NamedTuple):
     """One warm step's arguments (:meth:`QPController.warm_call`).
 
-    ``static``, ``side``, ``out`` are those of :func:`qp_kernels.warm_distribution`;
-    ``tau_opt`` (18,) and ``world`` (3k,) are the outputs within ``out``.
+    ``static``, ``side``, ``out`` are those of :func:`qp_kernels.warm_distribution`.
     """
 
     key: tuple
@@ -76,8 +75,16 @@ class WarmCall(NamedTuple):
     static: tuple
     side: np.ndarray
     out: tuple
-    tau_opt: np.ndarray
-    world: np.ndarray
+
+    @property
+    def tau_opt(self) -> np.ndarray:
+        """The optimiser torque τ_opt (18,) that the warm step writes into ``out`` [N·m]."""
+        return self.out[2]
+
+    @property
+    def world(self) -> np.ndarray:
+        """The stance forces (3k,) in the world frame that it writes into ``out`` [N]."""
+        return self.out[3]
 
 
 class ConstraintQP:
@@ -264,10 +271,9 @@ class QPController(ForceController):
             cached = self._warm_buffers(key, template, NV, side)
         static, new_side = cached
         self.set_objective(qp, static[0], omega)
-        tau_opt, world = np.empty(N_JOINTS), np.empty(template.nf)
         counts = np.empty(len(qp.row_kinds), dtype=np.int64)
-        out = (np.empty(qp.n), new_side, tau_opt, world, counts)
-        return WarmCall(key, qp, static, side, out, tau_opt, world)
+        out = (np.empty(qp.n), new_side, np.empty(N_JOINTS), np.empty(template.nf), counts)
+        return WarmCall(key, qp, static, side, out)
 
     def accept_warm(self, call: WarmCall, predicted: float) -> SolveInfo:
         """Keep an accepted warm step's active set as the next guess; returns its info."""
