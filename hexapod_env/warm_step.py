@@ -26,8 +26,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from hexapod_env import array_table as at
 from hexapod_env import robot
 from hexapod_env.actuation import reference_controls
+from hexapod_env.array_table import Layout, pack
 from hexapod_env.control.base import _finite, eq41_output
 from hexapod_env.control.problem import contact_frame, stance_layout
 from hexapod_env.control.qp_controller import DYNAMICS_TOL, QPController, WarmCall
@@ -52,32 +54,141 @@ AVAILABLE = HELD_AVAILABLE and None not in FUNCTIONS and FULL_M_TAKES_DATA
 """Whether solve steps can run compiled."""
 
 
+F64, I64, BOOL = np.float64, np.int64, np.bool_
+WALK: Layout = (
+    ("trunk_xmat", F64, 1),
+    ("qdd", F64, 1),
+    ("M", F64, 2),
+    ("qfrc_bias", F64, 1),
+    ("cdof", F64, 2),
+    ("subtree_com", F64, 2),
+    ("site_xpos", F64, 2),
+    ("rot", F64, 2),
+    ("kp", F64, 1),
+    ("kd", F64, 1),
+    ("tau_limit", F64, 1),
+    ("controls", F64, 2),
+    ("q_refs", F64, 2),
+    ("ctrl", F64, 1),
+    ("qpos", F64, 1),
+    ("qvel", F64, 1),
+    ("normal", F64, 1),
+    ("meter_acc", F64, 1),
+    ("meter_c", F64, 1),
+    ("meter_r", F64, 1),
+    ("meter_regen", F64, 1),
+    ("qvel_before", F64, 1),
+    ("actuator_force", F64, 1),
+    ("chains", BOOL, 2),
+    ("roots", I64, 1),
+)
+"""The walk's fixed arrays (:func:`_walk_arrays` reads them back in this order): views into
+``MjData``, the block's buffers, gains, the energy meter, the Jacobians' chains."""
+WALK_SCALARS = ("dt", "residual_tol", "fall_height", "cos_tilt")
+"""The walk's fixed scalars, in this order: physics step [s], largest accepted squared base
+residual, fall height [m] and cosine of the largest tilt (:func:`state_check`)."""
+STANCE: Layout = (
+    ("Jc", F64, 2),
+    ("sites", I64, 1),
+    ("legs", I64, 1),
+    ("flat_index", I64, 1),
+    ("sj", I64, 1),
+    ("problem", F64, 1),
+    ("friction", F64, 2),
+    ("tau_limit", F64, 1),
+    ("H", F64, 2),
+    ("f", F64, 1),
+    ("C", F64, 2),
+    ("lower", F64, 1),
+    ("upper", F64, 1),
+    ("power_c", F64, 1),
+    ("power_r", F64, 1),
+    ("power_regen", F64, 1),
+    ("kind_starts", I64, 1),
+)
+"""A stance set's fixed arrays (:func:`_stance_arrays` reads them back in this order): J_c's
+buffer and index arguments, eq. (41)'s force layout and the controller's warm-step statics."""
+STANCE_SCALARS = ("n_eq", "normal_min", "primal_tol", "dual_tol")
+"""A stance set's fixed scalars, in this order (``n_eq`` stored as a float)."""
+
+
 @kernel
-def warm_step(pointers, plan, dyn, warm, control, checks, meter, held):
+def _walk_arrays(w):
+    """The arrays of a :data:`WALK` table, in its order."""
+    return (
+        at.f64(w, 0),
+        at.f64(w, 1),
+        at.f64_2d(w, 2),
+        at.f64(w, 3),
+        at.f64_2d(w, 4),
+        at.f64_2d(w, 5),
+        at.f64_2d(w, 6),
+        at.f64_2d(w, 7),
+        at.f64(w, 8),
+        at.f64(w, 9),
+        at.f64(w, 10),
+        at.f64_2d(w, 11),
+        at.f64_2d(w, 12),
+        at.f64(w, 13),
+        at.f64(w, 14),
+        at.f64(w, 15),
+        at.f64(w, 16),
+        at.f64(w, 17),
+        at.f64(w, 18),
+        at.f64(w, 19),
+        at.f64(w, 20),
+        at.f64(w, 21),
+        at.f64(w, 22),
+        at.bool_2d(w, 23),
+        at.i64(w, 24),
+    )
+
+
+@kernel
+def _stance_arrays(s):
+    """The arrays of a :data:`STANCE` table, in its order."""
+    return (
+        at.f64_2d(s, 0),
+        at.i64(s, 1),
+        at.i64(s, 2),
+        at.i64(s, 3),
+        at.i64(s, 4),
+        at.f64(s, 5),
+        at.f64_2d(s, 6),
+        at.f64(s, 7),
+        at.f64_2d(s, 8),
+        at.f64(s, 9),
+        at.f64_2d(s, 10),
+        at.f64(s, 11),
+        at.f64(s, 12),
+        at.f64(s, 13),
+        at.f64(s, 14),
+        at.f64(s, 15),
+        at.i64(s, 16),
+    )
+
+
+@kernel
+def warm_step(pointers, walk, walk_scalars, stance, stance_scalars, plan, warm, outputs, held):
     """One physics step whose optimiser term comes from the warm step, or a refusal; then
     up to ``held`` held steps of the new block.
 
     Args:
-        pointers: ``(mj_step1, mj_step2, mj_fullM, mj_step, model, data, M)`` addresses:
-            the four functions (:data:`FUNCTIONS`), the bindings' ``mjModel`` / ``mjData``
-            and the (24, 24) buffer ``M`` below.
-        plan: ``(linear, angular, q, qd, qdd, trunk_xmat, target_qdd)``: the plan sample's
-            trunk acceleration (world) [m/s²], angular acceleration (world) [rad/s²], joint
-            targets [rad, rad/s, rad/s²], the live trunk rotation (9,) and a (24,) buffer.
-        dyn: ``(M, h, Jc, cdof, subtree_com, site_xpos, (sites, legs, chains, roots))``:
-            buffers for M (24, 24) and J_c (3k, 24), the live ``qfrc_bias``, ``cdof``,
-            ``subtree_com``, ``site_xpos``, and :meth:`MujocoDynamics.jacobian_args`.
-        warm: ``(rot, static, side, omega, out, tol)``: contact frame, the arguments of
-            :func:`warm_distribution` (:class:`~hexapod_env.control.qp_controller.WarmCall`)
-            and the largest accepted squared base residual.
-        control: ``(flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl)``:
-            eq. (41)'s force layout, gains and torque limit, its outputs τ (18,) and forces
-            (6, 3) (zeros off the stance feet), the step [s], the block's control rows and
-            references, and the live ``ctrl``.
-        checks: As for :func:`~hexapod_env.held_steps.held_steps`.
-        meter: ``(acc, c, r, regen, qvel_before, applied, dt)``: the energy meter's
-            accumulator and power coefficients, the joint velocity before the step,
-            ``actuator_force`` and the step [s] (:func:`energy.meter_step`).
+        pointers: int64 ``(mj_step1, mj_step2, mj_fullM, mj_step, model, data, M)``: the four
+            functions' addresses (:data:`FUNCTIONS`), the bindings' ``mjModel`` / ``mjData``
+            and the (24, 24) buffer ``M`` of the walk table.
+        walk, walk_scalars: The walk's :data:`WALK` table and :data:`WALK_SCALARS`.
+        stance, stance_scalars: The stance set's :data:`STANCE` table and
+            :data:`STANCE_SCALARS`.
+        plan: ``(linear, angular, q, qd, qdd)``: the plan sample's trunk acceleration
+            (world) [m/s²], angular acceleration (world) [rad/s²] and joint targets
+            [rad, rad/s, rad/s²].
+        warm: ``(side, omega, out, warnings)``: the guessed active set, the objective's ω and
+            the output buffers of :func:`warm_distribution`
+            (:class:`~hexapod_env.control.qp_controller.WarmCall`), and MjData's warning
+            counts (a strided view, so not in the table).
+        outputs: ``(tau, forces)``: eq. (41)'s τ (18,) and forces (6, 3) (zeros off the
+            stance feet), written.
         held: Rows 1 .. ``held`` of the new block to run after the solve step (as
             :func:`~hexapod_env.held_steps.held_steps`), unless the solve step stops the walk.
 
@@ -86,18 +197,50 @@ def warm_step(pointers, plan, dyn, warm, control, checks, meter, held):
         the step after ``mj_step1`` for Python to finish; on :data:`ACCEPTED` the steps are
         done, metered and checked (the state code of the last, as :func:`state_check`).
     """
-    step1, step2, full_m, mj_step, model_ptr, data_ptr, m_ptr = pointers
-    linear, angular, q, qd, qdd_joints, xmat, qdd = plan
-    M, h, Jc, cdof, com, xpos, jac_args = dyn
-    rot, static, side, omega, out, tol = warm
-    flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl = control
-    qpos, qvel = checks[0], checks[1]
+    step1, step2, full_m, mj_step, model_ptr, data_ptr, m_ptr = (
+        pointers[0],
+        pointers[1],
+        pointers[2],
+        pointers[3],
+        pointers[4],
+        pointers[5],
+        pointers[6],
+    )
+    walk_arrays = _walk_arrays(walk)
+    xmat, qdd, M, h, cdof, com, xpos, rot, kp, kd, limit, controls, q_refs = walk_arrays[:13]
+    ctrl, qpos, qvel, normal, acc, c, r, regen, qvel_before, applied = walk_arrays[13:23]
+    chains, roots = walk_arrays[23], walk_arrays[24]
+    dt, tol, fall_height, cos_tilt = (
+        walk_scalars[0],
+        walk_scalars[1],
+        walk_scalars[2],
+        walk_scalars[3],
+    )
+    stance_arrays = _stance_arrays(stance)
+    Jc, sites, legs, flat_index, sj, problem, friction, tau_limit = stance_arrays[:8]
+    H, f, C, lower, upper, power_c, power_r, power_regen, starts = stance_arrays[8:]
+    n_eq, normal_min = int(stance_scalars[0]), stance_scalars[1]
+    tols = (stance_scalars[2], stance_scalars[3])
+    static = (
+        sj,
+        problem,
+        friction,
+        normal_min,
+        tau_limit,
+        (H, f, C, lower, upper, n_eq),
+        tols,
+        (power_c, power_r, power_regen),
+        starts,
+    )
+    linear, angular, q, qd, qdd_joints = plan
+    side, omega, out, warnings = warm
+    tau, forces = outputs
+    checks = (qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings)
     call_void(step1, (model_ptr, data_ptr))
     _target_acceleration(linear, angular, qdd_joints, xmat, qdd)
     call_void(full_m, (model_ptr, data_ptr, m_ptr))
-    sites, legs, chains, roots = jac_args
     foot_jacobians(cdof, com, xpos, sites, legs, chains, roots, Jc)
-    inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(checks[3])
+    inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(normal)
     state_finite = _finite(qpos) and _finite(qvel) and _finite(M) and _finite(h)
     if not (inputs_finite and state_finite and _finite(Jc)):
         return REFUSED, 0, 0.0, 0
@@ -116,14 +259,13 @@ def warm_step(pointers, plan, dyn, warm, control, checks, meter, held):
     for j in range(ctrl.shape[0]):
         ctrl[j] = row[j]
     call_void(step2, (model_ptr, data_ptr))
-    acc, c, r, regen, qvel_before, applied, step = meter
-    meter_step(acc, c, r, regen, qvel_before, applied, step)
+    meter_step(acc, c, r, regen, qvel_before, applied, dt)
     code = state_check(*checks)
     if code != 0 or held == 0:
         return ACCEPTED, code, predicted, 0
     block = (controls, 1, held, ctrl, qvel[6:], qvel_before)
     ran, code = held_steps(
-        mj_step, model_ptr, data_ptr, block, checks, (acc, c, r, regen, applied, step)
+        mj_step, model_ptr, data_ptr, block, checks, (acc, c, r, regen, applied, dt)
     )
     return ACCEPTED, code, predicted, ran
 
@@ -137,7 +279,9 @@ class WarmStep:
         normal: Terrain normal (3,). dt: Physics step [s].
         block: ``(controls, q_refs)``, the walker's block buffers (:func:`reference_controls`).
         checks: The arguments of :func:`state_check`.
-        meter: ``(acc, c, r, regen, qvel_before, applied)``: see :func:`warm_step`.
+        meter: ``(acc, c, r, regen, qvel_before, applied)``: the energy meter's accumulator
+            and power coefficients, the joint velocity before the step and ``actuator_force``
+            (:func:`energy.meter_step`).
     """
 
     def __init__(
@@ -155,13 +299,35 @@ class WarmStep:
         self.dynamics, self.data = dynamics, data
         self._M = np.empty((model.nv, model.nv))
         self._qdd = np.empty(model.nv)
-        self._rot = contact_frame(normal)
-        self._pointers = (*FUNCTIONS, model._address, data._address, self._M.ctypes.data)
-        self._trunk_xmat = checks[2]
+        qpos, qvel, trunk_xmat, check_normal, fall_height, cos_tilt, warnings = checks
         gains = controller.gains
-        self._control = (gains.kp, gains.kd, controller.tau_limit, dt, *block, data.ctrl)
-        self._checks, self._meter = checks, (*meter, dt)
-        self._tol = DYNAMICS_TOL**2
+        # Everything the table points to is held here, for as long as the table is used.
+        self._walk_arrays = (
+            trunk_xmat,
+            self._qdd,
+            self._M,
+            data.qfrc_bias,
+            data.cdof,
+            data.subtree_com,
+            data.site_xpos,
+            contact_frame(normal),
+            gains.kp,
+            gains.kd,
+            controller.tau_limit,
+            *block,
+            data.ctrl,
+            qpos,
+            qvel,
+            check_normal,
+            *meter,
+            *dynamics.jacobian_args(())[2:],  # the foot chains and tree roots
+        )
+        self._walk = pack(WALK, self._walk_arrays)
+        self._walk_scalars = np.array([dt, DYNAMICS_TOL**2, fall_height, cos_tilt])
+        self._pointers = np.array(
+            (*FUNCTIONS, model._address, data._address, self._M.ctypes.data), dtype=np.int64
+        )
+        self._warnings = warnings
         self._stances: dict[tuple, tuple] = {}
 
     def __call__(self, plan, legs: tuple[int, ...], call: WarmCall, omega: np.ndarray, held=0):
@@ -173,38 +339,48 @@ class WarmStep:
             forces (6, 3)).
         """
         args = self._stances.get(legs)
-        if args is None:
-            args = self._stances[legs] = self._stance_args(legs)
-        dyn, flat_index = args
+        if args is None or args[0] is not call.static:
+            args = self._stances[legs] = self._stance_args(legs, call.static)
         tau, forces = np.empty(robot.N_JOINTS), np.zeros((robot.N_LEGS, 3))
-        kp, kd, limit, dt, controls, q_refs, ctrl = self._control
         solved, code, predicted, ran = warm_step(
             self._pointers,
+            self._walk,
+            self._walk_scalars,
+            args[2],
+            args[3],
             (
                 plan.body_acceleration,
                 plan.body_angular_acceleration,
                 plan.q,
                 plan.qd,
                 plan.qdd,
-                self._trunk_xmat,
-                self._qdd,
             ),
-            dyn,
-            (self._rot, call.static, call.side, omega, call.out, self._tol),
-            (flat_index, kp, kd, limit, tau, forces, dt, controls, q_refs, ctrl),
-            self._checks,
-            self._meter,
+            (call.side, omega, call.out, self._warnings),
+            (tau, forces),
             held,
         )
         return solved, code, predicted, ran, tau, forces
 
-    def _stance_args(self, legs: tuple[int, ...]) -> tuple:
-        """The ``dyn`` argument and eq. (41)'s force layout for a stance set, built once."""
-        d = self.data
+    def _stance_args(self, legs: tuple[int, ...], static: tuple) -> tuple:
+        """``(static, arrays, table, scalars)`` of a stance set and the controller's warm-step
+        statics (:meth:`QPController.warm_call`), built once for each such pair."""
+        sj, problem, friction, normal_min, tau_limit, qp, tols, power, starts = static
+        H, f, C, lower, upper, n_eq = qp
+        sites, leg_array = self.dynamics.jacobian_args(legs)[:2]
         jc = np.empty((3 * len(legs), self._M.shape[0]))
-        jac = self.dynamics.jacobian_args(legs)
-        dyn = (self._M, d.qfrc_bias, jc, d.cdof, d.subtree_com, d.site_xpos, jac)
-        return dyn, stance_layout(legs)
+        arrays = (jc, sites, leg_array, stance_layout(legs), sj, problem, friction, tau_limit)
+        arrays += (H, f, C, lower, upper, *power, starts)
+        scalars = np.array([float(n_eq), normal_min, *tols])
+        return static, arrays, pack(STANCE, arrays), scalars
 
 
-__all__ = ["ACCEPTED", "AVAILABLE", "FUNCTIONS", "REFUSED", "WarmStep", "warm_step"]
+__all__ = [
+    "ACCEPTED",
+    "AVAILABLE",
+    "FUNCTIONS",
+    "REFUSED",
+    "STANCE",
+    "WALK",
+    "WarmStep",
+    "warm_step",
+]

@@ -78,9 +78,10 @@ def test_a_refused_compiled_step_is_finished_from_python(kernel_codes, monkeypat
 
 
 def _refusing(inner):
-    def refuse(pointers, plan, dyn, warm, *rest):
-        warm = warm[:-1] + (-1.0,)  # a squared residual never below −1: always refused
-        return inner(pointers, plan, dyn, warm, *rest)
+    def refuse(pointers, walk, walk_scalars, *rest):
+        walk_scalars = walk_scalars.copy()
+        walk_scalars[1] = -1.0  # a squared residual tolerance never met: always refused
+        return inner(pointers, walk, walk_scalars, *rest)
 
     return refuse
 
