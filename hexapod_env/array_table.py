@@ -40,8 +40,7 @@ def pack(layout: Layout, arrays: Sequence[np.ndarray]) -> np.ndarray:
         if not isinstance(a, np.ndarray) or a.dtype != dtype or a.ndim != ndim:
             found = f"{a.dtype}, {a.ndim}-D" if isinstance(a, np.ndarray) else type(a).__name__
             raise ValueError(
-                f"table row {name!r} must be a {np.dtype(dtype)} array of {ndim} dimensions, "
-                f"got {found}"
+                f"table row {name!r} must be a {ndim}-D {np.dtype(dtype)} array, got {found}"
             )
         if not a.flags.c_contiguous:
             raise ValueError(f"table row {name!r} must be C-contiguous")
