@@ -23,7 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hexapod_env.jit import kernel
 
+
+@kernel
 def _g(u: float) -> tuple[float, float, float]:
     """Blend basis ``g(u) = u (1 - u)^3 (1 + 3u)`` and its first two derivatives by ``u``."""
     v = 1.0 - u
@@ -67,12 +70,19 @@ class RateBlend:
 
         Times are clamped to ``[0, duration]``; the end rates then persist.
         """
-        big_t = self.duration
-        u = min(max(t / big_t, 0.0), 1.0)
-        if self.rate_start == 1.0 and self.rate_end == 1.0:
-            return u, 1.0 / big_t, 0.0
-        a, b = self.rate_start - 1.0, self.rate_end - 1.0
-        g0, g1, g2 = _g(u)
-        h0, h1, h2 = _g(1.0 - u)
-        s = u + a * g0 - b * h0
-        return s, (1.0 + a * g1 + b * h1) / big_t, (a * g2 - b * h2) / (big_t * big_t)
+        return blend_value(self.duration, self.rate_start, self.rate_end, t)
+
+
+@kernel
+def blend_value(duration: float, rate_start: float, rate_end: float, t: float):
+    """:meth:`RateBlend.evaluate` from the law's duration [s] and end rates [-], compiled
+    (also for the planner's sampling kernel, :func:`~hexapod_env.planner.kernel.plain_sample`);
+    the same bits as plain Python."""
+    u = min(max(t / duration, 0.0), 1.0)
+    if rate_start == 1.0 and rate_end == 1.0:
+        return u, 1.0 / duration, 0.0
+    a, b = rate_start - 1.0, rate_end - 1.0
+    g0, g1, g2 = _g(u)
+    h0, h1, h2 = _g(1.0 - u)
+    s = u + a * g0 - b * h0
+    return s, (1.0 + a * g1 + b * h1) / duration, (a * g2 - b * h2) / (duration * duration)

@@ -28,13 +28,13 @@ import numpy as np
 
 from hexapod_env.jit import kernel
 from hexapod_env.planner import posture
-from hexapod_env.planner.blend import RateBlend
+from hexapod_env.planner.blend import RateBlend, blend_value
 from hexapod_env.planner.config import CONTINUOUS
 from hexapod_env.planner.kinematics import ik_joint_rows, ik_targets
 from hexapod_env.planner.offsets import ZERO, BodyOffset, add, scale
 from hexapod_env.planner.phases import Phase, attitude_matrix
-from hexapod_env.planner.scurve import SCurve
-from hexapod_env.planner.swing import SwingTiming
+from hexapod_env.planner.scurve import SCurve, scurve_value
+from hexapod_env.planner.swing import PROFILE_IDS, SwingTiming, swing_value
 
 _TRUNK_RADIUS = posture.TRUNK_RADIUS
 _NO_SWING = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
@@ -94,6 +94,7 @@ class PhaseKernel:
         extra = np.zeros((3, 17, 3))
         extra[0, 0] = extra[1, 1] = extra[2, 2] = self.normal
         self.raised_basis = np.vstack([self.world_basis, extra.reshape(3, 51)])
+        self._plain_args = self._sample_args() if self.plain else None
 
     def _affine_terms(self, legs):
         """Per leg ``(A, K, None)`` for support legs or ``(A, K, (B, H))`` for swing legs."""
@@ -250,6 +251,27 @@ class PhaseKernel:
         no separate height law)."""
         return self._affine_arrays is not None and not self.split_height
 
+    def _sample_args(self) -> tuple:
+        """The arguments of :func:`plain_sample` that stay fixed for this phase: its timing
+        parameters as one vector, the affine terms and the world basis."""
+        law, swing = self.x_law, self.swing
+        if isinstance(law, SCurve):
+            laws = (0.0, law.duration, *law._knots, 1.0, 1.0)
+        else:
+            laws = (1.0, law.duration, *(0.0,) * 11, law.rate_start, law.rate_end)
+        profile = float(PROFILE_IDS[swing.profile])
+        params = np.array((*laws, swing.duration, swing.transition_fraction, profile))
+        return (params, *self._affine_arrays, self.world_basis)
+
+    def plain_sample(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """Joint rows (3, 18) and world vectors (17, 3) at local time ``tau`` [s] without
+        offset or time warp, in one compiled call (:attr:`plain` phases only): the same
+        values as :meth:`timing`, :meth:`plain_joints` and :meth:`world`."""
+        out = np.empty(105)
+        joints, vectors = out[:54].reshape(3, 18), out[54:].reshape(17, 3)
+        plain_sample(tau, *self._plain_args, joints, vectors)
+        return joints, vectors
+
     def plain_joints(self, timing) -> np.ndarray:
         """Joint rows (3, 18): q, q̇, q̈ of the affine targets, without offset, in one call."""
         sx, _, lift, progress = timing
@@ -266,6 +288,34 @@ class PhaseKernel:
         out = np.empty((targets.shape[0], 10))
         ik_targets(targets, out)
         return out.reshape(-1)
+
+
+@kernel
+def plain_sample(tau, params, coef, swing, basis, joints, vectors):
+    """A plain phase's sample at local time ``tau`` [s]: :meth:`PhaseKernel.timing`,
+    :func:`affine_joints` into ``joints`` (3, 3n) and :func:`basis_product` into ``vectors``
+    (17, 3).
+
+    Args:
+        params: (law, duration, 11 S-curve knots, 2 end rates, swing duration, transition
+            fraction, swing law number) (18,): the trunk law is the S-curve
+            (:func:`~hexapod_env.planner.scurve.scurve_value`) for law 0, else the rate blend
+            (:func:`~hexapod_env.planner.blend.blend_value`);
+            :func:`~hexapod_env.planner.swing.swing_value` gives the swing timing.
+        coef, swing: The affine terms per leg (:func:`affine_targets`). basis: (8, 51).
+    """
+    duration = params[1]
+    if params[0] == 0.0:
+        p = params
+        knots = (p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+        s, sd, sdd = scurve_value(duration, knots, tau)
+    else:
+        s, sd, sdd = blend_value(duration, params[13], params[14], tau)
+    lift, progress = swing_value(params[15], params[16], int(params[17]), tau)
+    lf, lfd, lfdd = lift
+    pg, pgd, pgdd = progress
+    affine_joints(coef, swing, s, sd, sdd, lf, lfd, lfdd, pg, pgd, pgdd, joints)
+    basis_product((1.0, s, sd, sdd, pg, pgd, lf, lfd), basis, vectors)
 
 
 @kernel

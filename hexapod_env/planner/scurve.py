@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexapod_env.jit import kernel
+
 DEFAULT_JERK_FRACTION = 0.1
 """Default T_S / T [-]."""
 DEFAULT_ACCEL_FRACTION = 0.1
@@ -61,6 +63,41 @@ def scurve_duration(distance: float, v_max: float, t_s: float, t_a: float) -> fl
     if not v_max > 0.0:
         raise ValueError(f"v_max must be > 0, got {v_max!r}")
     return distance / v_max + 2.0 * t_s + t_a
+
+
+@kernel
+def _first_half(knots: tuple, t: float) -> tuple[float, float, float]:
+    """The S-curve's first half at ``t`` [s] from its :attr:`SCurve._knots`."""
+    t1, t2, t3, jerk, a_max, v_max, v1, s1, v2, s2, s3 = knots
+    if t < t1:
+        return jerk * t**3.0 / 6.0, 0.5 * jerk * t * t, jerk * t
+    if t < t2:
+        tau = t - t1
+        return s1 + v1 * tau + 0.5 * a_max * tau * tau, v1 + a_max * tau, a_max
+    if t < t3:
+        tau = t - t2
+        s = s2 + v2 * tau + 0.5 * a_max * tau * tau - jerk * tau**3.0 / 6.0
+        return s, v2 + a_max * tau - 0.5 * jerk * tau * tau, a_max - jerk * tau
+    return s3 + v_max * (t - t3), v_max, 0.0
+
+
+@kernel
+def scurve_value(duration: float, knots: tuple, t: float) -> tuple[float, float, float]:
+    """:meth:`SCurve.evaluate` from the curve's duration [s] and knots, compiled (also for
+    the planner's sampling kernel, :func:`~hexapod_env.planner.kernel.plain_sample`).
+
+    Compiled and plain Python give the same bits: no fused operations, and cubes are written
+    ``**3.0``, which compiled is the C library's ``pow`` that CPython's ``**`` calls too.
+    """
+    half = 0.5 * duration
+    if t <= half:
+        if t <= 0.0:
+            return 0.0, 0.0, 0.0
+        return _first_half(knots, t)
+    if t >= duration:
+        return 1.0, 0.0, 0.0
+    s, v, a = _first_half(knots, duration - t)
+    return 1.0 - s, v, -a
 
 
 @dataclass(frozen=True)
@@ -123,34 +160,13 @@ class SCurve:
         """Jerk of the constant-jerk segments [1/s^3]."""
         return self._knots[3]
 
-    def _first_half(self, t: float) -> tuple[float, float, float]:
-        t1, t2, t3, jerk, a_max, v_max, v1, s1, v2, s2, s3 = self._knots
-        if t < t1:
-            return jerk * t**3 / 6.0, 0.5 * jerk * t * t, jerk * t
-        if t < t2:
-            tau = t - t1
-            return s1 + v1 * tau + 0.5 * a_max * tau * tau, v1 + a_max * tau, a_max
-        if t < t3:
-            tau = t - t2
-            s = s2 + v2 * tau + 0.5 * a_max * tau * tau - jerk * tau**3 / 6.0
-            return s, v2 + a_max * tau - 0.5 * jerk * tau * tau, a_max - jerk * tau
-        return s3 + v_max * (t - t3), v_max, 0.0
-
     def evaluate(self, t: float) -> tuple[float, float, float]:
         """Return ``(s, ds/dt, d2s/dt2)`` [-, 1/s, 1/s^2] at time ``t`` [s].
 
         Times outside ``[0, duration]`` are clamped (rest at the start or the end). The second
         half is the point mirror of the first, so ``s(T) == 1`` exactly.
         """
-        half = 0.5 * self.duration
-        if t <= half:
-            if t <= 0.0:
-                return 0.0, 0.0, 0.0
-            return self._first_half(t)
-        if t >= self.duration:
-            return 1.0, 0.0, 0.0
-        s, v, a = self._first_half(self.duration - t)
-        return 1.0 - s, v, -a
+        return scurve_value(self.duration, self._knots, t)
 
     def evaluate_array(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Vectorised :meth:`evaluate` over an array of times [s]."""

@@ -15,19 +15,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hexapod_env.jit import kernel
+
 TWO_PI = 2.0 * math.pi
 
 
+@kernel
 def quintic(u: float) -> tuple[float, float, float]:
     """Quintic ``10u^3 - 15u^4 + 6u^5`` and its first two derivatives by ``u`` [-]."""
-    u2 = u * u
+    u2, w = u * u, 1.0 - u
     return (
         u2 * u * (10.0 - 15.0 * u + 6.0 * u2),
-        30.0 * u2 * (1.0 - u) ** 2,
+        30.0 * u2 * (w * w),
         60.0 * u * (1.0 - 3.0 * u + 2.0 * u2),
     )
 
 
+@kernel
 def cycloid(u: float) -> tuple[float, float, float]:
     """Cycloid ``u - sin(2 pi u) / (2 pi)`` and its first two derivatives by ``u`` [-]."""
     phi = TWO_PI * u
@@ -36,6 +40,8 @@ def cycloid(u: float) -> tuple[float, float, float]:
 
 TIMING_LAWS = {"polynomial": quintic, "cycloid": cycloid}
 """Timing law per :attr:`PlannerConfig.swing_profile` name."""
+PROFILE_IDS = {name: i for i, name in enumerate(TIMING_LAWS)}
+"""The number by which :func:`swing_value` selects a timing law, per name."""
 
 
 @dataclass(frozen=True)
@@ -70,21 +76,36 @@ class SwingTiming:
             scales the step height (0 on the ground, 1 at the top), ``progress`` the horizontal
             way from lift-off to landing target (0 to 1).
         """
-        law = TIMING_LAWS[self.profile]
-        t_tr = self.transition_fraction * self.duration
-        t_fs = self.duration - 2.0 * t_tr
-        if tau <= 0.0:
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        if tau < t_tr:
-            return _scaled(law((tau) / t_tr), t_tr), (0.0, 0.0, 0.0)
-        if tau < t_tr + t_fs:
-            return (1.0, 0.0, 0.0), _scaled(law((tau - t_tr) / t_fs), t_fs)
-        if tau < self.duration:
-            v, d, dd = _scaled(law((tau - t_tr - t_fs) / t_tr), t_tr)
-            return (1.0 - v, -d, -dd), (1.0, 0.0, 0.0)
-        return (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)
+        return swing_value(self.duration, self.transition_fraction, PROFILE_IDS[self.profile], tau)
 
 
+@kernel
+def _law(profile: int, u: float) -> tuple[float, float, float]:
+    """The timing law numbered ``profile`` (:data:`PROFILE_IDS`) at ``u``."""
+    return quintic(u) if profile == 0 else cycloid(u)
+
+
+@kernel
+def swing_value(duration: float, transition_fraction: float, profile: int, tau: float):
+    """:meth:`SwingTiming.evaluate` from its duration [s], transition fraction [-] and law
+    number, compiled (also for the planner's sampling kernel,
+    :func:`~hexapod_env.planner.kernel.plain_sample`); the same bits as plain Python."""
+    t_tr = transition_fraction * duration
+    t_fs = duration - 2.0 * t_tr
+    rest = (0.0, 0.0, 0.0)
+    if tau <= 0.0:
+        return rest, rest
+    if tau < t_tr:
+        return _scaled(_law(profile, tau / t_tr), t_tr), rest
+    if tau < t_tr + t_fs:
+        return (1.0, 0.0, 0.0), _scaled(_law(profile, (tau - t_tr) / t_fs), t_fs)
+    if tau < duration:
+        v, d, dd = _scaled(_law(profile, (tau - t_tr - t_fs) / t_tr), t_tr)
+        return (1.0 - v, -d, -dd), (1.0, 0.0, 0.0)
+    return rest, (1.0, 0.0, 0.0)
+
+
+@kernel
 def _scaled(values: tuple[float, float, float], span: float) -> tuple[float, float, float]:
     """Convert derivatives by normalised time into derivatives by time over ``span`` [s]."""
     v, d, dd = values

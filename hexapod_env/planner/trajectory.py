@@ -183,8 +183,12 @@ class Planner(PhaseSchedule):
 
     def _evaluate(self, k: int, tau: float, t: float, offset=None, rate=None) -> PlanSample:
         kernel = self._kernel(k)
+        if offset is None and rate is None and kernel.plain:  # the common case: one call
+            joints, vectors = kernel.plain_sample(tau)
+            rotation = kernel.fixed_world_rotation
+            return self._sample(t, k, tau, kernel, joints, vectors, rotation)
         timing = kernel.timing(tau, rate)
-        if offset is None and kernel.plain:  # the common case, in one compiled call
+        if offset is None and kernel.plain:
             joints = kernel.plain_joints(timing)
         else:
             targets = kernel.targets(timing, offset)
@@ -193,6 +197,12 @@ class Planner(PhaseSchedule):
                 check_sample(values, targets, t, k)
             joints = values[_JOINT_ROWS]  # (leg, q/qd/qdd + reach) -> (q/qd/qdd, 18)
         vectors, rotation = kernel.world(timing, offset)
+        return self._sample(t, k, tau, kernel, joints, vectors, rotation)
+
+    @staticmethod
+    def _sample(t, k, tau, kernel, joints, vectors, rotation) -> PlanSample:
+        """The sample of phase ``k`` at local time ``tau`` [s] from its joint rows (3, 18),
+        world vectors (17, 3) and trunk rotation."""
         return PlanSample(
             float(t),
             k,

@@ -1,0 +1,71 @@
+"""The planner's compiled sampling: the same bits as its plain-Python definition."""
+
+import numpy as np
+import pytest
+
+from hexapod_env import jit
+from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.planner.blend import blend_value
+from hexapod_env.planner.scurve import SCurve, scurve_value
+from hexapod_env.planner.swing import PROFILE_IDS, SwingTiming, swing_value
+
+
+def test_the_laws_are_compiled():
+    assert jit.ENABLED  # numba is installed for the tests: the comparisons below are real
+    assert hasattr(scurve_value, "py_func") and hasattr(swing_value, "py_func")
+
+
+def _times(duration: float, n: int = 4000) -> list[float]:
+    """Random times over and around [0, duration], plus the ends and the middle."""
+    rng = np.random.default_rng(7)
+    inside = rng.uniform(-0.05 * duration, 1.05 * duration, n).tolist()
+    return inside + [0.0, duration, 0.5 * duration, -1e-300, duration * (1 + 1e-16)]
+
+
+@pytest.mark.parametrize(("jerk", "accel"), [(0.1, 0.1), (0.25, 0.0), (0.05, 0.4)])
+def test_the_compiled_s_curve_is_its_python_definition_bit_for_bit(jerk, accel):
+    curve = SCurve(1.37, jerk, accel)
+    for t in _times(curve.duration):
+        compiled = scurve_value(curve.duration, curve._knots, t)
+        assert compiled == scurve_value.py_func(curve.duration, curve._knots, t)
+        assert curve.evaluate(t) == compiled
+
+
+@pytest.mark.parametrize(("start", "end"), [(1.0, 1.0), (0.0, 1.0), (0.7, 1.9), (1.0, 0.0)])
+def test_the_compiled_rate_blend_is_its_python_definition_bit_for_bit(start, end):
+    for t in _times(0.9):
+        assert blend_value(0.9, start, end, t) == blend_value.py_func(0.9, start, end, t)
+
+
+@pytest.mark.parametrize("profile", sorted(PROFILE_IDS))
+def test_the_compiled_swing_timing_is_its_python_definition_bit_for_bit(profile):
+    swing = SwingTiming(0.8, 0.2, profile)
+    number = PROFILE_IDS[profile]
+    for tau in _times(swing.duration):
+        compiled = swing_value(0.8, 0.2, number, tau)
+        assert compiled == swing_value.py_func(0.8, 0.2, number, tau)
+        assert swing.evaluate(tau) == compiled
+
+
+@pytest.mark.parametrize("body_motion", ["stop_and_go", "continuous"])
+@pytest.mark.parametrize("profile", ["polynomial", "cycloid"])
+def test_a_plain_sample_in_one_call_equals_the_timing_joints_and_world_calls(body_motion, profile):
+    planner = Planner(PlannerConfig(speed=0.2, body_motion=body_motion, swing_profile=profile))
+    plain = 0
+    for t in np.linspace(0.0, 3 * planner.phase_duration, 301):
+        k = planner._phase_index(t)
+        planner.ensure_phase(k)
+        kernel = planner._kernel(k)
+        if not kernel.plain:
+            continue
+        plain += 1
+        tau = t - planner._phases.starts[k]
+        timing = kernel.timing(tau)
+        joints, vectors = kernel.plain_sample(tau)
+        assert np.array_equal(joints, kernel.plain_joints(timing))  # bit for bit
+        world, rotation = kernel.world(timing)
+        assert np.array_equal(vectors, world) and rotation is kernel.fixed_world_rotation
+        sample = planner.sample(float(t))
+        assert np.array_equal(sample.q, joints[0]) and np.array_equal(sample.qdd, joints[2])
+        assert np.array_equal(sample.foot_velocities, vectors[11:17])
+    assert plain > 200
