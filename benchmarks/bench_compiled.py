@@ -1,11 +1,13 @@
 """Compiled steps or Python steps: interleaved walks in one process (not a test).
 
 The walker runs the held steps between two solves in one compiled call each
-(``WalkerConfig.compiled_held``) and each solve step whose warm QP step is accepted, with the
-held steps of its block, in one more (``compiled_solve``). This VM's speed swings by up to 2×
-within minutes, more than the differences measured here, so separate benchmark runs cannot
-show them: the script interleaves short walks of the three modes in one process (the order
-rotates every round), each round also timing a bare ``mj_step`` of the walking robot, and
+(``WalkerConfig.compiled_held``), each solve step whose warm QP step is accepted, with the
+held steps of its block, in one more (``compiled_solve``), and, on a plain plan, whole runs
+of solve and held steps until the stance set changes or a warm step is refused in one call
+(``compiled_run``). This VM's speed swings by up to 2× within minutes, more than the
+differences measured here, so separate benchmark runs cannot show them: the script
+interleaves short walks of the four modes in one process (the order rotates every round),
+each round also timing a bare ``mj_step`` of the walking robot, and
 reports per mode the median CPU time per physics step, its real-time factor and the per-round
 speed-up over Python stepping.
 
@@ -28,7 +30,8 @@ from hexapod_env.walker import Walker, WalkerConfig
 MODES = {
     "python": {"compiled_held": False, "compiled_solve": False},
     "held": {"compiled_held": True, "compiled_solve": False},
-    "held+solve": {"compiled_held": True, "compiled_solve": True},
+    "held+solve": {"compiled_held": True, "compiled_solve": True, "compiled_run": False},
+    "run": {"compiled_held": True, "compiled_solve": True, "compiled_run": True},
 }
 """The walker settings compared, by name."""
 
@@ -89,7 +92,7 @@ def main(argv=None) -> None:
             cpu_us_per_step(mode, qp_every, 0.05)
         rounds = []
         for i in tqdm(range(args.rounds), desc=f"qp_every={qp_every}"):
-            order = names[i % 3 :] + names[: i % 3]
+            order = names[i % len(names) :] + names[: i % len(names)]
             row = {mode: cpu_us_per_step(mode, qp_every, args.seconds) for mode in order}
             row["bare"] = bare_step_us()
             rounds.append(row)

@@ -201,12 +201,14 @@ class Walker(CompiledSteps):
         t_before = d.time
         stance = self.stance_mask(t_before)
         self._qvel_before[:] = self._joint_qvel
+        done = 0
         if self._block_left == 0 or stance is not self._block_stance:
             plan, stepped = None, False
             if self._compiled_solve:
-                plan, stepped, ran = self._warm_solve(t_before, stance, limit - 1)
-                if plan is None:  # the whole step (and ``ran`` held ones) ran compiled
-                    return ran
+                plan, stepped, done = self._compiled_step(t_before, stance, limit)
+                if plan is None:  # every step ran compiled
+                    return done
+                t_before = d.time  # after the ``done`` compiled steps, in the same stance
             if not stepped:
                 mujoco.mj_step1(m, d)
             status = self._solve(t_before, stance, plan)
@@ -223,7 +225,7 @@ class Walker(CompiledSteps):
         self.meter.update(self._qvel_before, self._applied, self.dt)
         self._steps += 1
         self._check(t_before, stance, status)
-        return 1
+        return 1 + done
 
     def advance(self, n_steps: int) -> bool:
         """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of

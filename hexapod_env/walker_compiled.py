@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from hexapod_env import held_steps, warm_step
+from hexapod_env import held_steps, robot, warm_run, warm_step
 from hexapod_env.control.qp_controller import QPController
 from hexapod_env.energy import one_state
 from hexapod_env.plan_state import stance_indices
@@ -42,7 +42,20 @@ class CompiledSteps:
             and hasattr(self.controller.backend, "warm_side")  # DAQP's warm active-set step
             and self.config.dynamics == "mujoco"
         )
+        self._compiled_run = (
+            self._compiled_solve
+            and self.config.compiled_run
+            and self.controller.warm_objective is not None
+        )
         self._warm_step = None
+        self._zero_omega = np.zeros(robot.N_JOINTS)  # warm_call's ω: the run writes f itself
+        # Scratch of the compiled runs: τ (18,), the plan sample's joint rows and vectors.
+        self._run_buffers = (
+            np.empty(robot.N_JOINTS),
+            np.empty((3, robot.N_JOINTS)),
+            np.empty((17, 3)),
+        )
+        self._foot_site = np.ascontiguousarray(self.index.foot_site, dtype=np.int64)
         if self._compiled_solve:
             self._warm_step = warm_step.WarmStep(
                 self.model,
@@ -55,6 +68,104 @@ class CompiledSteps:
                 self._checks,
                 (self.meter.accumulator, *self._power_args, self._qvel_before, self._applied),
             )
+
+    def _compiled_step(self, t: float, stance: np.ndarray, limit: int):
+        """A solve step at time ``t`` [s] (and up to ``limit`` − 1 steps after it) through the
+        compiled paths: :meth:`_warm_run` where the plan is plain, else :meth:`_warm_solve`.
+
+        Returns:
+            (plan sample, whether ``mj_step1`` ran, steps run): the plan is None when every
+            step ran compiled; otherwise the ``steps run`` are done and :meth:`_solve` must
+            finish the step after them, now at ``data.time``, with that plan.
+        """
+        if self._compiled_run and self.modulator is None:
+            result = self._warm_run(t, stance, limit)
+            if result is not None:
+                return result
+        return self._warm_solve(t, stance, limit - 1)
+
+    def _warm_run(self, t: float, stance: np.ndarray, limit: int):
+        """Up to ``limit`` steps of a plain phase from the solve step at time ``t`` [s] in
+        one compiled call (:mod:`hexapod_env.warm_run`), then the bookkeeping the Python
+        steps would have done; None where the phase is not plain or no warm step is at hand.
+        Returns as :meth:`_compiled_step`."""
+        phase = self.planner.plain_phase(t)
+        ctrl = self.controller
+        legs = stance_indices(stance)
+        call = None if phase is None else ctrl.warm_call(legs, self._zero_omega)
+        if call is None:
+            return None
+        args, start, end, swing_duration = phase
+        fixed = self._warm_step.run_args(legs, call)  # pointers, tables, warnings
+        x, new_side, tau_opt, world, counts = call.out
+        last = (np.empty_like(tau_opt), np.empty_like(world), np.empty_like(counts))
+        last += (np.empty(robot.N_JOINTS), np.zeros((robot.N_LEGS, 3)))
+        buffers = self._run_buffers
+        outputs = (buffers[0], np.zeros((robot.N_LEGS, 3)))  # eq. (41) fills stance rows only
+        solver = (
+            (call.side, new_side),
+            0,
+            ctrl.warm_objective,
+            ctrl.velocity == "measured",
+            (x, tau_opt, world, counts),
+            outputs,
+            last,
+            buffers[1:],
+            fixed[5],
+        )
+        maxima = np.array([self.max_slip, self.max_tracking_error])
+        d = self.data
+        slip = (d.site_xpos, self._foot_site, stance, self._was_stance, self._anchor, maxima)
+        in_swing = t - start < swing_duration
+        state = (
+            t,
+            self._steps,
+            self.config.qp_every,
+            limit,
+            SLIP_EVERY,
+            stance is not self._was_stance,
+        )
+        begin = time.perf_counter()
+        exit_code, code, ran, solves, row, left, predicted, t_solve, parity, sampled, t_last = (
+            warm_run.warm_run(
+                *fixed[:5],
+                (*args, start, end, swing_duration, in_swing),
+                solver,
+                slip,
+                state,
+            )
+        )
+        self.max_slip, self.max_tracking_error = float(maxima[0]), float(maxima[1])
+        if sampled:
+            self._was_stance = stance
+        self._steps += ran
+        if ran > solves:
+            self.status_counts["held"] = self.status_counts.get("held", 0) + ran - solves
+        if solves:
+            self._settle_run(call, stance, solves, parity, predicted, last, t_solve, begin)
+            self._block_row, self._block_left = row, left
+            self._q_ref = self._q_refs[row - 1]
+        if exit_code == warm_run.STOPPED:
+            self._stop_on(code, False)
+        elif ran and d.time <= t_last:  # MuJoCo's silent reset of the clock
+            self._stop_on(0, True)
+        if exit_code == warm_run.REFUSED_STEP and not self.stop_reason:
+            return self._plan(d.time), True, ran  # mj_step1 ran for the step at d.time
+        return None, True, ran
+
+    def _settle_run(self, call, stance, solves, parity, predicted, last, t_solve, begin):
+        """The controller's warm state, the counts, the block and the last output after
+        ``solves`` accepted solves of a compiled run begun at ``begin`` (perf_counter)."""
+        ctrl = self.controller
+        if parity == 0:  # an even number of solves: the guess is back in the first buffer
+            x, new_side, tau_opt, world, counts = call.out
+            call = call._replace(side=new_side, out=(x, call.side, tau_opt, world, counts))
+        info = ctrl.accept_warm(call._replace(out=(*call.out[:4], last[2])), predicted, solves)
+        info.solve_time = (time.perf_counter() - begin) / solves  # with MuJoCo's steps
+        self.last_output = ctrl.commit(last[3], last[0], last[4], info)
+        self.last_plan = self.planner.sample(t_solve)
+        self.status_counts["solved"] = self.status_counts.get("solved", 0) + solves
+        self._block_stance = stance
 
     def _held_count(self, t: float, steps: int, stance, limit: int) -> int:
         """How many held steps of the block may run in one call from time ``t`` [s] with

@@ -110,6 +110,11 @@ class WalkerConfig:
             compiled call (:mod:`hexapod_env.warm_step`; bit-identical, for the QP
             controllers with the DAQP solver on the ``"mujoco"`` dynamics, under the same
             conditions as ``compiled_held``). False solves every step from Python.
+        compiled_run: With ``compiled_solve``, walk a plain plan (no modulator, a phase
+            without offsets or height law of its own) on from such a step, solve and held
+            steps alike, until the stance set changes or a warm step is refused, in one
+            compiled call (:mod:`hexapod_env.warm_run`; bit-identical). False leaves one
+            compiled call per solve step (for comparison).
     """
 
     controller: str = "energy"
@@ -127,6 +132,7 @@ class WalkerConfig:
     record: bool = True
     compiled_held: bool = True
     compiled_solve: bool = True
+    compiled_run: bool = True
 
     def __post_init__(self):
         if int(self.qp_every) != self.qp_every or self.qp_every < 1:

@@ -82,7 +82,7 @@ WALK: Layout = (
     ("chains", BOOL, 2),
     ("roots", I64, 1),
 )
-"""The walk's fixed arrays (:func:`_walk_arrays` reads them back in this order): views into
+"""The walk's fixed arrays (:func:`walk_views` reads them back in this order): views into
 ``MjData``, the block's buffers, gains, the energy meter, the Jacobians' chains."""
 WALK_SCALARS = ("dt", "residual_tol", "fall_height", "cos_tilt")
 """The walk's fixed scalars, in this order: physics step [s], largest accepted squared base
@@ -106,14 +106,14 @@ STANCE: Layout = (
     ("power_regen", F64, 1),
     ("kind_starts", I64, 1),
 )
-"""A stance set's fixed arrays (:func:`_stance_arrays` reads them back in this order): J_c's
+"""A stance set's fixed arrays (:func:`stance_views` reads them back in this order): J_c's
 buffer and index arguments, eq. (41)'s force layout and the controller's warm-step statics."""
 STANCE_SCALARS = ("n_eq", "normal_min", "primal_tol", "dual_tol")
 """A stance set's fixed scalars, in this order (``n_eq`` stored as a float)."""
 
 
 @kernel
-def _walk_arrays(w):
+def walk_views(w):
     """The arrays of a :data:`WALK` table, in its order."""
     return (
         at.f64(w, 0),
@@ -145,7 +145,7 @@ def _walk_arrays(w):
 
 
 @kernel
-def _stance_arrays(s):
+def stance_views(s):
     """The arrays of a :data:`STANCE` table, in its order."""
     return (
         at.f64_2d(s, 0),
@@ -165,6 +165,80 @@ def _stance_arrays(s):
         at.f64(s, 14),
         at.f64(s, 15),
         at.i64(s, 16),
+    )
+
+
+@kernel
+def solve_step(pointers, walk_arrays, walk_scalars, stance_arrays, stance_scalars, plan, warm):
+    """The solve step of :func:`warm_step` on its unpacked tables: ``mj_step1`` through the
+    state check, or a refusal right after ``mj_step1``.
+
+    Args:
+        pointers, walk_scalars, stance_scalars, plan: As for :func:`warm_step`.
+        walk_arrays, stance_arrays: :func:`walk_views` / :func:`stance_views` of the tables.
+        warm: ``(side, omega, out, outputs, warnings)``: :func:`warm_step`'s ``warm`` with its
+            ``outputs`` (τ, forces) before the warning counts.
+
+    Returns:
+        (solve code, state code, predicted power [W]).
+    """
+    step1, step2, full_m = pointers[0], pointers[1], pointers[2]
+    model_ptr, data_ptr, m_ptr = pointers[4], pointers[5], pointers[6]
+    xmat, qdd, M, h, cdof, com, xpos, rot, kp, kd, limit, controls, q_refs = walk_arrays[:13]
+    ctrl, qpos, qvel, normal, acc, c, r, regen, qvel_before, applied = walk_arrays[13:23]
+    chains, roots = walk_arrays[23], walk_arrays[24]
+    dt, tol, fall_height, cos_tilt = (
+        walk_scalars[0],
+        walk_scalars[1],
+        walk_scalars[2],
+        walk_scalars[3],
+    )
+    Jc, sites, legs, flat_index, sj, problem, friction, tau_limit = stance_arrays[:8]
+    H, f, C, lower, upper, power_c, power_r, power_regen, starts = stance_arrays[8:]
+    n_eq, normal_min = int(stance_scalars[0]), stance_scalars[1]
+    tols = (stance_scalars[2], stance_scalars[3])
+    static = (
+        sj,
+        problem,
+        friction,
+        normal_min,
+        tau_limit,
+        (H, f, C, lower, upper, n_eq),
+        tols,
+        (power_c, power_r, power_regen),
+        starts,
+    )
+    linear, angular, q, qd, qdd_joints = plan
+    side, omega, out, outputs, warnings = warm
+    tau, forces = outputs
+    call_void(step1, (model_ptr, data_ptr))
+    _target_acceleration(linear, angular, qdd_joints, xmat, qdd)
+    call_void(full_m, (model_ptr, data_ptr, m_ptr))
+    foot_jacobians(cdof, com, xpos, sites, legs, chains, roots, Jc)
+    inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(normal)
+    state_finite = _finite(qpos) and _finite(qvel) and _finite(M) and _finite(h)
+    if not (inputs_finite and state_finite and _finite(Jc)):
+        return REFUSED, 0, 0.0
+    code, residual, predicted = warm_distribution((M, h, Jc), qdd, rot, static, side, omega, out)
+    if code != 0 or not residual <= tol:
+        return REFUSED, 0, 0.0
+    tau_opt, world = out[2], out[3]
+    joint_q, joint_qd = qpos[7:], qvel[6:]
+    if eq41_output(
+        tau_opt, world, flat_index, kp, kd, q, joint_q, qd, joint_qd, limit, tau, forces
+    ):
+        return REFUSED, 0, 0.0
+    if not reference_controls(tau_opt, kp, kd, q, qd, qdd_joints, dt, controls, q_refs):
+        return REFUSED, 0, 0.0
+    row = controls[0]
+    for j in range(ctrl.shape[0]):
+        ctrl[j] = row[j]
+    call_void(step2, (model_ptr, data_ptr))
+    meter_step(acc, c, r, regen, qvel_before, applied, dt)
+    return (
+        ACCEPTED,
+        state_check(qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings),
+        predicted,
     )
 
 
@@ -197,75 +271,26 @@ def warm_step(pointers, walk, walk_scalars, stance, stance_scalars, plan, warm, 
         the step after ``mj_step1`` for Python to finish; on :data:`ACCEPTED` the steps are
         done, metered and checked (the state code of the last, as :func:`state_check`).
     """
-    step1, step2, full_m, mj_step, model_ptr, data_ptr, m_ptr = (
-        pointers[0],
-        pointers[1],
-        pointers[2],
-        pointers[3],
-        pointers[4],
-        pointers[5],
-        pointers[6],
-    )
-    walk_arrays = _walk_arrays(walk)
-    xmat, qdd, M, h, cdof, com, xpos, rot, kp, kd, limit, controls, q_refs = walk_arrays[:13]
-    ctrl, qpos, qvel, normal, acc, c, r, regen, qvel_before, applied = walk_arrays[13:23]
-    chains, roots = walk_arrays[23], walk_arrays[24]
-    dt, tol, fall_height, cos_tilt = (
-        walk_scalars[0],
-        walk_scalars[1],
-        walk_scalars[2],
-        walk_scalars[3],
-    )
-    stance_arrays = _stance_arrays(stance)
-    Jc, sites, legs, flat_index, sj, problem, friction, tau_limit = stance_arrays[:8]
-    H, f, C, lower, upper, power_c, power_r, power_regen, starts = stance_arrays[8:]
-    n_eq, normal_min = int(stance_scalars[0]), stance_scalars[1]
-    tols = (stance_scalars[2], stance_scalars[3])
-    static = (
-        sj,
-        problem,
-        friction,
-        normal_min,
-        tau_limit,
-        (H, f, C, lower, upper, n_eq),
-        tols,
-        (power_c, power_r, power_regen),
-        starts,
-    )
-    linear, angular, q, qd, qdd_joints = plan
+    w = walk_views(walk)
     side, omega, out, warnings = warm
-    tau, forces = outputs
+    solved, code, predicted = solve_step(
+        pointers,
+        w,
+        walk_scalars,
+        stance_views(stance),
+        stance_scalars,
+        plan,
+        (side, omega, out, outputs, warnings),
+    )
+    if solved == REFUSED or code != 0 or held == 0:
+        return solved, code, predicted, 0
+    controls, ctrl, qpos, qvel, xmat, normal = w[11], w[13], w[14], w[15], w[0], w[16]
+    acc, c, r, regen, qvel_before, applied = w[17], w[18], w[19], w[20], w[21], w[22]
+    dt, fall_height, cos_tilt = walk_scalars[0], walk_scalars[2], walk_scalars[3]
     checks = (qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings)
-    call_void(step1, (model_ptr, data_ptr))
-    _target_acceleration(linear, angular, qdd_joints, xmat, qdd)
-    call_void(full_m, (model_ptr, data_ptr, m_ptr))
-    foot_jacobians(cdof, com, xpos, sites, legs, chains, roots, Jc)
-    inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(normal)
-    state_finite = _finite(qpos) and _finite(qvel) and _finite(M) and _finite(h)
-    if not (inputs_finite and state_finite and _finite(Jc)):
-        return REFUSED, 0, 0.0, 0
-    code, residual, predicted = warm_distribution((M, h, Jc), qdd, rot, static, side, omega, out)
-    if code != 0 or not residual <= tol:
-        return REFUSED, 0, 0.0, 0
-    tau_opt, world = out[2], out[3]
-    joint_q, joint_qd = qpos[7:], qvel[6:]
-    if eq41_output(
-        tau_opt, world, flat_index, kp, kd, q, joint_q, qd, joint_qd, limit, tau, forces
-    ):
-        return REFUSED, 0, 0.0, 0
-    if not reference_controls(tau_opt, kp, kd, q, qd, qdd_joints, dt, controls, q_refs):
-        return REFUSED, 0, 0.0, 0
-    row = controls[0]
-    for j in range(ctrl.shape[0]):
-        ctrl[j] = row[j]
-    call_void(step2, (model_ptr, data_ptr))
-    meter_step(acc, c, r, regen, qvel_before, applied, dt)
-    code = state_check(*checks)
-    if code != 0 or held == 0:
-        return ACCEPTED, code, predicted, 0
     block = (controls, 1, held, ctrl, qvel[6:], qvel_before)
     ran, code = held_steps(
-        mj_step, model_ptr, data_ptr, block, checks, (acc, c, r, regen, applied, dt)
+        pointers[3], pointers[4], pointers[5], block, checks, (acc, c, r, regen, applied, dt)
     )
     return ACCEPTED, code, predicted, ran
 
@@ -338,16 +363,14 @@ class WarmStep:
             (solve code, state code, predicted power [W], held steps run, τ (18,),
             forces (6, 3)).
         """
-        args = self._stances.get(legs)
-        if args is None or args[0] is not call.static:
-            args = self._stances[legs] = self._stance_args(legs, call.static)
+        pointers, walk, walk_scalars, stance, stance_scalars, warnings = self.run_args(legs, call)
         tau, forces = np.empty(robot.N_JOINTS), np.zeros((robot.N_LEGS, 3))
         solved, code, predicted, ran = warm_step(
-            self._pointers,
-            self._walk,
-            self._walk_scalars,
-            args[2],
-            args[3],
+            pointers,
+            walk,
+            walk_scalars,
+            stance,
+            stance_scalars,
             (
                 plan.body_acceleration,
                 plan.body_angular_acceleration,
@@ -355,11 +378,20 @@ class WarmStep:
                 plan.qd,
                 plan.qdd,
             ),
-            (call.side, omega, call.out, self._warnings),
+            (call.side, omega, call.out, warnings),
             (tau, forces),
             held,
         )
         return solved, code, predicted, ran, tau, forces
+
+    def run_args(self, legs: tuple[int, ...], call: WarmCall) -> tuple:
+        """``(pointers, walk, walk_scalars, stance, stance_scalars, warnings)``: the fixed
+        arguments of :func:`warm_step` (and :func:`~hexapod_env.warm_run.warm_run`) for a
+        stance set and the controller's warm call."""
+        args = self._stances.get(legs)
+        if args is None or args[0] is not call.static:
+            args = self._stances[legs] = self._stance_args(legs, call.static)
+        return self._pointers, self._walk, self._walk_scalars, args[2], args[3], self._warnings
 
     def _stance_args(self, legs: tuple[int, ...], static: tuple) -> tuple:
         """``(static, arrays, table, scalars)`` of a stance set and the controller's warm-step

@@ -252,7 +252,8 @@ def test_replan_forces_a_solve_on_the_next_step():
 
 
 def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
-    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    """Through Python's plan samples (compiled runs sample in their kernel, see below)."""
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, compiled_run=False))
     walker.reset()
     sample = walker.planner.sample
     calls = []
@@ -269,6 +270,20 @@ def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
     assert res.stop_reason == "plan_singular"
     assert np.isfinite(walker.data.ctrl).all() and np.isfinite(walker.data.qpos).all()
     assert 0.04 < walker.data.time < 0.5  # stopped at the 51st solve (1 ms steps)
+
+
+@pytest.mark.parametrize("qp_every", [1, 4])
+def test_a_non_finite_plan_in_a_compiled_run_stops_the_walk_without_actuating_nan(qp_every):
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=qp_every, record=False))
+    assert walker._compiled_run
+    walker.advance(60)
+    k = walker.planner._phase_index(walker.time)
+    coef = walker.planner._kernel(k).sample_args[1]  # the affine terms the kernel samples
+    coef[0, 0, 0] = np.nan  # leg 0's target: NaN angles and rates from here on
+    res = walker.run(0.2)
+    assert res.stop_reason == "plan_singular"
+    assert np.isfinite(walker.data.ctrl).all() and np.isfinite(walker.data.qpos).all()
+    assert 0.06 < walker.data.time < 0.066  # stopped at the next solve step
 
 
 def test_steps_until_counts_the_clock_of_mujoco():

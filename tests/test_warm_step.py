@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hexapod_env import warm_step
+from hexapod_env import warm_run, warm_step
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 from hexapod_env.walker_config import FELL
@@ -31,11 +31,45 @@ def kernel_codes(monkeypatch):
     return codes
 
 
-def _walk(compiled: bool, controller: str, qp_every: int, n_steps: int = 1200) -> Walker:
+@pytest.fixture
+def run_codes(monkeypatch):
+    """(exit code, state code, steps run, solves) of each :func:`warm_run.warm_run` call
+    during the test."""
+    codes = []
+    inner = warm_run.warm_run
+
+    def counted(*args):
+        result = inner(*args)
+        codes.append(result[:4])
+        return result
+
+    monkeypatch.setattr(warm_run, "warm_run", counted)
+    return codes
+
+
+class _PassThrough:
+    """A modulator that changes nothing: the plan's own samples, through the modulated path."""
+
+    def sample(self, planner, t):
+        return planner.sample(t)
+
+    def stance_mask(self, planner, t):
+        return planner.stance_mask(t)
+
+
+def _walk(
+    compiled: bool, controller: str, qp_every: int, n_steps=1200, modulated=False, run=True
+) -> Walker:
     config = WalkerConfig(
-        controller=controller, qp_every=qp_every, record=False, compiled_solve=compiled
+        controller=controller,
+        qp_every=qp_every,
+        record=False,
+        compiled_solve=compiled,
+        compiled_run=run,
     )
     walker = Walker(PlannerConfig(speed=0.3), config)
+    if modulated:
+        walker.modulator = _PassThrough()
     walker.advance(n_steps)
     return walker
 
@@ -54,27 +88,60 @@ def _assert_same_walk(a: Walker, b: Walker) -> None:
 
 @pytest.mark.parametrize("controller", ["energy", "torque"])
 @pytest.mark.parametrize("qp_every", [1, 4])
-def test_compiled_solve_steps_walk_bit_identically(kernel_codes, controller, qp_every):
+def test_compiled_runs_walk_bit_identically(run_codes, kernel_codes, controller, qp_every):
+    """The plain plan's steps go through compiled runs: the same walk as Python's steps."""
     assert warm_step.AVAILABLE  # numba, MuJoCo's library and its mj_fullM(m, d, dst)
     fast = _walk(True, controller, qp_every)
     assert fast._compiled_solve
-    codes = [c[0] for c in kernel_codes]
+    codes = list(run_codes)
     slow = _walk(False, controller, qp_every)
-    assert not slow._compiled_solve and len(kernel_codes) == len(codes)  # slow: never called
-    # The 0.3 m/s start has warm steps that the KKT check refuses: both outcomes are met.
-    assert codes.count(warm_step.ACCEPTED) > 20 and codes.count(warm_step.REFUSED) > 0
+    assert not slow._compiled_solve and len(run_codes) == len(codes)  # slow: never called
+    assert not kernel_codes  # a plain plan: no single compiled solve steps
+    # The 0.3 m/s start has warm steps that the KKT check refuses: both exits are met, and
+    # runs of several solve steps, even and odd numbers of them (the active-set buffers
+    # alternate).
+    exits = [c[0] for c in codes]
+    assert exits.count(warm_run.DONE) > 0 and exits.count(warm_run.REFUSED_STEP) > 20
+    solves = [c[3] for c in codes]
+    assert max(solves) >= 5 and sum(c[2] for c in codes) > 100
+    assert any(n >= 2 and n % 2 == 0 for n in solves) and any(n % 2 for n in solves)
     assert fast.status_counts.get("fallback_relaxed", 0) > 0
     _assert_same_walk(fast, slow)
+    backends = fast.controller.backend, slow.controller.backend
+    assert backends[0].warm_hits == backends[1].warm_hits > 0
 
 
-def test_a_refused_compiled_step_is_finished_from_python(kernel_codes, monkeypatch):
-    """With a tolerance no residual meets, every step refuses after mj_step1 and Python
-    solves it: the same walk."""
-    monkeypatch.setattr(warm_step, "warm_step", _refusing(warm_step.warm_step))
-    fast, slow = _walk(True, "energy", 1, 300), _walk(False, "energy", 1, 300)
+@pytest.mark.parametrize("controller", ["energy", "torque"])
+@pytest.mark.parametrize("qp_every", [1, 4])
+@pytest.mark.parametrize("why", ["modulated", "runs_off"])
+def test_compiled_solve_steps_walk_bit_identically(
+    run_codes, kernel_codes, controller, qp_every, why
+):
+    """Single compiled solve steps (the plan a modulator's, here a pass-through one, or
+    ``compiled_run`` off): the same walk as Python's steps."""
+    modulated = why == "modulated"
+    fast = _walk(True, controller, qp_every, modulated=modulated, run=modulated)
+    codes = [c[0] for c in kernel_codes]
+    assert not run_codes and fast._compiled_run is modulated  # a modulator: runs unused
+    slow = _walk(False, controller, qp_every, modulated=modulated)
+    assert codes.count(warm_step.ACCEPTED) > 20 and codes.count(warm_step.REFUSED) > 0
     _assert_same_walk(fast, slow)
-    assert len(kernel_codes) > 150 and {c[0] for c in kernel_codes} == {warm_step.REFUSED}
-    assert fast.status_counts["solved"] > 150  # solved from Python after each refusal
+
+
+@pytest.mark.parametrize("modulated", [False, True])
+def test_a_refused_compiled_step_is_finished_from_python(
+    run_codes, kernel_codes, monkeypatch, modulated
+):
+    """With a tolerance no residual meets, every compiled solve step refuses after mj_step1
+    and Python solves it: the same walk."""
+    module, name = (warm_step, "warm_step") if modulated else (warm_run, "warm_run")
+    monkeypatch.setattr(module, name, _refusing(getattr(module, name)))
+    walks = [_walk(compiled, "energy", 1, 300, modulated) for compiled in (True, False)]
+    _assert_same_walk(*walks)
+    codes = kernel_codes if modulated else run_codes
+    refused = warm_step.REFUSED if modulated else warm_run.REFUSED_STEP
+    assert len(codes) > 150 and {c[0] for c in codes} == {refused}
+    assert walks[0].status_counts["solved"] > 150  # solved from Python after each refusal
 
 
 def _refusing(inner):
@@ -96,7 +163,10 @@ def test_a_stop_on_a_compiled_solve_step_ends_the_walk_there():
     assert not walker.advance(5) and walker.time == pytest.approx(0.006)
 
 
-def test_a_fall_on_a_held_step_inside_a_compiled_solve_call_stops_the_walk_there(kernel_codes):
+@pytest.mark.parametrize("modulated", [False, True])
+def test_a_fall_on_a_held_step_inside_a_compiled_call_stops_the_walk_there(
+    run_codes, kernel_codes, modulated
+):
     """The trunk sinks as the walk starts: a fall height between its heights after steps 22
     and 23 makes step 23, the second held step of the block solved on step 21, the first
     fallen one."""
@@ -111,10 +181,15 @@ def test_a_fall_on_a_held_step_inside_a_compiled_solve_call_stops_the_walk_there
             qp_every=4, record=False, compiled_solve=compiled, fall_height=fall_height
         )
         walker = Walker(PlannerConfig(speed=0.1), config)
+        if modulated:
+            walker.modulator = _PassThrough()
         assert not walker.advance(100)
         walks.append(walker)
     fast, slow = walks
-    assert kernel_codes[-1] == (warm_step.ACCEPTED, FELL, 2)  # the call's 2nd held step fell
+    if modulated:
+        assert kernel_codes[-1] == (warm_step.ACCEPTED, FELL, 2)  # its 2nd held step fell
+    else:
+        assert run_codes[-1][:2] == (warm_run.STOPPED, FELL) and run_codes[-1][3] >= 1
     assert fast.stop_reason == slow.stop_reason == "fall"
     assert fast.status_counts == slow.status_counts == {"solved": 6, "held": 17}
     assert fast.time == slow.time == pytest.approx(0.023)

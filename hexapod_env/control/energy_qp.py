@@ -22,7 +22,7 @@ import numpy as np
 
 from hexapod_env.control.problem import ForceProblem
 from hexapod_env.control.qp import INF, QP
-from hexapod_env.control.qp_controller import QPController
+from hexapod_env.control.qp_controller import OBJECTIVE_ENERGY, QPController
 from hexapod_env.energy import PowerModel
 from hexapod_env.jit import kernel
 
@@ -76,6 +76,7 @@ class EnergyQP(QPController):
     """Energy-optimal force distribution (the paper's controller)."""
 
     name = "energy"
+    warm_objective = OBJECTIVE_ENERGY  # set_objective: _energy_objective, then H once
 
     def extra_structure(self, k: int) -> dict:
         nf = 3 * k

@@ -27,6 +27,9 @@ from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.robot import N_JOINTS
 
 VELOCITY_SOURCES = ("planned", "measured")
+OBJECTIVE_CONSTANT, OBJECTIVE_ENERGY = 0, 1
+"""Values of :attr:`QPController.warm_objective`: the linear cost is constant once written,
+or eq. (13)'s energy terms of ω (:func:`~hexapod_env.control.energy_qp._energy_objective`)."""
 DYNAMICS_TOL = 1e-6
 """Largest accepted norm of eq. (28)'s base-row residual, relative to √(1 + ‖base wrench‖²)."""
 
@@ -167,6 +170,11 @@ class QPController(ForceController):
         Other arguments: see :class:`ForceController`.
     """
 
+    warm_objective: int | None = None
+    """How :meth:`set_objective` changes f from step to step, for compiled callers that
+    write it themselves (:data:`OBJECTIVE_CONSTANT`, :data:`OBJECTIVE_ENERGY`); None: not
+    known, so the caller must call :meth:`set_objective`."""
+
     def __init__(self, *args, solver: str = "daqp", solver_settings: dict | None = None, **kw):
         self.backend = make_backend(solver, **(solver_settings or {}))
         super().__init__(*args, **kw)
@@ -275,9 +283,10 @@ class QPController(ForceController):
         out = (np.empty(qp.n), new_side, np.empty(N_JOINTS), np.empty(template.nf), counts)
         return WarmCall(key, qp, static, side, out)
 
-    def accept_warm(self, call: WarmCall, predicted: float) -> SolveInfo:
-        """Keep an accepted warm step's active set as the next guess; returns its info."""
-        self.backend.accept_warm(call.key, call.out[1])
+    def accept_warm(self, call: WarmCall, predicted: float, hits: int = 1) -> SolveInfo:
+        """Keep an accepted warm step's active set as the next guess; returns its info
+        (``hits``: how many accepted warm steps this settles, the last one ``call``)."""
+        self.backend.accept_warm(call.key, call.out[1], hits)
         self._buffers[call.key] = (call.static, call.side)  # the old guess: next output buffer
         return SolveInfo("solved", 0, 0.0, predicted, active_counts(call.qp, call.out[4]))
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_env.control.qp import QP
-from hexapod_env.control.qp_controller import QPController
+from hexapod_env.control.qp_controller import OBJECTIVE_CONSTANT, QPController
 
 WEIGHTS = ("uniform", "joule")
 
@@ -19,6 +19,7 @@ class TorqueQP(QPController):
     """
 
     name = "torque"
+    warm_objective = OBJECTIVE_CONSTANT  # set_objective writes H once and never f
 
     def __init__(self, *args, weights: str = "uniform", **kw):
         if weights not in WEIGHTS:

@@ -94,7 +94,8 @@ class PhaseKernel:
         extra = np.zeros((3, 17, 3))
         extra[0, 0] = extra[1, 1] = extra[2, 2] = self.normal
         self.raised_basis = np.vstack([self.world_basis, extra.reshape(3, 51)])
-        self._plain_args = self._sample_args() if self.plain else None
+        self.sample_args = self._sample_args() if self.plain else None
+        """The fixed arguments of :func:`plain_sample` for this phase (None unless plain)."""
 
     def _affine_terms(self, legs):
         """Per leg ``(A, K, None)`` for support legs or ``(A, K, (B, H))`` for swing legs."""
@@ -269,7 +270,7 @@ class PhaseKernel:
         values as :meth:`timing`, :meth:`plain_joints` and :meth:`world`."""
         out = np.empty(105)
         joints, vectors = out[:54].reshape(3, 18), out[54:].reshape(17, 3)
-        plain_sample(tau, *self._plain_args, joints, vectors)
+        plain_sample(tau, *self.sample_args, joints, vectors)
         return joints, vectors
 
     def plain_joints(self, timing) -> np.ndarray:

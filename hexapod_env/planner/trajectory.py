@@ -156,6 +156,25 @@ class Planner(PhaseSchedule):
         tau = t - self._phases.starts[k]
         return kernel.swing_stance if tau < kernel.swing_duration else _ALL_STANCE
 
+    def plain_phase(self, t: float) -> tuple | None:
+        """The compiled sampling arguments of the phase holding planner time ``t`` [s], for
+        a caller that samples it itself (:mod:`hexapod_env.warm_run`): ``(args of
+        plain_sample, phase start [s], next phase's start [s], swing duration [s])``, the
+        times as :meth:`sample` and :meth:`stance_mask` compare them; None where the phase
+        is not plain or the plan has ended."""
+        if not t >= 0.0 or t == math.inf:
+            raise ValueError(f"t must be a finite time >= 0 s, got {t!r}")
+        k = self._phase_index(t)
+        if self.n_phases is not None and k >= self.n_phases:
+            return None
+        if k >= self._used:
+            self.ensure_phase(k)
+        kernel = self._kernel(k)
+        if not kernel.plain:
+            return None
+        phases = self._phases
+        return kernel.sample_args, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
+
     def _phase_index(self, t: float) -> int:
         """Phase k holding ``t`` [s]: ``phase_start_time(k) <= t < phase_start_time(k + 1)``."""
         phases = self._phases
