@@ -56,6 +56,25 @@ def test_wrong_guesses_are_refused(guess):
     assert code == aset.NOT_OPTIMAL
 
 
+@pytest.mark.parametrize(
+    ("guess", "updates"),
+    [
+        ([0, 0, 1, 0], 1),  # add the violated sum row at its upper bound
+        ([-1, 0, 1, 0], 2),  # drop x₁'s bound (wrong-sign multiplier), then add the sum row
+    ],
+)
+def test_a_guess_a_few_constraints_off_is_mended_by_updates(guess, updates):
+    """Each update changes one constraint; the result is the exact optimum, and ``side``
+    itself is left as it was."""
+    qp, side = small_qp(), np.array(guess)
+    x, new_side = np.empty(qp.n), np.empty_like(side)
+    args = (qp.H, qp.f, qp.C, qp.lower, qp.upper, qp.n_eq, side, 1e-9, 1e-9, x, new_side)
+    assert aset.solve_on_active_set(*args, updates - 1) != aset.ACCEPTED
+    assert aset.solve_on_active_set(*args, updates) == aset.ACCEPTED
+    assert np.allclose(x, [0.5, 0.5], atol=1e-14) and new_side.tolist() == [0, 0, 1, 1]
+    assert side.tolist() == guess
+
+
 def test_dependent_active_rows_are_refused():
     qp = small_qp()
     qp.C[1] = [1.0, -1.0]  # the same row as the equality

@@ -35,26 +35,25 @@ NOT_OPTIMAL = 1
 """An inactive constraint is violated or an active one has a multiplier of the wrong sign."""
 DEPENDENT = 2
 """The active rows are (numerically) linearly dependent: S is not positive definite."""
+REFINEMENTS = 1
+"""Steps of iterative refinement of the multipliers on the active rows."""
+WARM_UPDATES = 3
+"""Changes of the guessed active set that the controllers' warm step may make before it
+gives the step to the full solver (:func:`solve_on_active_set`'s ``updates``)."""
 
 
 @kernel
-def solve_on_active_set(
-    H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_side
-) -> int:
-    """Solve the QP on the guessed active set ``side`` and check its optimality.
-
-    Args:
-        H: Diagonal Hessian as an (n, n) array (only the diagonal is read; must be > 0).
-        f: Linear cost (n,). C: Rows (m, n). lower, upper: Bounds (n + m,).
-        n_eq: Leading rows of C that are equalities (always active).
-        side: Guessed active set (n + m,) int: +1 upper, −1 lower, 0 inactive.
-        primal_tol: Largest accepted violation of an inactive bound or row.
-        dual_tol: Largest accepted multiplier of the wrong sign.
-        x: Output solution (n,), written whatever the outcome.
-        new_side: Output active set (n + m,) of the accepted solution (equalities as +1).
+def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_side):
+    """:func:`solve_on_active_set`'s solve and KKT check, with the change of the active
+    set that the check suggests.
 
     Returns:
-        :data:`ACCEPTED`, :data:`NOT_OPTIMAL` or :data:`DEPENDENT`.
+        (code, index, side): on :data:`NOT_OPTIMAL`, the constraint (index into
+        ``lower``/``upper``, −1 for none) whose side to set to ``side`` next: the most
+        violated inactive bound or row (made active at the violated bound) or, where the
+        primal point is feasible, the active inequality whose multiplier is most negative
+        (made inactive). A primal violation of an active row, which only round-off from an
+        ill-conditioned S causes, suggests nothing.
     """
     n, m = C.shape[1], C.shape[0]
     fixed = np.zeros(n, dtype=np.bool_)
@@ -99,14 +98,14 @@ def solve_on_active_set(
             S[a, b] = s
             S[b, a] = s
     if not cholesky(S, na):
-        return DEPENDENT
+        return DEPENDENT, -1, 0
     cho_solve(S, na, mu)
     # x_F = −D_F⁻¹ (f + A_Fᵀ μ), then one step of iterative refinement on the active rows:
     # D ranges over ~7 decades (the u variables' regularisation), so the first μ leaves
     # residuals of ~1e-7 there; S δ = A x − β removes them.
     grad = np.empty(n)
     resid = np.empty(na)
-    for sweep in range(2):
+    for sweep in range(REFINEMENTS + 1):
         for i in range(n):
             grad[i] = f[i]
         for a in range(na):
@@ -116,7 +115,7 @@ def solve_on_active_set(
         for i in range(n):
             if not fixed[i]:
                 x[i] = -dinv[i] * grad[i]
-        if sweep == 1:
+        if sweep == REFINEMENTS:
             break
         for a in range(na):
             r = rows[a]
@@ -128,34 +127,90 @@ def solve_on_active_set(
         cho_solve(S, na, resid)
         for a in range(na):
             mu[a] += resid[a]
+    # The checks are those of the plain KKT test, in the same arithmetic; the worst failure
+    # of each kind is kept as the suggested change.
+    worst_primal, add, add_side = -1.0, -1, 0
+    worst_dual, drop = -1.0, -1
     for i in range(n):
         if fixed[i]:
             nu = -(H[i, i] * x[i] + grad[i])
-            if nu * side[i] < -dual_tol:
-                return NOT_OPTIMAL
+            if nu * side[i] < -dual_tol and -(nu * side[i]) > worst_dual:
+                worst_dual, drop = -(nu * side[i]), i
             new_side[i] = side[i]
         else:
-            if x[i] < lower[i] - primal_tol or x[i] > upper[i] + primal_tol:
-                return NOT_OPTIMAL
             new_side[i] = 0
+            if x[i] < lower[i] - primal_tol and lower[i] - x[i] > worst_primal:
+                worst_primal, add, add_side = lower[i] - x[i], i, -1
+            elif x[i] > upper[i] + primal_tol and x[i] - upper[i] > worst_primal:
+                worst_primal, add, add_side = x[i] - upper[i], i, 1
     for a in range(na):
         r = rows[a]
-        if r >= n_eq and mu[a] * side[n + r] < -dual_tol:
-            return NOT_OPTIMAL
+        if r >= n_eq and mu[a] * side[n + r] < -dual_tol and -(mu[a] * side[n + r]) > worst_dual:
+            worst_dual, drop = -(mu[a] * side[n + r]), n + r
+    off_bound = False
     for r in range(m):
         # Every row is checked, the active ones too: an ill-conditioned S would show here.
         new_side[n + r] = 1 if r < n_eq else side[n + r]
         v = 0.0
         for i in range(n):
             v += C[r, i] * x[i]
-        if v < lower[n + r] - primal_tol or v > upper[n + r] + primal_tol:
-            return NOT_OPTIMAL
-        if r < n_eq or side[n + r] > 0:
-            if v < upper[n + r] - primal_tol:  # active at the upper bound: must sit on it
-                return NOT_OPTIMAL
-        elif side[n + r] < 0 and v > lower[n + r] + primal_tol:
-            return NOT_OPTIMAL
-    return ACCEPTED
+        low, high = lower[n + r], upper[n + r]
+        below, above = v < low - primal_tol, v > high + primal_tol
+        if r < n_eq or side[n + r] > 0:  # active at the upper bound: must sit on it
+            off_bound |= below or above or v < high - primal_tol
+        elif side[n + r] < 0:
+            off_bound |= below or above or v > low + primal_tol
+        elif below and low - v > worst_primal:
+            worst_primal, add, add_side = low - v, n + r, -1
+        elif above and v - high > worst_primal:
+            worst_primal, add, add_side = v - high, n + r, 1
+    if off_bound:
+        return NOT_OPTIMAL, -1, 0
+    if add >= 0:
+        return NOT_OPTIMAL, add, add_side
+    if drop >= 0:
+        return NOT_OPTIMAL, drop, 0
+    return ACCEPTED, -1, 0
+
+
+@kernel
+def solve_on_active_set(
+    H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_side, updates=0
+) -> int:
+    """Solve the QP on the guessed active set ``side`` and check its optimality; where the
+    check fails, change the guess by one constraint and try again, up to ``updates`` times.
+
+    Each change is the one :func:`_attempt` suggests: the most violated inactive bound or row
+    becomes active, or, at a feasible point, the active inequality with the most negative
+    multiplier becomes inactive (one step of a primal-dual active-set method). Only a point
+    that passes the whole KKT check is accepted, whatever the number of changes, so an
+    accepted result is the QP's optimum either way; ``side`` itself is never written.
+
+    Args:
+        H: Diagonal Hessian as an (n, n) array (only the diagonal is read; must be > 0).
+        f: Linear cost (n,). C: Rows (m, n). lower, upper: Bounds (n + m,).
+        n_eq: Leading rows of C that are equalities (always active).
+        side: Guessed active set (n + m,) int: +1 upper, −1 lower, 0 inactive.
+        primal_tol: Largest accepted violation of an inactive bound or row.
+        dual_tol: Largest accepted multiplier of the wrong sign.
+        x: Output solution (n,), written whatever the outcome.
+        new_side: Output active set (n + m,) of the accepted solution (equalities as +1).
+        updates: Changes of the guess allowed after the first attempt.
+
+    Returns:
+        :data:`ACCEPTED`, :data:`NOT_OPTIMAL` or :data:`DEPENDENT`.
+    """
+    guess = side
+    for attempt in range(updates + 1):
+        code, index, value = _attempt(
+            H, f, C, lower, upper, n_eq, guess, primal_tol, dual_tol, x, new_side
+        )
+        if code == ACCEPTED or index < 0 or attempt == updates:
+            return code
+        if attempt == 0:
+            guess = side.copy()
+        guess[index] = value
+    return NOT_OPTIMAL
 
 
 def sides_from_multipliers(lam: np.ndarray) -> np.ndarray:

@@ -204,6 +204,7 @@ class DaqpBackend:
             self.dual_tol,
             x,
             new_side,
+            active_set.WARM_UPDATES,
         )
         if code != active_set.ACCEPTED:
             return None

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_env.control import force_kernels as fk
-from hexapod_env.control.active_set import solve_on_active_set
+from hexapod_env.control.active_set import WARM_UPDATES, solve_on_active_set
 from hexapod_env.control.force_kernels import views as problem_views
 from hexapod_env.energy import total_power
 from hexapod_env.jit import kernel
@@ -109,7 +109,9 @@ def warm_distribution(dyn, qdd, rot, static, side, omega, out):
     if not fk.fill_problem(M, h, Jc, qdd, rot, sj, data):
         return 3, 0.0, 0.0
     fill_constraints(data, k, friction, normal_min, tau_limit, sj, x.shape[0], C, lower, upper)
-    code = solve_on_active_set(H, f, C, lower, upper, n_eq, side, tols[0], tols[1], x, new_side)
+    code = solve_on_active_set(
+        H, f, C, lower, upper, n_eq, side, tols[0], tols[1], x, new_side, WARM_UPDATES
+    )
     if code != 0:
         return code, 0.0, 0.0
     n = x.shape[0]
