@@ -81,6 +81,7 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
     joint_qvel = qvel[6:]
     ran = solves = row = left = 0
     predicted, t_solve, t_before, sampled = 0.0, t, t, False
+    exit_code, code = DONE, 0
     while ran < limit:
         tau = t - start
         if ran > 0 and (t >= end or (tau < swing_duration) != in_swing):
@@ -99,19 +100,8 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
                 pointers, w, walk_scalars, s, stance_scalars, target, warm
             )
             if solved == REFUSED:
-                return (
-                    REFUSED_STEP,
-                    0,
-                    ran,
-                    solves,
-                    row,
-                    left,
-                    predicted,
-                    t_solve,
-                    parity,
-                    (sampled),
-                    t_before,
-                )
+                exit_code = REFUSED_STEP
+                break
             parity, solves, predicted, t_solve = 1 - parity, solves + 1, power, t
             _keep((tau_opt, world, counts, outputs[0], outputs[1]), last)
             row, left = 1, qp_every - 1
@@ -126,26 +116,17 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
             row, left = row + 1, left - 1
         ran, steps, t_before, t = ran + 1, steps + 1, t, t + dt
         if code != 0:
-            return (
-                STOPPED,
-                code,
-                ran,
-                solves,
-                row,
-                left,
-                predicted,
-                t_solve,
-                parity,
-                (sampled),
-                t_before,
-            )
+            exit_code = STOPPED
+            break
         if steps % slip_every == 0 or (slip_first and not sampled):
             before = mask if sampled else was_stance  # the stance set of the last sample
             drift = slip_sample(site_xpos, foot_site, mask, before, anchor, normal)
             maxima[0] = max(maxima[0], drift)
             maxima[1] = max(maxima[1], tracking_error(q_ref, qpos))
             sampled = True
-    return DONE, 0, ran, solves, row, left, predicted, t_solve, parity, sampled, t_before
+    if exit_code != STOPPED:
+        code = 0
+    return exit_code, code, ran, solves, row, left, predicted, t_solve, parity, sampled, t_before
 
 
 @kernel

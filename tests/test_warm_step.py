@@ -15,36 +15,29 @@ from hexapod_env.walker import Walker, WalkerConfig
 from hexapod_env.walker_config import FELL
 
 
-@pytest.fixture
-def kernel_codes(monkeypatch):
-    """(solve code, state code, held steps run) of each :func:`warm_step.warm_step` call
-    during the test."""
-    codes = []
-    inner = warm_step.warm_step
+def _record(monkeypatch, module, name: str, pick) -> list:
+    """``pick(result)`` of each call of ``module.name`` during the test."""
+    codes, inner = [], getattr(module, name)
 
     def counted(*args):
         result = inner(*args)
-        codes.append((result[0], result[1], result[3]))
+        codes.append(pick(result))
         return result
 
-    monkeypatch.setattr(warm_step, "warm_step", counted)
+    monkeypatch.setattr(module, name, counted)
     return codes
+
+
+@pytest.fixture
+def kernel_codes(monkeypatch):
+    """(solve code, state code, held steps run) of each :func:`warm_step.warm_step` call."""
+    return _record(monkeypatch, warm_step, "warm_step", lambda r: (r[0], r[1], r[3]))
 
 
 @pytest.fixture
 def run_codes(monkeypatch):
-    """(exit code, state code, steps run, solves) of each :func:`warm_run.warm_run` call
-    during the test."""
-    codes = []
-    inner = warm_run.warm_run
-
-    def counted(*args):
-        result = inner(*args)
-        codes.append(result[:4])
-        return result
-
-    monkeypatch.setattr(warm_run, "warm_run", counted)
-    return codes
+    """(exit code, state code, steps run, solves) of each :func:`warm_run.warm_run` call."""
+    return _record(monkeypatch, warm_run, "warm_run", lambda r: r[:4])
 
 
 class _PassThrough:

@@ -145,13 +145,9 @@ class Planner(PhaseSchedule):
         instants of the same support phase give the identical object (``is`` compares them).
         Like :meth:`sample`, the first query in a new phase builds that phase.
         """
-        if not t >= 0.0 or t == math.inf:
-            raise ValueError(f"t must be a finite time >= 0 s, got {t!r}")
-        k = self._phase_index(t)
-        if self.n_phases is not None and k >= self.n_phases:
+        k = self._built_phase(t)
+        if k is None:
             return _ALL_STANCE
-        if k >= self._used:
-            self.ensure_phase(k)
         kernel = self._kernel(k)
         tau = t - self._phases.starts[k]
         return kernel.swing_stance if tau < kernel.swing_duration else _ALL_STANCE
@@ -162,6 +158,19 @@ class Planner(PhaseSchedule):
         plain_sample, phase start [s], next phase's start [s], swing duration [s])``, the
         times as :meth:`sample` and :meth:`stance_mask` compare them; None where the phase
         is not plain or the plan has ended."""
+        k = self._built_phase(t)
+        kernel = None if k is None else self._kernel(k)
+        if kernel is None or not kernel.plain:
+            return None
+        phases = self._phases
+        return kernel.sample_args, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
+
+    def _built_phase(self, t: float) -> int | None:
+        """The phase holding planner time ``t`` [s], built if new; None after a finite plan.
+
+        Raises:
+            ValueError: if ``t`` is negative or not finite, or a new phase is unreachable.
+        """
         if not t >= 0.0 or t == math.inf:
             raise ValueError(f"t must be a finite time >= 0 s, got {t!r}")
         k = self._phase_index(t)
@@ -169,11 +178,7 @@ class Planner(PhaseSchedule):
             return None
         if k >= self._used:
             self.ensure_phase(k)
-        kernel = self._kernel(k)
-        if not kernel.plain:
-            return None
-        phases = self._phases
-        return kernel.sample_args, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
+        return k
 
     def _phase_index(self, t: float) -> int:
         """Phase k holding ``t`` [s]: ``phase_start_time(k) <= t < phase_start_time(k + 1)``."""
