@@ -9,9 +9,10 @@ into an array over the same memory. The values are read and written in place, so
 are bit-identical to passing the arrays themselves.
 
 Safety rests on two rules, both kept by :func:`pack`'s callers: the table is built from a
-:data:`Layout` that fixes each row's dtype and number of dimensions (checked, with the
-array's C-contiguity, when packing; the kernel reads row ``i`` with the accessor of that
-dtype), and whoever holds a table also holds the arrays it points to.
+:data:`Layout` that fixes each row's dtype and number of dimensions (checked when packing,
+with the array's C-contiguity and, for rows the kernel writes, its writeability; the kernel
+reads row ``i`` with the accessor of that dtype), and whoever holds a table also holds the
+arrays it points to.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ import numpy as np
 
 from hexapod_env import jit
 
-Layout = tuple[tuple[str, type, int], ...]
-"""Rows of a table: ``(name, dtype, ndim)`` each, ndim 1 or 2."""
+Layout = tuple[tuple[str, type, int, bool], ...]
+"""Rows of a table: ``(name, dtype, ndim, written)`` each, ndim 1 or 2, ``written`` where a
+kernel writes the array through the table (it must then be writeable)."""
 
 
 def pack(layout: Layout, arrays: Sequence[np.ndarray]) -> np.ndarray:
@@ -31,12 +33,13 @@ def pack(layout: Layout, arrays: Sequence[np.ndarray]) -> np.ndarray:
 
     Raises:
         ValueError: if the count differs from the layout's, or an array has another dtype or
-            number of dimensions than its row, or is not C-contiguous (naming the row).
+            number of dimensions than its row, is not C-contiguous, or is read-only in a row
+            that the kernel writes (naming the row).
     """
     if len(arrays) != len(layout):
         raise ValueError(f"pack needs {len(layout)} arrays for its layout, got {len(arrays)}")
     table = np.zeros((len(layout), 3), dtype=np.int64)
-    for row, ((name, dtype, ndim), a) in enumerate(zip(layout, arrays, strict=True)):
+    for row, ((name, dtype, ndim, written), a) in enumerate(zip(layout, arrays, strict=True)):
         if not isinstance(a, np.ndarray) or a.dtype != dtype or a.ndim != ndim:
             found = f"{a.dtype}, {a.ndim}-D" if isinstance(a, np.ndarray) else type(a).__name__
             raise ValueError(
@@ -44,15 +47,12 @@ def pack(layout: Layout, arrays: Sequence[np.ndarray]) -> np.ndarray:
             )
         if not a.flags.c_contiguous:
             raise ValueError(f"table row {name!r} must be C-contiguous")
+        if written and not a.flags.writeable:
+            raise ValueError(f"table row {name!r} is written by the kernel: it must be writeable")
         table[row, 0] = a.ctypes.data
         table[row, 1] = a.shape[0]
         table[row, 2] = a.shape[1] if ndim == 2 else 0
     return table
-
-
-def rows(layout: Layout) -> dict[str, int]:
-    """Row index by name, for the constants a kernel reads its table with."""
-    return {name: i for i, (name, _, _) in enumerate(layout)}
 
 
 if jit.ENABLED:
@@ -99,4 +99,4 @@ else:  # pragma: no cover - exercised only where numba is absent
     f64 = f64_2d = i64 = bool_2d = _unavailable
 
 
-__all__ = ["Layout", "bool_2d", "f64", "f64_2d", "i64", "pack", "rows"]
+__all__ = ["Layout", "bool_2d", "f64", "f64_2d", "i64", "pack"]

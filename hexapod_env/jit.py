@@ -4,10 +4,10 @@ The controllers and the walker run a handful of tiny array computations every ph
 (3×3 inverses, 24×24 products, eq. 13's power, eq. 41's PD term). As NumPy expressions each
 is a dozen array operations of 1–5 µs of call overhead apiece; compiled, each kernel is one
 call of about a microsecond. :func:`kernel` compiles a function in numba's nopython mode with
-an on-disk cache (``__pycache__`` beside the module, renewed whenever any source of the
-package changes: :func:`fresh_cache`), so only the first run after a change pays the
-compilation. ``error_model="numpy"`` makes a division by zero give ±inf or NaN, as
-NumPy does, instead of raising.
+an on-disk cache (one folder per version of the package's sources: :func:`cache_folder`), so
+only the first run after a change pays the compilation (about a minute).
+``error_model="numpy"`` makes a division by zero give ±inf or NaN, as NumPy does, instead of
+raising.
 
 Without numba the kernels run unchanged as plain Python on NumPy arrays: the same results,
 only much slower. Kernels are therefore written in the subset both understand (loops over
@@ -17,6 +17,9 @@ arrays, ``math`` functions, scalar arithmetic).
 from __future__ import annotations
 
 import hashlib
+import inspect
+import os
+import shutil
 from pathlib import Path
 
 try:
@@ -27,8 +30,9 @@ except ImportError:  # pragma: no cover - exercised only where numba is absent
 ENABLED = numba is not None
 """Whether kernels are compiled (numba importable)."""
 PACKAGE = Path(__file__).resolve().parent
-STAMP = PACKAGE / "__pycache__" / "kernels.stamp"
-"""The package digest the on-disk kernel cache was built from (see :func:`fresh_cache`)."""
+KEEP_OLD_CACHES = 2
+"""Caches of other package versions kept besides the current one (for processes still
+running older sources); older ones are removed at import."""
 
 
 def package_digest(package: Path = PACKAGE) -> str:
@@ -41,42 +45,98 @@ def package_digest(package: Path = PACKAGE) -> str:
     return digest.hexdigest()
 
 
-def fresh_cache(package: Path = PACKAGE, stamp: Path = STAMP) -> bool:
-    """Make the package's on-disk kernel cache safe to use; False where it cannot be.
+def prune_caches(root: Path, current: str, keep: int = KEEP_OLD_CACHES) -> None:
+    """Remove the ``kernels-*`` folders under ``root`` but ``current`` and the ``keep``
+    most recently changed others."""
+    old = [p for p in root.glob("kernels-*") if p.is_dir() and p.name != current]
+    old.sort(key=lambda p: p.stat().st_mtime, reverse=True)
+    for path in old[keep:]:
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def _package_locator(folder: Path):
+    """A numba cache locator class that files the package's kernels under ``folder``, by
+    their folder in the package; None where this numba has no such hook."""
+    from numba.core import caching
+
+    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
+    base = getattr(caching, "InTreeCacheLocator", None)
+    base = base or getattr(caching, "_InTreeCacheLocator", None)
+    if not (impl and base and isinstance(getattr(impl, "_locator_classes", None), list)):
+        return None, None
+
+    class PackageLocator(base):
+        """numba's in-tree cache of a package file, moved into the folder of the package's
+        digest (:func:`cache_folder`)."""
+
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            relative = Path(py_file).resolve().parent.relative_to(PACKAGE)
+            self._cache_path = str(folder / relative)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not _in_package(py_file):
+                return None
+            return super().from_function(py_func, py_file)
+
+    return impl, PackageLocator
+
+
+def _in_package(path) -> bool:
+    try:
+        Path(path).resolve().relative_to(PACKAGE)
+    except (ValueError, OSError):
+        return False
+    return True
+
+
+def cache_folder() -> Path | None:
+    """Where the package's compiled kernels are cached: ``__pycache__/kernels-<digest>``
+    beside this module, or None (no cache: compiled in each process).
 
     numba keys a cached kernel on the source of the file that defines it only, so a kernel
-    that calls one from another module would keep running that callee's old machine code
-    after the callee changed (in a working copy, or after an upgrade that leaves the
-    ``__pycache__`` folders behind). So the cache is tied to the whole package: when the
-    digest of its sources differs from :data:`STAMP`'s, every cached kernel file
-    (``__pycache__/*.nbi``, ``*.nbc``) of the package is removed first and the first calls
-    compile anew (about a minute in all). Where the package folder is not writable the
-    kernels are compiled in each process instead (``cache=False``).
+    calling one from another module would keep running that callee's old machine code after
+    the callee changed (in a working copy, or after an upgrade that leaves ``__pycache__``
+    behind). Each version of the package's sources therefore gets its own folder, named by
+    their digest (:func:`package_digest`): a process running older sources reads and writes
+    only the folder of its own version. None where numba's cache locators cannot be
+    extended, are overridden by ``NUMBA_CACHE_LOCATOR_CLASSES``, or the folder is not
+    writable.
     """
+    if numba is None or getattr(numba.config, "CACHE_LOCATOR_CLASSES", ""):
+        return None
     try:
-        digest = package_digest(package)
-        if stamp.is_file() and stamp.read_text() == digest:
-            return True
-        for pattern in ("__pycache__/*.nbi", "__pycache__/*.nbc"):
-            for path in package.rglob(pattern):
-                path.unlink(missing_ok=True)
-        stamp.parent.mkdir(exist_ok=True)
-        stamp.write_text(digest)
-        return True
+        name = "kernels-" + package_digest()[:20]
+        root = PACKAGE / "__pycache__"
+        folder = root / name
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+        impl, locator = _package_locator(folder)
+        if locator is None:
+            return None
+        if not any(getattr(c, "__name__", "") == "PackageLocator" for c in impl._locator_classes):
+            impl._locator_classes.insert(0, locator)
+        prune_caches(root, name)
     except OSError:  # pragma: no cover - a read-only install
-        return False
+        return None
+    return folder
 
 
-CACHE = ENABLED and fresh_cache()
-"""Whether kernels are cached on disk (:func:`fresh_cache`)."""
+CACHE_FOLDER = cache_folder()
+"""The package's kernel cache (:func:`cache_folder`); None: kernels are not cached."""
 
 
 def kernel(fn):
-    """Compile ``fn`` with numba (nopython, NumPy error model, cached on disk where
-    :data:`CACHE`) when available."""
+    """Compile ``fn`` with numba (nopython, NumPy error model) when available; cached on
+    disk (:data:`CACHE_FOLDER`) if ``fn`` is defined in this package, so kernels defined
+    elsewhere (tests) that call the package's are compiled afresh in each process."""
     if numba is None:  # pragma: no cover
         return fn
-    return numba.njit(cache=CACHE, nogil=True, error_model="numpy")(fn)
+    cache = CACHE_FOLDER is not None and _in_package(inspect.getfile(fn))
+    return numba.njit(cache=cache, nogil=True, error_model="numpy")(fn)
 
 
 if numba is not None:
@@ -88,4 +148,4 @@ else:  # pragma: no cover
         return items
 
 
-__all__ = ["CACHE", "ENABLED", "fresh_cache", "kernel", "package_digest", "unroll"]
+__all__ = ["CACHE_FOLDER", "ENABLED", "cache_folder", "kernel", "package_digest", "unroll"]

@@ -193,8 +193,9 @@ class Walker(CompiledSteps):
         return not self.stop_reason
 
     def _step(self, limit: int) -> int:
-        """One step as :meth:`step`; a compiled solve step also runs up to ``limit`` − 1 held
-        steps of its block. Returns the number of steps run."""
+        """One step as :meth:`step`; a compiled solve step may run up to ``limit`` steps in
+        all (its held steps, and on a plain plan further blocks: :meth:`_compiled_step`).
+        Returns the number of steps run."""
         if self.stop_reason:
             return 0
         m, d = self.model, self.data

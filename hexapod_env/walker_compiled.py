@@ -98,8 +98,10 @@ class CompiledSteps:
         args, start, end, swing_duration = phase
         fixed = self._warm_step.run_args(legs, call)  # pointers, tables, warnings
         x, new_side, tau_opt, world, counts = call.out
-        last = (np.empty_like(tau_opt), np.empty_like(world), np.empty_like(counts))
-        last += (np.empty(robot.N_JOINTS), np.zeros((robot.N_LEGS, 3)))
+        # The last accepted solve's τ_opt, counts, τ and forces (a refused one leaves
+        # partial values in the working buffers).
+        last = (np.empty_like(tau_opt), np.empty_like(counts), np.empty(robot.N_JOINTS))
+        last += (np.zeros((robot.N_LEGS, 3)),)
         buffers = self._run_buffers
         outputs = (buffers[0], np.zeros((robot.N_LEGS, 3)))  # eq. (41) fills stance rows only
         solver = (
@@ -139,12 +141,12 @@ class CompiledSteps:
         if sampled:
             self._was_stance = stance
         self._steps += ran
-        if ran > solves:
-            self.status_counts["held"] = self.status_counts.get("held", 0) + ran - solves
         if solves:
             self._settle_run(call, stance, solves, parity, predicted, last, t_solve, begin)
             self._block_row, self._block_left = row, left
             self._q_ref = self._q_refs[row - 1]
+        if ran > solves:  # after "solved": the key order of Python stepping
+            self.status_counts["held"] = self.status_counts.get("held", 0) + ran - solves
         if exit_code == warm_run.STOPPED:
             self._stop_on(code, False)
         elif ran and d.time <= t_last:  # MuJoCo's silent reset of the clock
@@ -160,9 +162,9 @@ class CompiledSteps:
         if parity == 0:  # an even number of solves: the guess is back in the first buffer
             x, new_side, tau_opt, world, counts = call.out
             call = call._replace(side=new_side, out=(x, call.side, tau_opt, world, counts))
-        info = ctrl.accept_warm(call._replace(out=(*call.out[:4], last[2])), predicted, solves)
+        info = ctrl.accept_warm(call._replace(out=(*call.out[:4], last[1])), predicted, solves)
         info.solve_time = (time.perf_counter() - begin) / solves  # with MuJoCo's steps
-        self.last_output = ctrl.commit(last[3], last[0], last[4], info)
+        self.last_output = ctrl.commit(last[2], last[0], last[3], info)
         self.last_plan = self.planner.sample(t_solve)
         self.status_counts["solved"] = self.status_counts.get("solved", 0) + solves
         self._block_stance = stance

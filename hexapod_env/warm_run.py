@@ -49,8 +49,9 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
             the two active-set buffers (the current guess is ``sides[parity]``), the
             objective (:attr:`QPController.warm_objective`), whether ω is the measured joint
             velocity (else q̇_d), the buffers ``(x, tau_opt, world, counts)`` of the warm
-            step and ``(tau, forces)`` of eq. (41), ``last``: the same five outputs of the
-            last accepted solve (a refused one leaves partial values in the first buffers),
+            step and ``(tau, forces)`` of eq. (41), ``last``: ``(tau_opt, counts, tau,
+            forces)`` of the last accepted solve (a refused one leaves partial values in the
+            working buffers),
             ``(joints, vectors)`` of the plan sample, and MjData's warning counts.
         slip: ``(site_xpos, foot_site, stance_mask, was_stance, anchor, maxima)``: the slip
             sample's arguments (:func:`slip_sample`) and ``[max slip, max tracking error]``,
@@ -103,7 +104,7 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
                 exit_code = REFUSED_STEP
                 break
             parity, solves, predicted, t_solve = 1 - parity, solves + 1, power, t
-            _keep((tau_opt, world, counts, outputs[0], outputs[1]), last)
+            _keep((tau_opt, counts, outputs[0], outputs[1]), last)
             row, left = 1, qp_every - 1
             q_ref = q_refs[0]
         else:
@@ -131,12 +132,11 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
 
 @kernel
 def _keep(values, copies) -> None:
-    """Copy the five outputs of a solve step into ``copies`` (arrays of the same shapes)."""
+    """Copy τ_opt, the active counts, τ and the forces of a solve step into ``copies``."""
     _copy(values[0], copies[0])
     _copy(values[1], copies[1])
     _copy(values[2], copies[2])
     _copy(values[3], copies[3])
-    _copy(values[4], copies[4])
 
 
 @kernel

@@ -73,6 +73,8 @@ def test_a_guess_a_few_constraints_off_is_mended_by_updates(guess, updates):
     assert aset.solve_on_active_set(*args, updates) == aset.ACCEPTED
     assert np.allclose(x, [0.5, 0.5], atol=1e-14) and new_side.tolist() == [0, 0, 1, 1]
     assert side.tolist() == guess
+    side.flags.writeable = False  # a read-only guess works as well
+    assert aset.solve_on_active_set(*args, updates) == aset.ACCEPTED
 
 
 def test_dependent_active_rows_are_refused():

@@ -6,7 +6,11 @@ import pytest
 from hexapod_env import array_table as at
 from hexapod_env.jit import kernel
 
-LAYOUT = (("vector", np.float64, 1), ("matrix", np.float64, 2), ("index", np.int64, 1))
+LAYOUT = (
+    ("vector", np.float64, 1, True),
+    ("matrix", np.float64, 2, True),
+    ("index", np.int64, 1, True),
+)
 
 
 @kernel
@@ -72,5 +76,10 @@ def test_pack_refuses_arrays_that_do_not_fit_their_row(arrays, message):
         at.pack(LAYOUT, arrays)
 
 
-def test_rows_names_the_row_indices():
-    assert at.rows(LAYOUT) == {"vector": 0, "matrix": 1, "index": 2}
+def test_pack_refuses_a_read_only_array_in_a_row_the_kernel_writes():
+    frozen = np.zeros(3)
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="'vector' is written by the kernel"):
+        at.pack(LAYOUT, (frozen, np.zeros((2, 2)), np.arange(2)))
+    read_only = (("vector", np.float64, 1, False),)
+    assert at.pack(read_only, (frozen,))[0, 1] == 3

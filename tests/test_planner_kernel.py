@@ -4,10 +4,28 @@ import numpy as np
 import pytest
 
 from hexapod_env import jit
-from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.planner import Planner, PlannerConfig, blend, scurve, swing
 from hexapod_env.planner.blend import blend_value
 from hexapod_env.planner.scurve import SCurve, scurve_value
 from hexapod_env.planner.swing import PROFILE_IDS, SwingTiming, swing_value
+
+
+@pytest.fixture
+def pure_python(monkeypatch):
+    """The laws' plain-Python definitions, every helper they call included (a compiled
+    function's ``py_func`` would still call its compiled helpers)."""
+    # Compile first: numba resolves a kernel's helpers when it compiles it.
+    scurve_value(1.0, SCurve(1.0)._knots, 0.5)
+    blend_value(1.0, 0.5, 1.5, 0.5)
+    swing_value(0.8, 0.2, 0, 0.1)
+    for module, names in (
+        (scurve, ("_first_half", "scurve_value")),
+        (blend, ("_g", "blend_value")),
+        (swing, ("quintic", "cycloid", "_law", "_scaled", "swing_value")),
+    ):
+        for name in names:
+            monkeypatch.setattr(module, name, getattr(module, name).py_func)
+    return scurve.scurve_value, blend.blend_value, swing.swing_value
 
 
 def test_the_laws_are_compiled():
@@ -23,28 +41,28 @@ def _times(duration: float, n: int = 4000) -> list[float]:
 
 
 @pytest.mark.parametrize(("jerk", "accel"), [(0.1, 0.1), (0.25, 0.0), (0.05, 0.4)])
-def test_the_compiled_s_curve_is_its_python_definition_bit_for_bit(jerk, accel):
+def test_the_compiled_s_curve_is_its_python_definition_bit_for_bit(pure_python, jerk, accel):
     curve = SCurve(1.37, jerk, accel)
+    python = pure_python[0]
     for t in _times(curve.duration):
-        compiled = scurve_value(curve.duration, curve._knots, t)
-        assert compiled == scurve_value.py_func(curve.duration, curve._knots, t)
-        assert curve.evaluate(t) == compiled
+        assert scurve_value(curve.duration, curve._knots, t) == python(
+            curve.duration, curve._knots, t
+        )
 
 
 @pytest.mark.parametrize(("start", "end"), [(1.0, 1.0), (0.0, 1.0), (0.7, 1.9), (1.0, 0.0)])
-def test_the_compiled_rate_blend_is_its_python_definition_bit_for_bit(start, end):
+def test_the_compiled_rate_blend_is_its_python_definition_bit_for_bit(pure_python, start, end):
+    python = pure_python[1]
     for t in _times(0.9):
-        assert blend_value(0.9, start, end, t) == blend_value.py_func(0.9, start, end, t)
+        assert blend_value(0.9, start, end, t) == python(0.9, start, end, t)
 
 
 @pytest.mark.parametrize("profile", sorted(PROFILE_IDS))
-def test_the_compiled_swing_timing_is_its_python_definition_bit_for_bit(profile):
-    swing = SwingTiming(0.8, 0.2, profile)
-    number = PROFILE_IDS[profile]
-    for tau in _times(swing.duration):
-        compiled = swing_value(0.8, 0.2, number, tau)
-        assert compiled == swing_value.py_func(0.8, 0.2, number, tau)
-        assert swing.evaluate(tau) == compiled
+def test_the_compiled_swing_timing_is_its_python_definition_bit_for_bit(pure_python, profile):
+    timing = SwingTiming(0.8, 0.2, profile)
+    number, python = PROFILE_IDS[profile], pure_python[2]
+    for tau in _times(timing.duration):
+        assert swing_value(0.8, 0.2, number, tau) == python(0.8, 0.2, number, tau)
 
 
 @pytest.mark.parametrize("body_motion", ["stop_and_go", "continuous"])

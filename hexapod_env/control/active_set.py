@@ -200,17 +200,20 @@ def solve_on_active_set(
     Returns:
         :data:`ACCEPTED`, :data:`NOT_OPTIMAL` or :data:`DEPENDENT`.
     """
-    guess = side
-    for attempt in range(updates + 1):
+    code, index, value = _attempt(
+        H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_side
+    )
+    if code == ACCEPTED or index < 0 or updates <= 0:
+        return code
+    guess = side.copy()  # the caller's guess stays as it was (and may be read-only)
+    for _ in range(updates):
+        guess[index] = value
         code, index, value = _attempt(
             H, f, C, lower, upper, n_eq, guess, primal_tol, dual_tol, x, new_side
         )
-        if code == ACCEPTED or index < 0 or attempt == updates:
+        if code == ACCEPTED or index < 0:
             return code
-        if attempt == 0:
-            guess = side.copy()
-        guess[index] = value
-    return NOT_OPTIMAL
+    return code
 
 
 def sides_from_multipliers(lam: np.ndarray) -> np.ndarray:

@@ -54,7 +54,7 @@ class QP:
         self.row_kinds = row_kinds
         if sum(c for _, c in row_kinds) != m:
             raise ValueError("row_kinds must account for every row of C")
-        self.kind_starts = np.cumsum([0] + [c for _, c in row_kinds[:-1]])
+        self.kind_starts = np.cumsum([0] + [c for _, c in row_kinds[:-1]], dtype=np.int64)
         self.active_memo: dict[bytes, dict[str, int]] = {}
         """Per-kind active-row dicts by their count vector's bytes (see ``active_counts``)."""
 
