@@ -16,10 +16,12 @@ arrays, ``math`` functions, scalar arithmetic).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import inspect
 import os
 import shutil
+import time
 from pathlib import Path
 
 try:
@@ -32,7 +34,10 @@ ENABLED = numba is not None
 PACKAGE = Path(__file__).resolve().parent
 KEEP_OLD_CACHES = 2
 """Caches of other package versions kept besides the current one (for processes still
-running older sources); older ones are removed at import."""
+running older sources); older ones are removed at import once :data:`PRUNE_AGE` old."""
+PRUNE_AGE = 86400.0
+"""Age [s] of an old version's cache folder before it may be removed (a process still running
+that version writes into it only while it compiles, which a day outlasts)."""
 
 
 def package_digest(package: Path = PACKAGE) -> str:
@@ -45,13 +50,24 @@ def package_digest(package: Path = PACKAGE) -> str:
     return digest.hexdigest()
 
 
-def prune_caches(root: Path, current: str, keep: int = KEEP_OLD_CACHES) -> None:
-    """Remove the ``kernels-*`` folders under ``root`` but ``current`` and the ``keep``
-    most recently changed others."""
-    old = [p for p in root.glob("kernels-*") if p.is_dir() and p.name != current]
-    old.sort(key=lambda p: p.stat().st_mtime, reverse=True)
-    for path in old[keep:]:
-        shutil.rmtree(path, ignore_errors=True)
+def prune_caches(
+    root: Path, current: str, keep: int = KEEP_OLD_CACHES, min_age: float = PRUNE_AGE
+) -> None:
+    """Remove the ``kernels-*`` folders under ``root`` other than ``current`` and the
+    ``keep`` most recently changed others, if unchanged for ``min_age`` [s]. Folders that
+    vanish meanwhile (another process pruning) are skipped."""
+    old = []
+    for path in root.glob("kernels-*"):
+        try:
+            if path.name != current and path.is_dir():
+                old.append((path.stat().st_mtime, path))
+        except OSError:
+            continue
+    old.sort(reverse=True)
+    now = time.time()
+    for mtime, path in old[keep:]:
+        if now - mtime >= min_age:
+            shutil.rmtree(path, ignore_errors=True)
 
 
 def _package_locator(folder: Path):
@@ -106,25 +122,28 @@ def cache_folder() -> Path | None:
     """
     if numba is None or getattr(numba.config, "CACHE_LOCATOR_CLASSES", ""):
         return None
+    name = "kernels-" + package_digest()[:20]
+    root = PACKAGE / "__pycache__"
+    folder = root / name
     try:
-        name = "kernels-" + package_digest()[:20]
-        root = PACKAGE / "__pycache__"
-        folder = root / name
         folder.mkdir(parents=True, exist_ok=True)
         probe = folder / f".probe-{os.getpid()}"
         probe.write_bytes(b"")
         probe.unlink()
-        impl, locator = _package_locator(folder)
-        if locator is None:
-            return None
-        if not any(getattr(c, "__name__", "") == "PackageLocator" for c in impl._locator_classes):
-            impl._locator_classes.insert(0, locator)
-        prune_caches(root, name)
     except OSError:  # pragma: no cover - a read-only install
         return None
+    global _LOCATOR
+    impl, _LOCATOR = _package_locator(folder)
+    if _LOCATOR is None:
+        return None
+    impl._locator_classes.insert(0, _LOCATOR)  # this import's own class (a copy has its own)
+    with contextlib.suppress(OSError):  # another process pruning: nothing lost
+        prune_caches(root, name)
     return folder
 
 
+_LOCATOR = None
+"""The cache locator class of this import of the package (:func:`cache_folder`)."""
 CACHE_FOLDER = cache_folder()
 """The package's kernel cache (:func:`cache_folder`); None: kernels are not cached."""
 
@@ -136,7 +155,20 @@ def kernel(fn):
     if numba is None:  # pragma: no cover
         return fn
     cache = CACHE_FOLDER is not None and _in_package(inspect.getfile(fn))
-    return numba.njit(cache=cache, nogil=True, error_model="numpy")(fn)
+    dispatcher = numba.njit(cache=cache, nogil=True, error_model="numpy")(fn)
+    if cache and type(_locator_of(dispatcher)) is not _LOCATOR:
+        # numba fell back to a cache keyed on this file alone (the package folder could not
+        # be written): no cache rather than one that can go stale.
+        from numba.core.caching import NullCache
+
+        dispatcher._cache = NullCache()
+    return dispatcher
+
+
+def _locator_of(dispatcher):
+    """The cache locator numba chose for ``dispatcher`` (None if it has none)."""
+    impl = getattr(getattr(dispatcher, "_cache", None), "_impl", None)
+    return getattr(impl, "_locator", None)
 
 
 if numba is not None:

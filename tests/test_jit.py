@@ -46,14 +46,27 @@ def test_kernels_defined_outside_the_package_are_not_cached():
     assert type(twice._cache).__name__ == "NullCache"  # numba's cache of cache=False
 
 
-def test_old_versions_beyond_the_newest_few_are_pruned(tmp_path):
+def test_old_versions_beyond_the_newest_few_are_pruned_once_a_day_old(tmp_path):
     root = tmp_path / "__pycache__"
-    names = [f"kernels-{i:02d}" for i in range(6)]
-    for i, name in enumerate(names):
-        (root / name).mkdir(parents=True)
-        stamp = time.time() - 100 * (6 - i)  # kernels-05 newest
-        os.utime(root / name, (stamp, stamp))
+    for i in range(7):  # kernels-01..03 changed 1-3 hours ago, kernels-04..06 days ago
+        (root / f"kernels-{i:02d}").mkdir(parents=True)
+        stamp = time.time() - (3600.0 * i if i <= 3 else 86400.0 * i)
+        os.utime(root / f"kernels-{i:02d}", (stamp, stamp))
     (root / "other").mkdir()
     jit.prune_caches(root, "kernels-00", keep=2)
     left = sorted(p.name for p in root.iterdir())
-    assert left == ["kernels-00", "kernels-04", "kernels-05", "other"]
+    # kept: the current one, the two newest others (01, 02), and 03, under a day old
+    assert left == ["kernels-00", "kernels-01", "kernels-02", "kernels-03", "other"]
+
+
+def test_a_package_kernel_numba_would_cache_elsewhere_is_not_cached(monkeypatch):
+    """Where numba picks a locator other than the package's (its folder unwritable), the
+    kernel gets no cache rather than one keyed on its own file alone."""
+    source = "def thrice(x):\n    return 3.0 * x\n"
+    namespace = {}
+    exec(compile(source, str(jit.PACKAGE / "jit.py"), "exec"), namespace)  # a package file
+    kept = jit.kernel(namespace["thrice"])
+    assert type(jit._locator_of(kept)) is jit._LOCATOR
+    monkeypatch.setattr(jit, "_LOCATOR", type("Elsewhere", (), {}))
+    dropped = jit.kernel(namespace["thrice"])
+    assert dropped(2.0) == 6.0 and type(dropped._cache).__name__ == "NullCache"
