@@ -7,7 +7,7 @@ and its phase is *plain* (:attr:`~hexapod_env.planner.kernel.PhaseKernel.plain`)
 that is compiled too, so :func:`warm_run` walks on until the stance set changes, a warm
 step is refused, the walk stops or the step budget is spent, exactly as the Python step
 would: for each solve step the plan sample
-(:func:`~hexapod_env.planner.kernel.plain_sample`), ω and the energy objective
+(:func:`~hexapod_env.planner.sampling.plain_sample`), ω and the energy objective
 (:func:`~hexapod_env.control.energy_qp._energy_objective`), the warm step
 (:func:`~hexapod_env.warm_step.solve_step`) with the active sets alternating between two
 buffers as :meth:`QPController.accept_warm` alternates them; for each held step the block's
@@ -24,7 +24,7 @@ from hexapod_env.control.qp_controller import OBJECTIVE_ENERGY
 from hexapod_env.energy import meter_step
 from hexapod_env.held_steps import call_void
 from hexapod_env.jit import kernel
-from hexapod_env.planner.kernel import plain_sample
+from hexapod_env.planner.sampling import plain_sample
 from hexapod_env.walker_config import slip_sample, state_check, tracking_error
 from hexapod_env.warm_step import REFUSED, solve_step, stance_views, walk_views
 

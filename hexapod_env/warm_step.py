@@ -26,10 +26,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from hexapod_env import array_table as at
 from hexapod_env import robot
 from hexapod_env.actuation import reference_controls
-from hexapod_env.array_table import Layout, pack
+from hexapod_env.array_table import pack
 from hexapod_env.control.base import _finite, eq41_output
 from hexapod_env.control.problem import contact_frame, stance_layout
 from hexapod_env.control.qp_controller import DYNAMICS_TOL, QPController, WarmCall
@@ -41,6 +40,7 @@ from hexapod_env.held_steps import call_void, held_steps, mj_address
 from hexapod_env.jit import kernel
 from hexapod_env.plan_state import _target_acceleration
 from hexapod_env.walker_config import state_check
+from hexapod_env.warm_tables import STANCE, WALK, stance_views, walk_views
 
 ACCEPTED, REFUSED = 0, 1
 """Solve codes of :func:`warm_step`."""
@@ -54,120 +54,6 @@ AVAILABLE = HELD_AVAILABLE and None not in FUNCTIONS and FULL_M_TAKES_DATA
 """Whether solve steps can run compiled."""
 
 
-F64, I64, BOOL = np.float64, np.int64, np.bool_
-WALK: Layout = (
-    ("trunk_xmat", F64, 1, False),
-    ("qdd", F64, 1, True),
-    ("M", F64, 2, True),
-    ("qfrc_bias", F64, 1, False),
-    ("cdof", F64, 2, False),
-    ("subtree_com", F64, 2, False),
-    ("site_xpos", F64, 2, False),
-    ("rot", F64, 2, False),
-    ("kp", F64, 1, False),
-    ("kd", F64, 1, False),
-    ("tau_limit", F64, 1, False),
-    ("controls", F64, 2, True),
-    ("q_refs", F64, 2, True),
-    ("ctrl", F64, 1, True),
-    ("qpos", F64, 1, False),
-    ("qvel", F64, 1, False),
-    ("normal", F64, 1, False),
-    ("meter_acc", F64, 1, True),
-    ("meter_c", F64, 1, False),
-    ("meter_r", F64, 1, False),
-    ("meter_regen", F64, 1, False),
-    ("qvel_before", F64, 1, True),
-    ("actuator_force", F64, 1, False),
-    ("chains", BOOL, 2, False),
-    ("roots", I64, 1, False),
-)
-"""The walk's fixed arrays (:func:`walk_views` reads them back in this order): views into
-``MjData``, the block's buffers, gains, the energy meter, the Jacobians' chains."""
-WALK_SCALARS = ("dt", "residual_tol", "fall_height", "cos_tilt")
-"""The walk's fixed scalars, in this order: physics step [s], largest accepted squared base
-residual, fall height [m] and cosine of the largest tilt (:func:`state_check`)."""
-STANCE: Layout = (
-    ("Jc", F64, 2, True),
-    ("sites", I64, 1, False),
-    ("legs", I64, 1, False),
-    ("flat_index", I64, 1, False),
-    ("sj", I64, 1, False),
-    ("problem", F64, 1, True),
-    ("friction", F64, 2, False),
-    ("tau_limit", F64, 1, False),
-    ("H", F64, 2, False),
-    ("f", F64, 1, True),
-    ("C", F64, 2, True),
-    ("lower", F64, 1, True),
-    ("upper", F64, 1, True),
-    ("power_c", F64, 1, False),
-    ("power_r", F64, 1, False),
-    ("power_regen", F64, 1, False),
-    ("kind_starts", I64, 1, False),
-)
-"""A stance set's fixed arrays (:func:`stance_views` reads them back in this order): J_c's
-buffer and index arguments, eq. (41)'s force layout and the controller's warm-step statics."""
-STANCE_SCALARS = ("n_eq", "normal_min", "primal_tol", "dual_tol")
-"""A stance set's fixed scalars, in this order (``n_eq`` stored as a float)."""
-
-
-@kernel
-def walk_views(w):
-    """The arrays of a :data:`WALK` table, in its order."""
-    return (
-        at.f64(w, 0),
-        at.f64(w, 1),
-        at.f64_2d(w, 2),
-        at.f64(w, 3),
-        at.f64_2d(w, 4),
-        at.f64_2d(w, 5),
-        at.f64_2d(w, 6),
-        at.f64_2d(w, 7),
-        at.f64(w, 8),
-        at.f64(w, 9),
-        at.f64(w, 10),
-        at.f64_2d(w, 11),
-        at.f64_2d(w, 12),
-        at.f64(w, 13),
-        at.f64(w, 14),
-        at.f64(w, 15),
-        at.f64(w, 16),
-        at.f64(w, 17),
-        at.f64(w, 18),
-        at.f64(w, 19),
-        at.f64(w, 20),
-        at.f64(w, 21),
-        at.f64(w, 22),
-        at.bool_2d(w, 23),
-        at.i64(w, 24),
-    )
-
-
-@kernel
-def stance_views(s):
-    """The arrays of a :data:`STANCE` table, in its order."""
-    return (
-        at.f64_2d(s, 0),
-        at.i64(s, 1),
-        at.i64(s, 2),
-        at.i64(s, 3),
-        at.i64(s, 4),
-        at.f64(s, 5),
-        at.f64_2d(s, 6),
-        at.f64(s, 7),
-        at.f64_2d(s, 8),
-        at.f64(s, 9),
-        at.f64_2d(s, 10),
-        at.f64(s, 11),
-        at.f64(s, 12),
-        at.f64(s, 13),
-        at.f64(s, 14),
-        at.f64(s, 15),
-        at.i64(s, 16),
-    )
-
-
 @kernel
 def solve_step(pointers, walk_arrays, walk_scalars, stance_arrays, stance_scalars, plan, warm):
     """The solve step of :func:`warm_step` on its unpacked tables: ``mj_step1`` through the
@@ -175,7 +61,8 @@ def solve_step(pointers, walk_arrays, walk_scalars, stance_arrays, stance_scalar
 
     Args:
         pointers, walk_scalars, stance_scalars, plan: As for :func:`warm_step`.
-        walk_arrays, stance_arrays: :func:`walk_views` / :func:`stance_views` of the tables.
+        walk_arrays, stance_arrays: The tables read back
+            (:func:`~hexapod_env.warm_tables.walk_views`, ``stance_views``).
         warm: ``(side, omega, out, outputs, warnings)``: :func:`warm_step`'s ``warm`` with its
             ``outputs`` (τ, forces) before the warning counts.
 
@@ -251,9 +138,10 @@ def warm_step(pointers, walk, walk_scalars, stance, stance_scalars, plan, warm, 
         pointers: int64 ``(mj_step1, mj_step2, mj_fullM, mj_step, model, data, M)``: the four
             functions' addresses (:data:`FUNCTIONS`), the bindings' ``mjModel`` / ``mjData``
             and the (24, 24) buffer ``M`` of the walk table.
-        walk, walk_scalars: The walk's :data:`WALK` table and :data:`WALK_SCALARS`.
-        stance, stance_scalars: The stance set's :data:`STANCE` table and
-            :data:`STANCE_SCALARS`.
+        walk, walk_scalars: The walk's :data:`~hexapod_env.warm_tables.WALK` table and
+            :data:`~hexapod_env.warm_tables.WALK_SCALARS`.
+        stance, stance_scalars: The stance set's
+            :data:`~hexapod_env.warm_tables.STANCE` table and ``STANCE_SCALARS``.
         plan: ``(linear, angular, q, qd, qdd)``: the plan sample's trunk acceleration
             (world) [m/s²], angular acceleration (world) [rad/s²] and joint targets
             [rad, rad/s, rad/s²].
@@ -411,8 +299,6 @@ __all__ = [
     "AVAILABLE",
     "FUNCTIONS",
     "REFUSED",
-    "STANCE",
-    "WALK",
     "WarmStep",
     "warm_step",
 ]

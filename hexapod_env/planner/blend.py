@@ -76,7 +76,7 @@ class RateBlend:
 @kernel
 def blend_value(duration: float, rate_start: float, rate_end: float, t: float):
     """:meth:`RateBlend.evaluate` from the law's duration [s] and end rates [-], compiled
-    (also for the planner's sampling kernel, :func:`~hexapod_env.planner.kernel.plain_sample`);
+    (also for the planner's sampling kernel, :func:`~hexapod_env.planner.sampling.plain_sample`);
     the same bits as plain Python."""
     u = min(max(t / duration, 0.0), 1.0)
     if rate_start == 1.0 and rate_end == 1.0:

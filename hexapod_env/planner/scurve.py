@@ -84,7 +84,7 @@ def _first_half(knots: tuple, t: float) -> tuple[float, float, float]:
 @kernel
 def scurve_value(duration: float, knots: tuple, t: float) -> tuple[float, float, float]:
     """:meth:`SCurve.evaluate` from the curve's duration [s] and knots, compiled (also for
-    the planner's sampling kernel, :func:`~hexapod_env.planner.kernel.plain_sample`).
+    the planner's sampling kernel, :func:`~hexapod_env.planner.sampling.plain_sample`).
 
     Compiled and plain Python give the same bits: no fused operations, and cubes are written
     ``**3.0``, which compiled is the C library's ``pow`` that CPython's ``**`` calls too.

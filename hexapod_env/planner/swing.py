@@ -89,7 +89,7 @@ def _law(profile: int, u: float) -> tuple[float, float, float]:
 def swing_value(duration: float, transition_fraction: float, profile: int, tau: float):
     """:meth:`SwingTiming.evaluate` from its duration [s], transition fraction [-] and law
     number, compiled (also for the planner's sampling kernel,
-    :func:`~hexapod_env.planner.kernel.plain_sample`); the same bits as plain Python."""
+    :func:`~hexapod_env.planner.sampling.plain_sample`); the same bits as plain Python."""
     t_tr = transition_fraction * duration
     t_fs = duration - 2.0 * t_tr
     rest = (0.0, 0.0, 0.0)

@@ -1,4 +1,5 @@
-"""The planner's compiled sampling: the same bits as its plain-Python definition."""
+"""The planner's compiled sampling (planner/sampling.py and the timing laws): the same bits as
+its plain-Python definition."""
 
 import numpy as np
 import pytest
