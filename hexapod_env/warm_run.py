@@ -26,7 +26,8 @@ from hexapod_env.held_steps import call_void
 from hexapod_env.jit import kernel
 from hexapod_env.planner.sampling import plain_sample
 from hexapod_env.walker_config import slip_sample, state_check, tracking_error
-from hexapod_env.warm_step import REFUSED, solve_step, stance_views, walk_views
+from hexapod_env.warm_step import REFUSED, solve_step
+from hexapod_env.warm_tables import stance_views, walk_views
 
 DONE, REFUSED_STEP, STOPPED = 0, 1, 2
 """Exit codes of :func:`warm_run`: the budget is spent or the stance set changes next
@@ -68,11 +69,10 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
     """
     w = walk_views(walk)
     s = stance_views(stance)
-    q_refs, controls, ctrl = w[12], w[11], w[13]
-    qpos, qvel, xmat, normal = w[14], w[15], w[0], w[16]
-    acc, c, r, regen, qvel_before, applied = w[17], w[18], w[19], w[20], w[21], w[22]
+    q_refs, controls, ctrl, qvel_before = w.q_refs, w.controls, w.ctrl, w.qvel_before
+    qpos, qvel, xmat, normal = w.qpos, w.qvel, w.trunk_xmat, w.normal
+    meter = (w.meter_acc, w.meter_c, w.meter_r, w.meter_regen, qvel_before, w.actuator_force)
     dt, fall_height, cos_tilt = walk_scalars[0], walk_scalars[2], walk_scalars[3]
-    sj, f, power_c, power_regen = s[4], s[9], s[13], s[15]
     params, coef, swing, basis, start, end, swing_duration, in_swing = phase
     sides, parity, objective, measured, out, outputs, last, plan, warnings = solver
     x, tau_opt, world, counts = out
@@ -93,7 +93,7 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
             plain_sample(tau, params, coef, swing, basis, joints, vectors)
             omega = joint_qvel if measured else joints[1]
             if objective == OBJECTIVE_ENERGY:
-                _energy_objective(power_c, power_regen, omega, sj, f)
+                _energy_objective(s.power_c, s.power_regen, omega, s.sj, s.f)
             side, new_side = (sides[0], sides[1]) if parity == 0 else (sides[1], sides[0])
             warm = (side, omega, (x, new_side, tau_opt, world, counts), outputs, warnings)
             target = (vectors[2], vectors[4], joints[0], joints[1], joints[2])
@@ -111,7 +111,7 @@ def warm_run(pointers, walk, walk_scalars, stance, stance_scalars, phase, solver
             for j in range(ctrl.shape[0]):
                 ctrl[j] = controls[row, j]
             call_void(pointers[3], (pointers[4], pointers[5]))
-            meter_step(acc, c, r, regen, qvel_before, applied, dt)
+            meter_step(*meter, dt)
             code = state_check(qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings)
             q_ref = q_refs[row]
             row, left = row + 1, left - 1

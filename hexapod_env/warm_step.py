@@ -71,29 +71,34 @@ def solve_step(pointers, walk_arrays, walk_scalars, stance_arrays, stance_scalar
     """
     step1, step2, full_m = pointers[0], pointers[1], pointers[2]
     model_ptr, data_ptr, m_ptr = pointers[4], pointers[5], pointers[6]
-    xmat, qdd, M, h, cdof, com, xpos, rot, kp, kd, limit, controls, q_refs = walk_arrays[:13]
-    ctrl, qpos, qvel, normal, acc, c, r, regen, qvel_before, applied = walk_arrays[13:23]
-    chains, roots = walk_arrays[23], walk_arrays[24]
+    w, s = walk_arrays, stance_arrays
+    xmat, qdd, M, h, qpos, qvel, normal = (
+        w.trunk_xmat,
+        w.qdd,
+        w.M,
+        w.qfrc_bias,
+        w.qpos,
+        w.qvel,
+        w.normal,
+    )
+    controls, q_refs, ctrl, kp, kd, limit = w.controls, w.q_refs, w.ctrl, w.kp, w.kd, w.tau_limit
     dt, tol, fall_height, cos_tilt = (
         walk_scalars[0],
         walk_scalars[1],
         walk_scalars[2],
         walk_scalars[3],
     )
-    Jc, sites, legs, flat_index, sj, problem, friction, tau_limit = stance_arrays[:8]
-    H, f, C, lower, upper, power_c, power_r, power_regen, starts = stance_arrays[8:]
-    n_eq, normal_min = int(stance_scalars[0]), stance_scalars[1]
-    tols = (stance_scalars[2], stance_scalars[3])
+    Jc, n_eq, normal_min = s.Jc, int(stance_scalars[0]), stance_scalars[1]
     static = (
-        sj,
-        problem,
-        friction,
+        s.sj,
+        s.problem,
+        s.friction,
         normal_min,
-        tau_limit,
-        (H, f, C, lower, upper, n_eq),
-        tols,
-        (power_c, power_r, power_regen),
-        starts,
+        s.tau_limit,
+        (s.H, s.f, s.C, s.lower, s.upper, n_eq),
+        (stance_scalars[2], stance_scalars[3]),
+        (s.power_c, s.power_r, s.power_regen),
+        s.kind_starts,
     )
     linear, angular, q, qd, qdd_joints = plan
     side, omega, out, outputs, warnings = warm
@@ -101,18 +106,18 @@ def solve_step(pointers, walk_arrays, walk_scalars, stance_arrays, stance_scalar
     call_void(step1, (model_ptr, data_ptr))
     _target_acceleration(linear, angular, qdd_joints, xmat, qdd)
     call_void(full_m, (model_ptr, data_ptr, m_ptr))
-    foot_jacobians(cdof, com, xpos, sites, legs, chains, roots, Jc)
+    foot_jacobians(w.cdof, w.subtree_com, w.site_xpos, s.sites, s.legs, w.chains, w.roots, Jc)
     inputs_finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(normal)
     state_finite = _finite(qpos) and _finite(qvel) and _finite(M) and _finite(h)
     if not (inputs_finite and state_finite and _finite(Jc)):
         return REFUSED, 0, 0.0
-    code, residual, predicted = warm_distribution((M, h, Jc), qdd, rot, static, side, omega, out)
+    code, residual, predicted = warm_distribution((M, h, Jc), qdd, w.rot, static, side, omega, out)
     if code != 0 or not residual <= tol:
         return REFUSED, 0, 0.0
     tau_opt, world = out[2], out[3]
     joint_q, joint_qd = qpos[7:], qvel[6:]
     if eq41_output(
-        tau_opt, world, flat_index, kp, kd, q, joint_q, qd, joint_qd, limit, tau, forces
+        tau_opt, world, s.flat_index, kp, kd, q, joint_q, qd, joint_qd, limit, tau, forces
     ):
         return REFUSED, 0, 0.0
     if not reference_controls(tau_opt, kp, kd, q, qd, qdd_joints, dt, controls, q_refs):
@@ -121,7 +126,9 @@ def solve_step(pointers, walk_arrays, walk_scalars, stance_arrays, stance_scalar
     for j in range(ctrl.shape[0]):
         ctrl[j] = row[j]
     call_void(step2, (model_ptr, data_ptr))
-    meter_step(acc, c, r, regen, qvel_before, applied, dt)
+    meter_step(
+        w.meter_acc, w.meter_c, w.meter_r, w.meter_regen, w.qvel_before, w.actuator_force, dt
+    )
     return (
         ACCEPTED,
         state_check(qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings),
@@ -172,14 +179,11 @@ def warm_step(pointers, walk, walk_scalars, stance, stance_scalars, plan, warm, 
     )
     if solved == REFUSED or code != 0 or held == 0:
         return solved, code, predicted, 0
-    controls, ctrl, qpos, qvel, xmat, normal = w[11], w[13], w[14], w[15], w[0], w[16]
-    acc, c, r, regen, qvel_before, applied = w[17], w[18], w[19], w[20], w[21], w[22]
     dt, fall_height, cos_tilt = walk_scalars[0], walk_scalars[2], walk_scalars[3]
-    checks = (qpos, qvel, xmat, normal, fall_height, cos_tilt, warnings)
-    block = (controls, 1, held, ctrl, qvel[6:], qvel_before)
-    ran, code = held_steps(
-        pointers[3], pointers[4], pointers[5], block, checks, (acc, c, r, regen, applied, dt)
-    )
+    checks = (w.qpos, w.qvel, w.trunk_xmat, w.normal, fall_height, cos_tilt, warnings)
+    block = (w.controls, 1, held, w.ctrl, w.qvel[6:], w.qvel_before)
+    meter = (w.meter_acc, w.meter_c, w.meter_r, w.meter_regen, w.actuator_force, dt)
+    ran, code = held_steps(pointers[3], pointers[4], pointers[5], block, checks, meter)
     return ACCEPTED, code, predicted, ran
 
 

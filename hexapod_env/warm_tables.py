@@ -10,6 +10,8 @@ same order.
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from hexapod_env import array_table as at
@@ -72,12 +74,16 @@ STANCE: Layout = (
 buffer and index arguments, eq. (41)'s force layout and the controller's warm-step statics."""
 STANCE_SCALARS = ("n_eq", "normal_min", "primal_tol", "dual_tol")
 """A stance set's fixed scalars, in this order (``n_eq`` stored as a float)."""
+WalkArrays = namedtuple("WalkArrays", [row[0] for row in WALK])
+"""The arrays of a :data:`WALK` table by row name (:func:`walk_views`)."""
+StanceArrays = namedtuple("StanceArrays", [row[0] for row in STANCE])
+"""The arrays of a :data:`STANCE` table by row name (:func:`stance_views`)."""
 
 
 @kernel
 def walk_views(w):
-    """The arrays of a :data:`WALK` table, in its order."""
-    return (
+    """The arrays of a :data:`WALK` table, by row name (:class:`WalkArrays`)."""
+    return WalkArrays(
         at.f64(w, 0),
         at.f64(w, 1),
         at.f64_2d(w, 2),
@@ -108,8 +114,8 @@ def walk_views(w):
 
 @kernel
 def stance_views(s):
-    """The arrays of a :data:`STANCE` table, in its order."""
-    return (
+    """The arrays of a :data:`STANCE` table, by row name (:class:`StanceArrays`)."""
+    return StanceArrays(
         at.f64_2d(s, 0),
         at.i64(s, 1),
         at.i64(s, 2),
@@ -130,4 +136,13 @@ def stance_views(s):
     )
 
 
-__all__ = ["STANCE", "STANCE_SCALARS", "WALK", "WALK_SCALARS", "stance_views", "walk_views"]
+__all__ = [
+    "STANCE",
+    "STANCE_SCALARS",
+    "WALK",
+    "WALK_SCALARS",
+    "StanceArrays",
+    "WalkArrays",
+    "stance_views",
+    "walk_views",
+]
