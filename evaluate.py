@@ -44,14 +44,16 @@ def paper(args: argparse.Namespace) -> int:
 
 
 def compare(args: argparse.Namespace) -> int:
-    from agents.evaluation import PolicyAgent, Setting, ZeroAgent, evaluate
+    from agents.evaluation import Setting, ZeroAgent, evaluate
     from agents.runners import make_runner
-    from agents.training import check_env_id, vecnormalize_for
+    from agents.training import check_env_id, check_env_kwargs
 
+    env_kwargs = env_kwargs_arg(args.env_kwargs)
     try:
         check_env_id(args.env)
+        check_env_kwargs(args.env, env_kwargs)
     except ValueError as e:
-        raise SystemExit(f"--env: {e}") from None
+        raise SystemExit(f"error: {e}") from None
     import gymnasium as gym
 
     shape = gym.make(args.env).action_space.shape
@@ -59,8 +61,7 @@ def compare(args: argparse.Namespace) -> int:
     agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
     model = Path(args.model) if args.model else PRETRAINED / args.env.split("/")[-1] / "model.zip"
     if model.exists():
-        vn = Path(args.vecnormalize) if args.vecnormalize else vecnormalize_for(model)
-        agents["policy"] = PolicyAgent(model.resolve(), vn.resolve() if vn else None)
+        agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
     elif args.model:
         raise SystemExit(f"--model {model} does not exist")
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
@@ -92,11 +93,50 @@ def compare(args: argparse.Namespace) -> int:
             video_agents=video_agents(args.video, agents, args.tune > 0 or tuned is not None),
             tune_steps=args.tune_steps,
             tuned=tuned,
+            env_kwargs=env_kwargs,
         )
     print((out / "summary.md").read_text())
     failures = json.loads((out / "failures.json").read_text())
     print(f"wrote {out} ({len(summary)} rows, {len(failures)} failed jobs)")
     return 1 if failures else 0
+
+
+def env_kwargs_arg(text: str) -> dict:
+    """``--env-kwargs``: a JSON object of env keyword arguments other than the grid's."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise SystemExit(f"--env-kwargs is not valid JSON: {e}") from None
+    if not isinstance(value, dict):
+        raise SystemExit("--env-kwargs must be a JSON object")
+    grid = sorted({"speed", "slope_deg", "render_mode"} & value.keys())
+    if grid:
+        raise SystemExit(f"--env-kwargs may not set {grid}: --speeds, --slopes and --video do")
+    return value
+
+
+def policy_agent(model: Path, vecnormalize: str | None, without: bool):
+    """The policy with its observation statistics: ``--vecnormalize``, else those saved
+    beside the model; an error where none are found, unless ``--no-vecnormalize`` says the
+    model was trained without them (a normalised policy fed raw observations walks badly,
+    and silently)."""
+    from agents.evaluation import PolicyAgent
+    from agents.run_folder import vecnormalize_for
+
+    if without and vecnormalize:
+        raise SystemExit("--vecnormalize and --no-vecnormalize exclude each other")
+    if without:
+        return PolicyAgent(model.resolve(), None)
+    found = Path(vecnormalize) if vecnormalize else vecnormalize_for(model)
+    if found is None or not found.is_file():
+        where = (
+            f"--vecnormalize {vecnormalize}" if vecnormalize else f"no statistics beside {model}"
+        )
+        raise SystemExit(
+            f"{where}: not found; pass the model's vecnormalize.pkl with --vecnormalize, or "
+            "--no-vecnormalize for a model trained without VecNormalize"
+        )
+    return PolicyAgent(model.resolve(), found.resolve())
 
 
 def video_agents(requested: list[str] | None, agents: dict, tuned: bool) -> tuple[str, ...]:
@@ -126,6 +166,8 @@ def add_runner_options(p: argparse.ArgumentParser, default_workers: int) -> None
     )
 
 
+CONTROLLER_NAMES = ("energy", "torque", "pinv", "pd")
+"""The pure-QP baselines' controllers (:data:`hexapod_env.control.CONTROLLERS`)."""
 PRETRAINED = Path(__file__).resolve().parent / "agents" / "pretrained"
 
 
@@ -145,7 +187,24 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
     c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
     c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
-    c.add_argument("--controllers", nargs="+", default=["energy", "torque", "pinv", "pd"])
+    c.add_argument(
+        "--no-vecnormalize",
+        action="store_true",
+        help="the model was trained without VecNormalize (else its statistics are required)",
+    )
+    c.add_argument(
+        "--env-kwargs",
+        default="{}",
+        help="JSON dict of env keyword arguments for every agent, e.g. the policy's training "
+        "settings ('{\"qp_every\": 4}'); the baselines still set their own controller",
+    )
+    c.add_argument(
+        "--controllers",
+        nargs="+",
+        default=list(CONTROLLER_NAMES),
+        choices=CONTROLLER_NAMES,
+        help="zero-action baselines, one per controller (default: all four)",
+    )
     c.add_argument(
         "--tune",
         type=int,

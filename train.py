@@ -24,11 +24,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
     p.add_argument("--run-dir", required=True, help="run folder; must not exist unless --resume")
-    p.add_argument("--total-steps", type=int, default=20000, help="env steps to train")
+    p.add_argument(
+        "--total-steps",
+        type=int,
+        default=20000,
+        help="env steps to train (with --resume: steps to add to the checkpoint's)",
+    )
     p.add_argument("--seed", type=int, default=0, help="base seed (env ranks add 0..n-1)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: YAML)")
     p.add_argument("--env-kwargs", default="{}", help="JSON dict of env keyword arguments")
-    p.add_argument("--hyperparams", default=None, help="YAML file (default agents/hyperparams)")
+    p.add_argument(
+        "--hyperparams",
+        default=None,
+        help="YAML file of hyperparameters per env id (default agents/hyperparams/<algo>.yml)",
+    )
     p.add_argument("--eval-freq", type=int, default=2000, help="env steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=4, help="episodes per evaluation")
     p.add_argument("--checkpoint-freq", type=int, default=2000, help="env steps per checkpoint")
@@ -45,7 +54,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --init-from (PPO): reset the policy's log std to this value in [-5, 1], "
         "so that fine-tuning explores again (default: keep the warm start's)",
     )
-    p.add_argument("--resume", default="", help="checkpoint .zip to continue (same --run-dir)")
+    p.add_argument(
+        "--resume",
+        default="",
+        help="checkpoint .zip to continue, with the run's latest checkpoint or a model from "
+        "outside the run (same --run-dir; the checkpoint's own hyperparameters; the curve, "
+        "checkpoints and eval history go on, the old final/ is kept as final-<steps>/)",
+    )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
@@ -130,12 +145,13 @@ def main(argv=None) -> int:
     if argv and argv[0] == "sweep":
         return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
-    from agents.training import TrainConfig, load_hyperparams, train
+    from agents.training import TrainConfig, check_env_id, load_hyperparams, train
 
     env_kwargs = _json_arg(args.env_kwargs)
     if args.total_steps < 1:
         raise SystemExit("--total-steps must be >= 1")
     try:
+        check_env_id(args.env)
         cfg = TrainConfig(
             env_id=args.env,
             algo=args.algo,

@@ -2,23 +2,27 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
-import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-MASS = 319.9
+from hexapod_env.energy import cost_of_transport
+from hexapod_env.robot import GEOMETRY
+
+MASS = GEOMETRY.total_mass
 """Robot mass for the CoT of logged episodes [kg] (Table 2)."""
 
 
 class EnergyMetricsCallback(BaseCallback):
     """Logs, for every finished episode, energy [J], CoT, average power [W], speed error
-    [m/s], falls and solver failures (means over the episodes of each rollout)."""
+    [m/s], falls and solver failures: under ``episode/``, the means over the episodes that
+    finished since the logger last wrote (after each PPO rollout, each evaluation, and
+    for SAC every ``log_interval`` episodes),
+    and ``episode/count``. A CoT without forward progress (infinite) is left out of its
+    mean and counted in ``episode/no_progress``."""
 
     def __init__(self):
         super().__init__()
-        self._acc: list[dict] = []
         self._episode: dict[int, dict] = {}
 
     def _on_step(self) -> bool:
@@ -31,32 +35,28 @@ class EnergyMetricsCallback(BaseCallback):
             ep["duration"] += dt
             ep["speed_err"] += abs(info.get("speed", 0.0) - info.get("commanded_speed", 0.0)) * dt
             if done:
-                energy = info.get("episode_energy", 0.0)
-                dist = info.get("episode_distance", 0.0)
-                dur = max(ep["duration"], 1e-9)
-                self._acc.append(
-                    {
-                        "energy_J": energy,
-                        "cot": energy / (MASS * 9.81 * dist) if dist > 1e-6 else math.nan,
-                        "average_power_W": energy / dur,
-                        "speed_error": ep["speed_err"] / dur,
-                        "fall": float(info.get("termination_reason", "") != ""),
-                        "solver_failures": ep["failures"],
-                    }
-                )
+                self._record(info, ep)
                 self._episode[i] = {"failures": 0, "duration": 0.0, "speed_err": 0.0}
         return True
 
-    def _on_rollout_end(self) -> None:
-        if not self._acc:
-            return
-        for key in self._acc[0]:
-            values = np.array([a[key] for a in self._acc], dtype=float)
-            finite = values[np.isfinite(values)]
-            if finite.size:
-                self.logger.record(f"episode/{key}", float(finite.mean()))
-        self.logger.record("episode/count", len(self._acc))
-        self._acc = []
+    def _record(self, info: dict, ep: dict) -> None:
+        energy = info.get("episode_energy", 0.0)
+        dur = max(ep["duration"], 1e-9)
+        cot = cost_of_transport(energy, MASS, info.get("episode_distance", 0.0))
+        metrics = {
+            "energy_J": energy,
+            "average_power_W": energy / dur,
+            "speed_error": ep["speed_err"] / dur,
+            "fall": float(info.get("termination_reason", "") != ""),
+            "solver_failures": ep["failures"],
+            "no_progress": float(cot == float("inf")),
+        }
+        if cot != float("inf"):
+            metrics["cot"] = cot
+        log = self.logger
+        for key, value in metrics.items():
+            log.record_mean(f"episode/{key}", float(value))  # averaged until the next dump
+        log.record("episode/count", log.name_to_count["episode/energy_J"])
 
 
 class SaveVecNormalizeCallback(BaseCallback):

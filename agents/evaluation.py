@@ -10,7 +10,6 @@ held-out episodes per setting; results go to CSV, a Markdown table and PNG plots
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -18,10 +17,13 @@ import gymnasium as gym
 import numpy as np
 
 import hexapod_env  # noqa: F401  (registers the ids)
+from hexapod_env.energy import cost_of_transport
+from hexapod_env.robot import GEOMETRY
 
 HELD_OUT_SEED = 1_000_000
 """Evaluation seeds start here (training uses small seeds)."""
-MASS = 319.9
+MASS = GEOMETRY.total_mass
+"""Robot mass for the CoT of an episode [kg] (Table 2)."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,8 @@ class PolicyAgent:
         self.vecnormalize_path = Path(vecnormalize_path) if vecnormalize_path else None
         if not self.model_path.exists():
             raise ValueError(f"model_path {self.model_path} does not exist")
+        if self.vecnormalize_path is not None and not self.vecnormalize_path.is_file():
+            raise ValueError(f"vecnormalize_path {self.vecnormalize_path} does not exist")
         self.model = self.norm = None
 
     def __getstate__(self) -> dict:
@@ -84,7 +88,7 @@ class PolicyAgent:
                 continue
         if self.model is None:
             raise ValueError(f"{self.model_path} is not a PPO or SAC model")
-        if self.vecnormalize_path is not None and self.vecnormalize_path.exists():
+        if self.vecnormalize_path is not None:
             with open(self.vecnormalize_path, "rb") as f:
                 self.norm = pickle.load(f)
             self.norm.training = False
@@ -144,7 +148,7 @@ def run_episode(
     mean_action = np.mean(actions, axis=0)
     params = [np.mean([r.value(a[i]) for a in actions]) for i, r in enumerate(ranges)]
     return {
-        "cot": energy / (MASS * 9.81 * distance) if distance > 1e-6 else math.inf,
+        "cot": cost_of_transport(energy, MASS, distance),  # inf without forward progress
         "average_power_W": energy / duration if duration > 0 else 0.0,
         "achieved_speed": distance / duration if duration > 0 else 0.0,
         "fell": fell,

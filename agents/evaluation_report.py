@@ -17,14 +17,14 @@ def summarise(rows: list[dict]) -> list[dict]:
         groups.setdefault((r["agent"], r["speed"], r["slope"]), []).append(r)
     out = []
     for (agent, speed, slope), rs in groups.items():
-        cots = [r["cot"] for r in rs if math.isfinite(r["cot"])]
+        cots = [r["cot"] for r in rs]  # one episode without forward progress makes it inf
         out.append(
             {
                 "agent": agent,
                 "speed": speed,
                 "slope": slope,
                 "episodes": len(rs),
-                "cot": float(np.mean(cots)) if cots else math.inf,
+                "cot": float(np.mean(cots)),
                 "average_power_W": float(np.mean([r["average_power_W"] for r in rs])),
                 "achieved_speed": float(np.mean([r["achieved_speed"] for r in rs])),
                 "falls": int(sum(r["fell"] for r in rs)),

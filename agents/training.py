@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import pickle
-import re
 import shutil
 import sys
 from dataclasses import asdict, dataclass, field
@@ -21,6 +20,13 @@ from pathlib import Path
 import yaml
 
 import hexapod_env  # noqa: F401  (registers the environments)
+from agents.run_folder import (
+    check_resume,
+    keep_final,
+    restore_eval_history,
+    resume_statistics,
+    vecnormalize_for,
+)
 
 ALGOS = ("ppo", "sac")
 HYPERPARAM_DIR = Path(__file__).resolve().parent / "hyperparams"
@@ -107,6 +113,8 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
     if algo not in ALGOS:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     file = Path(path) if path else HYPERPARAM_DIR / f"{algo}.yml"
+    if not file.is_file():
+        raise ValueError(f"hyperparameter file {file} does not exist")
     table = yaml.safe_load(file.read_text()) or {}
     if env_id not in table:
         raise ValueError(f"no hyperparameters for env id {env_id!r} in {file}")
@@ -142,6 +150,22 @@ def check_env_id(env_id: str) -> None:
         raise ValueError(f"unknown env id {env_id!r}; registered here: {ours}")
 
 
+def check_env_kwargs(env_id: str, env_kwargs: dict) -> None:
+    """Make the env once with ``env_kwargs``, so that a bad keyword or value is reported as
+    such before any run folder or worker process exists.
+
+    Raises:
+        ValueError: the env refuses the keyword arguments (its message names the parameter).
+    """
+    import gymnasium as gym
+
+    try:
+        env = gym.make(env_id, **env_kwargs)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"--env-kwargs {json.dumps(env_kwargs)} for {env_id}: {e}") from None
+    env.close()
+
+
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool):
     """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1)."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make
@@ -151,19 +175,6 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
     # "module:id" makes every worker process import the package, which registers the ids.
     full_id = env_id if ":" in env_id else f"hexapod_env:{env_id}"
     return sb3_make(full_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
-
-
-def episode_metrics(info: dict, mass: float) -> dict[str, float]:
-    """Energy metrics of a finished episode from its final info."""
-    distance = info.get("episode_distance", 0.0)
-    energy = info.get("episode_energy", 0.0)
-    cot = energy / (mass * 9.81 * distance) if distance > 1e-6 else math.nan
-    return {
-        "energy_J": energy,
-        "distance_m": distance,
-        "cot": cot,
-        "fell": float(info.get("termination_reason", "") != ""),
-    }
 
 
 def build_model(cfg: TrainConfig, env, tb_dir: Path):
@@ -243,21 +254,25 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     if cfg.resume:
         if not run.exists():
             raise ValueError(f"--resume needs the existing run folder, {run} is missing")
+        check_resume(run, Path(cfg.resume))
     elif run.exists():
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
+    check_env_kwargs(cfg.env_id, cfg.env_kwargs)
     run.mkdir(parents=True, exist_ok=True)
-    name = "config.json" if not cfg.resume else f"config-resume-{_count(run, 'config-resume')}.json"
-    (run / name).write_text(json.dumps({"argv": argv or sys.argv, **asdict(cfg)}, indent=2))
-
-    env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
-    eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
+    config = write_config(run, cfg, argv)
+    env = eval_env = None
     try:
+        env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
+        eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
         env, eval_env = normalise(cfg, env, eval_env)
         model = build_model(cfg, env, run / "tb")
-    except ValueError:  # statistics or weights that do not fit: no half-made run left behind
-        env.close()
-        eval_env.close()
-        if not cfg.resume:
+    except Exception:  # statistics or weights that do not fit: no half-made run left behind
+        for e in (env, eval_env):
+            if e is not None:
+                e.close()
+        if cfg.resume:
+            config.unlink()
+        else:
             shutil.rmtree(run)
         raise
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731
@@ -276,6 +291,8 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         deterministic=True,
         callback_on_new_best=SaveVecNormalizeCallback(run / "best"),
     )
+    if cfg.resume:  # append to the evaluation history; beat its best to replace best/
+        restore_eval_history(best, run / "eval", cfg.eval_episodes)
     callbacks = CallbackList([EnergyMetricsCallback(), checkpoint, best])
     model.learn(
         cfg.total_steps,
@@ -284,6 +301,8 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         tb_log_name="run",
         reset_num_timesteps=not cfg.resume,
     )
+    if cfg.resume:
+        keep_final(run)  # the final model before this resume stays, as final-<steps>/
     final = run / "final"
     final.mkdir(exist_ok=True)
     model.save(final / "model.zip")
@@ -294,33 +313,15 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     return run
 
 
-def vecnormalize_for(model_zip: Path) -> Path | None:
-    """The VecNormalize statistics saved with a model, or None.
-
-    ``vecnormalize.pkl`` beside it (best, final and shipped models), else the file
-    CheckpointCallback writes beside ``model_<N>_steps.zip``: ``model_vecnormalize_<N>_steps.pkl``.
-    """
-    beside = model_zip.with_name("vecnormalize.pkl")
-    if beside.exists():
-        return beside
-    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
-    if m:
-        checkpoint = model_zip.with_name(f"{m[1]}_vecnormalize_{m[2]}_steps.pkl")
-        if checkpoint.exists():
-            return checkpoint
-    return None
-
-
-def resume_statistics(model_zip: Path) -> Path:
-    """Statistics to resume a normalised run with; never silently start new ones."""
-    found = vecnormalize_for(model_zip)
-    if found is None:
-        raise ValueError(
-            f"--resume {model_zip}: no vecnormalize.pkl (or checkpoint statistics) beside it; "
-            "a normalised run cannot continue without its observation statistics"
-        )
-    return found
-
-
-def _count(folder: Path, prefix: str) -> int:
-    return len(list(folder.glob(f"{prefix}-*.json"))) + 1
+def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
+    """Write ``config.json`` (``config-resume-<n>.json`` for a resume) with the command line
+    and every setting; returns the file. A resume trains with the checkpoint's own
+    hyperparameters, which its file says instead of the YAML's."""
+    record = {"argv": argv or sys.argv, **asdict(cfg)}
+    if cfg.resume:
+        record["hyperparams"] = {"from_checkpoint": cfg.resume}
+        file = run / f"config-resume-{len(list(run.glob('config-resume-*.json'))) + 1}.json"
+    else:
+        file = run / "config.json"
+    file.write_text(json.dumps(record, indent=2))
+    return file

@@ -60,17 +60,21 @@ def args(run_dir, hp, steps=64, extra=()):
     ]
 
 
+SMOKE_STEPS = 256
+"""Env steps of the smoke run (a few hundred, as the issue asks)."""
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory, tiny_yaml):
     run = tmp_path_factory.mktemp("runs") / "body-ppo"
     # Two envs: SubprocVecEnv workers must find the registered ids.
-    assert train.main(args(run, tiny_yaml, extra=("--n-envs", "2"))) == 0
+    assert train.main(args(run, tiny_yaml, steps=SMOKE_STEPS, extra=("--n-envs", "2"))) == 0
     return run
 
 
 def test_run_folder_contents(trained):
     cfg = json.loads((trained / "config.json").read_text())
-    assert cfg["env_id"] == ENV and cfg["total_steps"] == 64 and cfg["argv"]
+    assert cfg["env_id"] == ENV and cfg["total_steps"] == SMOKE_STEPS and cfg["argv"]
     assert sorted(p.name for p in (trained / "checkpoints").iterdir())
     assert list((trained / "checkpoints").glob("model_*_steps.zip"))
     assert list((trained / "checkpoints").glob("model_vecnormalize_*_steps.pkl"))
@@ -92,29 +96,90 @@ def test_energy_metrics_reach_tensorboard(trained):
         assert f"episode/{name}" in tags
 
 
-def test_save_load_round_trip_is_deterministic(trained):
+def _episode_return(env, act, seed: int) -> tuple[float, list]:
+    obs, _ = env.reset(seed=seed)
+    total, actions = 0.0, []
+    for _ in range(5):
+        action = act(obs)
+        actions.append(np.asarray(action).copy())
+        obs, reward, term, trunc, _ = env.step(action)
+        total += float(reward)
+        if term or trunc:
+            break
+    return total, actions
+
+
+def test_save_load_round_trip_is_deterministic(trained, tmp_path):
+    """The deterministic return of the model in memory equals that of the model reloaded
+    from its zip and ``vecnormalize.pkl`` (training=False, norm_reward=False)."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.training import make_vec_env
+
+    venv = VecNormalize(make_vec_env(ENV, 1, 0, {"qp_every": 4}, subproc=False))
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=8, n_epochs=1, seed=0, verbose=0)
+    model.learn(32)  # moves both the weights and the running statistics off their start
+    venv.training, venv.norm_reward = False, False
+    assert venv.obs_rms.count > 1
+
+    def in_memory(obs):
+        return model.predict(venv.normalize_obs(obs), deterministic=True)[0]
+
+    model.save(tmp_path / "model.zip")
+    venv.save(str(tmp_path / "vecnormalize.pkl"))
+    reloaded = PolicyAgent(tmp_path / "model.zip", tmp_path / "vecnormalize.pkl")
+    env = gym.make(ENV, speed=0.1, slope_deg=0.0, qp_every=4)
+    before, acts_before = _episode_return(env, in_memory, seed=123)
+    after, acts_after = _episode_return(env, reloaded.act, seed=123)
+    env.close()
+    venv.close()
+    assert np.isfinite(before) and before == after
+    np.testing.assert_array_equal(np.array(acts_before), np.array(acts_after))
+    assert not reloaded.norm.training and not reloaded.norm.norm_reward
+    # The same through the evaluation's episodes, twice from the run's saved final model.
     setting = Setting(0.1, 0.0)
     agent = PolicyAgent(trained / "final" / "model.zip", trained / "final" / "vecnormalize.pkl")
     a = run_episode(ENV, agent, setting, seed=123, env_kwargs={"qp_every": 4}, max_steps=5)
     again = PolicyAgent(trained / "final" / "model.zip", trained / "final" / "vecnormalize.pkl")
     b = run_episode(ENV, again, setting, seed=123, env_kwargs={"qp_every": 4}, max_steps=5)
-    assert a == b
-    assert np.isfinite(a["average_power_W"])
+    assert a == b and np.isfinite(a["average_power_W"])
 
 
 def test_resume_continues_the_same_curve(trained, tiny_yaml):
-    ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"))[-1]
+    from agents.run_folder import latest_checkpoint, saved_steps
+
+    ckpt = latest_checkpoint(trained)
+    history = np.load(trained / "eval" / "evaluations.npz")["timesteps"].tolist()
+    final_steps = saved_steps(trained / "final" / "model.zip")
     assert train.main(args(trained, tiny_yaml, steps=16, extra=("--resume", str(ckpt)))) == 0
     assert not (trained / "tb" / "run_2").exists()
-    assert list(trained.glob("config-resume-*.json"))
+    resumed = json.loads((trained / "config-resume-1.json").read_text())
+    assert resumed["resume"] == str(ckpt) and resumed["hyperparams"] == {
+        "from_checkpoint": str(ckpt)
+    }
+    # The eval history goes on after the old one; the old final model is kept.
+    after = np.load(trained / "eval" / "evaluations.npz")["timesteps"].tolist()
+    assert after[: len(history)] == history and len(after) > len(history)
+    assert (trained / f"final-{final_steps}" / "model.zip").exists()
+    assert saved_steps(trained / "final" / "model.zip") > final_steps
+    # An earlier checkpoint would write over later ones: refused, nothing written.
+    first = sorted((trained / "checkpoints").glob("model_*_steps.zip"), key=saved_steps)[0]
+    configs = sorted(trained.glob("config-resume-*.json"))
+    with pytest.raises(SystemExit, match="would overwrite"):
+        train.main(args(trained, tiny_yaml, steps=16, extra=("--resume", str(first))))
+    with pytest.raises(SystemExit, match="no such model file"):
+        train.main(args(trained, tiny_yaml, steps=16, extra=("--resume", str(trained / "x.zip"))))
+    assert sorted(trained.glob("config-resume-*.json")) == configs
 
 
 def test_resume_keeps_the_checkpoint_statistics(trained, tmp_path):
     import pickle
 
-    from agents.training import resume_statistics, vecnormalize_for
+    from agents.run_folder import resume_statistics, saved_steps, vecnormalize_for
 
-    ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"))[0]
+    ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"), key=saved_steps)[0]
     steps = ckpt.stem.split("_")[1]
     stats = vecnormalize_for(ckpt)
     assert stats == ckpt.with_name(f"model_vecnormalize_{steps}_steps.pkl")
@@ -142,6 +207,21 @@ def test_unknown_env_and_missing_key(tmp_path, tiny_yaml):
     bad.write_text(yaml.safe_dump({ENV: {"n_envs": 1}}))
     with pytest.raises(SystemExit, match="lack keys"):
         train.main(args(tmp_path / "b", bad))
+    with pytest.raises(SystemExit, match="does not exist"):
+        train.main(args(tmp_path / "c", tmp_path / "missing.yml"))
+    assert not any((tmp_path / n).exists() for n in "abc")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [({"bogus": 1}, "bogus"), ({"controller": "foo"}, "controller"), ({"speed": -1.0}, "speed")],
+)
+def test_bad_env_kwargs_are_refused_before_a_run_folder(tmp_path, tiny_yaml, kwargs, match):
+    cli = args(tmp_path / "run", tiny_yaml, steps=16)
+    cli[cli.index("--env-kwargs") + 1] = json.dumps(kwargs)
+    with pytest.raises(SystemExit, match=match):
+        train.main(cli)
+    assert not (tmp_path / "run").exists()
 
 
 def test_evaluate_runs_one_setting(trained, tmp_path):
@@ -395,3 +475,68 @@ def test_shipped_policies_load_and_walk_their_env(folder):
         env_id, agent, Setting(0.2, 0.0), seed=5, env_kwargs={"qp_every": 4}, max_steps=2
     )
     assert not res["fell"] and np.isfinite(res["cot"]) and res["cot"] > 0
+
+
+def test_evaluate_refuses_missing_statistics_and_bad_env_kwargs(trained, tmp_path):
+    import shutil
+
+    import evaluate
+    from hexapod_env.control import CONTROLLERS
+
+    assert set(evaluate.CONTROLLER_NAMES) == set(CONTROLLERS)
+    lonely = tmp_path / "lonely" / "model.zip"
+    lonely.parent.mkdir()
+    shutil.copy(trained / "final" / "model.zip", lonely)
+    cli = ["compare", "--env", ENV, "--speeds", "0.1", "--slopes", "0", "--episodes", "1"]
+    cli += ["--controllers", "energy", "--max-steps", "1", "--no-progress"]
+    with pytest.raises(SystemExit, match="no statistics beside"):
+        evaluate.main([*cli, "--model", str(lonely), "--out", str(tmp_path / "a")])
+    with pytest.raises(SystemExit, match="not found"):
+        evaluate.main([*cli, "--model", str(lonely), "--vecnormalize", str(tmp_path / "none.pkl")])
+    for kwargs, match in [({"speed": 0.2}, "may not set"), ({"bogus": 1}, "bogus")]:
+        with pytest.raises(SystemExit, match=match):
+            evaluate.main([*cli, "--env-kwargs", json.dumps(kwargs), "--out", str(tmp_path / "b")])
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    # Said outright, a model without statistics runs, and --env-kwargs reach every agent.
+    out = tmp_path / "raw"
+    raw = [*cli, "--model", str(lonely), "--no-vecnormalize", "--out", str(out)]
+    assert evaluate.main([*raw, "--env-kwargs", json.dumps({"qp_every": 4})]) == 0
+    rows = json.loads((out / "summary.json").read_text())
+    assert {r["agent"] for r in rows} == {"baseline:energy", "policy"}
+
+
+def test_sac_trains_into_a_run_folder(tmp_path):
+    tiny_sac = {
+        ENV: {
+            "n_envs": 1,
+            "normalize": True,
+            "policy": "MlpPolicy",
+            "learning_rate": 3e-4,
+            "buffer_size": 1000,
+            "batch_size": 8,
+            "learning_starts": 16,
+            "gamma": 0.95,
+            "tau": 0.02,
+            "train_freq": 1,
+            "gradient_steps": 1,
+            "policy_kwargs": {"net_arch": [8, 8]},
+        }
+    }
+    hp = tmp_path / "sac.yml"
+    hp.write_text(yaml.safe_dump(tiny_sac))
+    run = tmp_path / "sac-run"
+    assert train.main(args(run, hp, steps=48, extra=("--algo", "sac"))) == 0
+    assert (run / "final" / "model.zip").exists() and (run / "best" / "vecnormalize.pkl").exists()
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run / "tb" / "run_1"))
+    acc.Reload()
+    assert "episode/cot" in acc.Tags()["scalars"]
+    counts = [e.value for e in acc.Scalars("episode/count")]
+    # 6 episodes of 8 steps; the evaluation every 16 steps writes the log: means of 2 episodes.
+    assert counts == [2.0, 2.0, 2.0]
+    agent = PolicyAgent(run / "final" / "model.zip", run / "final" / "vecnormalize.pkl")
+    res = run_episode(
+        ENV, agent, Setting(0.1, 0.0), seed=1, env_kwargs={"qp_every": 4}, max_steps=2
+    )
+    assert np.isfinite(res["average_power_W"])
