@@ -57,9 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resume",
         default="",
-        help="checkpoint .zip to continue, with the run's latest checkpoint or a model from "
-        "outside the run (same --run-dir; the checkpoint's own hyperparameters; the curve, "
-        "checkpoints and eval history go on, the old final/ is kept as final-<steps>/)",
+        help="checkpoint .zip to continue: the run's latest checkpoint (same --run-dir: the "
+        "curve, checkpoints and eval history go on, the old final/ is kept as "
+        "final-<steps>/), or a model such as a shipped one (a new --run-dir starts at its "
+        "step count); trains with the checkpoint's own hyperparameters",
     )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p

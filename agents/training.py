@@ -251,13 +251,12 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     if cfg.init_from and not Path(cfg.init_from).is_file():
         raise ValueError(f"--init-from {cfg.init_from}: no such model file")
     check_init_log_std(cfg)
-    if cfg.resume:
-        if not run.exists():
-            raise ValueError(f"--resume needs the existing run folder, {run} is missing")
+    if cfg.resume:  # into its own run folder, or a new one (e.g. from a shipped model)
         check_resume(run, Path(cfg.resume))
     elif run.exists():
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
     check_env_kwargs(cfg.env_id, cfg.env_kwargs)
+    created = not run.exists()
     run.mkdir(parents=True, exist_ok=True)
     config = write_config(run, cfg, argv)
     env = eval_env = None
@@ -270,10 +269,10 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         for e in (env, eval_env):
             if e is not None:
                 e.close()
-        if cfg.resume:
-            config.unlink()
-        else:
+        if created:
             shutil.rmtree(run)
+        else:
+            config.unlink()
         raise
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731
     checkpoint = CheckpointCallback(

@@ -540,3 +540,13 @@ def test_sac_trains_into_a_run_folder(tmp_path):
         ENV, agent, Setting(0.1, 0.0), seed=1, env_kwargs={"qp_every": 4}, max_steps=2
     )
     assert np.isfinite(res["average_power_W"])
+
+
+def test_resume_from_a_model_into_a_new_run_folder(trained, tiny_yaml, tmp_path):
+    from agents.run_folder import latest_checkpoint, saved_steps
+
+    source = latest_checkpoint(trained)
+    run = tmp_path / "more"
+    assert train.main(args(run, tiny_yaml, steps=16, extra=("--resume", str(source)))) == 0
+    assert (run / "config-resume-1.json").exists() and not (run / "config.json").exists()
+    assert saved_steps(run / "final" / "model.zip") == saved_steps(source) + 16
