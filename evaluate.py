@@ -102,17 +102,10 @@ def compare(args: argparse.Namespace) -> int:
 
 
 def env_kwargs_arg(text: str) -> dict:
-    """``--env-kwargs``: a JSON object of env keyword arguments other than the grid's."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise SystemExit(f"--env-kwargs is not valid JSON: {e}") from None
-    if not isinstance(value, dict):
-        raise SystemExit("--env-kwargs must be a JSON object")
-    grid = sorted({"speed", "slope_deg", "render_mode"} & value.keys())
-    if grid:
-        raise SystemExit(f"--env-kwargs may not set {grid}: --speeds, --slopes and --video do")
-    return value
+    """``--env-kwargs`` of ``compare``: anything but the grid's and the video's settings."""
+    from agents.cli_args import env_kwargs
+
+    return env_kwargs(text, reserved=("speed", "slope_deg", "render_mode"))
 
 
 def policy_agent(model: Path, vecnormalize: str | None, without: bool):

@@ -101,7 +101,7 @@ def sweep_main(argv: list[str]) -> int:
     from agents.sweep import SweepConfig, load_space, run_sweep
     from agents.training import check_env_id
 
-    env_kwargs = _json_arg(args.env_kwargs)
+    env_kwargs = env_kwargs_arg(args.env_kwargs)
     for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes"):
         if getattr(args, flag) < 1:
             raise SystemExit(f"--{flag.replace('_', '-')} must be >= 1")
@@ -131,14 +131,11 @@ def sweep_main(argv: list[str]) -> int:
     return 0 if summary["best"] is not None else 1
 
 
-def _json_arg(text: str) -> dict:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise SystemExit(f"--env-kwargs is not valid JSON: {e}") from None
-    if not isinstance(value, dict):
-        raise SystemExit("--env-kwargs must be a JSON object")
-    return value
+def env_kwargs_arg(text: str) -> dict:
+    """``--env-kwargs`` as a dict (an error for anything but a JSON object)."""
+    from agents.cli_args import env_kwargs
+
+    return env_kwargs(text)
 
 
 def main(argv=None) -> int:
@@ -148,7 +145,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from agents.training import TrainConfig, check_env_id, load_hyperparams, train
 
-    env_kwargs = _json_arg(args.env_kwargs)
+    env_kwargs = env_kwargs_arg(args.env_kwargs)
     if args.total_steps < 1:
         raise SystemExit("--total-steps must be >= 1")
     try:
