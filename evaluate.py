@@ -189,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--env-kwargs",
         default="{}",
         help="JSON dict of env keyword arguments for every agent, e.g. the policy's training "
-        "settings ('{\"qp_every\": 4}'); the baselines still set their own controller",
+        'settings (\'{"qp_every": 4}\'); a "controller" there is the policy\'s and the '
+        "tuned constant's, the baselines keep their own",
     )
     c.add_argument(
         "--controllers",

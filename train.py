@@ -135,7 +135,7 @@ def env_kwargs_arg(text: str) -> dict:
     """``--env-kwargs`` as a dict (an error for anything but a JSON object)."""
     from agents.cli_args import env_kwargs
 
-    return env_kwargs(text)
+    return env_kwargs(text, reserved=("render_mode",))
 
 
 def main(argv=None) -> int:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents.run_folder import BEST_FILE
 from hexapod_env.energy import cost_of_transport
 from hexapod_env.robot import GEOMETRY
 
@@ -59,16 +61,20 @@ class EnergyMetricsCallback(BaseCallback):
         log.record("episode/count", log.name_to_count["episode/energy_J"])
 
 
-class SaveVecNormalizeCallback(BaseCallback):
-    """Saves the training env's VecNormalize statistics next to a new best model."""
+class SaveBestStateCallback(BaseCallback):
+    """Saves, next to a new best model, the training env's VecNormalize statistics and
+    ``best.json``: the best mean eval reward [-] and the env steps it was reached at, which
+    a resume reads back so that only a better model replaces it."""
 
     def __init__(self, folder: Path):
         super().__init__()
         self.folder = Path(folder)
 
     def _on_step(self) -> bool:
+        self.folder.mkdir(parents=True, exist_ok=True)
         vec = self.model.get_vec_normalize_env()
         if vec is not None:
-            self.folder.mkdir(parents=True, exist_ok=True)
             vec.save(str(self.folder / "vecnormalize.pkl"))
+        best = {"mean_reward": float(self.parent.best_mean_reward), "steps": self.num_timesteps}
+        (self.folder / BEST_FILE).write_text(json.dumps(best))
         return True

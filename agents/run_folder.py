@@ -1,10 +1,11 @@
 """A training run's folder: what a resume may write there without losing earlier results.
 
 A resume appends to the run: its TensorBoard curve, its checkpoints, the evaluation history
-(``eval/evaluations.npz``) and the best model so far. It is refused where it would write over
-checkpoints made after the one it resumes from (resuming an earlier checkpoint belongs in a
-new run, ``--init-from``), and the previous ``final/`` model is kept as ``final-<steps>/``.
-Also where a model's VecNormalize statistics are found.
+(``eval/evaluations.npz``) and the best model so far (``best/best.json`` keeps its mean
+reward). It is refused where it would write over the results of a later model of the run
+(resuming an earlier checkpoint belongs in a new run, ``--init-from``) and for a model from
+elsewhere into a run that has results; the previous ``final/`` is kept as ``final-<steps>/``.
+Also where a model's VecNormalize statistics and (SAC) replay buffer are found.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+BEST_FILE = "best.json"
+"""Beside the best model: its mean eval reward and step count."""
 CHECKPOINT_NAME = re.compile(r"model_(\d+)_steps\.zip")
 """CheckpointCallback's file names (``name_prefix="model"``)."""
 
@@ -33,6 +36,21 @@ def vecnormalize_for(model_zip: Path) -> Path | None:
     m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
     if m:
         checkpoint = model_zip.with_name(f"{m[1]}_vecnormalize_{m[2]}_steps.pkl")
+        if checkpoint.exists():
+            return checkpoint
+    return None
+
+
+def replay_buffer_for(model_zip: Path) -> Path | None:
+    """The replay buffer saved with an off-policy (SAC) model, or None: ``replay_buffer.pkl``
+    beside it, or a checkpoint's ``model_replay_buffer_<N>_steps.pkl``."""
+    model_zip = Path(model_zip)
+    beside = model_zip.with_name("replay_buffer.pkl")
+    if beside.exists():
+        return beside
+    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
+    if m:
+        checkpoint = model_zip.with_name(f"{m[1]}_replay_buffer_{m[2]}_steps.pkl")
         if checkpoint.exists():
             return checkpoint
     return None
@@ -77,24 +95,57 @@ def saved_steps(model_zip: Path) -> int:
         raise ValueError(f"{model_zip} is not a Stable-Baselines3 model zip: {e}") from None
 
 
+def latest_steps(run: Path) -> int:
+    """The most env steps any saved model of the run has: its checkpoints and ``final/``
+    (0 for a run without either)."""
+    steps = checkpoint_steps(run)
+    final = Path(run) / "final" / "model.zip"
+    return max([*steps, saved_steps(final) if final.is_file() else 0, 0])
+
+
 def check_resume(run: Path, model_zip: Path) -> int:
-    """Refuse a resume that would write over the run's later checkpoints; returns the
-    model's env steps.
+    """Refuse a resume that would write over the run's results; returns the model's steps.
+
+    A run that already has results resumes only from one of its own models, with at least
+    as many steps as its latest (a checkpoint or ``final/``): from an earlier one, the new
+    checkpoints would write over later ones and the curve would run back. A model from
+    elsewhere (a shipped policy) resumes into a new run folder.
 
     Raises:
-        ValueError: the model is missing or not a model, or the run has checkpoints past it.
+        ValueError: the model is missing or not a model, comes from elsewhere, or is behind.
     """
-    if not Path(model_zip).is_file():
+    run, model_zip = Path(run), Path(model_zip)
+    if not model_zip.is_file():
         raise ValueError(f"--resume {model_zip}: no such model file")
-    steps = saved_steps(model_zip)
-    later = [s for s in checkpoint_steps(run) if s > steps]
-    if later:
+    try:
+        steps = saved_steps(model_zip)
+        latest = latest_steps(run)
+    except ValueError as e:
+        raise ValueError(f"--resume: {e}") from None
+    if latest and not model_zip.resolve().is_relative_to(run.resolve()):
         raise ValueError(
-            f"--resume {model_zip} is at {steps} steps, but {run} has checkpoints up to "
-            f"{later[-1]} steps that the resumed run would overwrite; resume from "
-            f"{latest_checkpoint(run)} or start a new run with --init-from"
+            f"--resume {model_zip} is not a model of {run}, which has results of its own; "
+            "resume it into a new --run-dir"
+        )
+    if steps < latest:
+        newest = latest_checkpoint(run)
+        if newest is None or saved_steps(newest) < latest:
+            newest = run / "final" / "model.zip"
+        raise ValueError(
+            f"--resume {model_zip} is at {steps} steps, but {run} has models up to {latest} "
+            f"steps whose results the resumed run would overwrite; resume from {newest} or "
+            "start a new run with --init-from"
         )
     return steps
+
+
+def free_name(path: Path) -> Path:
+    """``path``, or ``<stem>-<n><suffix>`` for the first n that does not exist yet."""
+    n, free = 1, Path(path)
+    while free.exists():
+        free = path.with_name(f"{path.stem}-{n}{path.suffix}")
+        n += 1
+    return free
 
 
 def keep_final(run: Path) -> Path | None:
@@ -103,40 +154,44 @@ def keep_final(run: Path) -> Path | None:
     final = Path(run) / "final"
     if not (final / "model.zip").is_file():
         return None
-    kept = final.with_name(f"final-{saved_steps(final / 'model.zip')}")
-    n = 1
-    while kept.exists():  # the same steps kept before: number the copies
-        kept = final.with_name(f"final-{saved_steps(final / 'model.zip')}-{n}")
-        n += 1
+    kept = free_name(final.with_name(f"final-{saved_steps(final / 'model.zip')}"))
     final.rename(kept)
     return kept
 
 
-def restore_eval_history(callback, log_path: Path, n_episodes: int) -> int:
-    """Load a resumed run's ``evaluations.npz`` into an SB3 ``EvalCallback``, so that its
-    next save appends to the history and only a better mean reward replaces ``best/``;
-    returns the number of evaluations restored.
+def restore_eval_history(callback, run: Path, n_episodes: int, resume_steps: int) -> int:
+    """Load a resumed run's ``eval/evaluations.npz`` and ``best/best.json`` into an SB3
+    ``EvalCallback``, so that its next save appends to the history and only a better mean
+    reward than the best so far replaces ``best/``; returns the evaluations restored.
 
-    A history of another number of episodes per evaluation cannot be appended to (the file
-    holds one array); it is kept as ``evaluations-<last steps>.npz`` and only its best mean
-    reward carries over.
+    Evaluations after ``resume_steps`` (a run stopped between an evaluation and its next
+    checkpoint) are set aside in ``evaluations-after-<steps>.npz``, so the history stays in
+    order. A history of another number of episodes per evaluation cannot be appended to (the
+    file holds one array) and is set aside whole in ``evaluations-<last steps>.npz``.
     """
-    file = Path(log_path) / "evaluations.npz"
+    best = Path(run) / "best" / BEST_FILE
+    if best.is_file():
+        callback.best_mean_reward = float(json.loads(best.read_text())["mean_reward"])
+    file = Path(run) / "eval" / "evaluations.npz"
     if not file.is_file():
         return 0
     with np.load(file) as saved:
-        timesteps, results = saved["timesteps"], saved["results"]
-        lengths = saved["ep_lengths"]
-        successes = saved.get("successes")
-    if len(results):
-        callback.best_mean_reward = float(np.max(np.mean(results, axis=1)))
-    if results.ndim != 2 or results.shape[1] != n_episodes:
-        last = int(timesteps[-1]) if len(timesteps) else 0
-        file.rename(file.with_name(f"evaluations-{last}.npz"))
+        history = {k: saved[k] for k in saved.files}
+    times = history["timesteps"]
+    if len(times):
+        means = np.mean(history["results"], axis=1)
+        callback.best_mean_reward = max(callback.best_mean_reward, float(np.max(means)))
+    if history["results"].ndim != 2 or history["results"].shape[1] != n_episodes:
+        last = int(times[-1]) if len(times) else 0
+        file.rename(free_name(file.with_name(f"evaluations-{last}.npz")))
         return 0
-    callback.evaluations_timesteps = [int(t) for t in timesteps]
-    callback.evaluations_results = [list(r) for r in results]
-    callback.evaluations_length = [list(n) for n in lengths]
-    if successes is not None:
-        callback.evaluations_successes = [list(s) for s in successes]
-    return len(results)
+    keep = times <= resume_steps
+    if not keep.all():
+        after = {k: v[~keep] for k, v in history.items()}
+        np.savez(free_name(file.with_name(f"evaluations-after-{resume_steps}.npz")), **after)
+    callback.evaluations_timesteps = [int(t) for t in times[keep]]
+    callback.evaluations_results = [list(r) for r in history["results"][keep]]
+    callback.evaluations_length = [list(n) for n in history["ep_lengths"][keep]]
+    if "successes" in history:
+        callback.evaluations_successes = [list(x) for x in history["successes"][keep]]
+    return int(keep.sum())

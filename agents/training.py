@@ -23,6 +23,7 @@ import hexapod_env  # noqa: F401  (registers the environments)
 from agents.run_folder import (
     check_resume,
     keep_final,
+    replay_buffer_for,
     restore_eval_history,
     resume_statistics,
     vecnormalize_for,
@@ -114,7 +115,7 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
     file = Path(path) if path else HYPERPARAM_DIR / f"{algo}.yml"
     if not file.is_file():
-        raise ValueError(f"hyperparameter file {file} does not exist")
+        raise ValueError(f"--hyperparams {file}: the hyperparameter file does not exist")
     table = yaml.safe_load(file.read_text()) or {}
     if env_id not in table:
         raise ValueError(f"no hyperparameters for env id {env_id!r} in {file}")
@@ -159,10 +160,14 @@ def check_env_kwargs(env_id: str, env_kwargs: dict) -> None:
     """
     import gymnasium as gym
 
+    steps = env_kwargs.get("max_episode_steps")
+    if steps is not None and (not isinstance(steps, int) or steps < 1):
+        raise ValueError(f"--env-kwargs: max_episode_steps must be an integer >= 1, got {steps!r}")
     try:
         env = gym.make(env_id, **env_kwargs)
-    except (TypeError, ValueError) as e:
-        raise ValueError(f"--env-kwargs {json.dumps(env_kwargs)} for {env_id}: {e}") from None
+    except Exception as e:  # noqa: BLE001 - whatever the env raises, say it here, before a run
+        msg = f"--env-kwargs {json.dumps(env_kwargs)} for {env_id}: {type(e).__name__}: {e}"
+        raise ValueError(msg) from None
     env.close()
 
 
@@ -183,7 +188,11 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
     params = {k: v for k, v in cfg.hyperparams.items() if k not in ("n_envs", "normalize")}
     cls = PPO if cfg.algo == "ppo" else SAC
     if cfg.resume:
-        return cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
+        model = cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
+        buffer = replay_buffer_for(Path(cfg.resume)) if cfg.algo == "sac" else None
+        if buffer is not None:  # else SAC goes on learning from an empty buffer
+            model.load_replay_buffer(str(buffer))
+        return model
     model = cls(env=env, seed=cfg.seed, tensorboard_log=str(tb_dir), verbose=0, **params)
     if cfg.init_from:
         try:
@@ -218,13 +227,18 @@ def warm_start_statistics(venv, model_zip: Path):
 
 def normalise(cfg: TrainConfig, env, eval_env):
     """Wrap both envs in VecNormalize when the hyperparameters ask for it: new statistics,
-    the resumed checkpoint's, or (``init_from``) the warm-start model's."""
+    the resumed checkpoint's, or (``init_from``) the warm-start model's. A resume goes by
+    the checkpoint: its statistics whenever it has them, whatever the YAML says now."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    if not cfg.hyperparams.get("normalize", True):
-        return env, eval_env
+    wanted = cfg.hyperparams.get("normalize", True)
     if cfg.resume:
+        found = vecnormalize_for(Path(cfg.resume))
+        if found is None and not wanted:
+            return env, eval_env
         env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
+    elif not wanted:
+        return env, eval_env
     else:
         env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
         if cfg.init_from:
@@ -238,21 +252,22 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.callbacks import EnergyMetricsCallback, SaveVecNormalizeCallback
+    from agents.callbacks import EnergyMetricsCallback, SaveBestStateCallback
 
     torch.set_num_threads(1)  # the env step bounds training here; extra threads only contend
     check_env_id(cfg.env_id)
     if not cfg.hyperparams:
         cfg.hyperparams = load_hyperparams(cfg.env_id, cfg.algo)
-    n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
+    n_envs = cfg.n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
     run = Path(cfg.run_dir)
     if cfg.resume and cfg.init_from:
         raise ValueError("--resume and --init-from exclude each other")
     if cfg.init_from and not Path(cfg.init_from).is_file():
         raise ValueError(f"--init-from {cfg.init_from}: no such model file")
     check_init_log_std(cfg)
+    resume_steps = 0
     if cfg.resume:  # into its own run folder, or a new one (e.g. from a shipped model)
-        check_resume(run, Path(cfg.resume))
+        resume_steps = check_resume(run, Path(cfg.resume))
     elif run.exists():
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
     check_env_kwargs(cfg.env_id, cfg.env_kwargs)
@@ -280,6 +295,7 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         str(run / "checkpoints"),
         name_prefix="model",
         save_vecnormalize=True,
+        save_replay_buffer=cfg.algo == "sac",
     )
     best = EvalCallback(
         eval_env,
@@ -288,10 +304,10 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         eval_freq=per_env(cfg.eval_freq),
         n_eval_episodes=cfg.eval_episodes,
         deterministic=True,
-        callback_on_new_best=SaveVecNormalizeCallback(run / "best"),
+        callback_on_new_best=SaveBestStateCallback(run / "best"),
     )
     if cfg.resume:  # append to the evaluation history; beat its best to replace best/
-        restore_eval_history(best, run / "eval", cfg.eval_episodes)
+        restore_eval_history(best, run, cfg.eval_episodes, resume_steps)
     callbacks = CallbackList([EnergyMetricsCallback(), checkpoint, best])
     model.learn(
         cfg.total_steps,
@@ -307,6 +323,8 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     model.save(final / "model.zip")
     if isinstance(env, VecNormalize):
         env.save(str(final / "vecnormalize.pkl"))
+    if cfg.algo == "sac":
+        model.save_replay_buffer(final / "replay_buffer.pkl")
     env.close()
     eval_env.close()
     return run
@@ -318,8 +336,14 @@ def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
     hyperparameters, which its file says instead of the YAML's."""
     record = {"argv": argv or sys.argv, **asdict(cfg)}
     if cfg.resume:
-        record["hyperparams"] = {"from_checkpoint": cfg.resume}
-        file = run / f"config-resume-{len(list(run.glob('config-resume-*.json'))) + 1}.json"
+        record["hyperparams"] = {
+            "from_checkpoint": cfg.resume,
+            **{k: cfg.hyperparams[k] for k in ("n_envs", "normalize") if k in cfg.hyperparams},
+        }
+        n = 1
+        while (run / f"config-resume-{n}.json").exists():
+            n += 1
+        file = run / f"config-resume-{n}.json"
     else:
         file = run / "config.json"
     file.write_text(json.dumps(record, indent=2))

@@ -142,6 +142,11 @@ class WalkerConfig:
         if not 0.0 < self.fall_tilt_deg < 90.0:
             raise ValueError(f"fall_tilt_deg must be within (0, 90), got {self.fall_tilt_deg!r}")
         robot.check_friction(self.friction)
+        if not isinstance(self.motors, RobotMotors):
+            raise ValueError(
+                f"motors must be a hexapod_env.motors.RobotMotors (DEFAULT_MOTORS, or one "
+                f"made from it with dataclasses.replace), got {self.motors!r}"
+            )
 
 
 @dataclass

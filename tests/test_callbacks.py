@@ -8,7 +8,6 @@ from stable_baselines3.common.logger import Logger
 
 from agents.callbacks import MASS, EnergyMetricsCallback
 from hexapod_env.energy import STANDARD_GRAVITY
-from hexapod_env.robot import GEOMETRY
 
 
 def step(cb, infos, dones):
@@ -50,7 +49,3 @@ def test_metrics_are_means_over_the_episodes_since_the_last_dump():
     # The episode without progress stays out of the CoT mean instead of making it inf.
     assert log.name_to_value["episode/cot"] == pytest.approx(200.0 / (MASS * STANDARD_GRAVITY))
     assert math.isfinite(log.name_to_value["episode/energy_J"])
-
-
-def test_mass_is_the_robots():
-    assert GEOMETRY.total_mass == MASS

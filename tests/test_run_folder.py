@@ -8,10 +8,13 @@ import numpy as np
 import pytest
 
 from agents.run_folder import (
+    BEST_FILE,
     check_resume,
     checkpoint_steps,
+    free_name,
     keep_final,
     latest_checkpoint,
+    latest_steps,
     restore_eval_history,
     saved_steps,
 )
@@ -35,20 +38,31 @@ def test_checkpoints_are_ordered_by_steps_not_by_name(tmp_path):
     assert latest_checkpoint(tmp_path / "x") is None
 
 
-def test_resume_from_an_earlier_checkpoint_is_refused(tmp_path):
+def test_resume_from_an_earlier_model_is_refused(tmp_path):
     for n in (100, 200, 300):
         fake_model(tmp_path / "checkpoints" / f"model_{n}_steps.zip", n)
     assert check_resume(tmp_path, tmp_path / "checkpoints" / "model_300_steps.zip") == 300
     with pytest.raises(ValueError, match="up to 300 steps.*model_300_steps.zip"):
         check_resume(tmp_path, tmp_path / "checkpoints" / "model_200_steps.zip")
-    outside = fake_model(tmp_path / "elsewhere" / "model.zip", 250)
-    with pytest.raises(ValueError, match="at 250 steps"):
-        check_resume(tmp_path, outside)
+    # A final model past the last checkpoint is the one to resume from.
+    fake_model(tmp_path / "final" / "model.zip", 320)
+    assert latest_steps(tmp_path) == 320
+    with pytest.raises(ValueError, match=r"up to 320 steps.*final/model.zip"):
+        check_resume(tmp_path, tmp_path / "checkpoints" / "model_300_steps.zip")
+    assert check_resume(tmp_path, tmp_path / "final" / "model.zip") == 320
     with pytest.raises(ValueError, match="no such model file"):
         check_resume(tmp_path, tmp_path / "missing.zip")
     (tmp_path / "junk.zip").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a Stable-Baselines3 model"):
+    with pytest.raises(ValueError, match="--resume: .*not a Stable-Baselines3 model"):
         check_resume(tmp_path, tmp_path / "junk.zip")
+
+
+def test_a_model_from_elsewhere_resumes_only_into_a_run_without_results(tmp_path):
+    outside = fake_model(tmp_path / "shipped" / "model.zip", 5000)
+    assert check_resume(tmp_path / "new-run", outside) == 5000
+    fake_model(tmp_path / "run" / "checkpoints" / "model_100_steps.zip", 100)
+    with pytest.raises(ValueError, match="not a model of .*new --run-dir"):
+        check_resume(tmp_path / "run", outside)
 
 
 def test_keep_final_moves_the_old_final_model_aside(tmp_path):
@@ -60,6 +74,7 @@ def test_keep_final_moves_the_old_final_model_aside(tmp_path):
     assert (kept / "vecnormalize.pkl").read_bytes() == b"stats"
     fake_model(tmp_path / "final" / "model.zip", 512)  # the same steps again
     assert keep_final(tmp_path) == tmp_path / "final-512-1"
+    assert free_name(tmp_path / "final-512") == tmp_path / "final-512-2"
 
 
 def callback():
@@ -72,25 +87,49 @@ def callback():
     )
 
 
+def history(run, timesteps, results):
+    (run / "eval").mkdir(parents=True, exist_ok=True)
+    lengths = [[4] * len(r) for r in results]
+    file = run / "eval" / "evaluations.npz"
+    np.savez(file, timesteps=timesteps, results=results, ep_lengths=lengths)
+
+
 def test_eval_history_is_restored_with_its_best(tmp_path):
     cb = callback()
-    assert restore_eval_history(cb, tmp_path, 2) == 0 and cb.best_mean_reward == -np.inf
+    assert restore_eval_history(cb, tmp_path, 2, 100) == 0 and cb.best_mean_reward == -np.inf
     results = [[1.0, 3.0], [5.0, 6.0], [0.0, 1.0]]
-    np.savez(
-        tmp_path / "evaluations.npz",
-        timesteps=[10, 20, 30],
-        results=results,
-        ep_lengths=[[4, 4], [4, 4], [4, 4]],
-    )
-    assert restore_eval_history(cb, tmp_path, 2) == 3
+    history(tmp_path, [10, 20, 30], results)
+    assert restore_eval_history(cb, tmp_path, 2, 30) == 3
     assert cb.best_mean_reward == 5.5
     assert cb.evaluations_timesteps == [10, 20, 30] and cb.evaluations_results == results
-    # Another number of episodes per evaluation: only the best carries over, the file is kept.
+    # best.json keeps a best that the history no longer shows.
+    (tmp_path / "best").mkdir()
+    (tmp_path / "best" / BEST_FILE).write_text(json.dumps({"mean_reward": 9.0, "steps": 5}))
+    again = callback()
+    assert restore_eval_history(again, tmp_path, 2, 30) == 3
+    assert again.best_mean_reward == 9.0
+
+
+def test_evaluations_after_the_resumed_model_are_set_aside(tmp_path):
+    history(tmp_path, [10, 20, 30], [[1.0], [2.0], [3.0]])
+    cb = callback()
+    assert restore_eval_history(cb, tmp_path, 1, 20) == 2
+    assert cb.evaluations_timesteps == [10, 20]
+    aside = np.load(tmp_path / "eval" / "evaluations-after-20.npz")
+    assert aside["timesteps"].tolist() == [30] and aside["results"].tolist() == [[3.0]]
+    assert cb.best_mean_reward == 3.0  # the best stays the best of all, for best/'s sake
+
+
+def test_a_history_of_other_episode_counts_is_kept_aside_never_overwritten(tmp_path):
+    history(tmp_path, [10, 30], [[1.0, 2.0], [5.0, 6.0]])
     other = callback()
-    assert restore_eval_history(other, tmp_path, 4) == 0
+    assert restore_eval_history(other, tmp_path, 4, 30) == 0
     assert other.best_mean_reward == 5.5 and other.evaluations_timesteps == []
-    assert (tmp_path / "evaluations-30.npz").is_file()
-    assert not (tmp_path / "evaluations.npz").exists()
+    assert (tmp_path / "eval" / "evaluations-30.npz").is_file()
+    history(tmp_path, [10, 30], [[0.0], [1.0]])  # a second history ending at 30 steps
+    assert restore_eval_history(callback(), tmp_path, 4, 30) == 0
+    assert (tmp_path / "eval" / "evaluations-30.npz").is_file()
+    assert (tmp_path / "eval" / "evaluations-30-1.npz").is_file()
 
 
 def test_saved_steps_reads_a_real_sb3_zip(tmp_path):

@@ -153,12 +153,19 @@ def test_resume_continues_the_same_curve(trained, tiny_yaml):
     ckpt = latest_checkpoint(trained)
     history = np.load(trained / "eval" / "evaluations.npz")["timesteps"].tolist()
     final_steps = saved_steps(trained / "final" / "model.zip")
+    assert saved_steps(ckpt) == final_steps == SMOKE_STEPS
+    # A best that no resumed evaluation can beat: best/ must stay as it is.
+    best_json = trained / "best" / "best.json"
+    assert json.loads(best_json.read_text())["steps"] <= SMOKE_STEPS
+    best_json.write_text(json.dumps({"mean_reward": 1e9, "steps": 16}))
+    best_model = (trained / "best" / "best_model.zip").read_bytes()
     assert train.main(args(trained, tiny_yaml, steps=16, extra=("--resume", str(ckpt)))) == 0
+    assert (trained / "best" / "best_model.zip").read_bytes() == best_model
+    assert json.loads(best_json.read_text())["mean_reward"] == 1e9
     assert not (trained / "tb" / "run_2").exists()
     resumed = json.loads((trained / "config-resume-1.json").read_text())
-    assert resumed["resume"] == str(ckpt) and resumed["hyperparams"] == {
-        "from_checkpoint": str(ckpt)
-    }
+    assert resumed["resume"] == str(ckpt) and resumed["n_envs"] == 1
+    assert resumed["hyperparams"] == {"from_checkpoint": str(ckpt), "n_envs": 1, "normalize": True}
     # The eval history goes on after the old one; the old final model is kept.
     after = np.load(trained / "eval" / "evaluations.npz")["timesteps"].tolist()
     assert after[: len(history)] == history and len(after) > len(history)
@@ -492,7 +499,8 @@ def test_evaluate_refuses_missing_statistics_and_bad_env_kwargs(trained, tmp_pat
     with pytest.raises(SystemExit, match="no statistics beside"):
         evaluate.main([*cli, "--model", str(lonely), "--out", str(tmp_path / "a")])
     with pytest.raises(SystemExit, match="not found"):
-        evaluate.main([*cli, "--model", str(lonely), "--vecnormalize", str(tmp_path / "none.pkl")])
+        none = ["--vecnormalize", str(tmp_path / "none.pkl"), "--out", str(tmp_path / "a")]
+        evaluate.main([*cli, "--model", str(lonely), *none])
     for kwargs, match in [({"speed": 0.2}, "may not set"), ({"bogus": 1}, "bogus")]:
         with pytest.raises(SystemExit, match=match):
             evaluate.main([*cli, "--env-kwargs", json.dumps(kwargs), "--out", str(tmp_path / "b")])
@@ -535,6 +543,18 @@ def test_sac_trains_into_a_run_folder(tmp_path):
     counts = [e.value for e in acc.Scalars("episode/count")]
     # 6 episodes of 8 steps; the evaluation every 16 steps writes the log: means of 2 episodes.
     assert counts == [2.0, 2.0, 2.0]
+    # The replay buffer is saved with every checkpoint and the final model, and resumed.
+    assert list((run / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.training import TrainConfig, build_model, make_vec_env
+
+    final = run / "final"
+    cfg = TrainConfig(ENV, algo="sac", hyperparams=tiny_sac[ENV], resume=str(final / "model.zip"))
+    env = VecNormalize.load(str(final / "vecnormalize.pkl"), make_vec_env(ENV, 1, 0, {}, False))
+    resumed = build_model(cfg, env, tmp_path / "tb")
+    assert resumed.replay_buffer.size() == 48
+    env.close()
     agent = PolicyAgent(run / "final" / "model.zip", run / "final" / "vecnormalize.pkl")
     res = run_episode(
         ENV, agent, Setting(0.1, 0.0), seed=1, env_kwargs={"qp_every": 4}, max_steps=2

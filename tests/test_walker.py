@@ -161,6 +161,7 @@ def test_slip_sample_anchors_at_touchdown_and_ignores_the_normal():
         ({"controller": "mpc"}, "controller"),
         ({"dynamics": "bullet"}, "backend"),
         ({"friction": -1.0}, "friction"),
+        ({"motors": 3}, "motors must be a hexapod_env.motors.RobotMotors"),
     ],
 )
 def test_bad_config(kwargs, match):
