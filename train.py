@@ -32,7 +32,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="base seed (env ranks add 0..n-1)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: YAML)")
-    p.add_argument("--env-kwargs", default="{}", help="JSON dict of env keyword arguments")
+    p.add_argument(
+        "--env-kwargs",
+        default=None,
+        help="JSON dict of env keyword arguments (default {}; with --resume into the same run "
+        "folder: the run's own, from its config)",
+    )
     p.add_argument(
         "--hyperparams",
         default=None,
@@ -143,9 +148,17 @@ def main(argv=None) -> int:
     if argv and argv[0] == "sweep":
         return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
+    from agents.run_folder import run_settings
     from agents.training import TrainConfig, check_env_id, load_hyperparams, train
 
-    env_kwargs = env_kwargs_arg(args.env_kwargs)
+    if args.env_kwargs is not None:
+        env_kwargs = env_kwargs_arg(args.env_kwargs)
+    elif args.resume:  # the run goes on in the env it was trained in
+        env_id, env_kwargs = run_settings(args.run_dir)
+        if env_id not in (None, args.env):
+            raise SystemExit(f"--env {args.env}: the run in {args.run_dir} trained on {env_id}")
+    else:
+        env_kwargs = {}
     if args.total_steps < 1:
         raise SystemExit("--total-steps must be >= 1")
     try:

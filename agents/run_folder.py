@@ -67,6 +67,21 @@ def resume_statistics(model_zip: Path) -> Path:
     return found
 
 
+def run_settings(run: Path) -> tuple[str | None, dict]:
+    """The env id and env kwargs the run's last (re)start was made with, from its newest
+    ``config.json`` / ``config-resume-<n>.json``; (None, {}) for a folder without one."""
+    run = Path(run)
+    found = [(0, run / "config.json")] if (run / "config.json").is_file() else []
+    n = 1
+    while (run / f"config-resume-{n}.json").is_file():
+        found.append((n, run / f"config-resume-{n}.json"))
+        n += 1
+    if not found:
+        return None, {}
+    config = json.loads(max(found)[1].read_text())
+    return config.get("env_id"), dict(config.get("env_kwargs", {}))
+
+
 def checkpoint_steps(run: Path) -> list[int]:
     """The env steps of the run's checkpoints, in increasing order."""
     folder = Path(run) / "checkpoints"

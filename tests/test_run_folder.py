@@ -16,6 +16,7 @@ from agents.run_folder import (
     latest_checkpoint,
     latest_steps,
     restore_eval_history,
+    run_settings,
     saved_steps,
 )
 
@@ -139,3 +140,14 @@ def test_saved_steps_reads_a_real_sb3_zip(tmp_path):
     model.learn(16)
     model.save(tmp_path / "m.zip")
     assert saved_steps(tmp_path / "m.zip") == model.num_timesteps == 16
+
+
+def test_run_settings_are_the_newest_configs(tmp_path):
+    assert run_settings(tmp_path) == (None, {})
+    (tmp_path / "config.json").write_text(json.dumps({"env_id": "a", "env_kwargs": {"x": 1}}))
+    assert run_settings(tmp_path) == ("a", {"x": 1})
+    (tmp_path / "config-resume-1.json").write_text(json.dumps({"env_id": "a", "env_kwargs": {}}))
+    (tmp_path / "config-resume-2.json").write_text(
+        json.dumps({"env_id": "a", "env_kwargs": {"x": 2}})
+    )
+    assert run_settings(tmp_path) == ("a", {"x": 2})

@@ -165,6 +165,7 @@ def test_resume_continues_the_same_curve(trained, tiny_yaml):
     assert not (trained / "tb" / "run_2").exists()
     resumed = json.loads((trained / "config-resume-1.json").read_text())
     assert resumed["resume"] == str(ckpt) and resumed["n_envs"] == 1
+    assert resumed["env_kwargs"] == {"qp_every": 4, "max_episode_steps": 8}
     assert resumed["hyperparams"] == {"from_checkpoint": str(ckpt), "n_envs": 1, "normalize": True}
     # The eval history goes on after the old one; the old final model is kept.
     after = np.load(trained / "eval" / "evaluations.npz")["timesteps"].tolist()
@@ -570,3 +571,15 @@ def test_resume_from_a_model_into_a_new_run_folder(trained, tiny_yaml, tmp_path)
     assert train.main(args(run, tiny_yaml, steps=16, extra=("--resume", str(source)))) == 0
     assert (run / "config-resume-1.json").exists() and not (run / "config.json").exists()
     assert saved_steps(run / "final" / "model.zip") == saved_steps(source) + 16
+    # Resumed again without --env-kwargs: the run's own settings, from its config.
+    bare = args(run, tiny_yaml, steps=16, extra=("--resume", str(run / "final" / "model.zip")))
+    i = bare.index("--env-kwargs")
+    del bare[i : i + 2]
+    assert train.main(bare) == 0
+    again = json.loads((run / "config-resume-2.json").read_text())
+    assert again["env_kwargs"] == {"qp_every": 4, "max_episode_steps": 8}
+    other = [*bare]
+    other[other.index("--env") + 1] = "hexapod_env/ElSpiderGait-v1"
+    other[other.index("--resume") + 1] = str(run / "final" / "model.zip")
+    with pytest.raises(SystemExit, match="trained on hexapod_env/ElSpiderBody-v0"):
+        train.main(other)
