@@ -46,7 +46,7 @@ def paper(args: argparse.Namespace) -> int:
 def compare(args: argparse.Namespace) -> int:
     from agents.evaluation import Setting, ZeroAgent, evaluate
     from agents.runners import make_runner
-    from agents.training import check_env_id, check_env_kwargs
+    from agents.training_config import check_env_id, check_env_kwargs
 
     env_kwargs = env_kwargs_arg(args.env_kwargs)
     try:

@@ -104,7 +104,7 @@ def build_sweep_parser() -> argparse.ArgumentParser:
 def sweep_main(argv: list[str]) -> int:
     args = build_sweep_parser().parse_args(argv)
     from agents.sweep import SweepConfig, load_space, run_sweep
-    from agents.training import check_env_id
+    from agents.training_config import check_env_id
 
     env_kwargs = env_kwargs_arg(args.env_kwargs)
     for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes"):
@@ -149,7 +149,8 @@ def main(argv=None) -> int:
         return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
     from agents.run_folder import run_settings
-    from agents.training import TrainConfig, check_env_id, load_hyperparams, train
+    from agents.training import train
+    from agents.training_config import TrainConfig, check_env_id, load_hyperparams
 
     if args.env_kwargs is not None:
         env_kwargs = env_kwargs_arg(args.env_kwargs)

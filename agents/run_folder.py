@@ -23,37 +23,27 @@ CHECKPOINT_NAME = re.compile(r"model_(\d+)_steps\.zip")
 """CheckpointCallback's file names (``name_prefix="model"``)."""
 
 
-def vecnormalize_for(model_zip: Path) -> Path | None:
-    """The VecNormalize statistics saved with a model, or None.
-
-    ``vecnormalize.pkl`` beside it (best, final and shipped models), else the file
-    CheckpointCallback writes beside ``model_<N>_steps.zip``: ``model_vecnormalize_<N>_steps.pkl``.
-    """
+def saved_beside(model_zip: Path, name: str) -> Path | None:
+    """A file saved with a model, or None: ``<name>.pkl`` beside it (best, final and shipped
+    models), else the one CheckpointCallback writes beside ``model_<N>_steps.zip``,
+    ``model_<name>_<N>_steps.pkl``."""
     model_zip = Path(model_zip)
-    beside = model_zip.with_name("vecnormalize.pkl")
+    beside = model_zip.with_name(f"{name}.pkl")
     if beside.exists():
         return beside
     m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
-    if m:
-        checkpoint = model_zip.with_name(f"{m[1]}_vecnormalize_{m[2]}_steps.pkl")
-        if checkpoint.exists():
-            return checkpoint
-    return None
+    checkpoint = model_zip.with_name(f"{m[1]}_{name}_{m[2]}_steps.pkl") if m else None
+    return checkpoint if checkpoint is not None and checkpoint.exists() else None
+
+
+def vecnormalize_for(model_zip: Path) -> Path | None:
+    """The VecNormalize statistics saved with a model, or None."""
+    return saved_beside(model_zip, "vecnormalize")
 
 
 def replay_buffer_for(model_zip: Path) -> Path | None:
-    """The replay buffer saved with an off-policy (SAC) model, or None: ``replay_buffer.pkl``
-    beside it, or a checkpoint's ``model_replay_buffer_<N>_steps.pkl``."""
-    model_zip = Path(model_zip)
-    beside = model_zip.with_name("replay_buffer.pkl")
-    if beside.exists():
-        return beside
-    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
-    if m:
-        checkpoint = model_zip.with_name(f"{m[1]}_replay_buffer_{m[2]}_steps.pkl")
-        if checkpoint.exists():
-            return checkpoint
-    return None
+    """The replay buffer saved with an off-policy (SAC) model, or None."""
+    return saved_beside(model_zip, "replay_buffer")
 
 
 def resume_statistics(model_zip: Path) -> Path:

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from agents.training import HYPERPARAM_DIR, TrainConfig, check_env_id, load_hyperparams, train
+from agents.training import train
+from agents.training_config import HYPERPARAM_DIR, TrainConfig, check_env_id, load_hyperparams
 
 SPACE_FILE = HYPERPARAM_DIR / "sweep.yml"
 SAMPLERS = ("grid", "choice", "uniform", "loguniform", "randint")

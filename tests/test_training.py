@@ -409,13 +409,8 @@ def test_init_from_warm_starts_a_new_run(trained, tiny_yaml, tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import (
-        TrainConfig,
-        build_model,
-        load_hyperparams,
-        make_vec_env,
-        warm_start_statistics,
-    )
+    from agents.training import build_model, make_vec_env, warm_start_statistics
+    from agents.training_config import TrainConfig, load_hyperparams
 
     source = trained / "final" / "model.zip"
     hp = load_hyperparams(ENV, "ppo", str(tiny_yaml))
@@ -548,7 +543,8 @@ def test_sac_trains_into_a_run_folder(tmp_path):
     assert list((run / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import TrainConfig, build_model, make_vec_env
+    from agents.training import build_model, make_vec_env
+    from agents.training_config import TrainConfig
 
     final = run / "final"
     cfg = TrainConfig(ENV, algo="sac", hyperparams=tiny_sac[ENV], resume=str(final / "model.zip"))
