@@ -23,13 +23,13 @@ import numpy as np
 from common import write_json
 from tqdm import tqdm
 
-from hexapod_env import robot
 from hexapod_env.control import EnergyQP, PseudoInverse, TorqueQP
 from hexapod_env.control.energy_qp import paper_qp
 from hexapod_env.control.reference import solve_reference
 from hexapod_env.dynamics import MujocoDynamics
-from hexapod_env.plan_state import plan_target, set_plan_state
+from hexapod_env.model import robot
 from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.walker.plan_state import plan_target, set_plan_state
 
 
 def replay_states(n_steps: int):

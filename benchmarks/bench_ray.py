@@ -22,8 +22,8 @@ from pathlib import Path
 import ray
 from common import write_json
 
-from agents.evaluation import EpisodeJob, Setting, ZeroAgent, evaluate, run_job
-from agents.runners import LocalRunner, RayRunner
+from hexapod_env.experiments.runners import LocalRunner, RayRunner
+from hexapod_env.rl.evaluation import EpisodeJob, Setting, ZeroAgent, evaluate, run_job
 
 ENV = "hexapod_env/ElSpiderGait-v0"
 KWARGS = {"qp_every": 4}

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from hexapod_env.jit import kernel
-from hexapod_env.robot import LEG_NAMES, ROBOT_XML, RobotIndex
+from hexapod_env.model.robot import LEG_NAMES, ROBOT_XML, RobotIndex
 
 NV = 24
 """Generalised velocities: 6 free-joint + 18 joints."""

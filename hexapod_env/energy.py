@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from hexapod_env.jit import kernel
-from hexapod_env.motors import DEFAULT_MOTORS, MotorParams, RobotMotors
+from hexapod_env.model.motors import DEFAULT_MOTORS, MotorParams, RobotMotors
 
 STANDARD_GRAVITY = 9.81
 """g used for the cost of transport [m/s²]."""

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 
 
 @pytest.fixture(scope="session")

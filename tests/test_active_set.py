@@ -4,13 +4,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexapod_env import robot
 from hexapod_env.control import EnergyQP, TorqueQP
 from hexapod_env.control import active_set as aset
 from hexapod_env.control.qp import INF, QP, DaqpBackend
 from hexapod_env.dynamics import MujocoDynamics
-from hexapod_env.plan_state import plan_target, set_plan_state
+from hexapod_env.model import robot
 from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.walker.plan_state import plan_target, set_plan_state
 
 
 def small_qp():

@@ -4,11 +4,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexapod_env import robot
-from hexapod_env.actuation import reference_controls, torque_control, use_pd_actuators
 from hexapod_env.control import PDGains
 from hexapod_env.control.base import eq41_torque
-from hexapod_env.motors import DEFAULT_MOTORS
+from hexapod_env.model import robot
+from hexapod_env.model.motors import DEFAULT_MOTORS
+from hexapod_env.walker.actuation import reference_controls, torque_control, use_pd_actuators
 
 GAINS = PDGains()
 LIMIT = DEFAULT_MOTORS.torque_limit

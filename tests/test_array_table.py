@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hexapod_env import array_table as at
 from hexapod_env.jit import kernel
+from hexapod_env.walker import array_table as at
 
 LAYOUT = (
     ("vector", np.float64, 1, True),

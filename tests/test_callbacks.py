@@ -6,8 +6,8 @@ from types import SimpleNamespace
 import pytest
 from stable_baselines3.common.logger import Logger
 
-from agents.callbacks import MASS, EnergyMetricsCallback
 from hexapod_env.energy import STANDARD_GRAVITY
+from hexapod_env.rl.callbacks import MASS, EnergyMetricsCallback
 
 
 def step(cb, infos, dones):

@@ -2,7 +2,7 @@
 
 import pytest
 
-from agents.cli_args import env_kwargs
+from hexapod_env.rl.cli_args import env_kwargs
 
 
 def test_env_kwargs_parses_a_json_object():

@@ -7,7 +7,7 @@ from hexapod_env.energy import (
     cost_of_transport,
     motor_power,
 )
-from hexapod_env.motors import DEFAULT_MOTORS, THIGH_MOTOR
+from hexapod_env.model.motors import DEFAULT_MOTORS, THIGH_MOTOR
 
 P = THIGH_MOTOR  # K_T = K_V = 0.15, R = 0.2, N = 160, eta = 0.8
 C = 0.15 / (0.15 * 0.8)  # 1.25

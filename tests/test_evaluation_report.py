@@ -1,10 +1,10 @@
-"""agents.evaluation_report: the comparison against the energy-QP baseline."""
+"""hexapod_env.rl.evaluation_report: the comparison against the energy-QP baseline."""
 
 import math
 
 import pytest
 
-from agents.evaluation_report import paired_change_ci, target_rows
+from hexapod_env.rl.evaluation_report import paired_change_ci, target_rows
 
 
 def row(agent, cot, speed_achieved, falls=0, speed=0.1, slope=0.0):

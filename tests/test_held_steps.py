@@ -4,10 +4,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexapod_env import held_steps
 from hexapod_env.jit import kernel
 from hexapod_env.planner import PlannerConfig
-from hexapod_env.walker import Walker, WalkerConfig
+from hexapod_env.walker import Walker, WalkerConfig, held_steps
 
 
 @kernel

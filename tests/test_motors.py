@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 
-from hexapod_env.motors import DEFAULT_MOTORS, THIGH_MOTOR, MotorParams
+from hexapod_env.model.motors import DEFAULT_MOTORS, THIGH_MOTOR, MotorParams
 
 
 def test_coefficients_from_constants():

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from agents.paper import CampaignConfig, campaign_jobs, run_campaign
+from hexapod_env.experiments.paper import CampaignConfig, campaign_jobs, run_campaign
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner import GAITS, Gait, get_gait, neutral_feet, support_margin, swing_legs
 
 

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner import kinematics as kin
 
 RNG_SEED = 20190417

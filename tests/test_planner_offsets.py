@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import assert_trunk_and_feet_rates
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner import (
     BodyOffset,
     Planner,

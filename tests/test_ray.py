@@ -18,8 +18,8 @@ import pytest
 
 ray = pytest.importorskip("ray")  # a dependency of the test extra: a missing one fails below
 
-from agents.evaluation import Setting, ZeroAgent, evaluate  # noqa: E402
-from agents.runners import LocalRunner, RayRunner  # noqa: E402
+from hexapod_env.experiments.runners import LocalRunner, RayRunner  # noqa: E402
+from hexapod_env.rl.evaluation import Setting, ZeroAgent, evaluate  # noqa: E402
 
 GAIT, BODY = "hexapod_env/ElSpiderGait-v0", "hexapod_env/ElSpiderBody-v0"
 FAST = {"qp_every": 4}
@@ -122,7 +122,7 @@ def test_a_failing_job_keeps_the_others(cluster, tmp_path, remote):
 
 
 def test_tune_sweep_runs_trials_and_survives_a_crash(cluster, tmp_path):
-    from agents.sweep import SweepConfig, run_sweep
+    from hexapod_env.rl.sweep import SweepConfig, run_sweep
 
     # seed -1 is invalid: that trial crashes at start-up, the other two must finish.
     space = {"seed": {"grid": [0, 1, -1]}, "n_steps": 16, "batch_size": 8, "n_epochs": 1}
@@ -159,7 +159,7 @@ def test_tune_sweep_runs_trials_and_survives_a_crash(cluster, tmp_path):
 def test_rllib_ppo_trains_one_iteration(cluster, name):
     from ray.rllib.algorithms.ppo import PPOConfig
 
-    from agents.rllib_envs import register_envs
+    from hexapod_env.rl.rllib_envs import register_envs
 
     register_envs()
     config = (

@@ -2,8 +2,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hexapod_env import robot
-from hexapod_env.motors import DEFAULT_MOTORS
+from hexapod_env.model import robot
+from hexapod_env.model.motors import DEFAULT_MOTORS
 
 
 def test_model_compiles_with_table2_mass(flat_model):

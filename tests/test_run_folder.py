@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from agents.run_folder import (
+from hexapod_env.rl.run_folder import (
     BEST_FILE,
     check_resume,
     checkpoint_steps,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from agents.runners import LocalRunner, RayRunner, make_runner
+from hexapod_env.experiments.runners import LocalRunner, RayRunner, make_runner
 
 
 def _square_or_fail(x: int) -> int:

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.control import make_controller
-from hexapod_env.stand import stand
+from hexapod_env.experiments.stand import stand
 
 
 def test_pd_holds_home_height_for_5s():

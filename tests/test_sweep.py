@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
-import train
-from agents.sweep import SPACE_FILE, load_space, to_tune, trial_metrics
+from hexapod_env.rl import train_cli as train
+from hexapod_env.rl.sweep import SPACE_FILE, load_space, to_tune, trial_metrics
 
 GAIT = "hexapod_env/ElSpiderGait-v0"
 

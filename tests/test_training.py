@@ -2,14 +2,14 @@
 
 import dataclasses
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-import train
-from agents.evaluation import ConstantAgent, PolicyAgent, Setting, run_episode
+from hexapod_env.resources import AGENTS
+from hexapod_env.rl import train_cli as train
+from hexapod_env.rl.evaluation import ConstantAgent, PolicyAgent, Setting, run_episode
 
 ENV = "hexapod_env/ElSpiderBody-v0"
 TINY = {
@@ -116,7 +116,7 @@ def test_save_load_round_trip_is_deterministic(trained, tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import make_vec_env
+    from hexapod_env.rl.training import make_vec_env
 
     venv = VecNormalize(make_vec_env(ENV, 1, 0, {"qp_every": 4}, subproc=False))
     model = PPO("MlpPolicy", venv, n_steps=16, batch_size=8, n_epochs=1, seed=0, verbose=0)
@@ -148,7 +148,7 @@ def test_save_load_round_trip_is_deterministic(trained, tmp_path):
 
 
 def test_resume_continues_the_same_curve(trained, tiny_yaml):
-    from agents.run_folder import latest_checkpoint, saved_steps
+    from hexapod_env.rl.run_folder import latest_checkpoint, saved_steps
 
     ckpt = latest_checkpoint(trained)
     history = np.load(trained / "eval" / "evaluations.npz")["timesteps"].tolist()
@@ -185,7 +185,7 @@ def test_resume_continues_the_same_curve(trained, tiny_yaml):
 def test_resume_keeps_the_checkpoint_statistics(trained, tmp_path):
     import pickle
 
-    from agents.run_folder import resume_statistics, saved_steps, vecnormalize_for
+    from hexapod_env.rl.run_folder import resume_statistics, saved_steps, vecnormalize_for
 
     ckpt = sorted((trained / "checkpoints").glob("model_*_steps.zip"), key=saved_steps)[0]
     steps = ckpt.stem.split("_")[1]
@@ -233,7 +233,7 @@ def test_bad_env_kwargs_are_refused_before_a_run_folder(tmp_path, tiny_yaml, kwa
 
 
 def test_evaluate_runs_one_setting(trained, tmp_path):
-    import evaluate
+    from hexapod_env.rl import evaluate_cli as evaluate
 
     out = tmp_path / "cmp"
     assert (
@@ -302,7 +302,7 @@ def test_evaluate_runs_one_setting(trained, tmp_path):
 
 
 def test_training_curve_plot(trained, tmp_path):
-    from agents.training_curve import plot, scalars
+    from hexapod_env.rl.training_curve import plot, scalars
 
     data = scalars(trained)
     assert len(data["train/loss"]) >= 1
@@ -311,7 +311,7 @@ def test_training_curve_plot(trained, tmp_path):
 
 
 def test_tuned_constant_baseline_search():
-    from agents.tuning import tune_constant
+    from hexapod_env.rl.tuning import tune_constant
 
     setting, kw = Setting(0.1, 0.0), {"qp_every": 4}
     best = tune_constant(ENV, setting, kw, candidates=5, steps=3)
@@ -336,7 +336,7 @@ def test_tuned_constant_baseline_search():
 
 
 def test_tuned_constant_search_checks_its_arguments():
-    from agents.tuning import tune_constant
+    from hexapod_env.rl.tuning import tune_constant
 
     setting = Setting(0.1, 0.0)
     with pytest.raises(ValueError, match="candidates and steps"):
@@ -348,7 +348,7 @@ def test_tuned_constant_search_checks_its_arguments():
 
 
 def test_tune_job_episode_length_is_the_envs_capped_by_max_steps(monkeypatch):
-    import agents.tuning as tu
+    import hexapod_env.rl.tuning as tu
 
     seen = []
     monkeypatch.setattr(
@@ -362,7 +362,7 @@ def test_tune_job_episode_length_is_the_envs_capped_by_max_steps(monkeypatch):
 
 
 def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypatch):
-    import agents.tuning as ev
+    import hexapod_env.rl.tuning as ev
 
     # A fake episode: below a_0 = 0.5 the speed falls short by (0.5 - a_0) / 2 of the
     # command, so the zero action misses it by 25 % and a_0 >= 0.4 is within 5 %.
@@ -380,7 +380,7 @@ def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypa
 
 
 def test_coordinate_scan_combines_the_best_level_of_each_component(monkeypatch):
-    import agents.tuning as tu
+    import hexapod_env.rl.tuning as tu
 
     calls = []
 
@@ -409,8 +409,8 @@ def test_init_from_warm_starts_a_new_run(trained, tiny_yaml, tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import build_model, make_vec_env, warm_start_statistics
-    from agents.training_config import TrainConfig, load_hyperparams
+    from hexapod_env.rl.training import build_model, make_vec_env, warm_start_statistics
+    from hexapod_env.rl.training_config import TrainConfig, load_hyperparams
 
     source = trained / "final" / "model.zip"
     hp = load_hyperparams(ENV, "ppo", str(tiny_yaml))
@@ -466,11 +466,9 @@ def test_init_from_bad_input(trained, tiny_yaml, tmp_path):
         assert not (tmp_path / "d").exists()
 
 
-@pytest.mark.parametrize(
-    "folder", sorted(p.name for p in (Path(train.__file__).parent / "agents/pretrained").iterdir())
-)
+@pytest.mark.parametrize("folder", sorted(p.name for p in (AGENTS / "pretrained").iterdir()))
 def test_shipped_policies_load_and_walk_their_env(folder):
-    root = Path(train.__file__).parent / "agents" / "pretrained" / folder
+    root = AGENTS / "pretrained" / folder
     env_id = f"hexapod_env/{folder}"
     assert json.loads((root / "config.json").read_text())["env_id"] == env_id
     agent = PolicyAgent(root / "model.zip", root / "vecnormalize.pkl")
@@ -483,8 +481,8 @@ def test_shipped_policies_load_and_walk_their_env(folder):
 def test_evaluate_refuses_missing_statistics_and_bad_env_kwargs(trained, tmp_path):
     import shutil
 
-    import evaluate
     from hexapod_env.control import CONTROLLERS
+    from hexapod_env.rl import evaluate_cli as evaluate
 
     assert set(evaluate.CONTROLLER_NAMES) == set(CONTROLLERS)
     lonely = tmp_path / "lonely" / "model.zip"
@@ -543,8 +541,8 @@ def test_sac_trains_into_a_run_folder(tmp_path):
     assert list((run / "checkpoints").glob("model_replay_buffer_*_steps.pkl"))
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.training import build_model, make_vec_env
-    from agents.training_config import TrainConfig
+    from hexapod_env.rl.training import build_model, make_vec_env
+    from hexapod_env.rl.training_config import TrainConfig
 
     final = run / "final"
     cfg = TrainConfig(ENV, algo="sac", hyperparams=tiny_sac[ENV], resume=str(final / "model.zip"))
@@ -560,7 +558,7 @@ def test_sac_trains_into_a_run_folder(tmp_path):
 
 
 def test_resume_from_a_model_into_a_new_run_folder(trained, tiny_yaml, tmp_path):
-    from agents.run_folder import latest_checkpoint, saved_steps
+    from hexapod_env.rl.run_folder import latest_checkpoint, saved_steps
 
     source = latest_checkpoint(trained)
     run = tmp_path / "more"

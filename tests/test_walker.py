@@ -111,7 +111,7 @@ def test_non_finite_state_stops_the_run_on_mujocos_warning():
 
 
 def test_state_check_codes():
-    from hexapod_env.walker_config import DIVERGED, FELL, WARNED, state_check
+    from hexapod_env.walker.config import DIVERGED, FELL, WARNED, state_check
 
     qpos, qvel = np.zeros(25), np.zeros(24)
     qpos[2], qpos[3] = 0.5, 1.0
@@ -135,7 +135,7 @@ def test_mujoco_bad_state_warning_stops_the_run():
 
 
 def test_slip_sample_anchors_at_touchdown_and_ignores_the_normal():
-    from hexapod_env.walker_config import slip_sample
+    from hexapod_env.walker.config import slip_sample
 
     normal = np.array([0.0, 0.0, 1.0])
     sites = np.arange(6)
@@ -161,7 +161,7 @@ def test_slip_sample_anchors_at_touchdown_and_ignores_the_normal():
         ({"controller": "mpc"}, "controller"),
         ({"dynamics": "bullet"}, "backend"),
         ({"friction": -1.0}, "friction"),
-        ({"motors": 3}, "motors must be a hexapod_env.motors.RobotMotors"),
+        ({"motors": 3}, "motors must be a hexapod_env.model.motors.RobotMotors"),
     ],
 )
 def test_bad_config(kwargs, match):

@@ -9,10 +9,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hexapod_env import warm_run, warm_step
 from hexapod_env.planner import PlannerConfig
-from hexapod_env.walker import Walker, WalkerConfig
-from hexapod_env.walker_config import FELL
+from hexapod_env.walker import Walker, WalkerConfig, warm_run, warm_step
+from hexapod_env.walker.config import FELL
 
 
 def _record(monkeypatch, module, name: str, pick) -> list:

@@ -3,8 +3,15 @@
 import numpy as np
 import pytest
 
-from hexapod_env import array_table as at
-from hexapod_env.warm_tables import STANCE, WALK, StanceArrays, WalkArrays, stance_views, walk_views
+from hexapod_env.walker import array_table as at
+from hexapod_env.walker.warm_tables import (
+    STANCE,
+    WALK,
+    StanceArrays,
+    WalkArrays,
+    stance_views,
+    walk_views,
+)
 
 
 @pytest.mark.parametrize(

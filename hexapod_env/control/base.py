@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hexapod_env.jit import kernel, unroll
-from hexapod_env.robot import JOINT_TYPES, N_JOINTS, N_LEGS
+from hexapod_env.model.robot import JOINT_TYPES, N_JOINTS, N_LEGS
 
 
 @dataclass(frozen=True)

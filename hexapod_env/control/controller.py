@@ -19,8 +19,8 @@ from hexapod_env.control.base import (
 from hexapod_env.control.problem import stance_layout
 from hexapod_env.dynamics import ContactDynamics
 from hexapod_env.energy import PowerModel
-from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
-from hexapod_env.robot import N_JOINTS, N_LEGS
+from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.model.robot import N_JOINTS, N_LEGS
 
 _HELD_FORCES = np.zeros((N_LEGS, 3))
 _HELD_FORCES.flags.writeable = False

@@ -7,8 +7,8 @@ import numpy as np
 from hexapod_env.control.base import POSITION_GAINS, ControlTarget, PDGains, SolveInfo
 from hexapod_env.control.controller import Controller
 from hexapod_env.dynamics import ContactDynamics
-from hexapod_env.motors import DEFAULT_MOTORS
-from hexapod_env.robot import N_JOINTS
+from hexapod_env.model.motors import DEFAULT_MOTORS
+from hexapod_env.model.robot import N_JOINTS
 
 
 class PDController(Controller):

@@ -24,7 +24,7 @@ import numpy as np
 
 from hexapod_env.control import force_kernels as fk
 from hexapod_env.dynamics import ContactDynamics
-from hexapod_env.robot import N_JOINTS
+from hexapod_env.model.robot import N_JOINTS
 
 FRICTION_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
 """Rows of C_i in eq. (36) acting on (F_Tx, F_Ty); each row also has −μ on F_N."""

@@ -23,8 +23,8 @@ from hexapod_env.control.pinv import pinv_solution
 from hexapod_env.control.problem import ForceLimits, ForceProblem, contact_frame, stance_layout
 from hexapod_env.control.qp import INF, QP, make_backend
 from hexapod_env.dynamics import NV, ContactDynamics
-from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
-from hexapod_env.robot import N_JOINTS
+from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.model.robot import N_JOINTS
 
 VELOCITY_SOURCES = ("planned", "measured")
 OBJECTIVE_CONSTANT, OBJECTIVE_ENERGY = 0, 1

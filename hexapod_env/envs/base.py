@@ -15,10 +15,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hexapod_env import robot
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
 from hexapod_env.envs.render import FrameClock, SceneView, has_display
-from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.model import robot
+from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 

@@ -99,7 +99,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
     number or (low, high) within [0, 30]; a range is drawn per episode, with a new terrain
     model at each reset), ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve
     and plan sample; 4 runs about twice as fast, see the README's Speed section),
-    ``motors`` (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
+    ``motors`` (:class:`~hexapod_env.model.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
     ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
     ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,
     or "continuous", needed above ~0.2 m/s), ``render_mode``, ``width``, ``height``, ``camera``.

@@ -1,6 +1,6 @@
 """Motion planner of ElSpider (paper Sec. IV-A): gaits, S-curve trunk motion, leg kinematics.
 
-This layer depends only on :mod:`hexapod_env.robot` for names and geometry; it knows nothing
+This layer depends only on :mod:`hexapod_env.model.robot` for names and geometry; it knows nothing
 of MuJoCo models, controllers or environments.
 """
 

@@ -6,7 +6,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner import gaits, scurve
 
 SWING_PROFILES = ("polynomial", "cycloid")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 
 TRIPOD = "tripod"
 QUADRUPED = "quadruped"

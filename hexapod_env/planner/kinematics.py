@@ -1,6 +1,6 @@
 """Analytic kinematics of one ElSpider 3R leg (coxa, thigh, shank).
 
-Leg frame (see :mod:`hexapod_env.robot`): origin at the coxa joint, x radial, z up. The coxa
+Leg frame (see :mod:`hexapod_env.model.robot`): origin at the coxa joint, x radial, z up. The coxa
 turns about +z, thigh and shank about the coxa-rotated +y axis; a positive angle about +y maps
 x towards -z. With ``c_i = cos q_i``, ``q23 = q2 + q3`` the foot centre is::
 
@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from hexapod_env import robot
 from hexapod_env.jit import kernel
+from hexapod_env.model import robot
 
 LIMIT_TOL = 1e-9
 """Slack allowed on joint limits and on the reach test [rad] / [-]."""

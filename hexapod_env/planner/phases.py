@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner.config import CONTINUOUS, PlannerConfig
 from hexapod_env.planner.gaits import Gait, get_gait
 

@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from hexapod_env import robot
 from hexapod_env.jit import kernel
+from hexapod_env.model import robot
 from hexapod_env.planner.phases import attitude_entries
 
 Triple = tuple[float, float, float]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner.config import FIXED_FIELDS, PlannerConfig
 from hexapod_env.planner.kernel import PhaseKernel
 from hexapod_env.planner.phases import Phase, PhaseSequence

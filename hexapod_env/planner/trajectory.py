@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexapod_env import robot
+from hexapod_env.model import robot
 from hexapod_env.planner.config import PlannerConfig
 from hexapod_env.planner.offsets import BodyOffset, as_offset, as_rate
 from hexapod_env.planner.schedule import PhaseSchedule
@@ -47,7 +47,7 @@ class PlanSample(NamedTuple):
         phase_fraction: Elapsed fraction of the phase [-], in [0, 1).
         stance: (6,) bool, True for legs on the ground; a swinging leg is False from lift-off
             to touch-down (transitions included) and True again once it has landed.
-        q: Joint position targets (18,) [rad], :data:`hexapod_env.robot.JOINT_NAMES` order.
+        q: Joint position targets (18,) [rad], :data:`hexapod_env.model.robot.JOINT_NAMES` order.
         qd: Joint velocity targets (18,) [rad/s].
         qdd: Joint acceleration targets (18,) [rad/s^2].
         body_position: Trunk-centre position (3,) [m].
@@ -154,7 +154,7 @@ class Planner(PhaseSchedule):
 
     def plain_phase(self, t: float) -> tuple | None:
         """The compiled sampling arguments of the phase holding planner time ``t`` [s], for
-        a caller that samples it itself (:mod:`hexapod_env.warm_run`): ``(args of
+        a caller that samples it itself (:mod:`hexapod_env.walker.warm_run`): ``(args of
         plain_sample, phase start [s], next phase's start [s], swing duration [s])``, the
         times as :meth:`sample` and :meth:`stance_mask` compare them; None where the phase
         is not plain or the plan has ended."""

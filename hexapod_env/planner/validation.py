@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexapod_env import robot
 from hexapod_env.jit import kernel
+from hexapod_env.model import robot
 from hexapod_env.planner import kinematics
 from hexapod_env.planner.kernel import PhaseKernel
 

@@ -1,0 +1,242 @@
+"""ElSpider names, geometry and model loading (paper Sec. III-C, Table 2).
+
+Every name and geometric constant of the robot is defined here once; the MJCF in
+``assets/elspider/`` uses the same numbers (its README lists their sources).
+
+Conventions:
+    * World frame: x forward, y left, z up.
+    * Leg frame: origin at the coxa joint on the trunk rim, x radial (outwards), z up.
+    * Joint zero (``home``): coxa radial, thigh horizontal, shank vertical (pointing down).
+    * Positive thigh and shank angles rotate about the leg's +y axis, i.e. a positive thigh angle
+      lowers the knee and a positive shank angle swings the foot towards the trunk.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from hexapod_env.resources import ASSETS
+
+ASSET_DIR = ASSETS / "elspider"
+ROBOT_XML = ASSET_DIR / "elspider.xml"
+SCENE_XML = ASSET_DIR / "scene.xml"
+
+LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LH", "RF", "RM", "RH")
+"""Legs in the paper's order: left front/middle/hind, right front/middle/hind."""
+JOINT_TYPES: tuple[str, ...] = ("coxa", "thigh", "shank")
+JOINT_NAMES: tuple[str, ...] = tuple(f"{leg}_{jt}" for leg in LEG_NAMES for jt in JOINT_TYPES)
+N_LEGS = len(LEG_NAMES)
+N_JOINTS = len(JOINT_NAMES)
+
+MOUNT_ANGLE_DEG: dict[str, float] = {
+    "LF": 30.0,
+    "LM": 90.0,
+    "LH": 150.0,
+    "RF": -30.0,
+    "RM": -90.0,
+    "RH": -150.0,
+}
+"""Leg mounting angle about the trunk z axis [deg] (DESIGN section 1)."""
+
+JOINT_RANGE: dict[str, tuple[float, float]] = {
+    "coxa": (-0.785398, 0.785398),
+    "thigh": (-1.308997, 1.308997),
+    "shank": (-1.570796, 1.570796),
+}
+"""Joint position limits per joint type [rad] (±45°, ±75°, ±90°); the MJCF uses the same."""
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link lengths and masses of Table 2.
+
+    Attributes:
+        trunk_radius: Radius of the trunk rim where the coxa joints sit [m].
+        trunk_height: Height of the trunk cylinder (not in the paper; chosen) [m].
+        coxa_length: Coxa link length [m].
+        thigh_length: Thigh link length [m].
+        shank_length: Shank link length, knee to foot centre [m].
+        foot_radius: Radius of the spherical foot [m].
+        trunk_mass: [kg]. coxa_mass: [kg]. thigh_mass: [kg]. shank_mass: [kg]. foot_mass: [kg].
+    """
+
+    trunk_radius: float = 0.4
+    trunk_height: float = 0.2
+    coxa_length: float = 0.18
+    thigh_length: float = 0.5
+    shank_length: float = 0.5
+    foot_radius: float = 0.025
+    trunk_mass: float = 121.9
+    coxa_mass: float = 3.6
+    thigh_mass: float = 22.0
+    shank_mass: float = 7.2
+    foot_mass: float = 0.2
+
+    @property
+    def total_mass(self) -> float:
+        """Total robot mass [kg] (Table 2: 319.9 kg; the paper's text says ~330 kg)."""
+        leg = self.coxa_mass + self.thigh_mass + self.shank_mass + self.foot_mass
+        return self.trunk_mass + N_LEGS * leg
+
+    @property
+    def home_height(self) -> float:
+        """Trunk-centre height above flat ground in the ``home`` stance [m]."""
+        return self.shank_length + self.foot_radius
+
+
+GEOMETRY = Geometry()
+
+
+def joint_limits() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper position limits of all 18 joints in :data:`JOINT_NAMES` order [rad]."""
+    lo = np.array([JOINT_RANGE[jt][0] for _ in LEG_NAMES for jt in JOINT_TYPES])
+    hi = np.array([JOINT_RANGE[jt][1] for _ in LEG_NAMES for jt in JOINT_TYPES])
+    return lo, hi
+
+
+def leg_index(leg: str) -> int:
+    """Index of a leg in :data:`LEG_NAMES`.
+
+    Raises:
+        ValueError: if ``leg`` is not one of LF LM LH RF RM RH.
+    """
+    try:
+        return LEG_NAMES.index(leg)
+    except ValueError:
+        raise ValueError(f"leg must be one of {LEG_NAMES}, got {leg!r}") from None
+
+
+def leg_indices(legs) -> list[int]:
+    """Indices of several legs, validating every name (see :func:`leg_index`)."""
+    return [leg_index(leg) for leg in legs]
+
+
+def mount_rotation(leg: str) -> np.ndarray:
+    """Rotation from a leg frame to the trunk frame (about z by the mounting angle)."""
+    a = np.deg2rad(MOUNT_ANGLE_DEG[LEG_NAMES[leg_index(leg)]])
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def mount_position(leg: str, geometry: Geometry = GEOMETRY) -> np.ndarray:
+    """Coxa-joint position in the trunk frame [m]."""
+    return mount_rotation(leg)[:, 0] * geometry.trunk_radius
+
+
+def check_slope(slope_deg: float) -> float:
+    """Validate a terrain slope [deg] (0–30) and return it as float."""
+    slope = float(slope_deg)
+    if not np.isfinite(slope) or not 0.0 <= slope <= 30.0:
+        raise ValueError(f"slope_deg must be within [0, 30] degrees, got {slope_deg!r}")
+    return slope
+
+
+def check_friction(friction: float) -> float:
+    """Validate a Coulomb friction coefficient (0, 2] and return it as float."""
+    mu = float(friction)
+    if not np.isfinite(mu) or not 0.0 < mu <= 2.0:
+        raise ValueError(f"friction must be within (0, 2], got {friction!r}")
+    return mu
+
+
+def terrain_rotation(slope_deg: float) -> np.ndarray:
+    """Rotation of the terrain frame (x uphill, z along the normal) in the world.
+
+    The slope rises along world +x: the normal is (-sin a, 0, cos a).
+    """
+    a = np.deg2rad(check_slope(slope_deg))
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
+def terrain_normal(slope_deg: float) -> np.ndarray:
+    """Unit terrain normal in the world frame."""
+    return terrain_rotation(slope_deg)[:, 2].copy()
+
+
+def scene_xml(slope_deg: float = 0.0, friction: float = 0.8) -> str:
+    """MJCF text of a scene: the robot over a plane tilted by ``slope_deg`` about y.
+
+    Args:
+        slope_deg: Terrain slope, uphill towards +x [deg], within [0, 30].
+        friction: Coulomb friction coefficient of the ground, within (0, 2].
+    """
+    slope = check_slope(slope_deg)
+    mu = check_friction(friction)
+    template = SCENE_XML.read_text()
+    # The robot file sets compiler angle="radian", which applies to the whole scene.
+    tilt = -np.deg2rad(slope)
+    return template.replace('euler="0 0 0"', f'euler="0 {tilt:.17g} 0"', 1).replace(
+        'friction="0.8 0.005 0.0001"', f'friction="{mu:.12g} 0.005 0.0001"', 1
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled(slope_deg: float, friction: float) -> mujoco.MjModel:
+    assets = {"elspider.xml": ROBOT_XML.read_bytes()}
+    return mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction), assets)
+
+
+def load_model(slope_deg: float = 0.0, friction: float = 0.8) -> mujoco.MjModel:
+    """Compile the scene for a slope and friction into a fresh :class:`mujoco.MjModel`.
+
+    Compilation is cached; each call returns an independent copy.
+    """
+    return _compiled(check_slope(slope_deg), check_friction(friction)).__copy__()
+
+
+def home_qpos(model: mujoco.MjModel, slope_deg: float = 0.0, x: float = 0.0) -> np.ndarray:
+    """Free-joint and joint positions of the ``home`` stance standing on the terrain.
+
+    The trunk is aligned with the terrain frame (pitched nose-up on a slope) and its centre
+    sits :attr:`Geometry.home_height` above the plane along the normal, at distance ``x`` [m]
+    along the slope from the origin.
+    """
+    rot = terrain_rotation(slope_deg)
+    qpos = model.key("home").qpos.copy()
+    qpos[0:3] = rot @ np.array([x, 0.0, GEOMETRY.home_height])
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, rot.ravel())
+    qpos[3:7] = quat
+    return qpos
+
+
+class RobotIndex:
+    """Named index look-ups into a compiled model (resolved once, by name).
+
+    Attributes:
+        joint_qpos: qpos address of each joint in :data:`JOINT_NAMES` order.
+        joint_dof: qvel address of each joint.
+        actuator: actuator id of each joint's motor.
+        foot_site: site id of each foot, in :data:`LEG_NAMES` order.
+        foot_geom: geom id of each foot sphere.
+        trunk_body: body id of the trunk.
+    """
+
+    def __init__(self, model: mujoco.MjModel):
+        def ids(kind, names):
+            out = np.array([mujoco.mj_name2id(model, kind, n) for n in names], dtype=int)
+            if (out < 0).any():
+                missing = [n for n, i in zip(names, out, strict=True) if i < 0]
+                raise ValueError(f"model lacks {kind.name} {missing}")
+            return out
+
+        joints = ids(mujoco.mjtObj.mjOBJ_JOINT, JOINT_NAMES)
+        self.joint_qpos = model.jnt_qposadr[joints].copy()
+        self.joint_dof = model.jnt_dofadr[joints].copy()
+        self.actuator = ids(mujoco.mjtObj.mjOBJ_ACTUATOR, JOINT_NAMES)
+        self.foot_site = ids(mujoco.mjtObj.mjOBJ_SITE, [f"{leg}_foot" for leg in LEG_NAMES])
+        self.foot_geom = ids(mujoco.mjtObj.mjOBJ_GEOM, [f"{leg}_foot" for leg in LEG_NAMES])
+        self.trunk_body = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk"))
+        # The controller relies on the canonical layout: free joint first, then legs in order.
+        expected = np.arange(7, 7 + N_JOINTS)
+        if not np.array_equal(self.joint_qpos, expected) or not np.array_equal(
+            self.joint_dof, expected - 1
+        ):
+            raise ValueError("model joints are not in LEG_NAMES x JOINT_TYPES order")
+        if not np.array_equal(self.actuator, np.arange(N_JOINTS)):
+            raise ValueError("model actuators are not in JOINT_NAMES order")

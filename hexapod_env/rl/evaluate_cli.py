@@ -1,0 +1,260 @@
+"""Evaluate controllers and policies on ElSpider. Sub-commands:
+
+- ``compare`` (the default): a saved policy (``--model``, or the shipped one under
+  ``agents/pretrained/<env id>/`` when present) against the pure-QP baselines (zero action
+  under energy, torque, pinv and pd) and optionally a tuned-constant baseline, over a grid of
+  speeds and slopes: ``episodes.csv``, ``summary.md``, ``cot_vs_speed.png``.
+- ``paper``: reproduce the paper's tables and figures (energy vs torque vs pseudo-inverse vs PD)
+  into a results folder: CSV per figure, ``report.md``, PNG plots.
+
+Both run their grid in this process, in ``--workers`` local processes, or as Ray tasks
+(``--ray`` for a local Ray instance, ``--ray-address`` for a running cluster) with the same
+results; see docs/ray.md. Run ``python evaluate.py <command> --help`` for the options.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from hexapod_env.resources import AGENTS
+
+
+def paper(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from hexapod_env.experiments.paper import CampaignConfig, run_campaign
+    from hexapod_env.experiments.runners import make_runner
+
+    cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
+    cfg = dataclasses.replace(cfg, workers=args.workers)
+    out = Path(args.out or f"results/paper-{time.strftime('%Y%m%d-%H%M%S')}")
+    start = time.perf_counter()
+    runner = make_runner(args.ray, args.ray_address, args.workers)
+    try:
+        summary = run_campaign(out, cfg, progress=not args.no_progress, runner=runner)
+    except (FileExistsError, RuntimeError) as e:
+        raise SystemExit(f"error: {e}") from None
+    print((out / "report.md").read_text())
+    print(f"numerical study: energy QP lowest everywhere: {summary['numerical_energy_lowest']}")
+    print(f"closed loop: energy QP lowest everywhere: {summary['closed_energy_lowest']}")
+    print(f"wrote {out} in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    from hexapod_env.experiments.runners import make_runner
+    from hexapod_env.rl.evaluation import Setting, ZeroAgent, evaluate
+    from hexapod_env.rl.training_config import check_env_id, check_env_kwargs
+
+    env_kwargs = env_kwargs_arg(args.env_kwargs)
+    try:
+        check_env_id(args.env)
+        check_env_kwargs(args.env, env_kwargs)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
+    import gymnasium as gym
+
+    shape = gym.make(args.env).action_space.shape
+    settings = [Setting(v, s) for v in args.speeds for s in args.slopes]
+    agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
+    model = Path(args.model) if args.model else PRETRAINED / args.env.split("/")[-1] / "model.zip"
+    if model.exists():
+        agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
+    elif args.model:
+        raise SystemExit(f"--model {model} does not exist")
+    out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
+    if out.exists():
+        raise SystemExit(f"--out {out} exists; choose a new results folder")
+    if args.tune < 0 or (args.tune_steps is not None and args.tune_steps < 1):
+        raise SystemExit(
+            f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
+        )
+    tuned = None
+    if args.tuned_from:
+        from hexapod_env.rl.tuning import load_tuned
+
+        try:
+            tuned = load_tuned(Path(args.tuned_from), args.env, settings)
+        except ValueError as e:
+            raise SystemExit(str(e)) from None
+    with make_runner(args.ray, args.ray_address, args.workers) as runner:
+        summary = evaluate(
+            args.env,
+            agents,
+            settings,
+            args.episodes,
+            out,
+            progress=not args.no_progress,
+            runner=runner,
+            tune_candidates=args.tune,
+            max_steps=args.max_steps,
+            video_agents=video_agents(args.video, agents, args.tune > 0 or tuned is not None),
+            tune_steps=args.tune_steps,
+            tuned=tuned,
+            env_kwargs=env_kwargs,
+        )
+    print((out / "summary.md").read_text())
+    failures = json.loads((out / "failures.json").read_text())
+    print(f"wrote {out} ({len(summary)} rows, {len(failures)} failed jobs)")
+    return 1 if failures else 0
+
+
+def env_kwargs_arg(text: str) -> dict:
+    """``--env-kwargs`` of ``compare``: anything but the grid's and the video's settings."""
+    from hexapod_env.rl.cli_args import env_kwargs
+
+    return env_kwargs(text, reserved=("speed", "slope_deg", "render_mode"))
+
+
+def policy_agent(model: Path, vecnormalize: str | None, without: bool):
+    """The policy with its observation statistics: ``--vecnormalize``, else those saved
+    beside the model; an error where none are found, unless ``--no-vecnormalize`` says the
+    model was trained without them (a normalised policy fed raw observations walks badly,
+    and silently)."""
+    from hexapod_env.rl.evaluation import PolicyAgent
+    from hexapod_env.rl.run_folder import vecnormalize_for
+
+    if without and vecnormalize:
+        raise SystemExit("--vecnormalize and --no-vecnormalize exclude each other")
+    if without:
+        return PolicyAgent(model.resolve(), None)
+    found = Path(vecnormalize) if vecnormalize else vecnormalize_for(model)
+    if found is None or not found.is_file():
+        where = (
+            f"--vecnormalize {vecnormalize}" if vecnormalize else f"no statistics beside {model}"
+        )
+        raise SystemExit(
+            f"{where}: not found; pass the model's vecnormalize.pkl with --vecnormalize, or "
+            "--no-vecnormalize for a model trained without VecNormalize"
+        )
+    return PolicyAgent(model.resolve(), found.resolve())
+
+
+def video_agents(requested: list[str] | None, agents: dict, tuned: bool) -> tuple[str, ...]:
+    """Agents to film: none without --video; the policy (else the energy baseline) with a bare
+    --video; "all" for every agent."""
+    if requested is None:
+        return ()
+    if not requested:
+        return ("policy",) if "policy" in agents else (next(iter(agents)),)
+    if requested == ["all"]:
+        return (*agents, "tuned_constant") if tuned else tuple(agents)
+    return tuple(requested)
+
+
+def add_runner_options(p: argparse.ArgumentParser, default_workers: int) -> None:
+    """--workers, --ray and --ray-address, shared by the sub-commands."""
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=default_workers,
+        help=f"local worker processes, or CPUs of a local Ray instance (default {default_workers})",
+    )
+    p.add_argument("--ray", action="store_true", help="run the jobs as Ray tasks (local Ray)")
+    p.add_argument(
+        "--ray-address",
+        help="run the jobs on this running Ray cluster (e.g. auto, host:6379, ray://host:10001)",
+    )
+
+
+CONTROLLER_NAMES = ("energy", "torque", "pinv", "pd")
+"""The pure-QP baselines' controllers (:data:`hexapod_env.control.CONTROLLERS`)."""
+PRETRAINED = AGENTS / "pretrained"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    sub = parser.add_subparsers(dest="command")
+    c = sub.add_parser("compare", help="policy vs pure-QP baselines (default)")
+    c.add_argument("--env", default="hexapod_env/ElSpiderGait-v1", help="env id")
+    c.add_argument("--model", help="policy .zip (default: agents/pretrained/<env>/model.zip)")
+    c.add_argument(
+        "--vecnormalize",
+        help="VecNormalize statistics (default: vecnormalize.pkl beside the model, or the "
+        "checkpoint's model_vecnormalize_<N>_steps.pkl)",
+    )
+    c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
+    c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
+    c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
+    c.add_argument(
+        "--no-vecnormalize",
+        action="store_true",
+        help="the model was trained without VecNormalize (else its statistics are required)",
+    )
+    c.add_argument(
+        "--env-kwargs",
+        default="{}",
+        help="JSON dict of env keyword arguments for every agent, e.g. the policy's training "
+        'settings (\'{"qp_every": 4}\'); a "controller" there is the policy\'s and the '
+        "tuned constant's, the baselines keep their own",
+    )
+    c.add_argument(
+        "--controllers",
+        nargs="+",
+        default=list(CONTROLLER_NAMES),
+        choices=CONTROLLER_NAMES,
+        help="zero-action baselines, one per controller (default: all four)",
+    )
+    c.add_argument(
+        "--tune",
+        type=int,
+        default=0,
+        help="tuned-constant baseline: search episodes per setting, a coordinate scan of the "
+        "action box then CMA-ES (0: none)",
+    )
+    c.add_argument(
+        "--tune-steps",
+        type=int,
+        default=None,
+        help="env steps of each tuned-constant candidate episode, on a training seed "
+        "(default: the env's episode length, as the held-out episodes)",
+    )
+    c.add_argument(
+        "--tuned-from",
+        metavar="DIR",
+        help="reuse the tuned constants of an earlier results folder (its tuned_actions.json) "
+        "instead of a new search",
+    )
+    c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
+    c.add_argument(
+        "--video",
+        nargs="*",
+        metavar="AGENT",
+        help="film episode 0 of every setting into <out>/videos/ for these agents (bare: the "
+        "policy, else the first baseline; 'all': every agent)",
+    )
+    c.add_argument("--out", help="results folder (default results/compare-<time>); must not exist")
+    c.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    add_runner_options(c, default_workers=1)
+    c.set_defaults(func=compare)
+    p = sub.add_parser("paper", help="reproduce the paper's experiments")
+    p.add_argument("--quick", action="store_true", help="reduced campaign (one speed and slope)")
+    p.add_argument("--out", help="results folder (default results/paper-<time>); must not exist")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    add_runner_options(p, default_workers=2)
+    p.set_defaults(func=paper)
+    return parser
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["compare", *argv]
+    args = build_parser().parse_args(argv)
+    if getattr(args, "workers", 1) < 1:
+        raise SystemExit("--workers must be >= 1")
+    if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
+        raise SystemExit("--max-steps must be >= 1")
+    if getattr(args, "episodes", 1) < 1:
+        raise SystemExit("--episodes must be >= 1")
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

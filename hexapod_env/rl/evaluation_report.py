@@ -1,0 +1,234 @@
+"""Results of an evaluation grid: per-setting summary, CSV, Markdown table and plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+
+def summarise(rows: list[dict]) -> list[dict]:
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["agent"], r["speed"], r["slope"]), []).append(r)
+    out = []
+    for (agent, speed, slope), rs in groups.items():
+        cots = [r["cot"] for r in rs]  # one episode without forward progress makes it inf
+        out.append(
+            {
+                "agent": agent,
+                "speed": speed,
+                "slope": slope,
+                "episodes": len(rs),
+                "cot": float(np.mean(cots)),
+                "average_power_W": float(np.mean([r["average_power_W"] for r in rs])),
+                "achieved_speed": float(np.mean([r["achieved_speed"] for r in rs])),
+                "falls": int(sum(r["fell"] for r in rs)),
+                "solver_failures": int(sum(r["solver_failures"] for r in rs)),
+                "mean_action": np.mean([r["mean_action"] for r in rs], axis=0).round(3).tolist(),
+                "params": {
+                    k[len("param_") :]: float(np.mean([r[k] for r in rs]))
+                    for k in rs[0]
+                    if k.startswith("param_")
+                },
+            }
+        )
+    return out
+
+
+REFERENCE = "baseline:energy"
+"""The agent the others are measured against: the zero action over the energy QP."""
+COT_CUT = 0.2
+"""Issue 7's target: CoT at least this fraction below the reference [-]..."""
+SPEED_TOLERANCE = 0.05
+"""...with the average speed within this fraction of the command [-], and no falls."""
+
+
+CI_LEVEL = 0.95
+"""Confidence level of the paired interval on the change against the tuned constant."""
+
+
+def paired_change_ci(
+    rows: list[dict], agent: str, other: str, speed: float, slope: float, level: float = CI_LEVEL
+) -> tuple[float, float] | None:
+    """Confidence interval [%] of ``agent``'s mean CoT change against ``other``'s in one
+    setting, pairing episodes that ran on the same held-out seed (the same episode index).
+
+    Student's t interval of the mean per-episode difference, over ``other``'s mean CoT on the
+    same episodes (taken as exact): centred on the reported change where every episode of both
+    is finite and paired. None with fewer than two finite pairs or a zero reference.
+    """
+    from scipy import stats
+
+    def cots(name):
+        return {
+            r["episode"]: r["cot"]
+            for r in rows
+            if (r["agent"], r["speed"], r["slope"]) == (name, speed, slope)
+        }
+
+    a, b = cots(agent), cots(other)
+    pairs = [(a[e], b[e]) for e in sorted(a.keys() & b.keys())]
+    pairs = [(x, y) for x, y in pairs if math.isfinite(x) and math.isfinite(y)]
+    if len(pairs) < 2:
+        return None
+    diff = np.array([x - y for x, y in pairs])
+    base = float(np.mean([y for _, y in pairs]))
+    if base == 0.0:
+        return None
+    t = stats.t.ppf(0.5 + level / 2, len(pairs) - 1)
+    half, mean = float(t * diff.std(ddof=1) / math.sqrt(len(diff))), float(diff.mean())
+    return 100.0 * (mean - half) / base, 100.0 * (mean + half) / base
+
+
+def target_rows(
+    summary: list[dict], reference: str = REFERENCE, rows: list[dict] | None = None
+) -> list[dict]:
+    """Every other agent against ``reference`` in each setting where both ran.
+
+    Each row: agent, speed, slope, CoT, the reference's CoT, the CoT change [%], the speed
+    error against the command [%], falls, the CoT change against the tuned constant [%] (None
+    without one) with, given the episode ``rows``, its paired :data:`CI_LEVEL` interval
+    (:func:`paired_change_ci`; None otherwise), and ``meets_target``: CoT at least
+    :data:`COT_CUT` below the reference, speed within :data:`SPEED_TOLERANCE`, no falls.
+    """
+    by_key = {(r["agent"], r["speed"], r["slope"]): r for r in summary}
+    out = []
+    for r in summary:
+        ref = by_key.get((reference, r["speed"], r["slope"]))
+        if r["agent"] == reference or ref is None:
+            continue
+        tuned = by_key.get(("tuned_constant", r["speed"], r["slope"]))
+        change = _change(r["cot"], ref["cot"])
+        speed_error = 100.0 * (r["achieved_speed"] - r["speed"]) / r["speed"]
+        meets = (
+            change is not None
+            and change <= -100.0 * COT_CUT
+            and abs(speed_error) <= 100.0 * SPEED_TOLERANCE
+            and r["falls"] == 0
+        )
+        vs_tuned = tuned is not None and r["agent"] != "tuned_constant"
+        ci = None
+        if vs_tuned and rows is not None:
+            ci = paired_change_ci(rows, r["agent"], "tuned_constant", r["speed"], r["slope"])
+        out.append(
+            {
+                "agent": r["agent"],
+                "speed": r["speed"],
+                "slope": r["slope"],
+                "cot": r["cot"],
+                "reference_cot": ref["cot"],
+                "cot_change_pct": change,
+                "speed_error_pct": speed_error,
+                "falls": r["falls"],
+                "vs_tuned_pct": _change(r["cot"], tuned["cot"]) if vs_tuned else None,
+                "vs_tuned_ci_pct": ci,
+                "meets_target": bool(meets),
+            }
+        )
+    return out
+
+
+def _change(value: float, reference: float) -> float | None:
+    """Relative change [%], None where either side is not finite or the reference is 0."""
+    if not (math.isfinite(value) and math.isfinite(reference)) or reference == 0.0:
+        return None
+    return 100.0 * (value - reference) / reference
+
+
+def _target_lines(rows: list[dict], reference: str) -> list[str]:
+    def pct(v):
+        return "–" if v is None else f"{v:+.1f} %"
+
+    def with_ci(v, ci):
+        return pct(v) if ci is None else f"{pct(v)} [{ci[0]:+.1f}, {ci[1]:+.1f}]"
+
+    lines = [
+        "",
+        f"## Against `{reference}`",
+        "",
+        f"Target: CoT at least {COT_CUT:.0%} below it, speed within {SPEED_TOLERANCE:.0%} of "
+        f"the command, no falls. In brackets: the {CI_LEVEL:.0%} confidence interval of the "
+        "change against the tuned constant, episodes paired by held-out seed.",
+        "",
+        "| agent | speed | slope | cot | reference cot | cot change | speed error | falls "
+        "| vs tuned constant | meets target |",
+        "|" + "---|" * 10,
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['agent']} | {r['speed']:g} | {r['slope']:g} | {r['cot']:.4g} "
+            f"| {r['reference_cot']:.4g} | {pct(r['cot_change_pct'])} "
+            f"| {pct(r['speed_error_pct'])} | {r['falls']} "
+            f"| {with_ci(r['vs_tuned_pct'], r.get('vs_tuned_ci_pct'))} "
+            f"| {'yes' if r['meets_target'] else 'no'} |"
+        )
+    return lines
+
+
+def write_outputs(
+    out: Path, env_id: str, rows: list[dict], summary: list[dict], failures=()
+) -> None:
+    """``episodes.csv``, ``power_traces.csv`` (episode 0 of each agent and setting),
+    ``summary.md``, ``summary.json``, ``targets.json`` (:func:`target_rows`), ``failures.json``
+    and the plots."""
+    from hexapod_env.rl.evaluation_plots import plot_all
+
+    (out / "failures.json").write_text(json.dumps([asdict(f) for f in failures], indent=2))
+    flat = [{k: v for k, v in r.items() if k != "power_trace"} for r in rows]
+    if flat:
+        with (out / "episodes.csv").open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(flat[0]))
+            w.writeheader()
+            w.writerows(flat)
+    traces = [r for r in rows if r["episode"] == 0 and "power_trace" in r]
+    with (out / "power_traces.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["agent", "speed", "slope", "time_s", "power_W"])
+        for r in traces:
+            t, p = r["power_trace"]["time"], r["power_trace"]["power"]
+            key = [r["agent"], r["speed"], r["slope"]]
+            w.writerows([*key, ti, pi] for ti, pi in zip(t, p, strict=True))
+    cols = [
+        "agent",
+        "speed",
+        "slope",
+        "episodes",
+        "cot",
+        "average_power_W",
+        "achieved_speed",
+        "falls",
+        "solver_failures",
+    ]
+    lines = [
+        f"# Evaluation on `{env_id}`",
+        "",
+        "| " + " | ".join(cols) + " |",
+        "|" + "---|" * len(cols),
+    ]
+    for r in summary:
+        lines.append(
+            "| "
+            + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols)
+            + " |"
+        )
+    targets = target_rows(summary, rows=rows)
+    if targets:
+        lines += _target_lines(targets, REFERENCE)
+    if failures:
+        lines += ["", f"**{len(failures)} job(s) failed** (details in `failures.json`):", ""]
+        lines += [f"- job {f.index}: {_last_line(f.error)}" for f in failures]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    (out / "targets.json").write_text(json.dumps(targets, indent=2))
+    if summary:
+        plot_all(out, summary, traces)
+
+
+def _last_line(text: str) -> str:
+    lines = text.strip().splitlines()
+    return lines[-1] if lines else "(no message)"

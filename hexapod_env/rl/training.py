@@ -1,0 +1,214 @@
+"""Stable-Baselines3 training on the ElSpider environments (driven by ``train.py``).
+
+One folder per run: ``config.json`` (the command line and every setting), ``checkpoints/``
+(model + ``vecnormalize.pkl`` at each checkpoint), ``best/`` (best model on a held-out eval
+env, with its ``vecnormalize.pkl``), ``final/`` and TensorBoard logs under ``tb/`` with the
+energy metrics of every episode (energy, CoT, average power, speed error, falls, solver
+failures), not only the reward.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import shutil
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import hexapod_env  # noqa: F401  (registers the environments)
+from hexapod_env.rl.run_folder import (
+    check_resume,
+    keep_final,
+    replay_buffer_for,
+    restore_eval_history,
+    resume_statistics,
+    vecnormalize_for,
+)
+from hexapod_env.rl.training_config import (
+    EVAL_SEED_OFFSET,
+    TrainConfig,
+    check_env_id,
+    check_env_kwargs,
+    check_init_log_std,
+    load_hyperparams,
+)
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool):
+    """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1)."""
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    cls = SubprocVecEnv if subproc and n_envs > 1 else DummyVecEnv
+    # "module:id" makes every worker process import the package, which registers the ids.
+    full_id = env_id if ":" in env_id else f"hexapod_env:{env_id}"
+    return sb3_make(full_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
+
+
+def build_model(cfg: TrainConfig, env, tb_dir: Path):
+    from stable_baselines3 import PPO, SAC
+
+    params = {k: v for k, v in cfg.hyperparams.items() if k not in ("n_envs", "normalize")}
+    cls = PPO if cfg.algo == "ppo" else SAC
+    if cfg.resume:
+        model = cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
+        buffer = replay_buffer_for(Path(cfg.resume)) if cfg.algo == "sac" else None
+        if buffer is not None:  # else SAC goes on learning from an empty buffer
+            model.load_replay_buffer(str(buffer))
+        return model
+    model = cls(env=env, seed=cfg.seed, tensorboard_log=str(tb_dir), verbose=0, **params)
+    if cfg.init_from:
+        try:
+            model.set_parameters(cfg.init_from, exact_match=True)
+        except (RuntimeError, ValueError) as e:  # other net shape or spaces
+            msg = f"--init-from {cfg.init_from}: weights do not fit this run: {e}"
+            raise ValueError(msg) from e
+        if cfg.init_log_std is not None:
+            model.policy.log_std.data.fill_(cfg.init_log_std)
+    return model
+
+
+def warm_start_statistics(venv, model_zip: Path):
+    """Copy the observation statistics saved with ``model_zip`` into a new VecNormalize.
+
+    Raises:
+        ValueError: no statistics beside the model, or observations of another shape.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    found = vecnormalize_for(model_zip)
+    if found is None:
+        raise ValueError(f"--init-from {model_zip}: no vecnormalize.pkl (or checkpoint statistics)")
+    with open(found, "rb") as f:
+        saved = pickle.load(f)
+    if not isinstance(saved, VecNormalize) or saved.obs_rms.mean.shape != venv.obs_rms.mean.shape:
+        raise ValueError(f"--init-from {model_zip}: its statistics {found} do not fit this env")
+    venv.obs_rms = saved.obs_rms
+    venv.ret_rms = saved.ret_rms
+    return venv
+
+
+def normalise(cfg: TrainConfig, env, eval_env):
+    """Wrap both envs in VecNormalize when the hyperparameters ask for it: new statistics,
+    the resumed checkpoint's, or (``init_from``) the warm-start model's. A resume goes by
+    the checkpoint: its statistics whenever it has them, whatever the YAML says now."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    wanted = cfg.hyperparams.get("normalize", True)
+    if cfg.resume:
+        found = vecnormalize_for(Path(cfg.resume))
+        if found is None and not wanted:
+            return env, eval_env
+        env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
+    elif not wanted:
+        return env, eval_env
+    else:
+        env = VecNormalize(env, gamma=float(cfg.hyperparams["gamma"]))
+        if cfg.init_from:
+            env = warm_start_statistics(env, Path(cfg.init_from))
+    return env, VecNormalize(eval_env, training=False, norm_reward=False)
+
+
+def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
+    """Run (or resume) a training run; returns the run folder."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from hexapod_env.rl.callbacks import EnergyMetricsCallback, SaveBestStateCallback
+
+    torch.set_num_threads(1)  # the env step bounds training here; extra threads only contend
+    check_env_id(cfg.env_id)
+    if not cfg.hyperparams:
+        cfg.hyperparams = load_hyperparams(cfg.env_id, cfg.algo)
+    n_envs = cfg.n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
+    run = Path(cfg.run_dir)
+    if cfg.resume and cfg.init_from:
+        raise ValueError("--resume and --init-from exclude each other")
+    if cfg.init_from and not Path(cfg.init_from).is_file():
+        raise ValueError(f"--init-from {cfg.init_from}: no such model file")
+    check_init_log_std(cfg)
+    resume_steps = 0
+    if cfg.resume:  # into its own run folder, or a new one (e.g. from a shipped model)
+        resume_steps = check_resume(run, Path(cfg.resume))
+    elif run.exists():
+        raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
+    check_env_kwargs(cfg.env_id, cfg.env_kwargs)
+    created = not run.exists()
+    run.mkdir(parents=True, exist_ok=True)
+    config = write_config(run, cfg, argv)
+    env = eval_env = None
+    try:
+        env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
+        eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
+        env, eval_env = normalise(cfg, env, eval_env)
+        model = build_model(cfg, env, run / "tb")
+    except Exception:  # statistics or weights that do not fit: no half-made run left behind
+        for e in (env, eval_env):
+            if e is not None:
+                e.close()
+        if created:
+            shutil.rmtree(run)
+        else:
+            config.unlink()
+        raise
+    per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731
+    checkpoint = CheckpointCallback(
+        per_env(cfg.checkpoint_freq),
+        str(run / "checkpoints"),
+        name_prefix="model",
+        save_vecnormalize=True,
+        save_replay_buffer=cfg.algo == "sac",
+    )
+    best = EvalCallback(
+        eval_env,
+        best_model_save_path=str(run / "best"),
+        log_path=str(run / "eval"),
+        eval_freq=per_env(cfg.eval_freq),
+        n_eval_episodes=cfg.eval_episodes,
+        deterministic=True,
+        callback_on_new_best=SaveBestStateCallback(run / "best"),
+    )
+    if cfg.resume:  # append to the evaluation history; beat its best to replace best/
+        restore_eval_history(best, run, cfg.eval_episodes, resume_steps)
+    callbacks = CallbackList([EnergyMetricsCallback(), checkpoint, best])
+    model.learn(
+        cfg.total_steps,
+        callback=callbacks,
+        progress_bar=cfg.progress,
+        tb_log_name="run",
+        reset_num_timesteps=not cfg.resume,
+    )
+    if cfg.resume:
+        keep_final(run)  # the final model before this resume stays, as final-<steps>/
+    final = run / "final"
+    final.mkdir(exist_ok=True)
+    model.save(final / "model.zip")
+    if isinstance(env, VecNormalize):
+        env.save(str(final / "vecnormalize.pkl"))
+    if cfg.algo == "sac":
+        model.save_replay_buffer(final / "replay_buffer.pkl")
+    env.close()
+    eval_env.close()
+    return run
+
+
+def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
+    """Write ``config.json`` (``config-resume-<n>.json`` for a resume) with the command line
+    and every setting; returns the file. A resume trains with the checkpoint's own
+    hyperparameters, which its file says instead of the YAML's."""
+    record = {"argv": argv or sys.argv, **asdict(cfg)}
+    if cfg.resume:
+        record["hyperparams"] = {
+            "from_checkpoint": cfg.resume,
+            **{k: cfg.hyperparams[k] for k in ("n_envs", "normalize") if k in cfg.hyperparams},
+        }
+        n = 1
+        while (run / f"config-resume-{n}.json").exists():
+            n += 1
+        file = run / f"config-resume-{n}.json"
+    else:
+        file = run / "config.json"
+    file.write_text(json.dumps(record, indent=2))
+    return file

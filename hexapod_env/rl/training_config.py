@@ -1,0 +1,157 @@
+"""A training run's settings: the config dataclass, hyperparameters from YAML, and the
+checks of a run's inputs (env id, env keyword arguments, warm-start options) made before
+anything is written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+import hexapod_env  # noqa: F401  (registers the environments)
+from hexapod_env.resources import AGENTS
+
+ALGOS = ("ppo", "sac")
+HYPERPARAM_DIR = AGENTS / "hyperparams"
+REQUIRED_KEYS = {
+    "ppo": (
+        "n_envs",
+        "normalize",
+        "policy",
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "gamma",
+        "gae_lambda",
+        "learning_rate",
+        "clip_range",
+        "ent_coef",
+        "policy_kwargs",
+    ),
+    "sac": (
+        "n_envs",
+        "normalize",
+        "policy",
+        "learning_rate",
+        "buffer_size",
+        "batch_size",
+        "learning_starts",
+        "gamma",
+        "tau",
+        "train_freq",
+        "gradient_steps",
+        "policy_kwargs",
+    ),
+}
+EVAL_SEED_OFFSET = 10_000
+"""Eval env seeds start here, away from the training seeds."""
+
+
+@dataclass
+class TrainConfig:
+    """Everything a training run needs (saved as the run's config.json).
+
+    Attributes:
+        env_id: Registered environment id. algo: "ppo" or "sac".
+        run_dir: Folder of this run (must not exist unless resuming).
+        total_steps: Environment steps to train for. seed: Base seed.
+        n_envs: Parallel environments (None: from the hyperparameters).
+        env_kwargs: Keyword arguments of the environment.
+        hyperparams: Algorithm hyperparameters (loaded from YAML when empty).
+        eval_freq: Env steps between evaluations. eval_episodes: Episodes per evaluation.
+        checkpoint_freq: Env steps between checkpoints.
+        resume: Checkpoint zip to continue from ("" for a fresh run).
+        init_from: Model zip whose weights (and observation statistics) start a new run,
+            a warm start on this run's env id and hyperparameters ("" for random weights).
+        init_log_std: With ``init_from`` (PPO): set the policy's log standard deviation to
+            this value [-] after loading the weights, so that fine-tuning explores again
+            (a warm start otherwise keeps the source's, which PPO has shrunk; the
+            ``log_std_init`` hyperparameter applies to fresh weights only). None keeps it.
+        progress: Show a progress bar.
+    """
+
+    env_id: str
+    algo: str = "ppo"
+    run_dir: str = ""
+    total_steps: int = 20_000
+    seed: int = 0
+    n_envs: int | None = None
+    env_kwargs: dict = field(default_factory=dict)
+    hyperparams: dict = field(default_factory=dict)
+    eval_freq: int = 2_000
+    eval_episodes: int = 4
+    checkpoint_freq: int = 2_000
+    resume: str = ""
+    init_from: str = ""
+    init_log_std: float | None = None
+    progress: bool = True
+
+
+def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
+    """Hyperparameters of ``algo`` for ``env_id`` from YAML, checking every required key.
+
+    Raises:
+        ValueError: unknown algorithm, env id missing from the file, or a missing key.
+    """
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    file = Path(path) if path else HYPERPARAM_DIR / f"{algo}.yml"
+    if not file.is_file():
+        raise ValueError(f"--hyperparams {file}: the hyperparameter file does not exist")
+    table = yaml.safe_load(file.read_text()) or {}
+    if env_id not in table:
+        raise ValueError(f"no hyperparameters for env id {env_id!r} in {file}")
+    params = dict(table[env_id])
+    missing = [k for k in REQUIRED_KEYS[algo] if k not in params]
+    if missing:
+        raise ValueError(f"hyperparameters for {env_id!r} in {file} lack keys {missing}")
+    return params
+
+
+LOG_STD_RANGE = (-5.0, 1.0)
+"""Allowed ``init_log_std`` [-]: standard deviations of about 0.007 to 2.7 on the [-1, 1] box."""
+
+
+def check_init_log_std(cfg: TrainConfig) -> None:
+    """Raise ValueError for an ``init_log_std`` without a PPO warm start or out of range."""
+    value = cfg.init_log_std
+    if value is None:
+        return
+    if not cfg.init_from or cfg.algo != "ppo":
+        raise ValueError("--init-log-std needs --init-from and --algo ppo")
+    lo, hi = LOG_STD_RANGE
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"--init-log-std must be within [{lo}, {hi}], got {value!r}")
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ValueError for an id that is not registered."""
+    import gymnasium as gym
+
+    if env_id not in gym.registry:
+        ours = [k for k in gym.registry if k.startswith("hexapod_env/")]
+        raise ValueError(f"unknown env id {env_id!r}; registered here: {ours}")
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict) -> None:
+    """Make the env once with ``env_kwargs``, so that a bad keyword or value is reported as
+    such before any run folder or worker process exists.
+
+    Raises:
+        ValueError: the env refuses the keyword arguments (its message names the parameter).
+    """
+    import gymnasium as gym
+
+    steps = env_kwargs.get("max_episode_steps")
+    if steps is not None and (not isinstance(steps, int) or steps < 1):
+        raise ValueError(f"--env-kwargs: max_episode_steps must be an integer >= 1, got {steps!r}")
+    try:
+        env = gym.make(env_id, **env_kwargs)
+    except Exception as e:  # noqa: BLE001 - whatever the env raises, say it here, before a run
+        msg = f"--env-kwargs {json.dumps(env_kwargs)} for {env_id}: {type(e).__name__}: {e}"
+        raise ValueError(msg) from None
+    env.close()

@@ -1,0 +1,193 @@
+"""The tuned-constant baseline: the best fixed action per setting, by black-box search.
+
+An expert's first question about a learned gait policy is whether simply tuning the constant
+parameters would do as well. :func:`tune_constant` answers it per setting with a coordinate
+scan of the action box followed by CMA-ES (pycma), with the energy QP underneath, on a
+training seed (the held-out evaluation seeds of :mod:`hexapod_env.rl.evaluation` are never used).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from hexapod_env.rl.evaluation import ConstantAgent, Setting, run_episode
+from hexapod_env.rl.evaluation_report import SPEED_TOLERANCE
+
+INFEASIBLE = 1e3
+"""Search score offset of a candidate that fell or missed the speed by more than 5 % [-]; its
+violation is added, so the search still moves towards the feasible set."""
+TUNE_SIGMA = 0.3
+"""Initial CMA-ES step size, in action units ([-1, 1] box), around the scan's best point."""
+SCAN_LEVELS = (-1.0, -0.5, 0.5, 1.0)
+"""Values each action component takes in the coordinate scan, the others at zero."""
+
+
+def episode_steps(env_id: str, steps: int | None, max_steps: int | None = None) -> int:
+    """Candidate episode length: ``steps``, else the env's own episode length, capped by
+    ``max_steps`` [env steps]."""
+    if steps is None:
+        steps = gym.spec(env_id).max_episode_steps or 16
+    return min(steps, max_steps) if max_steps else steps
+
+
+def tune_constant(
+    env_id: str,
+    setting: Setting,
+    env_kwargs: dict,
+    candidates: int,
+    seed: int = 0,
+    steps: int | None = None,
+    sigma: float = TUNE_SIGMA,
+) -> np.ndarray:
+    """Best fixed action on a training seed: minimum CoT with no fall and the achieved speed
+    within 5 % of the command.
+
+    The search spends ``candidates`` episodes of ``steps`` env steps (None: the env's own
+    episode length, so a candidate pays for its posture change over as many steps as a
+    held-out episode does), all on one seed:
+
+    1. the zero action (the nominal plan), so the result is never worse than it there;
+    2. where the budget allows (``candidates`` > 4 n + 1 for n action components), a
+       coordinate scan: each component at :data:`SCAN_LEVELS` with the others at zero, then
+       the combination of every component's best level;
+    3. CMA-ES from the best point so far with step size ``sigma``, for the rest.
+
+    A candidate that falls or misses the speed scores :data:`INFEASIBLE` plus its violation
+    (1 for a fall, plus the relative speed error beyond 5 %): where no candidate is feasible,
+    the least infeasible one is returned.
+
+    Raises:
+        ValueError: ``candidates`` or ``steps`` below 1, or ``sigma`` outside (0, 1].
+    """
+    steps = episode_steps(env_id, steps)
+    if candidates < 1 or steps < 1:
+        raise ValueError(f"candidates and steps must be >= 1, got {candidates}, {steps}")
+    if not 0.0 < sigma <= 1.0:
+        raise ValueError(f"sigma must be in (0, 1] (the action box is [-1, 1]), got {sigma}")
+    search = _Search(env_id, setting, env_kwargs, seed, steps, candidates)
+    n = search.n
+    zero = search.score(np.zeros(n))
+    if search.left >= len(SCAN_LEVELS) * n + 1:
+        _coordinate_scan(search, zero)
+    if search.left >= 2:
+        _cma(search, sigma)
+    return search.best.astype(np.float32)
+
+
+class _Search:
+    """Scores candidates within a budget and keeps the best one."""
+
+    def __init__(self, env_id, setting, env_kwargs, seed, steps, candidates):
+        self.env_id, self.setting, self.env_kwargs = env_id, setting, env_kwargs
+        self.seed, self.steps, self.left = seed, steps, candidates
+        env = gym.make(env_id)
+        self.n = env.action_space.shape[0]
+        env.close()
+        self.best, self.best_score = np.zeros(self.n), math.inf
+
+    def score(self, a: np.ndarray) -> float:
+        """CoT of a feasible candidate, else INFEASIBLE + violation (one episode of budget)."""
+        res = run_episode(
+            self.env_id, ConstantAgent(a), self.setting, self.seed, self.env_kwargs, self.steps
+        )
+        self.left -= 1
+        miss = abs(res["achieved_speed"] - self.setting.speed) / self.setting.speed
+        violation = float(res["fell"]) + max(miss - SPEED_TOLERANCE, 0.0)
+        if violation == 0.0 and math.isfinite(res["cot"]):
+            f = float(res["cot"])
+        else:
+            f = INFEASIBLE + violation
+        if f < self.best_score:
+            self.best, self.best_score = np.array(a, dtype=float), f
+        return f
+
+
+def _coordinate_scan(search: _Search, zero: float) -> None:
+    """Each component alone at every scan level, then the per-component best levels together."""
+    combined = np.zeros(search.n)
+    for i in range(search.n):
+        best_level, best_f = 0.0, zero
+        for level in SCAN_LEVELS:
+            a = np.zeros(search.n)
+            a[i] = level
+            f = search.score(a)
+            if f < best_f:
+                best_level, best_f = level, f
+        combined[i] = best_level
+    if np.count_nonzero(combined) > 1:  # a single non-zero component was scored already
+        search.score(combined)
+
+
+def _cma(search: _Search, sigma: float) -> None:
+    """CMA-ES (pycma) inside the [-1, 1] box from the best point so far."""
+    import cma
+
+    popsize = min(4 + int(3 * math.log(search.n)), search.left)
+    es = cma.CMAEvolutionStrategy(
+        search.best.clip(-1, 1),
+        sigma,
+        {"bounds": [-1, 1], "popsize": popsize, "seed": search.seed + 1, "verbose": -9},
+    )
+    while search.left > 0:
+        xs = es.ask()[: search.left]
+        fs = [search.score(np.asarray(x)) for x in xs]
+        if len(xs) == popsize:
+            es.tell(xs, fs)
+
+
+@dataclass(frozen=True)
+class TuneJob:
+    """Tuned-constant search for one setting (see :func:`tune_constant`)."""
+
+    env_id: str
+    setting: Setting
+    env_kwargs: dict
+    candidates: int
+    max_steps: int | None = None
+    steps: int | None = None
+
+
+def run_tune_job(job: TuneJob) -> list[float]:
+    steps = episode_steps(job.env_id, job.steps, job.max_steps)
+    best = tune_constant(job.env_id, job.setting, job.env_kwargs, job.candidates, steps=steps)
+    return best.tolist()
+
+
+TUNED_FILE = "tuned_actions.json"
+"""Where :func:`hexapod_env.rl.evaluation.evaluate` writes a results folder's tuned constants."""
+
+
+def save_tuned(out_dir: Path, env_id: str, actions: dict) -> Path:
+    """Write the tuned constant of every setting (``{Setting: action}``) to ``out_dir``."""
+    rows = [
+        {"speed": s.speed, "slope": s.slope, "action": np.asarray(a, float).tolist()}
+        for s, a in actions.items()
+    ]
+    path = Path(out_dir) / TUNED_FILE
+    path.write_text(json.dumps({"env_id": env_id, "settings": rows}, indent=2))
+    return path
+
+
+def load_tuned(folder: Path, env_id: str, settings: list[Setting]) -> dict:
+    """The tuned constants an earlier evaluation found, for reuse without a new search.
+
+    Raises:
+        ValueError: no tuned constants in ``folder``, another env id, or a missing setting.
+    """
+    path = Path(folder) / TUNED_FILE
+    if not path.is_file():
+        raise ValueError(f"--tuned-from {folder}: no {TUNED_FILE} there")
+    data = json.loads(path.read_text())
+    if data["env_id"] != env_id:
+        raise ValueError(f"--tuned-from {folder}: tuned on {data['env_id']}, not {env_id}")
+    found = {Setting(r["speed"], r["slope"]): np.array(r["action"]) for r in data["settings"]}
+    missing = [s for s in settings if s not in found]
+    if missing:
+        raise ValueError(f"--tuned-from {folder}: no tuned constant for {missing}")
+    return {s: found[s] for s in settings}

@@ -1,0 +1,390 @@
+"""One control loop, planner → controller → MuJoCo physics, metering energy (paper Sec. IV).
+
+Usable without Gymnasium::
+
+    walker = Walker(PlannerConfig(speed=0.3), WalkerConfig(controller="energy"))
+    result = walker.run_phases(10)
+    print(result.average_power, result.cot)
+
+Physics runs at the model's 1 kHz. The planner is sampled and the optimiser term of eq. (41)
+recomputed every ``qp_every`` physics steps, and whenever the plan's stance set changes; the
+PD term of eq. (41) runs at the physics rate inside MuJoCo's actuators, on references expanded
+to second order between samples (:mod:`hexapod_env.walker.actuation`; exact with ``qp_every=1``, the
+default). Energy is metered every physics step from the torque the actuators applied and the
+joint velocity measured before the step (eq. 12). Falls, MuJoCo warnings and divergence stop
+the run with a reason; MuJoCo's silent reset after a bad acceleration is never continued from.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hexapod_env.control import ForceLimits, make_controller
+from hexapod_env.control.base import ControlTarget
+from hexapod_env.dynamics import make_dynamics
+from hexapod_env.energy import EnergyMeter, cost_of_transport
+from hexapod_env.model import robot
+from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.walker.actuation import reference_controls, torque_control, use_pd_actuators
+from hexapod_env.walker.compiled import SLIP_EVERY, CompiledSteps
+from hexapod_env.walker.config import (
+    DIVERGED,
+    WARNED,
+    WalkerConfig,
+    WalkResult,
+    slip_sample,
+    state_check,
+    tracking_error,
+)
+from hexapod_env.walker.plan_state import plan_target, set_plan_state
+from hexapod_env.walker.traces import Traces
+
+__all__ = ["SLIP_EVERY", "WalkResult", "Walker", "WalkerConfig"]
+
+PROGRESS_EVERY = 1000
+"""Physics steps between two progress calls of :meth:`Walker.run`."""
+_NO_FORCES = np.zeros((robot.N_LEGS, 3))
+"""Planned forces recorded on held steps (no new distribution was computed)."""
+WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
+
+
+class Walker(CompiledSteps):
+    """Planner, controller and MuJoCo physics in one loop.
+
+    Args:
+        planner_config: Gait, speed, posture and slope (``slope_deg`` sets the terrain).
+        config: Controller, dynamics backend, QP rate and safety thresholds.
+    """
+
+    def __init__(
+        self, planner_config: PlannerConfig | None = None, config: WalkerConfig | None = None
+    ):
+        self.planner_config = planner_config or PlannerConfig()
+        self.config = config or WalkerConfig()
+        cfg = self.config
+        slope = self.planner_config.slope_deg
+        self.model = robot.load_model(slope, cfg.friction)
+        self.data = mujoco.MjData(self.model)
+        self.index = robot.RobotIndex(self.model)
+        self.dt = float(self.model.opt.timestep)
+        self.mass = float(self.model.body_mass.sum())
+        self.normal = robot.terrain_normal(slope)
+        self.terrain_rotation = robot.terrain_rotation(slope)
+        self.dynamics = make_dynamics(cfg.dynamics, self.model)
+        kwargs = {"motors": cfg.motors, "kappa": cfg.kappa}
+        if cfg.gains is not None:
+            kwargs["gains"] = cfg.gains
+        if cfg.controller != "pd":
+            kwargs["limits"] = ForceLimits(cfg.controller_friction, cfg.normal_min)
+        if cfg.controller in ("energy", "torque"):
+            kwargs["solver"] = cfg.solver
+        self.controller = make_controller(cfg.controller, **kwargs)
+        ctrl = self.controller
+        self._kp, self._kd = ctrl.gains.kp, ctrl.gains.kd  # eq. (41)'s gains, also in MuJoCo
+        use_pd_actuators(self.model, self._kp, self._kd, ctrl.tau_limit)
+        self.meter = EnergyMeter(self.controller.power_model)
+        self._cos_tilt = float(np.cos(np.deg2rad(cfg.fall_tilt_deg)))
+        self.modulator = None
+        """Optional object with ``sample(planner, t)`` and ``stance_mask(planner, t)``
+        replacing the planner's own (:class:`~hexapod_env.envs.body.TrajectoryModulator`)."""
+        self.reset()
+
+    # ----------------------------------------------------------------- state getters
+    @property
+    def time(self) -> float:
+        """Simulated time since reset [s]."""
+        return self.data.time
+
+    def trunk_height(self) -> float:
+        """Trunk-centre height above the terrain plane along its normal [m]."""
+        return float(self.data.qpos[:3] @ self.normal)
+
+    def trunk_advance(self) -> float:
+        """Trunk-centre position along the terrain's uphill x axis [m]."""
+        return float(self.data.qpos[:3] @ self.terrain_rotation[:, 0])
+
+    def foot_positions(self) -> np.ndarray:
+        """Foot-sphere centres in the world, (6, 3) [m]."""
+        return self.data.site_xpos[self.index.foot_site]
+
+    # ----------------------------------------------------------------------- control
+    def reset(self, rng: np.random.Generator | None = None, joint_noise: float = 0.0) -> None:
+        """Put the robot in the plan's initial pose (optionally with joint noise [rad])."""
+        self.planner = Planner(self.planner_config)
+        mujoco.mj_resetData(self.model, self.data)
+        set_plan_state(self.model, self.data, self.planner.sample(0.0))
+        if joint_noise > 0.0:
+            rng = rng if rng is not None else np.random.default_rng()
+            self.data.qpos[7:] += rng.uniform(-joint_noise, joint_noise, robot.N_JOINTS)
+        mujoco.mj_forward(self.model, self.data)
+        self.controller.reset()
+        self.meter.reset()
+        self._start_advance = self.trunk_advance()
+        self._steps = 0
+        self.status_counts: dict[str, int] = {}
+        self.stop_reason = ""
+        self._anchor = self.foot_positions().copy()
+        self._was_stance = np.ones(robot.N_LEGS, dtype=bool)
+        self.max_slip = 0.0
+        self.max_tracking_error = 0.0
+        self.traces = Traces() if self.config.record else None
+        self.last_output = None
+        self.last_plan = None
+        # The block of steps between two solves: its controls and position references.
+        n = self.config.qp_every
+        self._controls = np.zeros((n, robot.N_JOINTS))
+        self._q_refs = np.zeros((n, robot.N_JOINTS))
+        self._q_ref = self._q_refs[0]
+        self._block_stance: np.ndarray | None = None
+        self._block_row = self._block_left = 0
+        self._bind()
+
+    def _bind(self) -> None:
+        """Views into MjData and the compiled paths' arguments, fetched once per reset (MjData's
+        buffers stay put across resets); a copied or unpickled walker binds its own."""
+        self._warnings = self.data.warning.number
+        self._trunk_xmat = self.data.xmat[self.index.trunk_body]
+        self._joint_qvel = self.data.qvel[6:]
+        self._ctrl = self.data.ctrl
+        self._applied = self.data.actuator_force
+        self._qvel_before = np.zeros(robot.N_JOINTS)
+        power = self.meter.model
+        self._power_args = (power.c, power.r, power.regen)
+        self._checks = (
+            self.data.qpos,
+            self.data.qvel,
+            self._trunk_xmat,
+            self.normal,
+            self.config.fall_height,
+            self._cos_tilt,
+            self._warnings,
+        )
+        self._setup_compiled()
+
+    def __setstate__(self, state: dict) -> None:
+        # A copy's arrays are its own: re-create the views into its MjData and, for the
+        # compiled paths, the addresses of its own MuJoCo structures and buffers.
+        self.__dict__.update(state)
+        self._bind()
+
+    def target(self, plan) -> ControlTarget:
+        """Controller target from a plan sample at the current trunk attitude."""
+        return plan_target(plan, self._trunk_xmat, self.normal)
+
+    def stance_mask(self, t: float) -> np.ndarray:
+        """The plan's stance mask at time ``t`` (the modulator's, if one is set)."""
+        if self.modulator is None:
+            return self.planner.stance_mask(t)
+        return self.modulator.stance_mask(self.planner, t)
+
+    def replan(self) -> None:
+        """Make the next step sample the plan and solve anew (e.g. after a new action)."""
+        self._block_left = 0
+
+    def step(self) -> bool:
+        """Advance one physics step; returns False once the walk has stopped.
+
+        A new optimiser solve (and plan sample) starts a block of at most ``qp_every`` steps,
+        cut short when the plan's stance set changes; within it the actuators follow the
+        controls computed at its start (:mod:`hexapod_env.walker.actuation`).
+        """
+        self._step(1)
+        return not self.stop_reason
+
+    def _step(self, limit: int) -> int:
+        """One step as :meth:`step`; a compiled solve step may run up to ``limit`` steps in
+        all (its held steps, and on a plain plan further blocks: :meth:`_compiled_step`).
+        Returns the number of steps run."""
+        if self.stop_reason:
+            return 0
+        m, d = self.model, self.data
+        t_before = d.time
+        stance = self.stance_mask(t_before)
+        self._qvel_before[:] = self._joint_qvel
+        done = 0
+        if self._block_left == 0 or stance is not self._block_stance:
+            plan, stepped = None, False
+            if self._compiled_solve:
+                plan, stepped, done = self._compiled_step(t_before, stance, limit)
+                if plan is None:  # every step ran compiled
+                    return done
+                t_before = d.time  # after the ``done`` compiled steps, in the same stance
+            if not stepped:
+                mujoco.mj_step1(m, d)
+            status = self._solve(t_before, stance, plan)
+            mujoco.mj_step2(m, d)
+        else:
+            row = self._block_row
+            self._ctrl[:] = self._controls[row]
+            self._q_ref = self._q_refs[row]
+            self._block_row = row + 1
+            self._block_left -= 1
+            status = "held"
+            mujoco.mj_step(m, d)
+        self.status_counts[status] = self.status_counts.get(status, 0) + 1
+        self.meter.update(self._qvel_before, self._applied, self.dt)
+        self._steps += 1
+        self._check(t_before, stance, status)
+        return 1 + done
+
+    def advance(self, n_steps: int) -> bool:
+        """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of
+        :meth:`step` would, bit for bit; returns False once the walk has stopped.
+
+        Runs of held steps go to one compiled call each (:mod:`hexapod_env.walker.held_steps`)
+        where available, which is most steps with ``qp_every`` > 1; with compiled solve steps
+        (:mod:`hexapod_env.walker.warm_step`) a block's solve and held steps are often one call.
+        """
+        left = int(n_steps)
+        while left > 0 and not self.stop_reason:
+            k = self._held_run(left) if self._compiled_held and self._block_left else 0
+            if k == 0:
+                k = max(self._step(left), 1)
+            left -= k
+        return not self.stop_reason
+
+    def steps_until(self, end_time: float) -> int:
+        """Physics steps until the clock reaches ``end_time`` [s] (to within half a step)."""
+        if not np.isfinite(end_time):
+            raise ValueError(f"end_time must be a finite time in s, got {end_time!r}")
+        t, n, dt, stop = self.data.time, 0, self.dt, end_time - 0.5 * self.dt
+        while t < stop:  # MuJoCo's clock adds dt each step; so does this count
+            t += dt
+            n += 1
+        return n
+
+    def _stop_on(self, code: int, clock_reset: bool) -> bool:
+        """Set :attr:`stop_reason` for a :func:`state_check` code, or for MuJoCo's silent
+        reset of the clock; returns whether the walk stopped."""
+        if code == WARNED or clock_reset:
+            self.stop_reason = "mujoco_warning:" + (",".join(self.warnings()) or "reset")
+        elif code:
+            self.stop_reason = "divergence" if code == DIVERGED else "fall"
+        return bool(self.stop_reason)
+
+    def _plan(self, t: float):
+        """The plan sample at time ``t`` [s] (the modulator's, if one is set)."""
+        if self.modulator is None:
+            return self.planner.sample(t)
+        return self.modulator.sample(self.planner, t)
+
+    def _solve(self, t: float, stance: np.ndarray, plan=None) -> str:
+        """Plan sample (unless given), optimiser solve and the controls of a new block;
+        returns the status."""
+        ctrl, d = self.controller, self.data
+        if plan is None:
+            plan = self._plan(t)
+        target = self.target(plan)
+        dyn = (
+            self.dynamics.compute(d, target.stance, with_jdot=False)
+            if ctrl.needs_dynamics
+            else None
+        )
+        try:
+            out = ctrl.compute(dyn, d.qpos, d.qvel, target)
+        except ValueError:
+            if all(np.isfinite(v).all() for v in (plan.q, plan.qd, plan.qdd)):
+                raise
+            # A plan sample at a singular leg pose (NaN rates): stop, never actuate NaN.
+            self.stop_reason = "plan_singular"
+            self._ctrl[:] = 0.0
+            return "plan_singular"
+        n = self.config.qp_every
+        controls, q_refs = self._controls, self._q_refs
+        if out.info.status == "fallback_hold":  # apply the held torque itself, for one step
+            ok = torque_control(out.tau, self._kp, self._kd, d.qpos[7:], d.qvel[6:], controls[0])
+            q_refs[0] = plan.q
+            n = 1
+        else:
+            ok = reference_controls(
+                out.tau_opt,
+                self._kp,
+                self._kd,
+                plan.q,
+                plan.qd,
+                plan.qdd,
+                self.dt,
+                controls,
+                q_refs,
+            )
+        if not ok:  # never hand a non-finite control to the actuators
+            self.stop_reason = "divergence"
+            controls[0] = 0.0
+        self._ctrl[:] = controls[0]
+        self._q_ref = q_refs[0]
+        self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
+        self.last_output, self.last_plan = out, plan
+        return out.info.status
+
+    def _check(self, t_before: float, stance: np.ndarray, status: str, code=None) -> None:
+        """After a step: stop on a bad state (``code`` of :func:`state_check`, computed here
+        if None), record traces, sample slip."""
+        d = self.data
+        if self.stop_reason:
+            return
+        if code is None:
+            code = state_check(*self._checks)
+        if self._stop_on(code, d.time <= t_before):  # MuJoCo's reset leaves the clock at zero
+            return
+        if self.traces is not None:
+            err = tracking_error(self._q_ref, d.qpos)
+            self.max_tracking_error = max(self.max_tracking_error, err)
+            forces = _NO_FORCES if status == "held" else self.last_output.forces
+            self.traces.record(self, stance, forces, status, err)
+        if self._steps % SLIP_EVERY == 0 or stance is not self._was_stance:
+            self._check_slip(stance)
+
+    def _check_slip(self, stance: np.ndarray) -> None:
+        """Track each stance foot's in-plane drift from where it touched down (sampled)."""
+        d = self.data
+        drift = slip_sample(
+            d.site_xpos, self.index.foot_site, stance, self._was_stance, self._anchor, self.normal
+        )
+        self._was_stance = stance
+        self.max_slip = max(self.max_slip, drift)
+        if self.traces is None:
+            err = tracking_error(self._q_ref, d.qpos)
+            self.max_tracking_error = max(self.max_tracking_error, err)
+
+    def warnings(self) -> dict[str, int]:
+        """MuJoCo warning counts by name (non-zero only)."""
+        counts = self.data.warning.number
+        return {WARNING_NAMES[i]: int(n) for i, n in enumerate(counts) if n}
+
+    def run(self, duration: float, progress=None) -> WalkResult:
+        """Run for ``duration`` simulated seconds (or until the walk stops)."""
+        if not np.isfinite(duration) or duration <= 0:
+            raise ValueError(f"duration must be > 0 s, got {duration!r}")
+        n = int(round(duration / self.dt))
+        for start in range(0, n, PROGRESS_EVERY):
+            if progress is not None:
+                progress(start, n)
+            if not self.advance(min(PROGRESS_EVERY, n - start)):
+                break
+        return self.result()
+
+    def run_phases(self, n_phases: int, progress=None) -> WalkResult:
+        """Run ``n_phases`` whole gait phases."""
+        if int(n_phases) != n_phases or n_phases < 1:
+            raise ValueError(f"n_phases must be an integer >= 1, got {n_phases!r}")
+        return self.run(n_phases * self.planner.phase_duration, progress)
+
+    def result(self) -> WalkResult:
+        """Summary of the walk so far."""
+        duration = self.meter.time
+        distance = self.trunk_advance() - self._start_advance
+        return WalkResult(
+            duration=duration,
+            distance=distance,
+            energy=self.meter.energy,
+            average_power=self.meter.average_power,
+            average_speed=distance / duration if duration > 0 else 0.0,
+            cot=cost_of_transport(self.meter.energy, self.mass, distance),
+            stop_reason=self.stop_reason,
+            solver_status=dict(self.status_counts),
+            warnings=self.warnings(),
+            max_slip=self.max_slip,
+            max_tracking_error=self.max_tracking_error,
+            traces=self.traces,
+        )
