@@ -10,6 +10,15 @@
 Both run their grid in this process, in ``--workers`` local processes, or as Ray tasks
 (``--ray`` for a local Ray instance, ``--ray-address`` for a running cluster) with the same
 results; see docs/ray.md. Run ``python evaluate.py <command> --help`` for the options.
+
+Every results folder gets ``run.json``: the command line, env id and kwargs, the model files
+with their sha256, the package version and git commit.
+
+SAFETY: a policy's model.zip and vecnormalize.pkl are Python pickles, and loading a pickle
+runs the code its author put in it. Load policies only from sources you trust. By default the
+statistics are read from vecnormalize.npz (plain arrays, no code); a .pkl is unpickled only
+when named with --vecnormalize. The shipped policies' files are checked against the sha256 in
+their folder's manifest.json before loading.
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ def paper(args: argparse.Namespace) -> int:
     import dataclasses
 
     from agents.paper import CampaignConfig, run_campaign
+    from agents.provenance import run_record
     from agents.runners import make_runner
 
     cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
@@ -33,7 +43,10 @@ def paper(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     runner = make_runner(args.ray, args.ray_address, args.workers)
     try:
-        summary = run_campaign(out, cfg, progress=not args.no_progress, runner=runner)
+        record = run_record(["evaluate.py", *args.argv], None, None, command_name="paper")
+        summary = run_campaign(
+            out, cfg, progress=not args.no_progress, runner=runner, record=record
+        )
     except (FileExistsError, RuntimeError) as e:
         raise SystemExit(f"error: {e}") from None
     print((out / "report.md").read_text())
@@ -45,6 +58,7 @@ def paper(args: argparse.Namespace) -> int:
 
 def compare(args: argparse.Namespace) -> int:
     from agents.evaluation import Setting, ZeroAgent, evaluate
+    from agents.provenance import run_record
     from agents.runners import make_runner
     from agents.training_config import check_env_id, check_env_kwargs
 
@@ -56,14 +70,12 @@ def compare(args: argparse.Namespace) -> int:
         raise SystemExit(f"error: {e}") from None
     import gymnasium as gym
 
-    shape = gym.make(args.env).action_space.shape
+    probe = gym.make(args.env)
+    shape, obs_shape = probe.action_space.shape, probe.observation_space.shape
+    probe.close()
     settings = [Setting(v, s) for v in args.speeds for s in args.slopes]
     agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
     model = Path(args.model) if args.model else PRETRAINED / args.env.split("/")[-1] / "model.zip"
-    if model.exists():
-        agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
-    elif args.model:
-        raise SystemExit(f"--model {model} does not exist")
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
     if out.exists():
         raise SystemExit(f"--out {out} exists; choose a new results folder")
@@ -71,14 +83,37 @@ def compare(args: argparse.Namespace) -> int:
         raise SystemExit(
             f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
         )
+    if model.exists():
+        agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
+        try:  # before any episode: a bad file must not cost a grid of baselines
+            agents["policy"].check(obs_shape)
+        except ValueError as e:
+            raise SystemExit(f"error: {e}") from None
+    elif args.model:
+        raise SystemExit(f"--model {model} does not exist")
     tuned = None
     if args.tuned_from:
         from agents.tuning import load_tuned
 
         try:
-            tuned = load_tuned(Path(args.tuned_from), args.env, settings)
+            tuned = load_tuned(Path(args.tuned_from), args.env, settings, env_kwargs)
         except ValueError as e:
             raise SystemExit(str(e)) from None
+    elif args.tune > 0:
+        from agents.tuning import scan_note
+
+        note = scan_note(shape[0], args.tune)
+        if note:
+            print(f"note: {note}", file=sys.stderr)
+    policy = agents.get("policy")
+    files = {
+        "model": policy.model_path if policy else None,
+        "vecnormalize": policy.vecnormalize_path if policy else None,
+        "tuned_from": Path(args.tuned_from) / "tuned_actions.json" if args.tuned_from else None,
+    }
+    record = run_record(
+        ["evaluate.py", *args.argv], args.env, env_kwargs, files, command_name="compare"
+    )
     with make_runner(args.ray, args.ray_address, args.workers) as runner:
         summary = evaluate(
             args.env,
@@ -94,6 +129,7 @@ def compare(args: argparse.Namespace) -> int:
             tune_steps=args.tune_steps,
             tuned=tuned,
             env_kwargs=env_kwargs,
+            record=record,
         )
     print((out / "summary.md").read_text())
     failures = json.loads((out / "failures.json").read_text())
@@ -109,25 +145,33 @@ def env_kwargs_arg(text: str) -> dict:
 
 
 def policy_agent(model: Path, vecnormalize: str | None, without: bool):
-    """The policy with its observation statistics: ``--vecnormalize``, else those saved
-    beside the model; an error where none are found, unless ``--no-vecnormalize`` says the
-    model was trained without them (a normalised policy fed raw observations walks badly,
-    and silently)."""
+    """The policy with its observation statistics: ``--vecnormalize`` (a ``.npz``, or a
+    ``.pkl`` named outright: trusted files only), else the ``vecnormalize.npz`` saved beside
+    the model, never a pickle found there; an error where none are found, unless
+    ``--no-vecnormalize`` says the model was trained without them (a normalised policy fed
+    raw observations walks badly, and silently)."""
     from agents.evaluation import PolicyAgent
-    from agents.run_folder import vecnormalize_for
+    from agents.model_files import beside, find_statistics
 
     if without and vecnormalize:
         raise SystemExit("--vecnormalize and --no-vecnormalize exclude each other")
     if without:
         return PolicyAgent(model.resolve(), None)
-    found = Path(vecnormalize) if vecnormalize else vecnormalize_for(model)
+    found = Path(vecnormalize) if vecnormalize else find_statistics(model)
+    if found is None and beside(model, ".pkl") is not None:
+        raise SystemExit(
+            f"beside {model} only the pickle {beside(model, '.pkl')} holds its statistics, and "
+            "a pickle runs code when loaded, so it is not read by default: pass it with "
+            "--vecnormalize if you trust its source (or write a .npz beside it once with "
+            "`python -m agents.ship_policy npz <file>`)"
+        )
     if found is None or not found.is_file():
         where = (
             f"--vecnormalize {vecnormalize}" if vecnormalize else f"no statistics beside {model}"
         )
         raise SystemExit(
-            f"{where}: not found; pass the model's vecnormalize.pkl with --vecnormalize, or "
-            "--no-vecnormalize for a model trained without VecNormalize"
+            f"{where}: not found; pass the model's vecnormalize.npz (or a trusted .pkl) with "
+            "--vecnormalize, or --no-vecnormalize for a model trained without VecNormalize"
         )
     return PolicyAgent(model.resolve(), found.resolve())
 
@@ -171,11 +215,16 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command")
     c = sub.add_parser("compare", help="policy vs pure-QP baselines (default)")
     c.add_argument("--env", default="hexapod_env/ElSpiderGait-v1", help="env id")
-    c.add_argument("--model", help="policy .zip (default: agents/pretrained/<env>/model.zip)")
+    c.add_argument(
+        "--model",
+        help="policy .zip (default: agents/pretrained/<env>/model.zip). A model zip is a "
+        "pickle: loading one from elsewhere runs its author's code",
+    )
     c.add_argument(
         "--vecnormalize",
-        help="VecNormalize statistics (default: vecnormalize.pkl beside the model, or the "
-        "checkpoint's model_vecnormalize_<N>_steps.pkl)",
+        help="VecNormalize statistics: .npz (no code) or .pkl (a pickle: it runs code, trusted "
+        "files only) (default: vecnormalize.npz beside the model, or the checkpoint's "
+        "model_vecnormalize_<N>_steps.npz; a pickle is never read by default)",
     )
     c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
     c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
@@ -203,8 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--tune",
         type=int,
         default=0,
-        help="tuned-constant baseline: search episodes per setting, a coordinate scan of the "
-        "action box then CMA-ES (0: none)",
+        help="tuned-constant baseline: search episodes per setting: the zero action, a "
+        "coordinate scan of the action box where the budget holds it (4 n + 2 candidates for "
+        "an n-D action: 26 for Gait-v1's 6-D, 18 for Body-v0's 4-D; below that CMA-ES only, "
+        "as a note says), then CMA-ES (0: none)",
     )
     c.add_argument(
         "--tune-steps",
@@ -217,7 +268,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--tuned-from",
         metavar="DIR",
         help="reuse the tuned constants of an earlier results folder (its tuned_actions.json) "
-        "instead of a new search",
+        "instead of a new search; refused unless they were tuned on the same env id and "
+        "--env-kwargs",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(
@@ -245,6 +297,7 @@ def main(argv=None) -> int:
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["compare", *argv]
     args = build_parser().parse_args(argv)
+    args.argv = argv
     if getattr(args, "workers", 1) < 1:
         raise SystemExit("--workers must be >= 1")
     if getattr(args, "max_steps", None) is not None and args.max_steps < 1:

@@ -6,6 +6,14 @@ Example:
 
 Seed and hyperparameter sweeps on Ray Tune (see `python train.py sweep --help`):
     python train.py sweep --env hexapod_env/ElSpiderBody-v0 --sweep-dir runs/sweep-0
+
+Ctrl-C (SIGINT) or SIGTERM: the run saves a checkpoint at the step it reached and final/,
+prints the --resume command that continues it, and exits with 128 + the signal number.
+Every run folder has run.json: command line, env id and kwargs, start files with sha256,
+package version, git commit.
+
+SAFETY: model zips and vecnormalize.pkl files are Python pickles; loading one (--resume,
+--init-from) runs the code its author put in it. Use models only from sources you trust.
 """
 
 from __future__ import annotations
@@ -50,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--init-from",
         default="",
         help="model .zip whose weights and vecnormalize statistics start this new run "
-        "(warm start; same network and observation size)",
+        "(warm start; same network and observation size). A zip is a pickle: one from "
+        "elsewhere runs its author's code when loaded",
     )
     p.add_argument(
         "--init-log-std",
@@ -65,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="checkpoint .zip to continue: the run's latest checkpoint (same --run-dir: the "
         "curve, checkpoints and eval history go on, the old final/ is kept as "
         "final-<steps>/), or a model such as a shipped one (a new --run-dir starts at its "
-        "step count); trains with the checkpoint's own hyperparameters",
+        "step count); trains with the checkpoint's own hyperparameters. The zip and its "
+        "vecnormalize.pkl are pickles: from elsewhere, they run their author's code",
     )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
@@ -128,7 +138,10 @@ def sweep_main(argv: list[str]) -> int:
             max_failures=args.max_failures,
             max_concurrent=args.max_concurrent,
         )
-        summary = run_sweep(cfg, address=args.ray_address, workers=args.workers)
+        from agents.provenance import run_record
+
+        record = run_record(["train.py", "sweep", *argv], args.env, env_kwargs, {})
+        summary = run_sweep(cfg, address=args.ray_address, workers=args.workers, record=record)
     except (ValueError, FileNotFoundError) as e:
         raise SystemExit(f"error: {e}") from None
     print(json.dumps(summary, indent=2))
@@ -149,7 +162,7 @@ def main(argv=None) -> int:
         return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
     from agents.run_folder import run_settings
-    from agents.training import train
+    from agents.training import InterruptedRunError, train
     from agents.training_config import TrainConfig, check_env_id, load_hyperparams
 
     if args.env_kwargs is not None:
@@ -184,6 +197,9 @@ def main(argv=None) -> int:
         run = train(cfg, argv=["train.py", *argv])
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
+    except InterruptedRunError as e:
+        print(f"interrupted: {e}", file=sys.stderr)
+        return 128 + e.signum
     print(f"run folder: {run}")
     return 0
 

@@ -1,12 +1,14 @@
-"""Training callbacks: per-episode energy metrics in TensorBoard; VecNormalize beside the best."""
+"""Training callbacks: per-episode energy metrics in TensorBoard; VecNormalize beside the best;
+checkpoints with their statistics as ``.npz`` too; a clean stop on a signal."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
+from agents.model_files import save_npz_beside
 from agents.run_folder import BEST_FILE
 from hexapod_env.energy import cost_of_transport
 from hexapod_env.robot import GEOMETRY
@@ -75,6 +77,43 @@ class SaveBestStateCallback(BaseCallback):
         vec = self.model.get_vec_normalize_env()
         if vec is not None:
             vec.save(str(self.folder / "vecnormalize.pkl"))
+            save_npz_beside(vec, self.folder / "vecnormalize.pkl")
         best = {"mean_reward": float(self.parent.best_mean_reward), "steps": self.num_timesteps}
         (self.folder / BEST_FILE).write_text(json.dumps(best))
         return True
+
+
+class CheckpointWithNpzCallback(CheckpointCallback):
+    """SB3's CheckpointCallback (model, ``vecnormalize`` pickle, SAC replay buffer), plus the
+    statistics as ``model_vecnormalize_<N>_steps.npz``, which evaluation reads without
+    unpickling; ``save_now`` writes a checkpoint at the current step (after an interrupt)."""
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            self.save_now()
+        return True
+
+    def save_now(self) -> str:
+        """Save a checkpoint at ``num_timesteps``; returns the model zip's path."""
+        model_path = self._checkpoint_path(extension="zip")
+        self.model.save(model_path)
+        if self.save_replay_buffer and getattr(self.model, "replay_buffer", None) is not None:
+            self.model.save_replay_buffer(self._checkpoint_path("replay_buffer_", extension="pkl"))
+        vec = self.model.get_vec_normalize_env()
+        if self.save_vecnormalize and vec is not None:
+            pkl = self._checkpoint_path("vecnormalize_", extension="pkl")
+            vec.save(pkl)
+            save_npz_beside(vec, pkl)
+        return model_path
+
+
+class StopOnSignalCallback(BaseCallback):
+    """Ends ``learn`` at the next env step once ``received`` (a list that a signal handler
+    appends the signal number to) is not empty."""
+
+    def __init__(self, received: list[int]):
+        super().__init__()
+        self.received = received
+
+    def _on_step(self) -> bool:
+        return not self.received

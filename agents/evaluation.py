@@ -55,7 +55,12 @@ class PolicyAgent:
     """A saved SB3 model with its observation normalisation (deterministic actions).
 
     The files load on the first ``act`` (and again after unpickling), so an agent travels to
-    a worker process or a Ray task as two paths, not as a model.
+    a worker process or a Ray task as two paths, not as a model. ``check`` loads them once
+    beforehand, so that a bad file is refused before any episode runs.
+
+    Statistics are read by :func:`agents.model_files.load_statistics`: a ``.npz`` holds no
+    code; a ``.pkl`` is unpickled, which runs code (trusted files only). The model zip is a
+    pickle too (see :mod:`agents.model_files`).
     """
 
     def __init__(self, model_path: str | Path, vecnormalize_path: str | Path | None):
@@ -73,26 +78,21 @@ class PolicyAgent:
     def __repr__(self) -> str:
         return f"PolicyAgent({str(self.model_path)!r})"
 
-    def _load(self) -> None:
-        import pickle
+    def check(self, obs_shape=None) -> None:
+        """Load the model and statistics once (then drop them); ValueError naming a bad file."""
+        from agents.model_files import check_policy_files
 
+        check_policy_files(self.model_path, self.vecnormalize_path, obs_shape)
+
+    def _load(self) -> None:
         import torch
-        from stable_baselines3 import PPO, SAC
+
+        from agents.model_files import load_model, load_statistics
 
         torch.set_num_threads(1)
-        for cls in (PPO, SAC):
-            try:
-                self.model = cls.load(str(self.model_path), device="cpu")
-                break
-            except Exception:  # noqa: BLE001 - try the next algorithm class
-                continue
-        if self.model is None:
-            raise ValueError(f"{self.model_path} is not a PPO or SAC model")
+        self.model = load_model(self.model_path)
         if self.vecnormalize_path is not None:
-            with open(self.vecnormalize_path, "rb") as f:
-                self.norm = pickle.load(f)
-            self.norm.training = False
-            self.norm.norm_reward = False
+            self.norm = load_statistics(self.vecnormalize_path)
 
     def act(self, obs):
         if self.model is None:
@@ -236,6 +236,7 @@ def evaluate(
     video_agents: tuple[str, ...] = (),
     tune_steps: int | None = None,
     tuned: dict | None = None,
+    record: dict | None = None,
 ) -> list[dict]:
     """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
 
@@ -253,6 +254,8 @@ def evaluate(
             :func:`agents.tuning.load_tuned`), used instead of a new search.
         max_steps: Cap on env steps per episode (None: the env's own limit).
         video_agents: Agents whose episode 0 in every setting is filmed into ``videos/``.
+        record: The folder's provenance (:func:`agents.provenance.run_record`), written as
+            ``run.json`` before any job runs (default: one made here, without a command line).
     """
     from agents.runners import LocalRunner
 
@@ -261,22 +264,25 @@ def evaluate(
     names = set(agents) | ({"tuned_constant"} if tune_candidates > 0 or tuned else set())
     if set(video_agents) - names:
         raise ValueError(f"video agents {sorted(set(video_agents) - names)} not in {sorted(names)}")
+    from agents.provenance import run_record, write_run_record
+
     out_dir.mkdir(parents=True, exist_ok=False)
+    write_run_record(out_dir, record or run_record([], env_id, env_kwargs))
     agents = dict(agents)
     failures = []
     if tune_candidates > 0 and not tuned:
-        from agents.tuning import TuneJob, run_tune_job
+        from agents.tuning import TuneJob, run_tune_jobs
 
         tjobs = [
             TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps, tune_steps) for s in settings
         ]
-        actions, failed = runner.map(run_tune_job, tjobs, desc="tuning", progress=progress)
+        actions, failed = run_tune_jobs(runner, tjobs, progress)
         failures += failed
         tuned = {s: a for s, a in zip(settings, actions, strict=True) if a is not None}
     if tuned:
         from agents.tuning import save_tuned
 
-        save_tuned(out_dir, env_id, tuned)
+        save_tuned(out_dir, env_id, tuned, env_kwargs)
         agents["tuned_constant"] = {s: ConstantAgent(a) for s, a in tuned.items()}
     videos = (out_dir / "videos").resolve()
     jobs = grid_jobs(
@@ -297,5 +303,5 @@ def evaluate(
 
     rows = [r for r in rows if r is not None]
     summary = summarise(rows)
-    write_outputs(out_dir, env_id, rows, summary, failures)
+    write_outputs(out_dir, env_id, rows, summary, failures, env_kwargs)
     return summary

@@ -10,13 +10,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def plot_all(out: Path, summary: list[dict], traces: list[dict]) -> None:
-    """``cot_vs_speed.png``, ``cot_vs_slope.png``, ``power_traces.png``, ``params_vs_speed.png``."""
-    plot_cot(out / "cot_vs_speed.png", summary, x="speed", panel="slope")
-    plot_cot(out / "cot_vs_slope.png", summary, x="slope", panel="speed")
+def plot_all(out: Path, summary: list[dict], traces: list[dict], title: str = "") -> None:
+    """``cot_vs_speed.png``, ``cot_vs_slope.png``, ``power_traces.png``, ``params_vs_speed.png``,
+    each with ``title`` (the env id and kwargs) above its panels."""
+    plot_cot(out / "cot_vs_speed.png", summary, x="speed", panel="slope", title=title)
+    plot_cot(out / "cot_vs_slope.png", summary, x="slope", panel="speed", title=title)
     if traces:
-        plot_traces(out / "power_traces.png", traces)
-    plot_params(out / "params_vs_speed.png", summary)
+        plot_traces(out / "power_traces.png", traces, title=title)
+    plot_params(out / "params_vs_speed.png", summary, title=title)
 
 
 LABELS = {"speed": "commanded speed [m/s]", "slope": "slope [deg]"}
@@ -28,13 +29,15 @@ def _panels(n: int, width: float = 4.5, height: float = 3.4):
     return fig, axes[0]
 
 
-def _save(fig, path: Path) -> None:
+def _save(fig, path: Path, title: str = "") -> None:
+    if title:
+        fig.suptitle(title, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def plot_cot(path: Path, summary: list[dict], x: str, panel: str) -> None:
+def plot_cot(path: Path, summary: list[dict], x: str, panel: str, title: str = "") -> None:
     """Mean CoT of every agent against ``x``, one panel per value of ``panel``."""
     values = sorted({r[panel] for r in summary})
     fig, axes = _panels(len(values))
@@ -45,10 +48,10 @@ def plot_cot(path: Path, summary: list[dict], x: str, panel: str) -> None:
         ax.set(xlabel=LABELS[x], ylabel="CoT [-]", title=TITLES[panel].format(v))
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
-    _save(fig, path)
+    _save(fig, path, title)
 
 
-def plot_traces(path: Path, traces: list[dict]) -> None:
+def plot_traces(path: Path, traces: list[dict], title: str = "") -> None:
     """Average power of every env step of episode 0, one panel per setting."""
     settings = sorted({(r["speed"], r["slope"]) for r in traces})
     fig, axes = _panels(len(settings))
@@ -61,10 +64,10 @@ def plot_traces(path: Path, traces: list[dict]) -> None:
         ax.set_title(f"{speed:g} m/s, slope {slope:g}°")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7)
-    _save(fig, path)
+    _save(fig, path, title)
 
 
-def plot_params(path: Path, summary: list[dict]) -> None:
+def plot_params(path: Path, summary: list[dict], title: str = "") -> None:
     """Physical value of every action dimension (episode mean) against commanded speed."""
     names = list(summary[0]["params"])
     if not names:
@@ -84,4 +87,4 @@ def plot_params(path: Path, summary: list[dict]) -> None:
         ax.set(xlabel=LABELS["speed"], title=name)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=6)
-    _save(fig, path)
+    _save(fig, path, title)

@@ -45,7 +45,9 @@ REFERENCE = "baseline:energy"
 COT_CUT = 0.2
 """Issue 7's target: CoT at least this fraction below the reference [-]..."""
 SPEED_TOLERANCE = 0.05
-"""...with the average speed within this fraction of the command [-], and no falls."""
+"""...with the average speed within this fraction of the command [-], and no falls. The
+reference must itself be within this fraction of the command: a CoT cut against a reference
+that walked at another speed compares two different tasks, and counts as no target met."""
 
 
 CI_LEVEL = 0.95
@@ -91,10 +93,11 @@ def target_rows(
     """Every other agent against ``reference`` in each setting where both ran.
 
     Each row: agent, speed, slope, CoT, the reference's CoT, the CoT change [%], the speed
-    error against the command [%], falls, the CoT change against the tuned constant [%] (None
-    without one) with, given the episode ``rows``, its paired :data:`CI_LEVEL` interval
-    (:func:`paired_change_ci`; None otherwise), and ``meets_target``: CoT at least
-    :data:`COT_CUT` below the reference, speed within :data:`SPEED_TOLERANCE`, no falls.
+    error against the command [%], the reference's own speed error [%], falls, the CoT change
+    against the tuned constant [%] (None without one) with, given the episode ``rows``, its
+    paired :data:`CI_LEVEL` interval (:func:`paired_change_ci`; None otherwise), and
+    ``meets_target``: CoT at least :data:`COT_CUT` below the reference, both this agent's and
+    the reference's speed within :data:`SPEED_TOLERANCE` of the command, no falls.
     """
     by_key = {(r["agent"], r["speed"], r["slope"]): r for r in summary}
     out = []
@@ -104,11 +107,13 @@ def target_rows(
             continue
         tuned = by_key.get(("tuned_constant", r["speed"], r["slope"]))
         change = _change(r["cot"], ref["cot"])
-        speed_error = 100.0 * (r["achieved_speed"] - r["speed"]) / r["speed"]
+        speed_error = _speed_error(r)
+        reference_error = _speed_error(ref)
         meets = (
             change is not None
             and change <= -100.0 * COT_CUT
             and abs(speed_error) <= 100.0 * SPEED_TOLERANCE
+            and abs(reference_error) <= 100.0 * SPEED_TOLERANCE
             and r["falls"] == 0
         )
         vs_tuned = tuned is not None and r["agent"] != "tuned_constant"
@@ -124,6 +129,8 @@ def target_rows(
                 "reference_cot": ref["cot"],
                 "cot_change_pct": change,
                 "speed_error_pct": speed_error,
+                "reference_speed_error_pct": reference_error,
+                "reference_on_speed": abs(reference_error) <= 100.0 * SPEED_TOLERANCE,
                 "falls": r["falls"],
                 "vs_tuned_pct": _change(r["cot"], tuned["cot"]) if vs_tuned else None,
                 "vs_tuned_ci_pct": ci,
@@ -131,6 +138,11 @@ def target_rows(
             }
         )
     return out
+
+
+def _speed_error(row: dict) -> float:
+    """Achieved against commanded speed of a summary row [%]."""
+    return 100.0 * (row["achieved_speed"] - row["speed"]) / row["speed"]
 
 
 def _change(value: float, reference: float) -> float | None:
@@ -152,30 +164,49 @@ def _target_lines(rows: list[dict], reference: str) -> list[str]:
         f"## Against `{reference}`",
         "",
         f"Target: CoT at least {COT_CUT:.0%} below it, speed within {SPEED_TOLERANCE:.0%} of "
-        f"the command, no falls. In brackets: the {CI_LEVEL:.0%} confidence interval of the "
+        "the command, no falls; the reference itself within the same speed tolerance (a "
+        "comparison against a reference that missed its speed meets no target: *reference "
+        f"off speed*). In brackets: the {CI_LEVEL:.0%} confidence interval of the "
         "change against the tuned constant, episodes paired by held-out seed.",
         "",
-        "| agent | speed | slope | cot | reference cot | cot change | speed error | falls "
-        "| vs tuned constant | meets target |",
-        "|" + "---|" * 10,
+        "| agent | speed | slope | cot | reference cot | cot change | speed error "
+        "| reference speed error | falls | vs tuned constant | meets target |",
+        "|" + "---|" * 11,
     ]
     for r in rows:
         lines.append(
             f"| {r['agent']} | {r['speed']:g} | {r['slope']:g} | {r['cot']:.4g} "
             f"| {r['reference_cot']:.4g} | {pct(r['cot_change_pct'])} "
-            f"| {pct(r['speed_error_pct'])} | {r['falls']} "
-            f"| {with_ci(r['vs_tuned_pct'], r.get('vs_tuned_ci_pct'))} "
-            f"| {'yes' if r['meets_target'] else 'no'} |"
+            f"| {pct(r['speed_error_pct'])} | {pct(r['reference_speed_error_pct'])} "
+            f"| {r['falls']} | {with_ci(r['vs_tuned_pct'], r.get('vs_tuned_ci_pct'))} "
+            f"| {_verdict(r)} |"
         )
     return lines
 
 
+def _verdict(r: dict) -> str:
+    if r["meets_target"]:
+        return "yes"
+    return "no" if r["reference_on_speed"] else "no (reference off speed)"
+
+
+def kwargs_text(env_kwargs: dict | None) -> str:
+    """The env kwargs as one line of JSON, ``{}`` for the defaults."""
+    return json.dumps(env_kwargs or {}, sort_keys=True)
+
+
 def write_outputs(
-    out: Path, env_id: str, rows: list[dict], summary: list[dict], failures=()
+    out: Path,
+    env_id: str,
+    rows: list[dict],
+    summary: list[dict],
+    failures=(),
+    env_kwargs: dict | None = None,
 ) -> None:
     """``episodes.csv``, ``power_traces.csv`` (episode 0 of each agent and setting),
-    ``summary.md``, ``summary.json``, ``targets.json`` (:func:`target_rows`), ``failures.json``
-    and the plots."""
+    ``summary.md`` (headed by the env id and ``env_kwargs``), ``summary.json``,
+    ``targets.json`` (:func:`target_rows`), ``failures.json`` and the plots (their titles
+    carry the env id and kwargs too)."""
     from agents.evaluation_plots import plot_all
 
     (out / "failures.json").write_text(json.dumps([asdict(f) for f in failures], indent=2))
@@ -207,6 +238,9 @@ def write_outputs(
     lines = [
         f"# Evaluation on `{env_id}`",
         "",
+        f"Env kwargs: `{kwargs_text(env_kwargs)}` (every agent; a `baseline:<c>` runs under "
+        "controller `c`). How this folder was made: `run.json`.",
+        "",
         "| " + " | ".join(cols) + " |",
         "|" + "---|" * len(cols),
     ]
@@ -226,7 +260,7 @@ def write_outputs(
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     (out / "targets.json").write_text(json.dumps(targets, indent=2))
     if summary:
-        plot_all(out, summary, traces)
+        plot_all(out, summary, traces, title=f"{env_id} {kwargs_text(env_kwargs)}")
 
 
 def _last_line(text: str) -> str:

@@ -229,20 +229,28 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
 
 
 def run_campaign(
-    out_dir: str | os.PathLike, cfg: CampaignConfig, progress: bool = True, runner=None
+    out_dir: str | os.PathLike,
+    cfg: CampaignConfig,
+    progress: bool = True,
+    runner=None,
+    record: dict | None = None,
 ) -> dict:
     """Run every job and write the results folder.
 
     Args:
         runner: An :mod:`agents.runners` runner (default: ``cfg.workers`` local processes).
             Each finished job is appended to ``jobs.jsonl`` as it arrives.
+        record: The folder's provenance (:func:`agents.provenance.run_record`), written as
+            ``run.json`` first (default: one made here, without a command line).
     """
     from agents.paper_report import write_results
+    from agents.provenance import run_record, write_run_record
 
     out = Path(out_dir)
     if out.exists() and any(out.iterdir()):
         raise FileExistsError(f"results folder {out} exists and is not empty; choose another")
     out.mkdir(parents=True, exist_ok=True)
+    write_run_record(out, record or run_record([], None, None))
     jobs = campaign_jobs(cfg)
     (out / "config.json").write_text(
         json.dumps(

@@ -156,8 +156,15 @@ def run_trial(config: dict, sweep: dict) -> None:
     tune.report({**trial_metrics(run_dir), "run_dir": str(run_dir)})
 
 
-def run_sweep(cfg: SweepConfig, address: str | None = None, workers: int | None = None) -> dict:
-    """Run the sweep on Ray (local, or the cluster at ``address``); returns ``sweep.json``."""
+def run_sweep(
+    cfg: SweepConfig,
+    address: str | None = None,
+    workers: int | None = None,
+    record: dict | None = None,
+) -> dict:
+    """Run the sweep on Ray (local, or the cluster at ``address``); returns ``sweep.json``.
+    ``record`` (:func:`agents.provenance.run_record`) becomes the sweep folder's ``run.json``;
+    each trial's run folder gets its own."""
     from ray import tune
 
     from agents.runners import RayRunner
@@ -173,6 +180,9 @@ def run_sweep(cfg: SweepConfig, address: str | None = None, workers: int | None 
         raise ValueError(f"sweep folder {out} exists; pick a new --sweep-dir")
     out.mkdir(parents=True)
     cfg.sweep_dir = str(out)
+    from agents.provenance import run_record, write_run_record
+
+    write_run_record(out, record or run_record([], cfg.env_id, cfg.env_kwargs))
     (out / "sweep_config.json").write_text(json.dumps(asdict(cfg), indent=2))
     trainable = tune.with_resources(
         tune.with_parameters(run_trial, sweep=asdict(cfg)), {"cpu": cfg.n_envs}

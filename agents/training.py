@@ -4,19 +4,34 @@ One folder per run: ``config.json`` (the command line and every setting), ``chec
 (model + ``vecnormalize.pkl`` at each checkpoint), ``best/`` (best model on a held-out eval
 env, with its ``vecnormalize.pkl``), ``final/`` and TensorBoard logs under ``tb/`` with the
 energy metrics of every episode (energy, CoT, average power, speed error, falls, solver
-failures), not only the reward.
+failures), not only the reward. ``run.json`` records how the run was made (command line,
+env id and kwargs, the files it started from with their sha256, package version, git commit;
+a resume appends its own record).
+
+Every ``vecnormalize.pkl`` written here gets a ``vecnormalize.npz`` beside it (the same
+statistics as plain arrays), which ``evaluate.py`` reads by default without unpickling.
+
+SIGINT (Ctrl-C) and SIGTERM stop the run cleanly: the step in progress finishes, then a
+checkpoint (``checkpoints/model_<steps>_steps.zip`` with its statistics and, for SAC, its
+replay buffer) and ``final/`` are saved, so ``--resume`` goes on from the interrupted step,
+and :class:`InterruptedRunError` says so; a second signal during the saving is ignored.
 """
 
 from __future__ import annotations
 
 import json
-import pickle
 import shutil
+import signal
 import sys
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
+import numpy as np
+
 import hexapod_env  # noqa: F401  (registers the environments)
+from agents.model_files import find_statistics, load_statistics, save_npz_beside, verify_manifest
+from agents.provenance import run_record, write_run_record
 from agents.run_folder import (
     check_resume,
     keep_final,
@@ -34,16 +49,67 @@ from agents.training_config import (
     load_hyperparams,
 )
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""Signals after which a run saves a resumable checkpoint and ``final/`` and stops."""
+
+
+class InterruptedRunError(Exception):
+    """A run stopped by a signal after saving; ``str()`` says where and how to resume."""
+
+    def __init__(self, signum: int, message: str):
+        super().__init__(message)
+        self.signum = signum
+
+
+def ignore_stop_signals(env):
+    """Applied to each env inside its SubprocVecEnv worker: the worker leaves SIGINT and
+    SIGTERM to the main process (a terminal's Ctrl-C reaches the whole process group), which
+    stops the run and closes the workers itself."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    return env
+
 
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool):
     """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1)."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    cls = SubprocVecEnv if subproc and n_envs > 1 else DummyVecEnv
+    sub = subproc and n_envs > 1
     # "module:id" makes every worker process import the package, which registers the ids.
     full_id = env_id if ":" in env_id else f"hexapod_env:{env_id}"
-    return sb3_make(full_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls)
+    return sb3_make(
+        full_id,
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        vec_env_cls=SubprocVecEnv if sub else DummyVecEnv,
+        wrapper_class=ignore_stop_signals if sub else None,
+    )
+
+
+@contextmanager
+def stop_on_signals():
+    """While inside: SIGINT / SIGTERM set the yielded flag (a one-item list, the signal
+    number) instead of raising; the previous handlers come back on exit. Outside the main
+    thread (where Python allows no handlers) nothing changes."""
+    import threading
+
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():  # e.g. a Ray Tune trial
+        yield received  # only the main thread may set handlers; the caller's stay in charge
+        return
+
+    def handler(signum, frame):
+        if not received:
+            received.append(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    try:
+        yield received
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
 
 def build_model(cfg: TrainConfig, env, tb_dir: Path):
@@ -52,16 +118,22 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
     params = {k: v for k, v in cfg.hyperparams.items() if k not in ("n_envs", "normalize")}
     cls = PPO if cfg.algo == "ppo" else SAC
     if cfg.resume:
-        model = cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
+        verify_manifest(cfg.resume)
+        try:
+            model = cls.load(cfg.resume, env=env, tensorboard_log=str(tb_dir))
+        except Exception as e:  # noqa: BLE001 - an edited or broken zip fails in many ways
+            msg = f"--resume {cfg.resume}: not a loadable {cls.__name__} model: "
+            raise ValueError(msg + f"{type(e).__name__}: {e}") from None
         buffer = replay_buffer_for(Path(cfg.resume)) if cfg.algo == "sac" else None
         if buffer is not None:  # else SAC goes on learning from an empty buffer
             model.load_replay_buffer(str(buffer))
         return model
     model = cls(env=env, seed=cfg.seed, tensorboard_log=str(tb_dir), verbose=0, **params)
     if cfg.init_from:
+        verify_manifest(cfg.init_from)
         try:
             model.set_parameters(cfg.init_from, exact_match=True)
-        except (RuntimeError, ValueError) as e:  # other net shape or spaces
+        except Exception as e:  # noqa: BLE001 - other net shape or spaces, or a broken zip
             msg = f"--init-from {cfg.init_from}: weights do not fit this run: {e}"
             raise ValueError(msg) from e
         if cfg.init_log_std is not None:
@@ -75,17 +147,19 @@ def warm_start_statistics(venv, model_zip: Path):
     Raises:
         ValueError: no statistics beside the model, or observations of another shape.
     """
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    found = vecnormalize_for(model_zip)
+    found = find_statistics(model_zip) or vecnormalize_for(model_zip)
     if found is None:
-        raise ValueError(f"--init-from {model_zip}: no vecnormalize.pkl (or checkpoint statistics)")
-    with open(found, "rb") as f:
-        saved = pickle.load(f)
-    if not isinstance(saved, VecNormalize) or saved.obs_rms.mean.shape != venv.obs_rms.mean.shape:
+        raise ValueError(f"--init-from {model_zip}: no vecnormalize.npz or .pkl beside it")
+    try:  # the .npz where there is one (no code); else the pickle saved with the model
+        saved = load_statistics(found)
+    except ValueError as e:
+        raise ValueError(f"--init-from {model_zip}: {e}") from None
+    if saved.mean.shape != venv.obs_rms.mean.shape:
         raise ValueError(f"--init-from {model_zip}: its statistics {found} do not fit this env")
-    venv.obs_rms = saved.obs_rms
-    venv.ret_rms = saved.ret_rms
+    venv.obs_rms.mean, venv.obs_rms.var = saved.mean.copy(), saved.var.copy()
+    venv.obs_rms.count = saved.count
+    venv.ret_rms.mean, venv.ret_rms.var = np.float64(saved.ret_mean), np.float64(saved.ret_var)
+    venv.ret_rms.count = saved.ret_count
     return venv
 
 
@@ -100,7 +174,13 @@ def normalise(cfg: TrainConfig, env, eval_env):
         found = vecnormalize_for(Path(cfg.resume))
         if found is None and not wanted:
             return env, eval_env
-        env = VecNormalize.load(str(resume_statistics(Path(cfg.resume))), env)
+        stats = resume_statistics(Path(cfg.resume))
+        verify_manifest(stats)
+        try:
+            env = VecNormalize.load(str(stats), env)
+        except Exception as e:  # noqa: BLE001 - a garbage file fails in many ways
+            msg = f"--resume {cfg.resume}: statistics file {stats} does not load: "
+            raise ValueError(msg + f"{type(e).__name__}: {e}") from None
     elif not wanted:
         return env, eval_env
     else:
@@ -111,12 +191,28 @@ def normalise(cfg: TrainConfig, env, eval_env):
 
 
 def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
-    """Run (or resume) a training run; returns the run folder."""
+    """Run (or resume) a training run; returns the run folder.
+
+    Raises:
+        ValueError: bad settings or input files (nothing is left behind).
+        InterruptedRunError: SIGINT or SIGTERM stopped the run, after its checkpoint and ``final/``
+            were saved.
+    """
+    with stop_on_signals() as received:
+        return _train(cfg, argv, received)
+
+
+def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Path:
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.callbacks import EnergyMetricsCallback, SaveBestStateCallback
+    from agents.callbacks import (
+        CheckpointWithNpzCallback,
+        EnergyMetricsCallback,
+        SaveBestStateCallback,
+        StopOnSignalCallback,
+    )
 
     torch.set_num_threads(1)  # the env step bounds training here; extra threads only contend
     check_env_id(cfg.env_id)
@@ -153,8 +249,16 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         else:
             config.unlink()
         raise
+    starts = {"resume": cfg.resume or None, "init_from": cfg.init_from or None}
+    if cfg.resume:  # the statistics that were loaded with it
+        starts["resume_vecnormalize"] = vecnormalize_for(Path(cfg.resume))
+    if cfg.init_from:
+        init = Path(cfg.init_from)
+        starts["init_from_vecnormalize"] = find_statistics(init) or vecnormalize_for(init)
+    record = run_record(argv or sys.argv, cfg.env_id, cfg.env_kwargs, starts, algo=cfg.algo)
+    write_run_record(run, record)
     per_env = lambda steps: max(steps // n_envs, 1)  # noqa: E731
-    checkpoint = CheckpointCallback(
+    checkpoint = CheckpointWithNpzCallback(
         per_env(cfg.checkpoint_freq),
         str(run / "checkpoints"),
         name_prefix="model",
@@ -172,7 +276,8 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     )
     if cfg.resume:  # append to the evaluation history; beat its best to replace best/
         restore_eval_history(best, run, cfg.eval_episodes, resume_steps)
-    callbacks = CallbackList([EnergyMetricsCallback(), checkpoint, best])
+    stop = StopOnSignalCallback(received)
+    callbacks = CallbackList([stop, EnergyMetricsCallback(), checkpoint, best])
     model.learn(
         cfg.total_steps,
         callback=callbacks,
@@ -180,6 +285,9 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         tb_log_name="run",
         reset_num_timesteps=not cfg.resume,
     )
+    received.append(0)  # from here on, a signal no longer stops anything: the saving ends first
+    interrupted = received[0] if received[0] != 0 else None
+    saved = checkpoint.save_now() if interrupted else None
     if cfg.resume:
         keep_final(run)  # the final model before this resume stays, as final-<steps>/
     final = run / "final"
@@ -187,10 +295,19 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
     model.save(final / "model.zip")
     if isinstance(env, VecNormalize):
         env.save(str(final / "vecnormalize.pkl"))
+        save_npz_beside(env, final / "vecnormalize.pkl")
     if cfg.algo == "sac":
         model.save_replay_buffer(final / "replay_buffer.pkl")
     env.close()
     eval_env.close()
+    if interrupted:
+        name = signal.Signals(interrupted).name
+        raise InterruptedRunError(
+            interrupted,
+            f"{name} at {model.num_timesteps} env steps: saved the checkpoint {saved} and "
+            f"{final}/; go on with: python train.py --env {cfg.env_id} --algo {cfg.algo} "
+            f"--run-dir {run} --resume {saved} --total-steps <steps to add>",
+        )
     return run
 
 

@@ -44,6 +44,7 @@ def tune_constant(
     seed: int = 0,
     steps: int | None = None,
     sigma: float = TUNE_SIGMA,
+    on_candidate=None,
 ) -> np.ndarray:
     """Best fixed action on a training seed: minimum CoT with no fall and the achieved speed
     within 5 % of the command.
@@ -53,14 +54,15 @@ def tune_constant(
     held-out episode does), all on one seed:
 
     1. the zero action (the nominal plan), so the result is never worse than it there;
-    2. where the budget allows (``candidates`` > 4 n + 1 for n action components), a
-       coordinate scan: each component at :data:`SCAN_LEVELS` with the others at zero, then
-       the combination of every component's best level;
+    2. where the budget allows (``candidates`` >= :func:`scan_budget` = 4 n + 2 for n action
+       components), a coordinate scan: each component at :data:`SCAN_LEVELS` with the
+       others at zero, then the combination of every component's best level;
     3. CMA-ES from the best point so far with step size ``sigma``, for the rest.
 
     A candidate that falls or misses the speed scores :data:`INFEASIBLE` plus its violation
     (1 for a fall, plus the relative speed error beyond 5 %): where no candidate is feasible,
-    the least infeasible one is returned.
+    the least infeasible one is returned. ``on_candidate`` (no arguments) is called after
+    each scored candidate, e.g. to move a progress bar.
 
     Raises:
         ValueError: ``candidates`` or ``steps`` below 1, or ``sigma`` outside (0, 1].
@@ -70,22 +72,39 @@ def tune_constant(
         raise ValueError(f"candidates and steps must be >= 1, got {candidates}, {steps}")
     if not 0.0 < sigma <= 1.0:
         raise ValueError(f"sigma must be in (0, 1] (the action box is [-1, 1]), got {sigma}")
-    search = _Search(env_id, setting, env_kwargs, seed, steps, candidates)
+    search = _Search(env_id, setting, env_kwargs, seed, steps, candidates, on_candidate)
     n = search.n
     zero = search.score(np.zeros(n))
-    if search.left >= len(SCAN_LEVELS) * n + 1:
+    if candidates >= scan_budget(n):
         _coordinate_scan(search, zero)
     if search.left >= 2:
         _cma(search, sigma)
     return search.best.astype(np.float32)
 
 
+def scan_budget(n: int) -> int:
+    """Candidates a search needs for its coordinate scan of an ``n``-D action: the zero
+    action, :data:`SCAN_LEVELS` per component and their combination (4 n + 2)."""
+    return len(SCAN_LEVELS) * n + 2
+
+
+def scan_note(n: int, candidates: int) -> str | None:
+    """What a user should know about a budget too small for the coordinate scan, or None."""
+    if 0 < candidates < scan_budget(n):
+        return (
+            f"--tune {candidates} is below the {scan_budget(n)} candidates the coordinate scan "
+            f"of this {n}-D action needs: the search is the zero action then CMA-ES only"
+        )
+    return None
+
+
 class _Search:
     """Scores candidates within a budget and keeps the best one."""
 
-    def __init__(self, env_id, setting, env_kwargs, seed, steps, candidates):
+    def __init__(self, env_id, setting, env_kwargs, seed, steps, candidates, on_candidate=None):
         self.env_id, self.setting, self.env_kwargs = env_id, setting, env_kwargs
         self.seed, self.steps, self.left = seed, steps, candidates
+        self.on_candidate = on_candidate
         env = gym.make(env_id)
         self.n = env.action_space.shape[0]
         env.close()
@@ -97,6 +116,8 @@ class _Search:
             self.env_id, ConstantAgent(a), self.setting, self.seed, self.env_kwargs, self.steps
         )
         self.left -= 1
+        if self.on_candidate is not None:
+            self.on_candidate()
         miss = abs(res["achieved_speed"] - self.setting.speed) / self.setting.speed
         violation = float(res["fell"]) + max(miss - SPEED_TOLERANCE, 0.0)
         if violation == 0.0 and math.isfinite(res["cot"]):
@@ -153,32 +174,77 @@ class TuneJob:
     steps: int | None = None
 
 
-def run_tune_job(job: TuneJob) -> list[float]:
+def run_tune_job(job: TuneJob, on_candidate=None) -> list[float]:
     steps = episode_steps(job.env_id, job.steps, job.max_steps)
-    best = tune_constant(job.env_id, job.setting, job.env_kwargs, job.candidates, steps=steps)
+    best = tune_constant(
+        job.env_id,
+        job.setting,
+        job.env_kwargs,
+        job.candidates,
+        steps=steps,
+        on_candidate=on_candidate,
+    )
     return best.tolist()
+
+
+def run_tune_jobs(runner, jobs: list[TuneJob], progress: bool = True):
+    """Every search on ``runner``, with a progress bar that counts candidates: one by one
+    where the searches run in this process, a search's whole budget as it finishes where
+    they run in other processes or on Ray. Returns the runner's (results, failures)."""
+    from functools import partial
+
+    from tqdm import tqdm
+
+    from agents.runners import LocalRunner
+
+    total = sum(j.candidates for j in jobs)
+    with tqdm(total=total, desc="tuning", unit="candidate", disable=not progress) as bar:
+        if isinstance(runner, LocalRunner) and runner.workers == 1:
+            fn, on_result = partial(run_tune_job, on_candidate=lambda: bar.update(1)), None
+        else:
+            fn = run_tune_job
+
+            def on_result(i, _):
+                bar.update(jobs[i].candidates)
+
+        return runner.map(fn, jobs, desc="tuning", progress=False, on_result=on_result)
 
 
 TUNED_FILE = "tuned_actions.json"
 """Where :func:`agents.evaluation.evaluate` writes the tuned constants of a results folder."""
 
 
-def save_tuned(out_dir: Path, env_id: str, actions: dict) -> Path:
-    """Write the tuned constant of every setting (``{Setting: action}``) to ``out_dir``."""
+def _canonical(kwargs: dict) -> dict:
+    """Env kwargs as JSON gives them back (tuples as lists), for comparison."""
+    return json.loads(json.dumps(kwargs, sort_keys=True))
+
+
+def save_tuned(out_dir: Path, env_id: str, actions: dict, env_kwargs: dict | None = None) -> Path:
+    """Write the tuned constant of every setting (``{Setting: action}``) to ``out_dir``, with
+    the env id and env kwargs they were tuned under."""
     rows = [
         {"speed": s.speed, "slope": s.slope, "action": np.asarray(a, float).tolist()}
         for s, a in actions.items()
     ]
     path = Path(out_dir) / TUNED_FILE
-    path.write_text(json.dumps({"env_id": env_id, "settings": rows}, indent=2))
+    record = {"env_id": env_id, "env_kwargs": _canonical(env_kwargs or {}), "settings": rows}
+    path.write_text(json.dumps(record, indent=2))
     return path
 
 
-def load_tuned(folder: Path, env_id: str, settings: list[Setting]) -> dict:
+def load_tuned(
+    folder: Path, env_id: str, settings: list[Setting], env_kwargs: dict | None = None
+) -> dict:
     """The tuned constants an earlier evaluation found, for reuse without a new search.
 
+    Constants tuned under other env kwargs (another friction, ``qp_every``, controller...)
+    are the best fixed actions of another problem and are refused. A file written before the
+    kwargs were recorded (no ``"env_kwargs"`` key) is refused too: nothing says what it was
+    tuned under. Whoever knows can add ``"env_kwargs": {...}`` to it by hand.
+
     Raises:
-        ValueError: no tuned constants in ``folder``, another env id, or a missing setting.
+        ValueError: no tuned constants in ``folder``, another env id, other or unrecorded
+            env kwargs, or a missing setting.
     """
     path = Path(folder) / TUNED_FILE
     if not path.is_file():
@@ -186,6 +252,18 @@ def load_tuned(folder: Path, env_id: str, settings: list[Setting]) -> dict:
     data = json.loads(path.read_text())
     if data["env_id"] != env_id:
         raise ValueError(f"--tuned-from {folder}: tuned on {data['env_id']}, not {env_id}")
+    if "env_kwargs" not in data:
+        raise ValueError(
+            f"--tuned-from {folder}: {path} does not record the env kwargs it was tuned under "
+            '(written before they were recorded); tune again, or add the "env_kwargs" it '
+            "was tuned with to the file"
+        )
+    wanted = _canonical(env_kwargs or {})
+    if _canonical(data["env_kwargs"]) != wanted:
+        raise ValueError(
+            f"--tuned-from {folder}: tuned under --env-kwargs {json.dumps(data['env_kwargs'])}, "
+            f"not {json.dumps(wanted)}; constants tuned for other env settings do not carry over"
+        )
     found = {Setting(r["speed"], r["slope"]): np.array(r["action"]) for r in data["settings"]}
     missing = [s for s in settings if s not in found]
     if missing:

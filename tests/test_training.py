@@ -137,7 +137,7 @@ def test_save_load_round_trip_is_deterministic(trained, tmp_path):
     venv.close()
     assert np.isfinite(before) and before == after
     np.testing.assert_array_equal(np.array(acts_before), np.array(acts_after))
-    assert not reloaded.norm.training and not reloaded.norm.norm_reward
+    assert reloaded.norm.mean.shape == venv.obs_rms.mean.shape  # read from the pickle named
     # The same through the evaluation's episodes, twice from the run's saved final model.
     setting = Setting(0.1, 0.0)
     agent = PolicyAgent(trained / "final" / "model.zip", trained / "final" / "vecnormalize.pkl")
