@@ -1,0 +1,92 @@
+"""train.py stopped by Ctrl-C (SIGINT to its process group, as a terminal sends it) or SIGTERM
+(to the main process, as a scheduler sends it): a resumable checkpoint and final/ are saved
+and it exits cleanly with a message (issue 21, point 10). A real subprocess of a tiny run."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+import train
+from agents.run_folder import checkpoint_steps, saved_steps
+
+ROOT = Path(train.__file__).resolve().parent
+ENV = "hexapod_env/ElSpiderBody-v0"
+TINY = {
+    "n_envs": 2,
+    "normalize": True,
+    "policy": "MlpPolicy",
+    "n_steps": 8,
+    "batch_size": 8,
+    "n_epochs": 1,
+    "gamma": 0.95,
+    "gae_lambda": 0.95,
+    "learning_rate": 3e-4,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "policy_kwargs": {"net_arch": [8]},
+}
+
+
+def start(tmp_path: Path, run: Path) -> subprocess.Popen:
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({ENV: TINY}))
+    cmd = [sys.executable, str(ROOT / "train.py"), "--env", ENV, "--run-dir", str(run)]
+    cmd += ["--total-steps", "1000000", "--hyperparams", str(hp), "--no-progress"]
+    cmd += ["--checkpoint-freq", "16", "--eval-freq", "1000000", "--eval-episodes", "1"]
+    cmd += ["--env-kwargs", json.dumps({"qp_every": 4, "max_episode_steps": 8})]
+    return subprocess.Popen(
+        cmd,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a shell job has
+    )
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_saves_a_resumable_checkpoint_and_final(tmp_path, sig):
+    run = tmp_path / "run"
+    proc = start(tmp_path, run)
+    try:
+        deadline = time.monotonic() + 240
+        while len(checkpoint_steps(run)) < 2:  # training is under way (the second is written)
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no checkpoint within 240 s"
+            time.sleep(0.2)
+        before = checkpoint_steps(run)[-1]
+        if sig == signal.SIGINT:
+            os.killpg(proc.pid, sig)  # Ctrl-C: the main process and its env workers
+        else:
+            os.kill(proc.pid, sig)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 128 + sig, err
+    assert "Traceback" not in err
+    assert f"interrupted: {signal.Signals(sig).name} at" in err and "--resume" in err
+    final = saved_steps(run / "final" / "model.zip")
+    last = checkpoint_steps(run)[-1]
+    assert final == last >= before  # the checkpoint of the step reached is the newest
+    ckpt = run / "checkpoints" / f"model_{last}_steps.zip"
+    for name in ("vecnormalize.pkl", "vecnormalize.npz"):
+        assert (run / "final" / name).is_file()
+    assert (run / "checkpoints" / f"model_vecnormalize_{last}_steps.pkl").is_file()
+    assert json.loads((run / "run.json").read_text())["env_id"] == ENV
+    if sig == signal.SIGTERM:
+        return  # one resume suffices to show the checkpoint goes on
+    hp = tmp_path / "ppo.yml"
+    argv = ["--env", ENV, "--run-dir", str(run), "--resume", str(ckpt), "--total-steps", "16"]
+    assert train.main([*argv, "--hyperparams", str(hp), "--no-progress"]) == 0
+    assert saved_steps(run / "final" / "model.zip") >= last + 16
+    assert (run / f"final-{last}" / "model.zip").is_file()
+    assert len(json.loads((run / "run.json").read_text())["resumes"]) == 1
