@@ -164,9 +164,15 @@ def test_resume_from_a_zip_with_an_edited_data_entry_is_refused(tmp_path, capsys
                 entry = json.dumps(data).encode()
             zout.writestr(name, entry)
     run = tmp_path / "run"
-    argv = ["--env", ENV, "--run-dir", str(run), "--resume", str(edited), "--total-steps", "8"]
+    argv = ["--env", ENV, "--run-dir", str(run), "--total-steps", "8", "--n-envs", "1"]
     with pytest.raises(SystemExit, match=rf"--resume {edited}: not a loadable PPO model"):
-        train.main([*argv, "--no-progress"])
+        train.main([*argv, "--resume", str(edited), "--no-progress"])
+    assert not run.exists()
+    # A garbage vecnormalize.pkl beside a good zip: the file is named.
+    pkl = model.with_name("vecnormalize.pkl")
+    pkl.write_bytes(b"123\n" * 20)
+    with pytest.raises(SystemExit, match=rf"statistics file {pkl} does not load"):
+        train.main([*argv, "--resume", str(model), "--no-progress"])
     assert not run.exists()
 
 

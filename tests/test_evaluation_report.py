@@ -76,3 +76,46 @@ def test_the_change_against_the_tuned_constant_gets_a_paired_confidence_interval
     (policy,) = [r for r in target_rows(summary, rows=rows) if r["agent"] == "policy"]
     assert policy["vs_tuned_ci_pct"] == pytest.approx((lo, hi))
     assert all(r["vs_tuned_ci_pct"] is None for r in target_rows(summary))  # without rows
+
+
+def test_a_reference_that_missed_its_speed_meets_no_target(tmp_path):
+    """Issue 21 point 12: at 0.35 m/s the energy-QP baseline walks 44 % slow; a policy that
+    halves its CoT on speed is not "meeting the target" against it, and summary.md shows the
+    reference's own speed error."""
+    from agents.evaluation_report import summarise, write_outputs
+
+    def episode(agent, speed, cot, achieved):
+        return {
+            "agent": agent,
+            "speed": speed,
+            "slope": 0.0,
+            "episode": 0,
+            "cot": cot,
+            "average_power_W": 100.0,
+            "achieved_speed": achieved,
+            "fell": False,
+            "solver_failures": 0,
+            "mean_action": [0.0],
+            "power_trace": {"time": [1.0], "power": [100.0]},
+        }
+
+    rows = [
+        episode("baseline:energy", 0.35, 1.0, 0.196),  # −44 %
+        episode("policy", 0.35, 0.5, 0.35),
+        episode("baseline:energy", 0.1, 1.0, 0.1),
+        episode("policy", 0.1, 0.5, 0.1),
+    ]
+    summary = summarise(rows)
+    targets = {r["speed"]: r for r in target_rows(summary)}
+    assert targets[0.35]["reference_speed_error_pct"] == pytest.approx(-44.0)
+    assert targets[0.35]["cot_change_pct"] == pytest.approx(-50.0)
+    assert targets[0.35]["meets_target"] is False and not targets[0.35]["reference_on_speed"]
+    assert targets[0.1]["meets_target"] is True and targets[0.1]["reference_on_speed"]
+    write_outputs(tmp_path, "hexapod_env/ElSpiderGait-v1", rows, summary)
+    lines = (tmp_path / "summary.md").read_text().splitlines()
+    header = next(line for line in lines if line.startswith("| agent | speed | slope | cot |"))
+    assert "| reference speed error |" in header
+    (row,) = [line for line in lines if line.startswith("| policy | 0.35 | 0 | 0.5 |")]
+    assert "| -44.0 % |" in row and row.endswith("| no (reference off speed) |")
+    (ok,) = [line for line in lines if line.startswith("| policy | 0.1 | 0 | 0.5 |")]
+    assert ok.endswith("| yes |")

@@ -75,6 +75,14 @@ def trained(tmp_path_factory, tiny_yaml):
 def test_run_folder_contents(trained):
     cfg = json.loads((trained / "config.json").read_text())
     assert cfg["env_id"] == ENV and cfg["total_steps"] == SMOKE_STEPS and cfg["argv"]
+    run = json.loads((trained / "run.json").read_text())  # issue 21 point 8
+    assert run["env_id"] == ENV and run["env_kwargs"] == {"qp_every": 4, "max_episode_steps": 8}
+    assert run["command"] == cfg["argv"] and run["algo"] == "ppo"
+    assert run["files"] == {"resume": None, "init_from": None}
+    assert run["package_version"] and "git_commit" in run
+    for folder in ("final", "best"):  # statistics without pickle beside each pickle
+        assert (trained / folder / "vecnormalize.npz").is_file()
+    assert list((trained / "checkpoints").glob("model_vecnormalize_*_steps.npz"))
     assert sorted(p.name for p in (trained / "checkpoints").iterdir())
     assert list((trained / "checkpoints").glob("model_*_steps.zip"))
     assert list((trained / "checkpoints").glob("model_vecnormalize_*_steps.pkl"))
