@@ -42,6 +42,8 @@ def test_files_appear(campaign):
         assert (out / name).exists(), name
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["jobs"] == len(campaign_jobs(CampaignConfig.quick()))
+    run = json.loads((out / "run.json").read_text())  # how the folder was made (issue 21)
+    assert run["package"] == "hexapod-env" and "git_commit" in run and run["env_id"] is None
 
 
 def test_numbers_finite_and_consistent_with_report(campaign):
