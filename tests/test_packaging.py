@@ -4,6 +4,7 @@ subpackage and data folder inside it, and the model loads from a non-editable in
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -16,9 +17,21 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("wheel")
+    # From a copy of the tracked files: a build in the checkout itself would leave build/ and
+    # *.egg-info there, and setuptools packs a stale build/lib into later wheels.
+    src, out = tmp_path_factory.mktemp("src") / "hexapod-env", tmp_path_factory.mktemp("wheel")
+    tracked = subprocess.run(
+        ["git", "-C", str(ROOT), "ls-files", "-co", "--exclude-standard"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split("\n")
+    for name in filter(None, tracked):
+        if (ROOT / name).is_file():
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, src / name)
     cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation"]
-    subprocess.run([*cmd, "-w", str(out), str(ROOT)], check=True, capture_output=True)
+    subprocess.run([*cmd, "-w", str(out), str(src)], check=True, capture_output=True)
     (path,) = out.glob("hexapod_env-*.whl")
     return path
 
