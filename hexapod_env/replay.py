@@ -55,6 +55,7 @@ def replay(
     dt: float = 1e-3,
     dynamics: str = "mujoco",
     quasi_static: bool = False,
+    controller_options: dict | None = None,
 ) -> ReplayResult:
     """Replay ``n_phases`` of the plan through ``controller`` (``pd`` is not applicable).
 
@@ -71,6 +72,8 @@ def replay(
             eq. 1) while the power model still uses the planned joint velocities. Table 3's
             power grows linearly with speed (constant CoT), which is what this regime gives;
             with the full dynamics the swing legs' inertia adds power that grows with v³.
+        controller_options: Further keyword arguments of the controller's class (e.g.
+            ``{"min_joule": 1e-6}`` for the energy QP, ``{"solver": "osqp"}``).
     """
     if controller == "pd":
         raise ValueError("controller must be energy, torque or pinv for a replay (pd has no model)")
@@ -81,7 +84,13 @@ def replay(
     index = robot.RobotIndex(model)
     normal = robot.terrain_normal(planner_config.slope_deg)
     planner = Planner(planner_config)
-    ctrl = make_controller(controller, motors=motors, kappa=kappa, limits=limits or ForceLimits())
+    ctrl = make_controller(
+        controller,
+        motors=motors,
+        kappa=kappa,
+        limits=limits or ForceLimits(),
+        **(controller_options or {}),
+    )
     dyn_backend = make_dynamics(dynamics, model)
     meter = EnergyMeter(ctrl.power_model)
     n = int(round(n_phases * planner.phase_duration / dt))

@@ -186,3 +186,32 @@ def test_pinv_without_a_unique_force_distribution_holds(flat_model):
     out = ctrl.compute(dyn, qpos, qvel, target)
     assert_safe(ctrl, out)
     assert out.info.status == "fallback_hold" and out.info.failure == "rank_deficient"
+
+
+def _swing_overload(case, joint=3):
+    """The tripod case with swing leg LM's coxa (joint 3) asked for an acceleration that needs
+    more than its torque limit: no contact force can change that torque."""
+    dyn, qpos, qvel, target = case
+    assert joint // 3 not in dyn.stance
+    target = dataclasses.replace(target, qdd=target.qdd.copy())
+    target.qdd[6 + joint] = 60.0  # [rad/s²]: about 1.2 times the limit
+    return dyn, qpos, qvel, target
+
+
+@pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
+def test_swing_torque_over_its_limit_is_reported_not_solved(cls, case):
+    """Issue 20: eq. (33) bounds all 18 joints; the QPs bounded the stance joints only and said
+    "solved" with a swing torque over its limit (the full problem is infeasible)."""
+    dyn, qpos, qvel, target = _swing_overload(case)
+    ctrl = cls()
+    within = ctrl.compute(*case)
+    assert within.info.status == "solved"
+    assert np.all(np.abs(within.tau_opt) <= ctrl.tau_limit)
+    for _ in range(2):  # the second call meets the warm step of the first one's active set
+        out = ctrl.compute(dyn, qpos, qvel, target)
+        assert abs(out.tau_opt[3]) > ctrl.tau_limit[3]
+        assert out.info.status == "fallback_swing_limit"
+        assert out.info.failure == "swing_torque_limit"
+        assert_safe(ctrl, out)  # the applied torque is clipped
+        stance = np.repeat(np.isin(np.arange(6), dyn.stance), 3)
+        assert np.all(np.abs(out.tau_opt[stance]) <= ctrl.tau_limit[stance] + 1e-9)

@@ -336,3 +336,17 @@ def test_action_range_normalised_inverts_value():
             assert r.normalised(r.value(a)) == pytest.approx(a, abs=1e-12)
         with pytest.raises(ValueError, match=r.name):
             r.normalised(r.high + 0.01)
+
+
+@pytest.mark.parametrize("speed, slope", [(0.05, 0.0), (0.3, 10.0)])
+@pytest.mark.parametrize("env_id", (*IDS, hexapod_env.GAIT_V1_ENV_ID))
+def test_wave_gait_resets_and_walks_at_its_defaults(env_id, speed, slope):
+    """Issue 20: ``gym.make(..., gait="wave").reset()`` raised "planner target unreachable"."""
+    env = make(env_id, gait="wave", speed=speed, slope_deg=slope)
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(2):
+        _, _, terminated, truncated, info = env.step(zero)
+        assert not terminated and not truncated, info.get("termination_reason")
+        assert not info.get("unreachable_action", False)
+    env.close()

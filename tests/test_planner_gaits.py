@@ -66,3 +66,27 @@ def test_invalid_gaits_rejected():
         Gait("bad", (("LF", "LM", "LH"), ("RF", "RM", "LF")))
     with pytest.raises(ValueError, match="leg must be one of"):
         Gait("bad", (("XX",),))
+
+
+@pytest.mark.parametrize("body_motion", ["stop_and_go", "continuous"])
+@pytest.mark.parametrize("slope", [0.0, 10.0])
+@pytest.mark.parametrize("speed", [0.05, 0.1, 0.3])
+def test_default_wave_plan_stays_inside_the_coxa_range(speed, slope, body_motion):
+    """Issue 20: ``gait="wave"`` at its defaults raised "planner target unreachable" (the
+    paper's 0.1 m step makes the five-phase stance stroke need 45.01° of coxa)."""
+    from hexapod_env.planner import Planner, PlannerConfig
+
+    cfg = PlannerConfig(gait="wave", speed=speed, slope_deg=slope, body_motion=body_motion)
+    assert cfg.step_length == get_gait("wave").step_length
+    planner = Planner(cfg)
+    times = np.linspace(0.0, 14 * planner.phase_duration, 700)
+    coxa = np.array([planner.sample(t).q[0::3] for t in times])
+    assert np.degrees(np.abs(coxa).max()) < 35.0
+
+
+def test_explicit_step_length_is_kept_and_others_default_to_the_papers():
+    from hexapod_env.planner import PlannerConfig
+
+    assert PlannerConfig().step_length == 0.1
+    assert PlannerConfig(gait="quadruped").step_length == 0.1
+    assert PlannerConfig(gait="wave", step_length=0.05).step_length == 0.05

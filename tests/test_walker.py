@@ -295,3 +295,21 @@ def test_steps_until_counts_the_clock_of_mujoco():
     assert walker.steps_until(0.25) == 0
     with pytest.raises(ValueError, match="end_time"):
         walker.steps_until(np.inf)
+
+
+@pytest.mark.parametrize("speed, slope", [(0.05, 0.0), (0.05, 10.0), (0.3, 0.0), (0.3, 10.0)])
+def test_wave_gait_walks_at_its_defaults(speed, slope):
+    """Issue 20: the walker could not even be built with ``gait="wave"`` (unreachable plan).
+
+    At 0.05 m/s it is a clean walk. At 0.3 m/s the one swing leg covers six steps per phase
+    and its coxa would need several times its torque limit: the walk goes on without falling
+    or diverging, and the controller counts those steps as failures instead of "solved".
+    """
+    _, res = walk("energy", n_phases=3, gait="wave", speed=speed, slope_deg=slope)
+    assert res.stop_reason == "", res.stop_reason
+    assert res.warnings == {}
+    if speed <= 0.1:
+        assert res.max_slip < SLIP_LIMIT
+        assert res.distance == pytest.approx(3 * PlannerConfig(gait="wave").step_length, rel=0.1)
+    else:
+        assert res.solver_failures > 0

@@ -137,6 +137,25 @@ def test_a_refused_compiled_step_is_finished_from_python(
     assert walks[0].status_counts["solved"] > 150  # solved from Python after each refusal
 
 
+@pytest.mark.parametrize("controller", ["energy", "torque"])
+def test_swing_torque_limit_steps_walk_bit_identically(run_codes, controller):
+    """Issue 20: a swing torque over its limit makes the QP infeasible; the compiled step
+    refuses it and Python reports it ("fallback_swing_limit"): the same walk either way.
+    The wave gait at 0.3 m/s swings one leg six steps per phase, beyond its coxa's limit."""
+    walks = []
+    for compiled in (True, False):
+        config = WalkerConfig(controller=controller, record=False, compiled_solve=compiled)
+        walker = Walker(PlannerConfig(gait="wave", speed=0.3), config)
+        walker.advance(400)
+        walks.append(walker)
+    fast, slow = walks
+    assert fast._compiled_solve and not slow._compiled_solve
+    assert fast.status_counts.get("fallback_swing_limit", 0) > 20
+    assert fast.status_counts.get("solved", 0) > 20
+    assert {c[0] for c in run_codes} >= {warm_run.REFUSED_STEP}
+    _assert_same_walk(fast, slow)
+
+
 def _refusing(inner):
     def refuse(pointers, walk, walk_scalars, *rest):
         walk_scalars = walk_scalars.copy()

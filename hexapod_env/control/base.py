@@ -95,8 +95,8 @@ class SolveInfo:
     """Diagnostics of one controller call.
 
     Attributes:
-        status: Solver outcome by name ("solved", "fallback_relaxed", "fallback_pinv",
-            "fallback_hold", "not_applicable", ...).
+        status: Solver outcome by name ("solved", "fallback_swing_limit", "fallback_relaxed",
+            "fallback_pinv", "fallback_hold", "not_applicable", ...).
         iterations: Solver iterations (0 where no iterative solver ran).
         solve_time: Wall time of build + solve [s].
         predicted_power: Electrical power of the optimiser torque at the velocities used in

@@ -26,10 +26,14 @@ from hexapod_env.control.qp_controller import OBJECTIVE_ENERGY, QPController
 from hexapod_env.energy import PowerModel
 from hexapod_env.jit import kernel
 
-MIN_JOULE = 1e-8
+MIN_JOULE = 1e-6
 """Floor on the Joule coefficient r in the objective [W/(N·m)²], keeping H positive definite
-for ideal (R = 0) drives; it adds at most ~0.05 W at full torque on all joints (at 1e-9 DAQP
-met numerical errors in 4 of 1333 steps of the 0.3 m/s quasi-static replay, at 1e-8 none)."""
+for ideal (R = 0) drives; the default drives (r ≥ 5.4e-4) never meet it. Chosen from the sweep of
+``python benchmarks/min_joule_sweep.py`` (the 21 ideal-motor replays of the numerical study
+and issue 20's case, 6 phases each): fallbacks the floor itself causes (beyond those at every
+value, the infeasible steps) 89 / 18 / 6 / 1 / 0 at 1e-9 / 1e-8 / 1e-7 / 3e-7 / 1e-6, and
+none above; average power against 1e-8: at most +0.020 % (mean +0.004 %) at 1e-6, +0.080 %
+at 3e-6, +0.46 % at 1e-5, +8.1 % at 1e-4. 1e-6 is the smallest floor without such failures."""
 U_REGULARISATION = 1e-7
 """Weight on u² relative to r, making H strictly convex for DAQP; u stays at max(τ, 0) at the
 optimum, so the objective is perturbed by at most this fraction of the Joule term."""
@@ -73,10 +77,21 @@ def _energy_objective(c, regen, omega, sj, f) -> None:
 
 
 class EnergyQP(QPController):
-    """Energy-optimal force distribution (the paper's controller)."""
+    """Energy-optimal force distribution (the paper's controller).
+
+    Args:
+        min_joule: Floor on the Joule coefficient r in the objective [W/(N·m)²], > 0
+            (default :data:`MIN_JOULE`). Other arguments: see :class:`QPController`.
+    """
 
     name = "energy"
     warm_objective = OBJECTIVE_ENERGY  # set_objective: _energy_objective, then H once
+
+    def __init__(self, *args, min_joule: float = MIN_JOULE, **kw):
+        if not isinstance(min_joule, (int, float)) or not 0.0 < min_joule < 1.0:
+            raise ValueError(f"min_joule must be within (0, 1) W/(N·m)², got {min_joule!r}")
+        self.min_joule = float(min_joule)
+        super().__init__(*args, **kw)
 
     def extra_structure(self, k: int) -> dict:
         nf = 3 * k
@@ -89,7 +104,7 @@ class EnergyQP(QPController):
         _energy_objective(power.c, power.regen, omega, sj, qp.f)
         if qp.lower[nf] == 0.0:  # H and the u ≥ 0 bounds are constant once written
             return False
-        r_s = np.maximum(power.r[sj], MIN_JOULE)
+        r_s = np.maximum(power.r[sj], self.min_joule)
         qp.H[np.diag_indices(2 * nf)] = np.concatenate([2.0 * r_s, 2.0 * U_REGULARISATION * r_s])
         qp.lower[nf : 2 * nf] = 0.0
         return True

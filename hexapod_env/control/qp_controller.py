@@ -6,6 +6,13 @@ constraints of eqs. (28)–(36) are assembled once, here, for all of them, by
 QP without friction rows and torque bounds ("fallback_relaxed") → pseudo-inverse
 ("fallback_pinv"); a non-finite result at the end holds the last valid torque
 (:class:`~hexapod_env.control.controller.Controller`).
+
+Eq. (33) bounds all 18 joints, but a swing joint's torque is fixed by its own leg's dynamics
+(no contact force loads it), so a swing torque over its limit makes the full QP infeasible
+whatever the forces: the step is then reported as "fallback_swing_limit" (failure
+"swing_torque_limit"), with the QP over the stance legs and all their constraints solved, and
+the actuator clips the swing torque (eq. 41). Like every status but "solved", it is counted
+among the walk's solver failures.
 """
 
 from __future__ import annotations
@@ -30,6 +37,9 @@ VELOCITY_SOURCES = ("planned", "measured")
 OBJECTIVE_CONSTANT, OBJECTIVE_ENERGY = 0, 1
 """Values of :attr:`QPController.warm_objective`: the linear cost is constant once written,
 or eq. (13)'s energy terms of ω (:func:`~hexapod_env.control.energy_qp._energy_objective`)."""
+SWING_STATUS, SWING_FAILURE = "fallback_swing_limit", "swing_torque_limit"
+"""Status and failure name of a step whose swing-joint torque exceeds its limit (eq. 33), so
+that the full QP is infeasible; the QP over the stance legs is solved instead."""
 DYNAMICS_TOL = 1e-6
 """Largest accepted norm of eq. (28)'s base-row residual, relative to √(1 + ‖base wrench‖²)."""
 
@@ -98,7 +108,9 @@ class ConstraintQP:
     Rows: the 6 base-dynamics equalities of eq. (28), the unilateral floor (34) per foot,
     unless ``relaxed`` the friction pyramid (35)–(36), then the caller's constant ``extra``
     rows. ``relaxed`` also drops the torque bounds. One instance per stance set keeps its
-    arrays (and so the solver's warm start) from one step to the next.
+    arrays (and so the solver's warm start) from one step to the next. :meth:`fill` also
+    checks eq. (33) on the swing joints, which are constants here
+    (:func:`~hexapod_env.control.qp_kernels.swing_within_limits`).
 
     Args:
         k: Number of stance feet.
@@ -137,11 +149,12 @@ class ConstraintQP:
             self.qp.lo[self._mfoot :] = extra_lo
             self.qp.hi[self._mfoot :] = extra_hi
 
-    def fill(self, problem: ForceProblem) -> QP:
-        """Write this step's constraint data into the QP and return it."""
+    def fill(self, problem: ForceProblem) -> tuple[QP, bool]:
+        """Write this step's constraint data into the QP; returns it and whether eq. (33)
+        holds on the swing joints (always True when relaxed)."""
         problem.check_legs()
         qp = self.qp
-        qk.fill_constraints(
+        swing_ok = qk.fill_constraints(
             problem.data,
             problem.k,
             self._friction,
@@ -153,7 +166,7 @@ class ConstraintQP:
             qp.lower,
             qp.upper,
         )
-        return qp
+        return qp, swing_ok
 
 
 class QPController(ForceController):
@@ -194,7 +207,8 @@ class QPController(ForceController):
         """Write H, f (and bounds of extra variables); return whether H changed."""
 
     def build_qp(self, problem: ForceProblem, omega: np.ndarray, relaxed: bool):
-        """The filled QP for this step and whether its H changed since the last one."""
+        """The filled QP for this step, whether its H changed since the last one and whether
+        the swing joints' torques are within their limits (eq. 33; True when relaxed)."""
         key = (problem.stance, relaxed)
         template = self._templates.get(key)
         if template is None:
@@ -202,8 +216,8 @@ class QPController(ForceController):
                 problem.k, self.limits, relaxed, **self.extra_structure(problem.k)
             )
             self._templates[key] = template
-        qp = template.fill(problem)
-        return qp, self.set_objective(qp, problem.stance_joints, omega)
+        qp, swing_ok = template.fill(problem)
+        return qp, self.set_objective(qp, problem.stance_joints, omega), swing_ok
 
     def optimise(self, dyn: ContactDynamics, qvel: np.ndarray, target: ControlTarget):
         omega = self.omega(qvel, target)
@@ -214,10 +228,12 @@ class QPController(ForceController):
         failure, iterations = "", 0
         for relaxed in (False, True):
             try:
-                qp, h_changed = self.build_qp(problem, omega, relaxed)
+                qp, h_changed, swing_ok = self.build_qp(problem, omega, relaxed)
             except np.linalg.LinAlgError:
                 failure = "singular_leg"
                 break
+            if not swing_ok:
+                failure = SWING_FAILURE
             key = (problem.stance, relaxed)
             res = self.backend.solve(qp, key, h_changed, warm=not (tried and not relaxed))
             iterations += res.iterations
@@ -226,6 +242,7 @@ class QPController(ForceController):
                 if solution is not None:
                     tau, world, predicted, active = solution
                     status = "fallback_relaxed" if relaxed else "solved"
+                    status = status if swing_ok else SWING_STATUS
                     info = SolveInfo(status, iterations, 0.0, predicted, active, failure)
                     return tau, world, info
                 res.status = "inconsistent_solution"
@@ -358,6 +375,8 @@ def active_counts(qp: QP, counts: np.ndarray) -> dict[str, int]:
 
 __all__ = [
     "INF",
+    "SWING_FAILURE",
+    "SWING_STATUS",
     "ConstraintQP",
     "ForceController",
     "QPController",

@@ -1,7 +1,8 @@
 """Compiled kernels of the QP controllers (:mod:`hexapod_env.control.qp_controller`).
 
 :func:`fill_constraints` assembles the constraints of eqs. (28) and (33)–(36) over the
-stance-joint torques from a problem's leg maps; :func:`solution` maps the optimum back to
+stance-joint torques from a problem's leg maps and checks eq. (33) on the swing joints
+(:func:`swing_within_limits`); :func:`solution` maps the optimum back to
 joint torques, world-frame forces, predicted power (eq. 13) and active-set counts;
 :func:`warm_distribution` chains them around the warm active-set step for the common case.
 """
@@ -16,9 +17,31 @@ from hexapod_env.control.force_kernels import views as problem_views
 from hexapod_env.energy import total_power
 from hexapod_env.jit import kernel
 
+SWING_LIMIT = 4
+"""Code of :func:`warm_distribution` for a swing joint whose torque exceeds its limit."""
+
 
 @kernel
-def fill_constraints(data, k, friction, normal_min, tau_limit, sj, n, C, lower, upper) -> None:
+def swing_within_limits(data, k, sj, tau_limit) -> bool:
+    """Eq. (33) on the swing joints: whether |τ_j| ≤ limit_j for every joint not in ``sj``.
+
+    A swing leg's torque is fixed by its own rows of eq. (28), τ_j = b_j (no stance foot's
+    force loads it), so no choice of the contact forces changes it: one over its limit makes
+    the whole QP infeasible.
+    """
+    b = problem_views(data, k)[0]
+    n_base = b.shape[0] - tau_limit.shape[0]
+    for j in range(tau_limit.shape[0]):
+        stance = False
+        for i in range(sj.shape[0]):
+            stance = stance or sj[i] == j
+        if not stance and not abs(b[n_base + j]) <= tau_limit[j]:
+            return False
+    return True
+
+
+@kernel
+def fill_constraints(data, k, friction, normal_min, tau_limit, sj, n, C, lower, upper) -> bool:
     """Rows of eqs. (28), (34)–(36) and bounds (33) over x = [τ_s; …], written in place.
 
     Foot i's force is λᵢ = λ0ᵢ − Lᵢ τᵢ, so a row wᵀλᵢ of foot i becomes −(wᵀLᵢ) τᵢ plus the
@@ -26,6 +49,10 @@ def fill_constraints(data, k, friction, normal_min, tau_limit, sj, n, C, lower, 
     G_bᵀ (eq. 28, equalities), the normal floor λ_n ≥ f_min (34) and, when ``friction`` has
     rows, the pyramid C_i λᵢ ≤ 0 (35)–(36). Empty ``friction`` (relaxed) also leaves the
     torque bounds (33) unwritten. Row j of C is bounded by lower[n + j], upper[n + j].
+
+    Returns:
+        Whether eq. (33) holds on the swing joints (:func:`swing_within_limits`), which are
+        constants, not variables; always True when relaxed (no torque bounds).
     """
     b, g, inv, lam0 = problem_views(data, k)
     n_fric = friction.shape[0]
@@ -50,10 +77,12 @@ def fill_constraints(data, k, friction, normal_min, tau_limit, sj, n, C, lower, 
             for c in range(3):
                 C[row, 3 * f + c] = -(w0 * L[0, c] + w1 * L[1, c] + w2 * L[2, c])
             upper[n + row] = -(w0 * lam0[3 * f] + w1 * lam0[3 * f + 1] + w2 * lam0[3 * f + 2])
-    if n_fric:
-        for i in range(sj.shape[0]):
-            lower[i] = -tau_limit[sj[i]]
-            upper[i] = tau_limit[sj[i]]
+    if not n_fric:
+        return True
+    for i in range(sj.shape[0]):
+        lower[i] = -tau_limit[sj[i]]
+        upper[i] = tau_limit[sj[i]]
+    return swing_within_limits(data, k, sj, tau_limit)
 
 
 @kernel
@@ -98,8 +127,9 @@ def warm_distribution(dyn, qdd, rot, static, side, omega, out):
         out: (x, new_side, tau, world, counts), written.
 
     Returns:
-        (code, residual, power): code 0 when accepted, 3 for a singular leg, else the warm
-        step's refusal code; residual and power as for :func:`solution`.
+        (code, residual, power): code 0 when accepted, 3 for a singular leg,
+        :data:`SWING_LIMIT` for a swing torque over its limit (the QP is infeasible), else the
+        warm step's refusal code; residual and power as for :func:`solution`.
     """
     M, h, Jc = dyn
     sj, data, friction, normal_min, tau_limit, qp, tols, power, starts = static
@@ -108,7 +138,10 @@ def warm_distribution(dyn, qdd, rot, static, side, omega, out):
     k = sj.shape[0] // 3
     if not fk.fill_problem(M, h, Jc, qdd, rot, sj, data):
         return 3, 0.0, 0.0
-    fill_constraints(data, k, friction, normal_min, tau_limit, sj, x.shape[0], C, lower, upper)
+    if not fill_constraints(
+        data, k, friction, normal_min, tau_limit, sj, x.shape[0], C, lower, upper
+    ):
+        return SWING_LIMIT, 0.0, 0.0
     code = solve_on_active_set(
         H, f, C, lower, upper, n_eq, side, tols[0], tols[1], x, new_side, WARM_UPDATES
     )

@@ -9,6 +9,7 @@ from gymnasium import spaces
 
 from hexapod_env.envs.base import ElSpiderBase
 from hexapod_env.envs.ranges import ActionRange, map_action
+from hexapod_env.planner.gaits import nominal_step_length
 
 GAIT_ACTIONS = (
     ActionRange("swing_fraction", 0.5, 0.8, 1.0, "-"),
@@ -34,6 +35,19 @@ history). The nominal values, so the zero action, are v0's.
 """
 
 
+def gait_ranges(ranges: tuple[ActionRange, ...], gait: str) -> tuple[ActionRange, ...]:
+    """``ranges`` with the step-length row scaled to the gait's nominal step length, so the
+    zero action is the gait's nominal plan (:attr:`~hexapod_env.planner.gaits.Gait.step_length`:
+    × 1 for tripod and quadruped, × 0.8 for wave)."""
+    out = []
+    for r in ranges:
+        if r.name == "step_length":
+            scale = nominal_step_length(gait) / r.nominal
+            r = r._replace(low=r.low * scale, nominal=r.nominal * scale, high=r.high * scale)
+        out.append(r)
+    return tuple(out)
+
+
 class ElSpiderGaitEnv(ElSpiderBase):
     """ElSpider hexapod: choose the next gait phase's timing and posture (``ElSpiderGait-v0``).
 
@@ -52,7 +66,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
     |---|--------|----|---|----|------|
     | 0 | swing duration as a fraction of the phase | 0.5 | 0.8 | 1.0 | - |
     | 1 | support/body-move duration, × step_length / commanded speed | 0.75 | 1.0 | 1.3 | - |
-    | 2 | step length (trunk advance per phase) | 0.06 | 0.10 | 0.14 | m |
+    | 2 | step length (trunk advance per phase; × 0.8 for wave) | 0.06 | 0.10 | 0.14 | m |
     | 3 | step height | 0.04 | 0.08 | 0.12 | m |
     | 4 | body height above the terrain | 0.42 | 0.525 | 0.60 | m |
     | 5 | stance width (radial foot offset; < 0: feet nearer the trunk) | −0.25 | 0 | 0.12 | m |
@@ -121,7 +135,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.action_ranges = self.ACTION_RANGES
+        self.action_ranges = gait_ranges(self.ACTION_RANGES, self.gait)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
 
     def phase_config(self, action: np.ndarray):

@@ -50,7 +50,10 @@ class PlannerConfig:
 
     Attributes:
         gait: Gait name, one of :data:`hexapod_env.planner.gaits.GAITS`.
-        step_length: Body advance per phase along terrain x [m], in (0, 1].
+        step_length: Body advance per phase along terrain x [m], in (0, 1]; None (the
+            default) takes the gait's nominal step (:attr:`~hexapod_env.planner.gaits.Gait.
+            step_length`: 0.1 m for tripod and quadruped as in the paper, 0.08 m for wave,
+            whose longer stance stroke would leave the coxa range at 0.1 m).
         step_height: Swing-foot lift above the ground [m], in (0, 0.5].
         speed: Commanded average body speed [m/s], in (0, 0.6] (paper: 0.1-0.5 m/s). The phase
             lasts ``step_length / speed`` so that whole phases average exactly this speed.
@@ -77,7 +80,7 @@ class PlannerConfig:
     """
 
     gait: str = gaits.TRIPOD
-    step_length: float = 0.1
+    step_length: float | None = None
     step_height: float = 0.08
     speed: float = 0.1
     body_height: float = robot.GEOMETRY.home_height
@@ -93,7 +96,9 @@ class PlannerConfig:
     body_motion: str = STOP_AND_GO
 
     def __post_init__(self):
-        gaits.get_gait(self.gait)
+        gait = gaits.get_gait(self.gait)
+        if self.step_length is None:
+            object.__setattr__(self, "step_length", gait.step_length)
         _check_range("step_length", self.step_length, 0.0, MAX_STEP_LENGTH, low_open=True)
         _check_range("step_height", self.step_height, 0.0, MAX_STEP_HEIGHT, low_open=True)
         _check_range("speed", self.speed, 0.0, MAX_SPEED, low_open=True)

@@ -26,10 +26,16 @@ class Gait:
     Attributes:
         name: Gait name.
         phases: Swing legs of each phase of one period (leg names).
+        step_length: Nominal trunk advance per phase [m], the default of
+            :attr:`~hexapod_env.planner.config.PlannerConfig.step_length`. A leg supports
+            the trunk for ``n - 1`` of the ``n`` phases of a period, so its stance stroke is
+            ``(n - 1) × step_length``: the gait's step must keep that stroke within the coxa
+            range (±45°).
     """
 
     name: str
     phases: tuple[tuple[str, ...], ...]
+    step_length: float = 0.1
 
     def __post_init__(self):
         legs = [leg for phase in self.phases for leg in phase]
@@ -68,7 +74,11 @@ GAITS: dict[str, Gait] = {
     # around the trunk. Each side swings back to front (RH, RM, RF and LM, LF, LH, LM, ...).
     QUADRUPED: Gait(QUADRUPED, (("RH", "LM"), ("RM", "LF"), ("RF", "LH"))),
     # One leg at a time, back to front on the left, then on the right.
-    WAVE: Gait(WAVE, (("LH",), ("LM",), ("LF",), ("RH",), ("RM",), ("RF",))),
+    # Five support phases per stroke: at the paper's 0.1 m step the stroke (0.5 m) needs a
+    # coxa angle of 45.01° (limit 45°); 0.08 m (a 0.4 m stroke) needs at most 31.9° on flat
+    # ground and 10° (the plan's largest |coxa| target over 14 phases at 0.1 m/s;
+    # tests/test_planner_gaits.py keeps it under 35°).
+    WAVE: Gait(WAVE, (("LH",), ("LM",), ("LF",), ("RH",), ("RM",), ("RF",)), step_length=0.08),
 }
 """The three gaits of Fig. 11, by name."""
 
@@ -83,6 +93,11 @@ def get_gait(name: str) -> Gait:
         return GAITS[name]
     except (KeyError, TypeError):
         raise ValueError(f"gait must be one of {tuple(GAITS)}, got {name!r}") from None
+
+
+def nominal_step_length(gait: str) -> float:
+    """The nominal step length of the gait called ``gait`` [m] (:attr:`Gait.step_length`)."""
+    return get_gait(gait).step_length
 
 
 def swing_legs(gait: str, k: int) -> tuple[str, ...]:

@@ -1,0 +1,40 @@
+"""The kinematic replay of the numerical study (Table 3) with the paper's ideal drives."""
+
+import pytest
+
+from hexapod_env.control import EnergyQP
+from hexapod_env.motors import IDEAL_MOTORS
+from hexapod_env.planner import PlannerConfig
+from hexapod_env.replay import replay
+
+
+@pytest.mark.parametrize(
+    "config, quasi_static",
+    [
+        (PlannerConfig(speed=0.3, slope_deg=5.0), True),
+        (PlannerConfig(speed=0.1, body_motion="continuous"), False),
+    ],
+    ids=["0.3m/s-5deg-quasi-static", "0.1m/s-continuous-dynamic"],
+)
+def test_ideal_motor_replays_solve_every_step(config, quasi_static):
+    """Issue 20: with R = 0 the energy QP's Hessian is only its Joule floor; at 1e-8 DAQP
+    failed on feasible problems here (2 and 8 fallbacks; a conic solver solves them all)."""
+    res = replay(config, "energy", 6, IDEAL_MOTORS, quasi_static=quasi_static)
+    assert set(res.solver_status) == {"solved"}, res.solver_status
+
+
+@pytest.mark.parametrize("bad", [0.0, -1e-6, 1.0, float("nan"), "1e-6", True])
+def test_min_joule_out_of_range_names_the_parameter(bad):
+    with pytest.raises(ValueError, match="min_joule"):
+        EnergyQP(min_joule=bad)
+
+
+def test_controller_options_reach_the_controller():
+    """A floor far above the old default changes the ideal-motor optimum (the sweep of
+    benchmarks/min_joule_sweep.py measures by how much)."""
+    cfg = PlannerConfig(speed=0.3)
+    low = replay(cfg, "energy", 2, IDEAL_MOTORS, quasi_static=True)
+    high = replay(
+        cfg, "energy", 2, IDEAL_MOTORS, quasi_static=True, controller_options={"min_joule": 1e-3}
+    )
+    assert high.average_power > low.average_power * 1.01
