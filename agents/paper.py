@@ -88,6 +88,8 @@ class Job:
         controller: energy, torque, pinv or pd. speed [m/s]. slope [deg].
         phases: Gait phases. kappa: Regeneration fraction. resistance_scale: Factor on R.
         tag: Which study the job belongs to. trace: Keep down-sampled traces.
+        pinv_variant: Reading of eq. (2) for the pseudo-inverse (``"contact"``: minimum-norm
+            contact forces, the default; ``"torque"``: minimum-norm torque).
     """
 
     kind: str
@@ -101,6 +103,7 @@ class Job:
     resistance_scale: float = 1.0
     tag: str = ""
     trace: bool = False
+    pinv_variant: str = "contact"
     extra: dict = field(default_factory=dict)
 
 
@@ -123,6 +126,7 @@ def run_job(job: Job) -> dict:
     rot = contact_frame(terrain_normal(job.slope))
     row = dataclasses.asdict(job)
     row.pop("extra")
+    options = {"variant": job.pinv_variant} if job.controller == "pinv" else {}
     if job.kind == "numerical":
         motors = IDEAL_MOTORS
         res = replay(
@@ -132,6 +136,7 @@ def run_job(job: Job) -> dict:
             motors=motors,
             kappa=job.kappa,
             quasi_static=job.regime == "quasi_static",
+            controller_options=options,
         )
         forces, stance, time, power = res.forces, res.stance, res.time, res.power
         energy = np.cumsum(power) * (time[1] - time[0])
@@ -146,7 +151,13 @@ def run_job(job: Job) -> dict:
         motors = DEFAULT_MOTORS.scaled(resistance=job.resistance_scale)
         walker = Walker(
             planner,
-            WalkerConfig(controller=job.controller, kappa=job.kappa, motors=motors, record=True),
+            WalkerConfig(
+                controller=job.controller,
+                kappa=job.kappa,
+                motors=motors,
+                record=True,
+                pinv_variant=job.pinv_variant,
+            ),
         )
         res = walker.run_phases(job.phases)
         tr = res.traces.arrays()
@@ -201,6 +212,24 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
                             trace=trace,
                         )
                     )
+    # The other reading of eq. (2), minimum-norm torque, through both tables (issue 20).
+    for regime in cfg.regimes:
+        motion = "stop_and_go" if regime == "quasi_static" else cfg.body_motion
+        for slope in (0.0, 20.0):
+            for v in cfg.speeds:
+                jobs.append(
+                    Job(
+                        "numerical",
+                        "pinv",
+                        v,
+                        slope,
+                        cfg.numerical_phases,
+                        motion,
+                        regime=regime,
+                        tag="eq2_torque_table3",
+                        pinv_variant="torque",
+                    )
+                )
     for v in cfg.fig10_speeds:
         for slope in cfg.slopes:
             for c in qp:
@@ -218,6 +247,17 @@ def campaign_jobs(cfg: CampaignConfig) -> list[Job]:
                     trace=True,
                 )
             )
+        jobs.append(
+            Job(
+                "closed",
+                "pinv",
+                cfg.closed_speed,
+                slope,
+                cfg.closed_phases,
+                tag=f"eq2_torque_{terrain}",
+                pinv_variant="torque",
+            )
+        )
 
     def flat_closed(c: str, **kw) -> Job:
         return Job("closed", c, cfg.closed_speed, 0.0, cfg.closed_phases, **kw)

@@ -41,6 +41,15 @@ FT_FN_CLOSED_FLAT = {
     "energy": (0.149, 0.156),
     "torque": (0.369, 0.388),
 }
+FT_FN_CLOSED_SLOPE = {
+    # Fig. 20 (10° slope): the text gives the three values of each leg "respectively" without
+    # naming the order; this takes Fig. 17's (pseudo-inverse, energy, torque).
+    "pinv": (0.221, 0.191),
+    "energy": (0.262, 0.346),
+    "torque": (0.300, 0.486),
+}
+FT_FN_NUMERICAL_SLOPE_RH_TORQUE = 0.610
+"""Fig. 9 (20° slope, numerical): the only figure the text gives, torque optimisation, RH."""
 SAVINGS_FIG10 = {0.0: 32.8, 20.0: 6.4}
 """Energy QP saving against torque optimisation [%] the text quotes for Fig. 10 (0° and 20°)."""
 FIG22_SAVING = 5.72

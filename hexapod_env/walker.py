@@ -79,6 +79,8 @@ class Walker(CompiledSteps):
             kwargs["limits"] = ForceLimits(cfg.controller_friction, cfg.normal_min)
         if cfg.controller in ("energy", "torque"):
             kwargs["solver"] = cfg.solver
+        if cfg.controller == "pinv":
+            kwargs["variant"] = cfg.pinv_variant
         self.controller = make_controller(cfg.controller, **kwargs)
         ctrl = self.controller
         self._kp, self._kd = ctrl.gains.kp, ctrl.gains.kd  # eq. (41)'s gains, also in MuJoCo

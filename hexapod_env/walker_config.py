@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from hexapod_env import robot
 from hexapod_env.control import PDGains
+from hexapod_env.control.pinv import VARIANTS as PINV_VARIANTS
 from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.traces import Traces
@@ -100,6 +101,9 @@ class WalkerConfig:
         gains: PD gains of eq. (41); None takes each controller's default (the position-control
             baseline uses stiffer gains, see ``control.base.POSITION_GAINS``).
         solver: QP backend, ``"daqp"`` or ``"osqp"``.
+        pinv_variant: Reading of eq. (2) for ``controller="pinv"``: ``"contact"`` (default,
+            minimum-norm contact forces) or ``"torque"`` (minimum-norm torque), see
+            :mod:`hexapod_env.control.pinv`.
         fall_height: Trunk height above the terrain below which the robot has fallen [m].
         fall_tilt_deg: Trunk tilt from the terrain normal beyond which it has fallen [deg].
         record: Keep per-step traces (power, forces, tracking error, ...).
@@ -127,6 +131,7 @@ class WalkerConfig:
     motors: RobotMotors = DEFAULT_MOTORS
     gains: PDGains | None = None
     solver: str = "daqp"
+    pinv_variant: str = "contact"
     fall_height: float = 0.3
     fall_tilt_deg: float = 30.0
     record: bool = True
@@ -142,6 +147,10 @@ class WalkerConfig:
         if not 0.0 < self.fall_tilt_deg < 90.0:
             raise ValueError(f"fall_tilt_deg must be within (0, 90), got {self.fall_tilt_deg!r}")
         robot.check_friction(self.friction)
+        if self.pinv_variant not in PINV_VARIANTS:
+            raise ValueError(
+                f"pinv_variant must be one of {PINV_VARIANTS}, got {self.pinv_variant!r}"
+            )
         if not isinstance(self.motors, RobotMotors):
             raise ValueError(
                 f"motors must be a hexapod_env.motors.RobotMotors (DEFAULT_MOTORS, or one "

@@ -194,7 +194,10 @@ def walk_after_ramp(controller, speed, step_length, n_phases=10, **planner):
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_tripod_flat_0p3(controller):
-    speed, res = walk_after_ramp(controller, 0.3, 0.15)
+    # 0.18 m steps: with 0.15 m ones, walk_after_ramp("energy", 0.3, 0.15) has 10 of 6000
+    # solves whose swing coxa needs more than its 400 N·m ("fallback_swing_limit"), which
+    # were reported "solved" before issue 20 bounded the swing joints.
+    speed, res = walk_after_ramp(controller, 0.3, 0.18)
     assert res.stop_reason == "" and res.warnings == {}
     assert speed == pytest.approx(0.3, rel=0.05)
     assert res.max_slip < SLIP_LIMIT
