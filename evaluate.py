@@ -99,7 +99,8 @@ def compare(args: argparse.Namespace) -> int:
             tuned = load_tuned(Path(args.tuned_from), args.env, settings, env_kwargs)
         except ValueError as e:
             raise SystemExit(str(e)) from None
-    elif args.tune > 0:
+    note = None
+    if not args.tuned_from and args.tune > 0:
         from agents.tuning import scan_note
 
         note = scan_note(shape[0], args.tune)
@@ -112,7 +113,12 @@ def compare(args: argparse.Namespace) -> int:
         "tuned_from": Path(args.tuned_from) / "tuned_actions.json" if args.tuned_from else None,
     }
     record = run_record(
-        ["evaluate.py", *args.argv], args.env, env_kwargs, files, command_name="compare"
+        ["evaluate.py", *args.argv],
+        args.env,
+        env_kwargs,
+        files,
+        command_name="compare",
+        tuning_note=note,
     )
     with make_runner(args.ray, args.ray_address, args.workers) as runner:
         summary = evaluate(

@@ -239,14 +239,18 @@ def write_sweep_results(out: Path, grid) -> dict:
 
 
 def export_best(run_dir: Path, dest: Path, row: dict) -> None:
-    """Copy the trial's best model (``best/``, else ``final/``) with its vecnormalize.pkl."""
+    """Copy the trial's best model (``best/``, else ``final/``) with its statistics (the
+    ``vecnormalize.pkl`` and the ``.npz`` that evaluation reads by default) and run.json."""
     src = run_dir / "best" if (run_dir / "best" / "best_model.zip").exists() else run_dir / "final"
     dest.mkdir(parents=True)
     model = src / ("best_model.zip" if src.name == "best" else "model.zip")
     shutil.copy2(model, dest / "model.zip")
-    if (src / "vecnormalize.pkl").exists():
-        shutil.copy2(src / "vecnormalize.pkl", dest / "vecnormalize.pkl")
-    shutil.copy2(run_dir / "config.json", dest / "config.json")
+    for name in ("vecnormalize.pkl", "vecnormalize.npz"):
+        if (src / name).exists():
+            shutil.copy2(src / name, dest / name)
+    for name in ("config.json", "run.json"):
+        if (run_dir / name).exists():
+            shutil.copy2(run_dir / name, dest / name)
     (dest / "trial.json").write_text(json.dumps({**row, "source": str(src)}, indent=2))
 
 

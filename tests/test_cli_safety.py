@@ -187,6 +187,7 @@ def test_tune_below_the_scan_budget_says_so_and_the_bar_counts_candidates(tmp_pa
     assert "--tune 3 is below the 18 candidates the coordinate scan of this 4-D action" in err
     bar = [line for line in err.replace("\r", "\n").splitlines() if line.startswith("tuning")]
     assert bar and "3/3" in bar[-1] and "candidate" in bar[-1]
+    assert "below the 18 candidates" in json.loads((out / "run.json").read_text())["tuning_note"]
 
 
 # --- point 13: safe loading ----------------------------------------------------------------

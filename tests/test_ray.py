@@ -149,6 +149,8 @@ def test_tune_sweep_runs_trials_and_survives_a_crash(cluster, tmp_path):
         assert math.isfinite(float(r["eval_reward_best"]))
     best = tmp_path / "sweep" / "best"
     assert (best / "model.zip").exists() and (best / "vecnormalize.pkl").exists()
+    assert (best / "vecnormalize.npz").exists() and (best / "run.json").exists()  # issue 21
+    assert (tmp_path / "sweep" / "run.json").exists()
     best_reward = max(float(r["eval_reward_best"]) for r in ok)
     assert float(summary["best"]["eval_reward_best"]) == best_reward
     with pytest.raises(ValueError, match="exists"):

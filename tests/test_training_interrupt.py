@@ -34,11 +34,12 @@ TINY = {
 }
 
 
-def start(tmp_path: Path, run: Path) -> subprocess.Popen:
+def start(tmp_path: Path, run: Path, n_envs: int) -> subprocess.Popen:
     hp = tmp_path / "ppo.yml"
     hp.write_text(yaml.safe_dump({ENV: TINY}))
     cmd = [sys.executable, str(ROOT / "train.py"), "--env", ENV, "--run-dir", str(run)]
     cmd += ["--total-steps", "1000000", "--hyperparams", str(hp), "--no-progress"]
+    cmd += ["--n-envs", str(n_envs)]
     cmd += ["--checkpoint-freq", "16", "--eval-freq", "1000000", "--eval-episodes", "1"]
     cmd += ["--env-kwargs", json.dumps({"qp_every": 4, "max_episode_steps": 8})]
     return subprocess.Popen(
@@ -51,10 +52,13 @@ def start(tmp_path: Path, run: Path) -> subprocess.Popen:
     )
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_saves_a_resumable_checkpoint_and_final(tmp_path, sig):
+@pytest.mark.parametrize(
+    ("sig", "n_envs"),
+    [(signal.SIGINT, 2), (signal.SIGTERM, 1)],  # Ctrl-C also reaches the SubprocVecEnv workers
+)
+def test_a_signal_saves_a_resumable_checkpoint_and_final(tmp_path, sig, n_envs):
     run = tmp_path / "run"
-    proc = start(tmp_path, run)
+    proc = start(tmp_path, run, n_envs)
     try:
         deadline = time.monotonic() + 240
         while len(checkpoint_steps(run)) < 2:  # training is under way (the second is written)
