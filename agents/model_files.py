@@ -131,13 +131,13 @@ def load_statistics(path: str | Path) -> ObsStatistics:
         except Exception as e:  # noqa: BLE001 - any corruption is reported with the file
             raise ValueError(f"statistics file {path} is not readable statistics: {e}") from None
     else:
-        stats = ObsStatistics.from_vecnormalize(_unpickle_vecnormalize(path))
+        stats = ObsStatistics.from_vecnormalize(unpickle_vecnormalize(path))
     if stats.mean.ndim != 1 or stats.mean.shape != stats.var.shape or not stats.mean.size:
         raise ValueError(f"statistics file {path}: mean and var must be equal-length vectors")
     return stats
 
 
-def _unpickle_vecnormalize(path: Path):
+def unpickle_vecnormalize(path: Path):
     """A VecNormalize from its pickle (runs the pickle's code: trusted files only)."""
     import pickle
 
@@ -192,7 +192,7 @@ def verify_manifest(path: str | Path) -> None:
     if found != listed[path.name]:
         raise ValueError(
             f"{path} has sha256 {found}, but {manifest} lists {listed[path.name]}: the file "
-            "changed since it was shipped; restore it (git checkout) before loading it"
+            "changed since it was shipped; restore it (git checkout, or reinstall) before use"
         )
 
 

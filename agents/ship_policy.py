@@ -17,15 +17,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents.model_files import MANIFEST, ObsStatistics, _unpickle_vecnormalize, write_manifest
+from agents.model_files import MANIFEST, ObsStatistics, unpickle_vecnormalize, write_manifest
 
 
 def pickle_to_npz(pkl: Path) -> Path:
     """Write ``<stem>.npz`` beside a trusted VecNormalize pickle; returns it."""
     pkl = Path(pkl)
-    return ObsStatistics.from_vecnormalize(_unpickle_vecnormalize(pkl)).save(
-        pkl.with_suffix(".npz")
-    )
+    return ObsStatistics.from_vecnormalize(unpickle_vecnormalize(pkl)).save(pkl.with_suffix(".npz"))
 
 
 def ship_folder(folder: Path) -> Path:
