@@ -134,6 +134,12 @@ def load_statistics(path: str | Path) -> ObsStatistics:
         stats = ObsStatistics.from_vecnormalize(unpickle_vecnormalize(path))
     if stats.mean.ndim != 1 or stats.mean.shape != stats.var.shape or not stats.mean.size:
         raise ValueError(f"statistics file {path}: mean and var must be equal-length vectors")
+    finite = np.isfinite(stats.mean).all() and np.isfinite(stats.var).all()
+    if not (finite and (stats.var >= 0).all() and stats.clip_obs > 0 and stats.epsilon >= 0):
+        raise ValueError(
+            f"statistics file {path}: mean and var must be finite with var >= 0, clip_obs > 0 "
+            "and epsilon >= 0"
+        )
     return stats
 
 

@@ -150,6 +150,13 @@ def test_garbage_statistics_are_refused_naming_the_file(tmp_path):
         with pytest.raises(SystemExit, match=f"statistics file {bad.resolve()} is not"):
             evaluate.main([*CLI, "--model", str(model), *flags, "--out", str(out)])
         assert not out.exists()
+    # A well-formed .npz with a NaN mean would feed the policy NaN observations.
+    with np.load(SHIPPED / "vecnormalize.npz") as z:
+        fields = {k: z[k] for k in z.files}
+    fields["mean"][0] = np.nan
+    np.savez(npz, **fields)
+    with pytest.raises(SystemExit, match=f"statistics file {npz.resolve()}: mean and var must"):
+        evaluate.main([*CLI, "--model", str(model), "--out", str(tmp_path / "nan")])
 
 
 def test_resume_from_a_zip_with_an_edited_data_entry_is_refused(tmp_path, capsys):
