@@ -20,7 +20,7 @@ from pathlib import Path
 from hexapod_env.rl.model_files import (
     MANIFEST,
     ObsStatistics,
-    _unpickle_vecnormalize,
+    unpickle_vecnormalize,
     write_manifest,
 )
 
@@ -28,9 +28,7 @@ from hexapod_env.rl.model_files import (
 def pickle_to_npz(pkl: Path) -> Path:
     """Write ``<stem>.npz`` beside a trusted VecNormalize pickle; returns it."""
     pkl = Path(pkl)
-    return ObsStatistics.from_vecnormalize(_unpickle_vecnormalize(pkl)).save(
-        pkl.with_suffix(".npz")
-    )
+    return ObsStatistics.from_vecnormalize(unpickle_vecnormalize(pkl)).save(pkl.with_suffix(".npz"))
 
 
 def ship_folder(folder: Path) -> Path:

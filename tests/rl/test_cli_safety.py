@@ -151,6 +151,13 @@ def test_garbage_statistics_are_refused_naming_the_file(tmp_path):
         with pytest.raises(SystemExit, match=f"statistics file {bad.resolve()} is not"):
             evaluate.main([*CLI, "--model", str(model), *flags, "--out", str(out)])
         assert not out.exists()
+    # A well-formed .npz with a NaN mean would feed the policy NaN observations.
+    with np.load(SHIPPED / "vecnormalize.npz") as z:
+        fields = {k: z[k] for k in z.files}
+    fields["mean"][0] = np.nan
+    np.savez(npz, **fields)
+    with pytest.raises(SystemExit, match=f"statistics file {npz.resolve()}: mean and var must"):
+        evaluate.main([*CLI, "--model", str(model), "--out", str(tmp_path / "nan")])
 
 
 def test_resume_from_a_zip_with_an_edited_data_entry_is_refused(tmp_path, capsys):
@@ -188,6 +195,7 @@ def test_tune_below_the_scan_budget_says_so_and_the_bar_counts_candidates(tmp_pa
     assert "--tune 3 is below the 18 candidates the coordinate scan of this 4-D action" in err
     bar = [line for line in err.replace("\r", "\n").splitlines() if line.startswith("tuning")]
     assert bar and "3/3" in bar[-1] and "candidate" in bar[-1]
+    assert "below the 18 candidates" in json.loads((out / "run.json").read_text())["tuning_note"]
 
 
 # --- point 13: safe loading ----------------------------------------------------------------
