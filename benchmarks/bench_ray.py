@@ -23,7 +23,8 @@ import ray
 from common import write_json
 
 from hexapod_env.experiments.runners import LocalRunner, RayRunner
-from hexapod_env.rl.evaluation import EpisodeJob, Setting, ZeroAgent, evaluate, run_job
+from hexapod_env.rl.episodes import Setting, ZeroAgent
+from hexapod_env.rl.evaluation import EpisodeJob, evaluate, run_job
 
 ENV = "hexapod_env/ElSpiderGait-v0"
 KWARGS = {"qp_every": 4}

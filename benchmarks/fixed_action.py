@@ -20,7 +20,7 @@ import gymnasium as gym
 import numpy as np
 from common import write_json
 
-from hexapod_env.rl.evaluation import HELD_OUT_SEED, ConstantAgent, Setting, run_episode
+from hexapod_env.rl.episodes import HELD_OUT_SEED, ConstantAgent, Setting, run_episode
 
 
 def to_action(ranges, values: dict[str, float]) -> np.ndarray:

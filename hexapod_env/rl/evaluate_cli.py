@@ -61,7 +61,8 @@ def paper(args: argparse.Namespace) -> int:
 def compare(args: argparse.Namespace) -> int:
     from hexapod_env.experiments.provenance import run_record
     from hexapod_env.experiments.runners import make_runner
-    from hexapod_env.rl.evaluation import Setting, ZeroAgent, evaluate
+    from hexapod_env.rl.episodes import Setting, ZeroAgent
+    from hexapod_env.rl.evaluation import evaluate
     from hexapod_env.rl.training_config import check_env_id, check_env_kwargs
 
     env_kwargs = env_kwargs_arg(args.env_kwargs)
@@ -158,7 +159,7 @@ def policy_agent(model: Path, vecnormalize: str | None, without: bool):
     the model, never a pickle found there; an error where none are found, unless
     ``--no-vecnormalize`` says the model was trained without them (a normalised policy fed
     raw observations walks badly, and silently)."""
-    from hexapod_env.rl.evaluation import PolicyAgent
+    from hexapod_env.rl.episodes import PolicyAgent
     from hexapod_env.rl.model_files import beside, find_statistics
 
     if without and vecnormalize:

@@ -16,7 +16,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from hexapod_env.rl.evaluation import ConstantAgent, Setting, run_episode
+from hexapod_env.rl.episodes import ConstantAgent, Setting, run_episode
 from hexapod_env.rl.evaluation_report import SPEED_TOLERANCE
 
 INFEASIBLE = 1e3

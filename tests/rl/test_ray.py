@@ -19,7 +19,8 @@ import pytest
 ray = pytest.importorskip("ray")  # a dependency of the test extra: a missing one fails below
 
 from hexapod_env.experiments.runners import LocalRunner, RayRunner  # noqa: E402
-from hexapod_env.rl.evaluation import Setting, ZeroAgent, evaluate  # noqa: E402
+from hexapod_env.rl.episodes import Setting, ZeroAgent  # noqa: E402
+from hexapod_env.rl.evaluation import evaluate  # noqa: E402
 
 GAIT, BODY = "hexapod_env/ElSpiderGait-v0", "hexapod_env/ElSpiderBody-v0"
 FAST = {"qp_every": 4}

@@ -9,7 +9,7 @@ import yaml
 
 from hexapod_env.resources import AGENTS
 from hexapod_env.rl import train_cli as train
-from hexapod_env.rl.evaluation import ConstantAgent, PolicyAgent, Setting, run_episode
+from hexapod_env.rl.episodes import ConstantAgent, PolicyAgent, Setting, run_episode
 
 ENV = "hexapod_env/ElSpiderBody-v0"
 TINY = {
