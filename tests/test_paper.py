@@ -38,6 +38,11 @@ def test_files_appear(campaign):
         "fig16_flat_energy.png",
         "fig10_cot_vs_slope.png",
         "table4_fig17_fig20.png",
+        "fig5_flat_instantaneous_power.png",
+        "fig6_ft_fn_numerical.png",
+        "fig9_ft_fn_numerical.png",
+        "eq2_readings.csv",
+        "eq2_readings_ft_fn.csv",
     ):
         assert (out / name).exists(), name
     cfg = json.loads((out / "config.json").read_text())
@@ -65,3 +70,24 @@ def test_existing_folder_is_never_overwritten(campaign):
     out, _ = campaign
     with pytest.raises(FileExistsError):
         run_campaign(out, CampaignConfig.quick(), progress=False)
+
+
+def test_both_readings_of_eq2_are_side_by_side(campaign):
+    """Issue 20: the pseudo-inverse read as minimum-norm torque goes through both tables and
+    the F_t/F_n figures beside the default minimum-norm contact forces."""
+    out, _ = campaign
+    rows = read_csv(out / "eq2_readings.csv")
+    groups = {(r["study"], r["group"]) for r in rows}
+    assert ("table4", "flat") in groups and ("table4", "slope") in groups
+    assert sum(r["study"] == "table3" for r in rows) == 4  # 2 regimes x 2 slopes, one speed
+    for r in rows:
+        assert float(r["pinv_contact_W"]) != float(r["pinv_torque_W"])
+        assert r["paper_order"] == "energy < pinv < torque"
+    figures = {r["figure"]: r for r in read_csv(out / "eq2_readings_ft_fn.csv")}
+    assert set(figures) == {"Fig. 6", "Fig. 9", "Fig. 17", "Fig. 20"}
+    contact_lf = float(figures["Fig. 6"]["contact_LF_RH"].split("/")[0])
+    torque_lf = float(figures["Fig. 6"]["torque_LF_RH"].split("/")[0])
+    assert contact_lf < 0.01 < 0.2 < torque_lf  # no internal forces vs the torque QP's
+    report = (out / "report.md").read_text()
+    assert "two readings of eq. (2)" in report
+    assert "; paper: yes (vs torque" in report  # the paper's verdict beside ours
