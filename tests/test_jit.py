@@ -4,7 +4,7 @@ import os
 import time
 
 from hexapod_env import jit
-from hexapod_env.control.active_set import solve_on_active_set
+from hexapod_env.control.qp import solve_on_active_set
 from hexapod_env.planner.scurve import scurve_value
 
 

@@ -1,12 +1,16 @@
 """Force-distribution controllers (paper Sec. II–III, eq. 41)."""
 
-from hexapod_env.control.base import ControlOutput, ControlTarget, PDGains, SolveInfo
-from hexapod_env.control.controller import Controller
+from hexapod_env.control.base import (
+    Controller,
+    ControlOutput,
+    ControlTarget,
+    PDController,
+    PDGains,
+    SolveInfo,
+)
 from hexapod_env.control.energy_qp import EnergyQP
-from hexapod_env.control.pd import PDController
-from hexapod_env.control.pinv_controller import PseudoInverse
 from hexapod_env.control.problem import ForceLimits
-from hexapod_env.control.torque_qp import TorqueQP
+from hexapod_env.control.qp_controller import PseudoInverse, TorqueQP
 
 CONTROLLERS = {"energy": EnergyQP, "torque": TorqueQP, "pinv": PseudoInverse, "pd": PDController}
 

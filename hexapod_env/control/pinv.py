@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from hexapod_env.control import force_kernels as fk
+from hexapod_env.control import problem as fk
 from hexapod_env.control.base import SolveInfo
-from hexapod_env.control.cholesky import cho_solve, cholesky
 from hexapod_env.control.problem import ForceProblem
+from hexapod_env.control.qp import cho_solve, cholesky
 from hexapod_env.jit import kernel
 
 

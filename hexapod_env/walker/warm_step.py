@@ -4,7 +4,8 @@ Where the controller's last optimal active set still holds (most steps of a walk
 :meth:`~hexapod_env.control.qp_controller.QPController.warm_call`), a solve step is a fixed
 chain of compiled kernels with Python in between: ``mj_step1``, the target of eq. (41)
 (:mod:`hexapod_env.walker.plan_state`), MuJoCo's M, h and J_c (:mod:`hexapod_env.dynamics`),
-the warm force distribution (:func:`~hexapod_env.control.qp_kernels.warm_distribution`), eq. (41)'s
+the warm force distribution (:func:`~hexapod_env.control.qp_controller.warm_distribution`),
+eq. (41)'s
 output stage, the block's controls (:func:`~hexapod_env.walker.actuation.reference_controls`),
 ``mj_step2``, the energy meter and the state check. :func:`warm_step` runs that chain in one
 call, calling MuJoCo's C functions by address as :mod:`hexapod_env.walker.held_steps` does, so the
@@ -28,8 +29,12 @@ import numpy as np
 
 from hexapod_env.control.base import _finite, eq41_output
 from hexapod_env.control.problem import contact_frame, stance_layout
-from hexapod_env.control.qp_controller import DYNAMICS_TOL, QPController, WarmCall
-from hexapod_env.control.qp_kernels import warm_distribution
+from hexapod_env.control.qp_controller import (
+    DYNAMICS_TOL,
+    QPController,
+    WarmCall,
+    warm_distribution,
+)
 from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
 from hexapod_env.energy import meter_step
 from hexapod_env.jit import kernel

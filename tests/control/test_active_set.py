@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.control import EnergyQP, TorqueQP
-from hexapod_env.control import active_set as aset
+from hexapod_env.control import qp as aset
 from hexapod_env.control.qp import INF, QP, DaqpBackend
 from hexapod_env.dynamics import MujocoDynamics
 from hexapod_env.model import robot
