@@ -112,8 +112,9 @@ def run_episode(
     max_steps: int | None = None,
     video: str | Path | None = None,
 ) -> dict:
-    """One episode: CoT, average power, achieved speed, fall, solver failures, the mean
-    action and its physical values (``param_<name>``), and the per-step power trace.
+    """One episode: CoT, average power, achieved speed, fall and its reason, the ground's
+    and the controller's friction coefficients, solver failures, the mean action and its
+    physical values (``param_<name>``), and the per-step power trace.
 
     Args:
         video: MP4 file to write the episode to (frames at the env's ``render_fps`` of
@@ -152,6 +153,9 @@ def run_episode(
         "average_power_W": energy / duration if duration > 0 else 0.0,
         "achieved_speed": distance / duration if duration > 0 else 0.0,
         "fell": fell,
+        "termination_reason": info["termination_reason"],  # "" unless it fell or lost ground
+        "friction": info["friction"],  # the ground's μ
+        "controller_friction": info["controller_friction"],  # the μ the QPs plan with
         "solver_failures": failures,
         "mean_action": mean_action.tolist(),
         **{f"param_{r.name}": float(v) for r, v in zip(ranges, params, strict=True)},

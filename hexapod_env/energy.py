@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hexapod_env.checks import check_real
 from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, MotorParams, RobotMotors
 
@@ -70,10 +71,7 @@ def total_power(c, r, regen, omega, tau) -> float:
 
 def check_kappa(kappa: float) -> float:
     """Validate a regeneration fraction κ ∈ [0, 1] and return it as float."""
-    k = float(kappa)
-    if not np.isfinite(k) or not 0.0 <= k <= 1.0:
-        raise ValueError(f"kappa must be within [0, 1], got {kappa!r}")
-    return k
+    return check_real("kappa", kappa, 0.0, 1.0)
 
 
 def one_state(coeffs: np.ndarray, omega, tau) -> bool:

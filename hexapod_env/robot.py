@@ -20,6 +20,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from hexapod_env.checks import check_real
+
 ASSET_DIR = Path(__file__).resolve().parent / "assets" / "elspider"
 ROBOT_XML = ASSET_DIR / "elspider.xml"
 SCENE_XML = ASSET_DIR / "scene.xml"
@@ -128,18 +130,12 @@ def mount_position(leg: str, geometry: Geometry = GEOMETRY) -> np.ndarray:
 
 def check_slope(slope_deg: float) -> float:
     """Validate a terrain slope [deg] (0–30) and return it as float."""
-    slope = float(slope_deg)
-    if not np.isfinite(slope) or not 0.0 <= slope <= 30.0:
-        raise ValueError(f"slope_deg must be within [0, 30] degrees, got {slope_deg!r}")
-    return slope
+    return check_real("slope_deg", slope_deg, 0.0, 30.0, unit="deg")
 
 
 def check_friction(friction: float) -> float:
     """Validate a Coulomb friction coefficient (0, 2] and return it as float."""
-    mu = float(friction)
-    if not np.isfinite(mu) or not 0.0 < mu <= 2.0:
-        raise ValueError(f"friction must be within (0, 2], got {friction!r}")
-    return mu
+    return check_real("friction", friction, 0.0, 2.0, low_open=True)
 
 
 def terrain_rotation(slope_deg: float) -> np.ndarray:

@@ -178,6 +178,14 @@ class Walker(CompiledSteps):
             return self.planner.stance_mask(t)
         return self.modulator.stance_mask(self.planner, t)
 
+    def stop(self, reason: str) -> None:
+        """End the walk with ``reason`` (a task's own termination, e.g. an environment's
+        ``lost_ground:…``): later steps do nothing, as after a fall. A walk already stopped
+        keeps its first reason."""
+        if not reason:
+            raise ValueError("a stop reason must be a non-empty string")
+        self.stop_reason = self.stop_reason or reason
+
     def replan(self) -> None:
         """Make the next step sample the plan and solve anew (e.g. after a new action)."""
         self._block_left = 0

@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 from hexapod_env import robot
+from hexapod_env.checks import check_integer, check_real
 from hexapod_env.control import PDGains
 from hexapod_env.jit import kernel
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
@@ -21,6 +22,9 @@ DIVERGED, FELL, WARNED = 1, 2, 3
 """Codes of :func:`state_check`."""
 BAD_STATE_WARNINGS = (3, 4, 5)
 """MuJoCo warnings that stop a walk: mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC."""
+MAX_QP_EVERY = 100
+"""Most physics steps per optimiser solve [-]: 0.1 s at 1 kHz, one body-env action period
+(longer blocks follow references planned too long ago to be a closed-loop controller)."""
 
 
 @kernel
@@ -89,11 +93,12 @@ class WalkerConfig:
         controller: ``"energy"``, ``"torque"``, ``"pinv"`` or ``"pd"``.
         dynamics: Controller model, ``"mujoco"`` (default: measured ~10× cheaper) or
             ``"pinocchio"``.
-        qp_every: Physics steps per optimiser solve and plan sample [-], ≥ 1 (also at every
-            stance change); in between, the PD term follows references expanded to second
-            order (:mod:`hexapod_env.actuation`).
+        qp_every: Physics steps per optimiser solve and plan sample [-], an integer within
+            [1, :data:`MAX_QP_EVERY`] (also at every stance change); in between, the PD term
+            follows references expanded to second order (:mod:`hexapod_env.actuation`).
         friction: Ground Coulomb friction of the simulated terrain [-].
-        controller_friction: μ assumed by the QPs' friction pyramid [-].
+        controller_friction: μ assumed by the QPs' friction pyramid [-], within (0, 2]
+            (the environments default it to 0.75 × ``friction``).
         normal_min: Normal-force floor of the QPs [N].
         kappa: Regeneration fraction of the power model [-].
         motors: Motor constants (power model and torque limits).
@@ -135,13 +140,13 @@ class WalkerConfig:
     compiled_run: bool = True
 
     def __post_init__(self):
-        if int(self.qp_every) != self.qp_every or self.qp_every < 1:
-            raise ValueError(f"qp_every must be an integer >= 1, got {self.qp_every!r}")
+        check_integer("qp_every", self.qp_every, 1, MAX_QP_EVERY)
         if not 0.0 < self.fall_height < robot.GEOMETRY.home_height:
             raise ValueError(f"fall_height must be within (0, 0.525) m, got {self.fall_height!r}")
         if not 0.0 < self.fall_tilt_deg < 90.0:
             raise ValueError(f"fall_tilt_deg must be within (0, 90), got {self.fall_tilt_deg!r}")
         robot.check_friction(self.friction)
+        check_real("controller_friction", self.controller_friction, 0.0, 2.0, low_open=True)
         if not isinstance(self.motors, RobotMotors):
             raise ValueError(
                 f"motors must be a hexapod_env.motors.RobotMotors (DEFAULT_MOTORS, or one "

@@ -3,6 +3,7 @@
 from hexapod_env.envs.base import OBSERVATION_STRUCTURE, RewardWeights
 from hexapod_env.envs.body import BODY_ACTIONS, ElSpiderBodyEnv
 from hexapod_env.envs.gait import GAIT_ACTIONS, GAIT_ACTIONS_V1, ElSpiderGaitEnv, ElSpiderGaitV1Env
+from hexapod_env.envs.video import RecordVideo
 
 __all__ = [
     "BODY_ACTIONS",
@@ -12,5 +13,6 @@ __all__ = [
     "ElSpiderBodyEnv",
     "ElSpiderGaitEnv",
     "ElSpiderGaitV1Env",
+    "RecordVideo",
     "RewardWeights",
 ]

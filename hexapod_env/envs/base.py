@@ -9,15 +9,18 @@ lives here once.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from decimal import Decimal
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from hexapod_env import robot
+from hexapod_env.checks import check_choice, check_real, is_real
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
-from hexapod_env.envs.render import FrameClock, SceneView, has_display
+from hexapod_env.envs.render import FrameClock, SceneView, check_view, has_display
 from hexapod_env.motors import DEFAULT_MOTORS, RobotMotors
 from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
@@ -38,6 +41,28 @@ OBSERVATION_STRUCTURE = {
 }
 """Observation layout: name → size, in order (float32)."""
 OBS_SIZE = sum(OBSERVATION_STRUCTURE.values())
+
+CONTROLLER_FRICTION_RATIO = 0.75
+"""Default μ of the controller's friction pyramid as a fraction of the ground's [-].
+
+A real robot does not know the ground's μ; planning with an underestimate keeps the planned
+forces inside the true cone despite that error and the PD term's own tangential force. The
+QPs' pyramid (eqs. 35–36) is inscribed in the cone, so any ratio ≤ 1 plans holdable forces;
+0.75 tolerates a 25 % overestimate of μ and is the ratio the environments have always used
+(controller 0.6 on the default ground 0.8)."""
+GROUND_WINDOW = 0.1
+"""Window of simulated time over which the walk is checked for lost ground [s]."""
+MAX_SPEED_ERROR = 1.5
+"""Largest |v̄ − v*| over one :data:`GROUND_WINDOW` before the episode ends as ``lost_ground:speed``
+[m/s]: three times the fastest command. Measured in ordinary walks (zero and random actions
+on flat ground, 0.05–0.5 m/s): at most 1.0 m/s; the runaway slides reach it within 0.4 s."""
+MAX_FOOT_SLIP = 1.0
+"""Largest in-plane drift of a stance foot from its touchdown point before the episode ends
+as ``lost_ground:slip`` [m] (ten nominal steps; sampled every 10 physics steps). Measured
+in ordinary walks on flat ground: at most 0.72 m under random actions, 0.3 m at 0.5 m/s."""
+COT_BOUND = 500.0
+"""Bound on the cost of transport the reward charges per step, |CoT| ≤ 500 [-] (the 0.1 s
+steps of the body env reach 250 under random actions at 0.05 m/s: 40 kW for 0.1 s)."""
 
 
 @dataclass(frozen=True)
@@ -73,12 +98,40 @@ class RewardWeights:
 
     def __post_init__(self):
         for name, value in vars(self).items():
+            if not is_real(value):
+                raise TypeError(
+                    f"reward weight {name} must be a real number >= 0, got {value!r} "
+                    f"of type {type(value).__name__}"
+                )
             if not math.isfinite(value) or value < 0:
                 raise ValueError(f"reward weight {name} must be finite and >= 0, got {value!r}")
         if not self.speed_tolerance < 0.5:
             raise ValueError(
                 f"speed_tolerance must be within [0, 0.5), got {self.speed_tolerance!r}"
             )
+
+    @classmethod
+    def from_arg(cls, reward_weights) -> RewardWeights:
+        """The weights an env's ``reward_weights`` argument gives: None (the defaults), a
+        RewardWeights, or a mapping of some of its field names to values.
+
+        Raises:
+            TypeError: any other type (a string, a number, a list), or an unknown name.
+        """
+        if reward_weights is None:
+            return cls()
+        if isinstance(reward_weights, cls):
+            return reward_weights
+        names = tuple(f.name for f in fields(cls))
+        if not isinstance(reward_weights, Mapping):
+            raise TypeError(
+                f"reward_weights must be None, a RewardWeights or a dict with keys from "
+                f"{names}, got {reward_weights!r} of type {type(reward_weights).__name__}"
+            )
+        unknown = [k for k in reward_weights if k not in names]
+        if unknown:
+            raise TypeError(f"reward_weights has unknown keys {unknown}; allowed: {names}")
+        return cls(**reward_weights)
 
     def speed_term(self, speed: float, commanded: float) -> float:
         """The speed term of the reward for an average speed ``speed`` against ``commanded``
@@ -87,21 +140,32 @@ class RewardWeights:
         return -self.speed * excess**2  # as −w e² was written before: the same bits at tol 0
 
 
+def _number_or_pair(name: str, value) -> tuple:
+    """``value`` as (low, high): a real number gives (value, value), a pair its two items.
+
+    Raises:
+        TypeError: neither a number nor a sequence of two numbers (a string included).
+    """
+    if is_real(value):
+        return value, value
+    if isinstance(value, str | bytes) or np.ndim(value) != 1 or len(value) != 2:
+        raise TypeError(f"{name} must be a number or a (low, high) pair of numbers, got {value!r}")
+    return tuple(value)
+
+
 def speed_range(speed) -> tuple[float, float]:
     """Commanded speed as a (low, high) range [m/s]; a number gives a fixed speed."""
-    lo, hi = (speed, speed) if np.ndim(speed) == 0 else tuple(speed)
-    lo, hi = float(lo), float(hi)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or not 0.05 <= lo <= hi <= 0.5:
+    lo, hi = _number_or_pair("speed", speed)
+    lo = check_real("speed", lo, 0.05, 0.5, unit="m/s")
+    hi = check_real("speed", hi, 0.05, 0.5, unit="m/s")
+    if lo > hi:
         raise ValueError(f"speed must be within [0.05, 0.5] m/s (low <= high), got {speed!r}")
     return lo, hi
 
 
 def slope_range(slope_deg) -> tuple[float, float]:
     """Terrain slope as a (low, high) range [deg]; a number gives a fixed slope."""
-    if np.ndim(slope_deg) == 0:
-        slope = robot.check_slope(slope_deg)
-        return slope, slope
-    lo, hi = tuple(slope_deg)
+    lo, hi = _number_or_pair("slope_deg", slope_deg)
     lo, hi = robot.check_slope(lo), robot.check_slope(hi)
     if lo > hi:
         raise ValueError(
@@ -110,14 +174,21 @@ def slope_range(slope_deg) -> tuple[float, float]:
     return lo, hi
 
 
+def default_controller_friction(friction: float) -> float:
+    """The controller's μ when none is given: :data:`CONTROLLER_FRICTION_RATIO` × the ground's
+    μ, multiplied as the decimal figures they are written as (0.75 × 0.8 is 0.6, where binary
+    floating point gives 0.6000000000000001)."""
+    return float(Decimal(repr(float(friction))) * Decimal(repr(CONTROLLER_FRICTION_RATIO)))
+
+
 class ElSpiderBase(gym.Env):
     """Common base; see :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv` for the arguments."""
 
-    # "human" (MuJoCo's viewer) is offered only where a display exists: without one, GLFW
-    # cannot start and MuJoCo would end the process.
+    # The class lists every mode it implements, so that gym.make hands "human" to the env
+    # (and its own message) instead of wrapping it in Gymnasium's HumanRendering; an
+    # instance lists "human" only where a display exists (GLFW cannot start without one).
     metadata = {
-        "render_modes": (["human"] if has_display() else [])
-        + ["rgb_array", "depth_array", "rgb_array_list"],
+        "render_modes": ["human", "rgb_array", "depth_array", "rgb_array_list"],
         "render_fps": 30,
     }
 
@@ -128,6 +199,7 @@ class ElSpiderBase(gym.Env):
         speed=0.1,
         slope_deg=0.0,
         friction: float = 0.8,
+        controller_friction: float | None = None,
         qp_every: int = 1,
         motors: RobotMotors = DEFAULT_MOTORS,
         kappa: float = 0.0,
@@ -140,35 +212,38 @@ class ElSpiderBase(gym.Env):
         height: int = 320,
         camera: str = "track",
     ):
-        if controller not in CONTROLLERS:
-            raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
-        if gait not in GAITS:
-            raise ValueError(f"gait must be one of {tuple(GAITS)}, got {gait!r}")
+        modes = [m for m in type(self).metadata["render_modes"] if m != "human" or has_display()]
+        self.metadata = {**type(self).metadata, "render_modes": modes}
+        check_choice("controller", controller, CONTROLLERS)
+        check_choice("gait", gait, tuple(GAITS))
         if render_mode == "human" and not has_display():
-            raise ValueError("render_mode 'human' needs a display (DISPLAY is not set)")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        if not math.isfinite(reset_noise_scale) or not 0.0 <= reset_noise_scale <= 0.05:
             raise ValueError(
-                f"reset_noise_scale must be within [0, 0.05] rad, got {reset_noise_scale!r}"
+                "render_mode 'human' opens MuJoCo's viewer, which needs a display (neither "
+                "DISPLAY nor WAYLAND_DISPLAY is set); offscreen modes work without one: "
+                f"{modes}"
             )
+        if render_mode is not None:
+            check_choice("render_mode", render_mode, modes)
+        self.reset_noise_scale = check_real(
+            "reset_noise_scale", reset_noise_scale, 0.0, 0.05, unit="rad"
+        )
         self.slope_range = slope_range(slope_deg)
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
-        if isinstance(reward_weights, dict):
-            reward_weights = RewardWeights(**reward_weights)
-        self.weights = reward_weights or RewardWeights()
-        if body_motion not in BODY_MOTIONS:
-            raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {body_motion!r}")
+        self.weights = RewardWeights.from_arg(reward_weights)
+        check_choice("body_motion", body_motion, BODY_MOTIONS)
+        mu = robot.check_friction(friction)
+        if controller_friction is None:
+            controller_friction = default_controller_friction(mu)
         self.gait = gait
         self.body_motion = body_motion
         self.slope_deg = self.slope_range[0]
-        self.reset_noise_scale = float(reset_noise_scale)
         self.walker_config = WalkerConfig(
             controller=controller,
             dynamics=dynamics,
             qp_every=qp_every,
-            friction=friction,
+            friction=mu,
+            controller_friction=controller_friction,
             kappa=kappa,
             motors=motors,
             record=False,
@@ -176,7 +251,7 @@ class ElSpiderBase(gym.Env):
         self._make_walker()
         self.mass = self.walker.mass
         self.render_mode = render_mode
-        self._view = SceneView(int(width), int(height), camera)
+        self._view = SceneView(*check_view(self.walker.model, width, height, camera))
         fps = self.metadata["render_fps"]
         self._clock = FrameClock(fps) if render_mode == "rgb_array_list" else None
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
@@ -212,6 +287,7 @@ class ElSpiderBase(gym.Env):
         self.walker.reset(self.np_random, self.reset_noise_scale)
         self._last_power = 0.0
         self._totals = {"energy": 0.0, "distance": 0.0, "solver_failures": 0}
+        self._window_start, self._window_steps = self.walker.trunk_advance(), 0
         if self._clock is not None:  # before on_reset: the gait env walks its first phase there
             self._clock.start(self.walker.time, self._rgb_frame())
         self.on_reset()
@@ -221,15 +297,28 @@ class ElSpiderBase(gym.Env):
         """Hook for subclasses (called at the end of :meth:`reset`)."""
 
     def _info_reset(self) -> dict:
-        return {"commanded_speed": self.commanded_speed, "slope_deg": self.slope_deg}
+        return {
+            "commanded_speed": self.commanded_speed,
+            "slope_deg": self.slope_deg,
+            **self._friction_info(),
+        }
 
     def check_action(self, action) -> np.ndarray:
-        """Validate an action: shape and finiteness; out-of-box values are clipped to [-1, 1].
+        """Validate an action: type, shape and finiteness; out-of-box values are clipped to
+        [-1, 1].
 
         Raises:
+            TypeError: for entries that are not real numbers (strings, booleans, complex
+                numbers, objects): never converted silently.
             ValueError: for a wrong shape or a NaN/inf entry (never passed on to MuJoCo).
         """
-        a = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(
+                f"action must be an array of real numbers (int or float) in [-1, 1], got "
+                f"dtype {raw.dtype} ({action!r})"
+            )
+        a = raw.astype(np.float64)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.isfinite(a).all():
@@ -237,18 +326,31 @@ class ElSpiderBase(gym.Env):
         return np.clip(a, -1.0, 1.0)
 
     def run_walker(self, until_time: float) -> dict:
-        """Run physics until ``until_time`` [s]; returns energy, distance, time and failures."""
+        """Run physics until ``until_time`` [s]; returns energy, distance, time and failures.
+
+        Every :data:`GROUND_WINDOW` of simulated time since reset (whichever env step it falls
+        in) the walk is checked for lost ground (:meth:`lost_ground`) and stopped with the
+        reason, so a slide ends within 0.1 s however long an env step lasts.
+        """
         w = self.walker
         w.replan()  # the action just taken applies from this very step
         e0, x0, t0 = w.meter.energy, w.trunk_advance(), w.time
         f0 = sum(
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )
-        clock = self._clock
-        if clock is None:
-            w.advance(w.steps_until(until_time))
-        while clock is not None and w.time < until_time - 0.5 * w.dt and w.step():
-            clock.tick(w.time, self._rgb_frame)
+        left = w.steps_until(until_time)
+        window = round(GROUND_WINDOW / w.dt)
+        while left > 0 and not w.stop_reason:
+            k = min(left, window - self._window_steps)
+            self._walk(k)
+            left -= k
+            self._window_steps += k
+            if self._window_steps == window and not w.stop_reason:
+                x = w.trunk_advance()
+                reason = self.lost_ground((x - self._window_start) / (window * w.dt))
+                if reason:
+                    w.stop(reason)  # later steps walk no further, as after a fall
+                self._window_start, self._window_steps = x, 0
         failures = sum(
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )
@@ -259,21 +361,61 @@ class ElSpiderBase(gym.Env):
             "solver_failures": failures - f0,
         }
 
+    def _walk(self, n_steps: int) -> None:
+        """``n_steps`` physics steps (fewer if the walk stops), grabbing video frames when
+        they are due in ``rgb_array_list`` mode."""
+        w, clock = self.walker, self._clock
+        if clock is None:
+            w.advance(n_steps)
+            return
+        for _ in range(n_steps):
+            if not w.step():
+                return
+            clock.tick(w.time, self._rgb_frame)
+
+    def lost_ground(self, speed: float) -> str:
+        """Why the robot has lost the ground, or "", after a window of average trunk speed
+        ``speed`` along the slope [m/s]: ``lost_ground:speed`` for |v̄ − v*| >
+        :data:`MAX_SPEED_ERROR`, ``lost_ground:slip`` for a stance foot drifted more than
+        :data:`MAX_FOOT_SLIP` since its touchdown."""
+        if not abs(speed - self.commanded_speed) <= MAX_SPEED_ERROR:  # NaN included
+            return "lost_ground:speed"
+        if self.walker.max_slip > MAX_FOOT_SLIP:
+            return "lost_ground:slip"
+        return ""
+
+    def reward_terms(self, energy: float, speed: float, duration: float, ended: bool) -> dict:
+        """The reward terms of a step, each bounded (see the Rewards section of the gait env).
+
+        Args:
+            energy: Electrical energy metered over the step [J].
+            speed: Average trunk speed along the slope over the step [m/s].
+            duration: The step's duration [s].
+            ended: Whether the episode ends with this step (fall, divergence, lost ground).
+        """
+        wt, v_cmd = self.weights, self.commanded_speed
+        cot = energy / (self.mass * STANDARD_GRAVITY * v_cmd * duration)
+        cot = min(max(cot, -COT_BOUND), COT_BOUND)
+        # Within an episode |v̄ − v*| ≤ MAX_SPEED_ERROR (else it ends): the step that ends
+        # it is charged at that bound.
+        v = min(max(speed, v_cmd - MAX_SPEED_ERROR), v_cmd + MAX_SPEED_ERROR)
+        return {
+            "reward_cot": -wt.cot * cot,
+            "reward_speed": wt.speed_term(v, v_cmd),
+            "reward_alive": 0.0 if ended else wt.alive,
+            "reward_fall": -wt.fall if ended else 0.0,
+            "reward_progress": wt.progress * v / v_cmd if wt.progress else 0.0,
+        }
+
     def finish_step(self, seg: dict, extra_info: dict | None = None):
         """Reward, termination and info for a finished segment of walking."""
-        w, wt = self.walker, self.weights
+        w = self.walker
         duration = max(seg["duration"], w.dt)
         v_cmd = self.commanded_speed
         cot = seg["energy"] / (self.mass * STANDARD_GRAVITY * v_cmd * duration)
         speed = seg["distance"] / duration
         terminated = w.stop_reason != ""
-        terms = {
-            "reward_cot": -wt.cot * cot,
-            "reward_speed": wt.speed_term(speed, v_cmd),
-            "reward_alive": 0.0 if terminated else wt.alive,
-            "reward_fall": -wt.fall if terminated else 0.0,
-            "reward_progress": wt.progress * speed / v_cmd if wt.progress else 0.0,
-        }
+        terms = self.reward_terms(seg["energy"], speed, duration, terminated)
         reward = (
             terms["reward_cot"]
             + terms["reward_speed"]
@@ -294,8 +436,10 @@ class ElSpiderBase(gym.Env):
             "average_power": self._last_power,
             "speed": speed,
             "commanded_speed": v_cmd,
+            **self._friction_info(),
             "solver_failures": seg["solver_failures"],
             "physics_warnings": int(w.data.warning.number.sum()),
+            "max_foot_slip": w.max_slip,
             "termination_reason": w.stop_reason,
             "episode_energy": self._totals["energy"],
             "episode_distance": self._totals["distance"],
@@ -304,6 +448,11 @@ class ElSpiderBase(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(reward), terminated, False, info
+
+    def _friction_info(self) -> dict:
+        """The ground's μ and the μ the controller plans with [-]."""
+        cfg = self.walker_config
+        return {"friction": cfg.friction, "controller_friction": cfg.controller_friction}
 
     # ------------------------------------------------------------------ observation
     def gait_position(self) -> float:

@@ -114,7 +114,8 @@ class ElSpiderBodyEnv(ElSpiderBase):
     | 2 | trunk pitch offset (positive: nose down) | −0.1 | 0 | 0.1 | rad |
     | 3 | trunk roll offset | −0.1 | 0 | 0.1 | rad |
 
-    Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``.
+    Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``; entries that are not
+    real numbers (strings, booleans, complex) raise ``TypeError``.
 
     ## Observation Space, Rewards, Starting State, Episode End, Arguments
     As :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv`, with Δt = 0.1 s per step and

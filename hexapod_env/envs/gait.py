@@ -57,7 +57,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     | 4 | body height above the terrain | 0.42 | 0.525 | 0.60 | m |
     | 5 | stance width (radial foot offset; < 0: feet nearer the trunk) | −0.25 | 0 | 0.12 | m |
 
-    Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``. An action whose phase
+    Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``; entries that are not
+    real numbers (strings, booleans, complex) raise ``TypeError``. An action whose phase
     would leave the legs' workspace is replaced by the nominal phase and flagged with
     ``info["unreachable_action"] = True`` (the policy sees it through the reward).
 
@@ -70,16 +71,25 @@ class ElSpiderGaitEnv(ElSpiderBase):
 
     ## Rewards
     With E the electrical energy metered over the phase (DC-motor model, eqs. 10–13), Δt its
-    duration, v̄ the trunk's average speed along the slope and v* the commanded speed:
+    duration, v̄ the trunk's average speed along the slope, v* the commanded speed and w the
+    weights (``reward_weights``), each term bounded per step:
 
-    - ``reward_cot`` = −w_cot · E / (m g v* Δt) — cost of transport over the commanded distance,
-    - ``reward_speed`` = −w_speed · max(|v̄ − v*| / v* − tol, 0)², tol the
-      ``speed_tolerance`` (0 by default: the plain quadratic),
-    - ``reward_alive`` = w_alive while not fallen,
-    - ``reward_fall`` = −w_fall on a fall or physics divergence,
-    - ``reward_progress`` = w_progress · v̄ / v* (0 by default; see :class:`RewardWeights`),
+    | term | formula | bounds |
+    |------|---------|--------|
+    | ``reward_cot`` | −w_cot · CoT, CoT = E / (m g v* Δt) clipped to ±C | [−w_cot C, w_cot C] |
+    | ``reward_speed`` | −w_speed · max(abs(v − v*) / v* − tol, 0)² | [−w_speed (V/v* − tol)², 0] |
+    | ``reward_alive`` | w_alive while the episode goes on | {0, w_alive} |
+    | ``reward_fall`` | −w_fall on the step that terminates it | {−w_fall, 0} |
+    | ``reward_progress`` | w_progress · v / v* | w_progress · [1 − V/v*, 1 + V/v*] |
 
-    and reward = their sum (each is in ``info``). Default weights: ``RewardWeights()``.
+    with C = :data:`~hexapod_env.envs.base.COT_BOUND` = 500 (negative only with
+    regeneration), V = :data:`~hexapod_env.envs.base.MAX_SPEED_ERROR` = 1.5 m/s, v = v̄
+    clipped to [v* − V, v* + V] (the episode ends once a 0.1 s window leaves that band, so
+    the clip binds on its last step) and tol the ``speed_tolerance`` (0 by default: the
+    plain quadratic). At the slowest command, 0.05 m/s, V / v* = 30: ``reward_speed`` ≥
+    −900 w_speed. ``info["cot"]`` and ``info["speed"]`` are the unclipped measurements.
+    reward = the sum of the terms (each is in ``info``); see :class:`RewardWeights` for the
+    progress term. Default weights: ``RewardWeights()``.
 
     ## Starting State
     The first pose of the nominal plan (home stance, thigh horizontal, shank vertical) with
@@ -87,28 +97,52 @@ class ElSpiderGaitEnv(ElSpiderBase):
     from ``speed`` when it is a (low, high) range. All randomness comes from ``self.np_random``.
 
     ## Episode End
-    Terminated on a fall (trunk below 0.3 m or tilted over 30° from the terrain normal) or
-    physics divergence (MuJoCo warning, non-finite state), with ``info["termination_reason"]``.
-    Truncated only by ``TimeLimit`` (``max_episode_steps=16`` phases when made with gym.make).
-    ``reset`` runs the first (nominal, start-up) phase of the plan, so every action sets one
-    whole later phase.
+    Terminated, with ``info["termination_reason"]``, on
+
+    - a fall (``"fall"``: trunk below 0.3 m or tilted over 30° from the terrain normal),
+      physics divergence (``"divergence"``, ``"mujoco_warning:…"``, ``"plan_singular"``),
+    - lost ground: every 0.1 s of simulated time
+      (:data:`~hexapod_env.envs.base.GROUND_WINDOW`, also within a long step) the trunk's
+      average speed along the slope over those 0.1 s must stay within 1.5 m/s of the command
+      (else ``"lost_ground:speed"``), and no stance foot may have drifted more than 1.0 m in
+      the terrain plane from where it touched down (else ``"lost_ground:slip"``;
+      :data:`~hexapod_env.envs.base.MAX_FOOT_SLIP`). Ordinary walks on flat ground stay
+      below 1.0 m/s and 0.72 m even under random actions; a slide on a slope steeper than the
+      friction angle ends within 0.4 s. A walk that stops during ``reset``'s start-up phase
+      ends at the first step, without walking further.
+
+    ``info["max_foot_slip"]`` is the largest drift so far [m]. Truncated only by
+    ``TimeLimit`` (``max_episode_steps=16`` phases when made with gym.make). ``reset`` runs
+    the first (nominal, start-up) phase of the plan, so every action sets one whole later
+    phase.
 
     ## Arguments
     ``controller`` ("energy" | "torque" | "pinv" | "pd"), ``gait`` ("tripod" | "quadruped" |
     "wave"), ``speed`` (m/s, number or (low, high) within [0.05, 0.5]), ``slope_deg`` (deg,
     number or (low, high) within [0, 30]; a range is drawn per episode, with a new terrain
-    model at each reset), ``friction`` (ground μ), ``qp_every`` (physics steps per QP solve
-    and plan sample; 4 runs about twice as fast, see the README's Speed section),
+    model at each reset), ``friction`` (ground μ, (0, 2]), ``controller_friction`` (the μ of
+    the QPs' friction pyramid, (0, 2]; None, the default, takes 0.75 × ``friction``: a real
+    robot does not know μ, and an underestimate keeps the planned forces holdable, see
+    :data:`~hexapod_env.envs.base.CONTROLLER_FRICTION_RATIO`; both are in ``info`` as
+    ``friction`` and ``controller_friction``), ``qp_every`` (integer physics steps per QP
+    solve and plan sample, [1, 100]; 4 runs about twice as fast, see the README's Speed
+    section),
     ``motors`` (:class:`~hexapod_env.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
     ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
     ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,
-    or "continuous", needed above ~0.2 m/s), ``render_mode``, ``width``, ``height``, ``camera``.
+    or "continuous", needed above ~0.2 m/s), ``render_mode``, ``width`` and ``height``
+    (integer pixels within the scene's offscreen buffer, [1, 1280] × [1, 720]), ``camera``
+    (a camera of the model: "track"). Every argument is checked when the env is made: a
+    wrong type raises ``TypeError``, a value out of range ``ValueError``, naming it.
 
     ## Rendering
     ``render_mode``: "rgb_array" or "depth_array" (offscreen, EGL; the frame after the step),
     "rgb_array_list" (the frames at 30 Hz of simulated time during the steps since the last
     ``render()``, for smooth videos: one step is a whole phase), or "human" (MuJoCo's viewer;
-    offered only where a display exists). Camera ``track`` follows the trunk.
+    it needs a display: without one the env refuses it when made). Camera ``track`` follows
+    the trunk. ``gymnasium.wrappers.RecordVideo`` keeps one frame per step; for real-time
+    video of whole episodes use :class:`hexapod_env.envs.RecordVideo` (the same wrapper,
+    keeping every frame) on ``render_mode="rgb_array_list"``.
 
     ## Version History
     - v1 (:class:`ElSpiderGaitV1Env`): wider action box, :data:`GAIT_ACTIONS_V1` (step length

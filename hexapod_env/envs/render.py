@@ -18,10 +18,35 @@ import os
 
 import mujoco
 
+from hexapod_env.checks import check_choice, check_integer
+
 
 def has_display() -> bool:
     """Whether a window can be opened (X11 or Wayland display present)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def check_view(model: mujoco.MjModel, width, height, camera) -> tuple[int, int, str]:
+    """An image size and camera, checked against the model's offscreen buffer and cameras.
+
+    Args:
+        model: The scene (its ``<visual><global offwidth offheight>`` bound the image).
+        width, height: Image size [pixels], integers within [1, offwidth] and [1, offheight].
+        camera: Name of one of the model's cameras.
+
+    Returns:
+        (width, height, camera).
+
+    Raises:
+        TypeError: a size that is not an integer, a camera that is not a string.
+        ValueError: a size outside the buffer, an unknown camera name.
+    """
+    w = check_integer("width", width, 1, int(model.vis.global_.offwidth), "pixels")
+    h = check_integer("height", height, 1, int(model.vis.global_.offheight), "pixels")
+    if not isinstance(camera, str):
+        raise TypeError(f"camera must be a camera name (str), got {camera!r}")
+    names = tuple(model.camera(i).name for i in range(model.ncam))
+    return w, h, check_choice("camera", camera, names)
 
 
 class SceneView:

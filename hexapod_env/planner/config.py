@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 from hexapod_env import robot
+from hexapod_env.checks import check_real
 from hexapod_env.planner import gaits, scurve
 
 SWING_PROFILES = ("polynomial", "cycloid")
@@ -30,18 +30,6 @@ MAX_STANCE_WIDTH = 0.3
 """Largest accepted magnitude of the stance-width offset [m]."""
 MAX_ATTITUDE = math.radians(20.0)
 """Largest accepted magnitude of the body roll and pitch offsets [rad]."""
-
-
-def _check_range(name, value, low, high, low_open=False, high_open=False) -> None:
-    """Raise ``ValueError`` naming ``name`` unless ``value`` is finite and within the range."""
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and (
-            value < high if high_open else value <= high
-        )
-    if not ok:
-        left, right = "(" if low_open else "[", ")" if high_open else "]"
-        raise ValueError(f"{name} must be within {left}{low:g}, {high:g}{right}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -94,15 +82,15 @@ class PlannerConfig:
 
     def __post_init__(self):
         gaits.get_gait(self.gait)
-        _check_range("step_length", self.step_length, 0.0, MAX_STEP_LENGTH, low_open=True)
-        _check_range("step_height", self.step_height, 0.0, MAX_STEP_HEIGHT, low_open=True)
-        _check_range("speed", self.speed, 0.0, MAX_SPEED, low_open=True)
-        _check_range("body_height", self.body_height, 0.0, MAX_BODY_HEIGHT, low_open=True)
-        _check_range("stance_width", self.stance_width, -MAX_STANCE_WIDTH, MAX_STANCE_WIDTH)
-        _check_range("body_roll", self.body_roll, -MAX_ATTITUDE, MAX_ATTITUDE)
-        _check_range("body_pitch", self.body_pitch, -MAX_ATTITUDE, MAX_ATTITUDE)
-        _check_range("swing_fraction", self.swing_fraction, 0.0, 1.0, low_open=True)
-        _check_range(
+        check_real("step_length", self.step_length, 0.0, MAX_STEP_LENGTH, low_open=True)
+        check_real("step_height", self.step_height, 0.0, MAX_STEP_HEIGHT, low_open=True)
+        check_real("speed", self.speed, 0.0, MAX_SPEED, low_open=True)
+        check_real("body_height", self.body_height, 0.0, MAX_BODY_HEIGHT, low_open=True)
+        check_real("stance_width", self.stance_width, -MAX_STANCE_WIDTH, MAX_STANCE_WIDTH)
+        check_real("body_roll", self.body_roll, -MAX_ATTITUDE, MAX_ATTITUDE)
+        check_real("body_pitch", self.body_pitch, -MAX_ATTITUDE, MAX_ATTITUDE)
+        check_real("swing_fraction", self.swing_fraction, 0.0, 1.0, low_open=True)
+        check_real(
             "transition_fraction", self.transition_fraction, 0.0, 0.5, low_open=True, high_open=True
         )
         scurve.check_fractions(self.jerk_fraction, self.accel_fraction)
@@ -110,7 +98,7 @@ class PlannerConfig:
             raise ValueError(
                 f"swing_profile must be one of {SWING_PROFILES}, got {self.swing_profile!r}"
             )
-        _check_range("slope_deg", self.slope_deg, 0.0, 30.0)
+        check_real("slope_deg", self.slope_deg, 0.0, 30.0)
         if self.body_motion not in BODY_MOTIONS:
             raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {self.body_motion!r}")
 
