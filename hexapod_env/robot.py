@@ -128,9 +128,13 @@ def mount_position(leg: str, geometry: Geometry = GEOMETRY) -> np.ndarray:
     return mount_rotation(leg)[:, 0] * geometry.trunk_radius
 
 
+MAX_SLOPE_DEG = 30.0
+"""Steepest terrain the scene is built for [deg] (the paper studies 0–20°)."""
+
+
 def check_slope(slope_deg: float) -> float:
     """Validate a terrain slope [deg] (0–30) and return it as float."""
-    return check_real("slope_deg", slope_deg, 0.0, 30.0, unit="deg")
+    return check_real("slope_deg", slope_deg, 0.0, MAX_SLOPE_DEG, unit="deg")
 
 
 def check_friction(friction: float) -> float:

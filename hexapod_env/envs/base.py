@@ -140,38 +140,35 @@ class RewardWeights:
         return -self.speed * excess**2  # as −w e² was written before: the same bits at tol 0
 
 
-def _number_or_pair(name: str, value) -> tuple:
-    """``value`` as (low, high): a real number gives (value, value), a pair its two items.
+def real_range(name: str, value, low: float, high: float, unit: str) -> tuple[float, float]:
+    """``value`` as a (low, high) range within [low, high]: a real number gives a fixed
+    value, a pair (sequence of two real numbers, low <= high) a range.
 
     Raises:
-        TypeError: neither a number nor a sequence of two numbers (a string included).
+        TypeError: neither a real number nor a pair of them (a string included).
+        ValueError: a number outside [low, high], or a pair with low > high.
     """
+    allowed = f"a number within [{low:g}, {high:g}] {unit} or a (low, high) pair of them"
     if is_real(value):
-        return value, value
-    if isinstance(value, str | bytes) or np.ndim(value) != 1 or len(value) != 2:
-        raise TypeError(f"{name} must be a number or a (low, high) pair of numbers, got {value!r}")
-    return tuple(value)
+        pair = (value, value)
+    elif isinstance(value, str | bytes) or np.ndim(value) != 1 or len(value) != 2:
+        raise TypeError(f"{name} must be {allowed}, got {value!r}")
+    else:
+        pair = tuple(value)
+    lo, hi = (check_real(name, v, low, high, unit=unit) for v in pair)
+    if lo > hi:
+        raise ValueError(f"{name} must be {allowed} with low <= high, got {value!r}")
+    return lo, hi
 
 
 def speed_range(speed) -> tuple[float, float]:
     """Commanded speed as a (low, high) range [m/s]; a number gives a fixed speed."""
-    lo, hi = _number_or_pair("speed", speed)
-    lo = check_real("speed", lo, 0.05, 0.5, unit="m/s")
-    hi = check_real("speed", hi, 0.05, 0.5, unit="m/s")
-    if lo > hi:
-        raise ValueError(f"speed must be within [0.05, 0.5] m/s (low <= high), got {speed!r}")
-    return lo, hi
+    return real_range("speed", speed, 0.05, 0.5, "m/s")
 
 
 def slope_range(slope_deg) -> tuple[float, float]:
     """Terrain slope as a (low, high) range [deg]; a number gives a fixed slope."""
-    lo, hi = _number_or_pair("slope_deg", slope_deg)
-    lo, hi = robot.check_slope(lo), robot.check_slope(hi)
-    if lo > hi:
-        raise ValueError(
-            f"slope_deg must be a number or (low, high) with low <= high, got {slope_deg!r}"
-        )
-    return lo, hi
+    return real_range("slope_deg", slope_deg, 0.0, robot.MAX_SLOPE_DEG, "deg")
 
 
 def default_controller_friction(friction: float) -> float:

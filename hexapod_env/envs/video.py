@@ -31,12 +31,12 @@ class RecordVideo(gym.wrappers.RecordVideo):
     """
 
     def __init__(self, env: gym.Env, video_folder: str, **kwargs):
+        super().__init__(env, video_folder, **kwargs)  # refuses None and "human" itself
         if env.render_mode != "rgb_array_list":
             raise ValueError(
                 "hexapod_env's RecordVideo films each step's frames: make the env with "
                 f"render_mode='rgb_array_list', got {env.render_mode!r}"
             )
-        super().__init__(env, video_folder, **kwargs)
 
     def _capture_frame(self) -> None:
         """Add every frame rendered since the last capture (Gymnasium adds the last one)."""

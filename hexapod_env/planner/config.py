@@ -98,7 +98,7 @@ class PlannerConfig:
             raise ValueError(
                 f"swing_profile must be one of {SWING_PROFILES}, got {self.swing_profile!r}"
             )
-        check_real("slope_deg", self.slope_deg, 0.0, 30.0)
+        check_real("slope_deg", self.slope_deg, 0.0, robot.MAX_SLOPE_DEG, unit="deg")
         if self.body_motion not in BODY_MOTIONS:
             raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {self.body_motion!r}")
 
