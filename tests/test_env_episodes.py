@@ -95,17 +95,17 @@ def test_every_reward_term_is_bounded_as_documented(env_id):
     env = gym.make(env_id, speed=0.05, reward_weights=w).unwrapped
     env.reset(seed=0)
     v, ratio = 0.05, MAX_SPEED_ERROR / 0.05
-    for energy in (-1e12, 1e12):
+    for cot in (-1e12, 1e12):
         for speed in (-1e3, 1e3):
             for ended in (False, True):
-                terms = env.reward_terms(energy, speed, 0.1, ended)
+                terms = env.reward_terms(cot, speed, ended)
                 assert abs(terms["reward_cot"]) == COT_BOUND * w["cot"]
                 assert terms["reward_speed"] == pytest.approx(-w["speed"] * ratio**2, rel=1e-12)
                 bound = w["progress"] * (1 + np.sign(speed) * ratio)
                 assert terms["reward_progress"] == pytest.approx(bound, rel=1e-12)
                 assert terms["reward_alive"] == (0.0 if ended else w["alive"])
                 assert terms["reward_fall"] == (-w["fall"] if ended else 0.0)
-    assert env.reward_terms(0.0, v, 0.1, False)["reward_speed"] == 0.0
+    assert env.reward_terms(0.0, v, False)["reward_speed"] == 0.0
 
 
 @pytest.mark.parametrize("env_id", [hexapod_env.BODY_ENV_ID, hexapod_env.GAIT_ENV_ID])

@@ -53,13 +53,15 @@ QPs' pyramid (eqs. 35–36) is inscribed in the cone, so any ratio ≤ 1 plans h
 GROUND_WINDOW = 0.1
 """Window of simulated time over which the walk is checked for lost ground [s]."""
 MAX_SPEED_ERROR = 1.5
-"""Largest |v̄ − v*| over one :data:`GROUND_WINDOW` before the episode ends as ``lost_ground:speed``
-[m/s]: three times the fastest command. Measured in ordinary walks (zero and random actions
-on flat ground, 0.05–0.5 m/s): at most 1.0 m/s; the runaway slides reach it within 0.4 s."""
+"""Largest |v̄ − v*| over one :data:`GROUND_WINDOW` before the episode ends as
+``lost_ground:speed`` [m/s]: three times the fastest command. Ordinary walks (zero and random
+actions on flat ground, 0.05–0.5 m/s) stay below 1.0 m/s; the slide at 30° on μ 0.05 passes
+it after 0.4 s."""
 MAX_FOOT_SLIP = 1.0
 """Largest in-plane drift of a stance foot from its touchdown point before the episode ends
-as ``lost_ground:slip`` [m] (ten nominal steps; sampled every 10 physics steps). Measured
-in ordinary walks on flat ground: at most 0.72 m under random actions, 0.3 m at 0.5 m/s."""
+as ``lost_ground:slip`` [m] (ten nominal step lengths; sampled every 10 physics steps).
+Ordinary walks on flat ground stay below 0.72 m under random actions and 0.31 m under the
+zero action at 0.5 m/s; it ends slides too slow for the speed bound (30° on μ 0.5)."""
 COT_BOUND = 500.0
 """Bound on the cost of transport the reward charges per step, |CoT| ≤ 500 [-] (the 0.1 s
 steps of the body env reach 250 under random actions at 0.05 m/s: 40 kW for 0.1 s)."""
@@ -381,20 +383,18 @@ class ElSpiderBase(gym.Env):
             return "lost_ground:slip"
         return ""
 
-    def reward_terms(self, energy: float, speed: float, duration: float, ended: bool) -> dict:
-        """The reward terms of a step, each bounded (see the Rewards section of the gait env).
+    def reward_terms(self, cot: float, speed: float, ended: bool) -> dict:
+        """The reward terms of a step, each clipped to its bound (the gait env's Rewards).
 
         Args:
-            energy: Electrical energy metered over the step [J].
+            cot: Cost of transport of the step against the commanded distance [-].
             speed: Average trunk speed along the slope over the step [m/s].
-            duration: The step's duration [s].
             ended: Whether the episode ends with this step (fall, divergence, lost ground).
         """
         wt, v_cmd = self.weights, self.commanded_speed
-        cot = energy / (self.mass * STANDARD_GRAVITY * v_cmd * duration)
         cot = min(max(cot, -COT_BOUND), COT_BOUND)
-        # Within an episode |v̄ − v*| ≤ MAX_SPEED_ERROR (else it ends): the step that ends
-        # it is charged at that bound.
+        # The episode ends once a 0.1 s window leaves v* ± MAX_SPEED_ERROR: its last step is
+        # charged at that bound.
         v = min(max(speed, v_cmd - MAX_SPEED_ERROR), v_cmd + MAX_SPEED_ERROR)
         return {
             "reward_cot": -wt.cot * cot,
@@ -412,7 +412,7 @@ class ElSpiderBase(gym.Env):
         cot = seg["energy"] / (self.mass * STANDARD_GRAVITY * v_cmd * duration)
         speed = seg["distance"] / duration
         terminated = w.stop_reason != ""
-        terms = self.reward_terms(seg["energy"], speed, duration, terminated)
+        terms = self.reward_terms(cot, speed, terminated)
         reward = (
             terms["reward_cot"]
             + terms["reward_speed"]
