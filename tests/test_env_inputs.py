@@ -97,5 +97,7 @@ def test_actions_that_are_not_real_numbers_are_refused(action):
     env.reset(seed=0)
     with pytest.raises(TypeError, match="action must be an array of real numbers"):
         env.step(action)
+    with pytest.raises(ValueError, match=r"action must be an array of shape \(4,\)"):
+        env.step([[0.1, 0.2], [0.3]])
     # Integers are numbers: the zero action as ints walks as the float zero action does.
     assert env.step(np.zeros(4, int))[4]["termination_reason"] == ""

@@ -311,7 +311,11 @@ class ElSpiderBase(gym.Env):
                 numbers, objects): never converted silently.
             ValueError: for a wrong shape or a NaN/inf entry (never passed on to MuJoCo).
         """
-        raw = np.asarray(action)
+        try:
+            raw = np.asarray(action)
+        except ValueError as e:  # a ragged nesting of lists
+            shape = self.action_space.shape
+            raise ValueError(f"action must be an array of shape {shape}: {e}") from None
         if raw.dtype.kind not in "iuf":
             raise TypeError(
                 f"action must be an array of real numbers (int or float) in [-1, 1], got "
