@@ -163,7 +163,9 @@ class WalkResult:
         energy: Metered electrical energy [J]. average_power: energy / duration [W].
         average_speed: distance / duration [m/s]. cot: E/(m g d) [-].
         stop_reason: "" for a completed walk, else "fall", "divergence", "plan_singular" (a
-            plan sample with non-finite joint targets) or "mujoco_warning:…".
+            plan sample with non-finite joint targets), "mujoco_warning:…", or a reason a
+            task gave :meth:`~hexapod_env.walker.Walker.stop` (the environments'
+            "lost_ground:speed" and "lost_ground:slip").
         solver_status: Count of controller calls per status name.
         warnings: MuJoCo warning counts by name (non-zero only).
         max_slip: Largest in-plane displacement of any stance foot within one stance
