@@ -9,6 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "hexapod_env"
 LAYERS = (
     "resources",
+    "checks",
     "jit",
     "model",
     "energy",

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from hexapod_env.checks import check_real
 from hexapod_env.resources import ASSETS
 
 ASSET_DIR = ASSETS / "elspider"
@@ -127,20 +128,18 @@ def mount_position(leg: str, geometry: Geometry = GEOMETRY) -> np.ndarray:
     return mount_rotation(leg)[:, 0] * geometry.trunk_radius
 
 
+MAX_SLOPE_DEG = 30.0
+"""Steepest terrain the scene is built for [deg] (the paper studies 0–20°)."""
+
+
 def check_slope(slope_deg: float) -> float:
     """Validate a terrain slope [deg] (0–30) and return it as float."""
-    slope = float(slope_deg)
-    if not np.isfinite(slope) or not 0.0 <= slope <= 30.0:
-        raise ValueError(f"slope_deg must be within [0, 30] degrees, got {slope_deg!r}")
-    return slope
+    return check_real("slope_deg", slope_deg, 0.0, MAX_SLOPE_DEG, unit="deg")
 
 
 def check_friction(friction: float) -> float:
     """Validate a Coulomb friction coefficient (0, 2] and return it as float."""
-    mu = float(friction)
-    if not np.isfinite(mu) or not 0.0 < mu <= 2.0:
-        raise ValueError(f"friction must be within (0, 2], got {friction!r}")
-    return mu
+    return check_real("friction", friction, 0.0, 2.0, low_open=True)
 
 
 def terrain_rotation(slope_deg: float) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hexapod_env.checks import check_integer, check_real
 from hexapod_env.control import PDGains
 from hexapod_env.control.pinv import VARIANTS as PINV_VARIANTS
 from hexapod_env.jit import kernel
@@ -22,6 +23,9 @@ DIVERGED, FELL, WARNED = 1, 2, 3
 """Codes of :func:`state_check`."""
 BAD_STATE_WARNINGS = (3, 4, 5)
 """MuJoCo warnings that stop a walk: mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC."""
+MAX_QP_EVERY = 100
+"""Most physics steps per optimiser solve [-]: 0.1 s at 1 kHz, one body-env action period
+(longer blocks follow references planned too long ago to be a closed-loop controller)."""
 
 
 @kernel
@@ -90,11 +94,12 @@ class WalkerConfig:
         controller: ``"energy"``, ``"torque"``, ``"pinv"`` or ``"pd"``.
         dynamics: Controller model, ``"mujoco"`` (default: measured ~10× cheaper) or
             ``"pinocchio"``.
-        qp_every: Physics steps per optimiser solve and plan sample [-], ≥ 1 (also at every
-            stance change); in between, the PD term follows references expanded to second
-            order (:mod:`hexapod_env.walker.actuation`).
+        qp_every: Physics steps per optimiser solve and plan sample [-], an integer within
+            [1, :data:`MAX_QP_EVERY`] (also at every stance change); in between, the PD term
+            follows references expanded to second order (:mod:`hexapod_env.walker.actuation`).
         friction: Ground Coulomb friction of the simulated terrain [-].
-        controller_friction: μ assumed by the QPs' friction pyramid [-].
+        controller_friction: μ assumed by the QPs' friction pyramid [-], within (0, 2]
+            (the environments default it to 0.75 × ``friction``).
         normal_min: Normal-force floor of the QPs [N].
         kappa: Regeneration fraction of the power model [-].
         motors: Motor constants (power model and torque limits).
@@ -140,8 +145,7 @@ class WalkerConfig:
     compiled_run: bool = True
 
     def __post_init__(self):
-        if int(self.qp_every) != self.qp_every or self.qp_every < 1:
-            raise ValueError(f"qp_every must be an integer >= 1, got {self.qp_every!r}")
+        check_integer("qp_every", self.qp_every, 1, MAX_QP_EVERY)
         if not 0.0 < self.fall_height < robot.GEOMETRY.home_height:
             raise ValueError(f"fall_height must be within (0, 0.525) m, got {self.fall_height!r}")
         if not 0.0 < self.fall_tilt_deg < 90.0:
@@ -151,6 +155,7 @@ class WalkerConfig:
             raise ValueError(
                 f"pinv_variant must be one of {PINV_VARIANTS}, got {self.pinv_variant!r}"
             )
+        check_real("controller_friction", self.controller_friction, 0.0, 2.0, low_open=True)
         if not isinstance(self.motors, RobotMotors):
             raise ValueError(
                 f"motors must be a hexapod_env.model.motors.RobotMotors (DEFAULT_MOTORS, or one "
@@ -167,7 +172,9 @@ class WalkResult:
         energy: Metered electrical energy [J]. average_power: energy / duration [W].
         average_speed: distance / duration [m/s]. cot: E/(m g d) [-].
         stop_reason: "" for a completed walk, else "fall", "divergence", "plan_singular" (a
-            plan sample with non-finite joint targets) or "mujoco_warning:…".
+            plan sample with non-finite joint targets), "mujoco_warning:…", or a reason a
+            task gave :meth:`~hexapod_env.walker.Walker.stop` (the environments'
+            "lost_ground:speed" and "lost_ground:slip").
         solver_status: Count of controller calls per status name.
         warnings: MuJoCo warning counts by name (non-zero only).
         max_slip: Largest in-plane displacement of any stance foot within one stance
