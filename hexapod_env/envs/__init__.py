@@ -1,8 +1,8 @@
 """Gymnasium environments of ElSpider over the energy QP."""
 
-from hexapod_env.envs.base import OBSERVATION_STRUCTURE, RewardWeights
 from hexapod_env.envs.body import BODY_ACTIONS, ElSpiderBodyEnv
 from hexapod_env.envs.gait import GAIT_ACTIONS, GAIT_ACTIONS_V1, ElSpiderGaitEnv, ElSpiderGaitV1Env
+from hexapod_env.envs.task import OBSERVATION_STRUCTURE, RewardWeights
 from hexapod_env.envs.video import RecordVideo
 
 __all__ = [

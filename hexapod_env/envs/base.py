@@ -8,9 +8,6 @@ lives here once.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
 from decimal import Decimal
 
 import gymnasium as gym
@@ -19,6 +16,7 @@ from gymnasium import spaces
 
 from hexapod_env.checks import check_choice, check_real, is_real
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
+from hexapod_env.envs import task
 from hexapod_env.envs.render import FrameClock, SceneView, check_view, has_display
 from hexapod_env.model import robot
 from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
@@ -26,21 +24,6 @@ from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
 CONTROLLERS = ("energy", "torque", "pinv", "pd")
-
-OBSERVATION_STRUCTURE = {
-    "commanded_speed": 1,  # [m/s]
-    "slope": 1,  # terrain slope [rad]
-    "gravity_body": 3,  # unit gravity direction in the trunk frame [-]
-    "trunk_linear_velocity": 3,  # trunk frame [m/s]
-    "trunk_angular_velocity": 3,  # trunk frame [rad/s]
-    "joint_positions": 18,  # [rad]
-    "joint_velocities": 18,  # [rad/s]
-    "foot_contacts": 6,  # 1 if the foot touches the ground [-]
-    "gait_phase": 2,  # sin, cos of 2π × position within the gait period [-]
-    "last_power": 1,  # average electrical power over the last env step [kW]
-}
-"""Observation layout: name → size, in order (float32)."""
-OBS_SIZE = sum(OBSERVATION_STRUCTURE.values())
 
 CONTROLLER_FRICTION_RATIO = 0.75
 """Default μ of the controller's friction pyramid as a fraction of the ground's [-].
@@ -50,96 +33,6 @@ forces inside the true cone despite that error and the PD term's own tangential 
 QPs' pyramid (eqs. 35–36) is inscribed in the cone, so any ratio ≤ 1 plans holdable forces;
 0.75 tolerates a 25 % overestimate of μ and is the ratio the environments have always used
 (controller 0.6 on the default ground 0.8)."""
-GROUND_WINDOW = 0.1
-"""Window of simulated time over which the walk is checked for lost ground [s]."""
-MAX_SPEED_ERROR = 1.5
-"""Largest |v̄ − v*| over one :data:`GROUND_WINDOW` before the episode ends as
-``lost_ground:speed`` [m/s]: three times the fastest command. Ordinary walks (zero and random
-actions on flat ground, 0.05–0.5 m/s) stay below 1.0 m/s; the slide at 30° on μ 0.05 passes
-it after 0.4 s."""
-MAX_FOOT_SLIP = 1.0
-"""Largest in-plane drift of a stance foot from its touchdown point before the episode ends
-as ``lost_ground:slip`` [m] (ten nominal step lengths; sampled every 10 physics steps).
-Ordinary walks on flat ground stay below 0.72 m under random actions and 0.31 m under the
-zero action at 0.5 m/s; it ends slides too slow for the speed bound (30° on μ 0.5)."""
-COT_BOUND = 500.0
-"""Bound on the cost of transport the reward charges per step, |CoT| ≤ 500 [-] (the 0.1 s
-steps of the body env reach 250 under random actions at 0.05 m/s: 40 kW for 0.1 s)."""
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the reward terms (see the environment docstrings for the formulas).
-
-    Attributes:
-        cot: Weight of the cost of transport over the step [-].
-        speed: Weight of the squared relative speed error [-].
-        alive: Reward per env step while not fallen [-].
-        fall: Penalty on termination by fall or physics divergence [-].
-        progress: Reward per unit of relative speed v̄ / v* [-]. The CoT term charges the
-            energy of the step against the commanded distance, so alone it pays a policy for
-            walking slower; with this term the two read −(E − w m g d) / (m g v* Δt), d the
-            distance walked. The episode's cost of transport E / (m g d) is least where
-            E − c m g d is, c that least cost (Dinkelbach's argument), so a weight near the
-            CoT aimed at makes the per-step reward follow energy per distance to first order.
-            0 (the default) leaves the term out.
-        speed_tolerance: Relative speed error the speed term lets pass free [-], in [0, 0.5):
-            it charges w_speed · max(|v̄ − v*| / v* − tol, 0)². The evaluation accepts a speed
-            within 5 % of the command and compares energy per metre; a quadratic charge from
-            zero error makes the policy pay for walking a few percent fast where that saves
-            energy per metre (and the tuned-constant search does not pay). 0 (the default):
-            the plain quadratic.
-    """
-
-    cot: float = 1.0
-    speed: float = 2.0
-    alive: float = 1.5
-    fall: float = 20.0
-    progress: float = 0.0
-    speed_tolerance: float = 0.0
-
-    def __post_init__(self):
-        for name, value in vars(self).items():
-            if not is_real(value):
-                raise TypeError(
-                    f"reward weight {name} must be a real number >= 0, got {value!r} "
-                    f"of type {type(value).__name__}"
-                )
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"reward weight {name} must be finite and >= 0, got {value!r}")
-        if not self.speed_tolerance < 0.5:
-            raise ValueError(
-                f"speed_tolerance must be within [0, 0.5), got {self.speed_tolerance!r}"
-            )
-
-    @classmethod
-    def from_arg(cls, reward_weights) -> RewardWeights:
-        """The weights an env's ``reward_weights`` argument gives: None (the defaults), a
-        RewardWeights, or a mapping of some of its field names to values.
-
-        Raises:
-            TypeError: any other type (a string, a number, a list), or an unknown name.
-        """
-        if reward_weights is None:
-            return cls()
-        if isinstance(reward_weights, cls):
-            return reward_weights
-        names = tuple(f.name for f in fields(cls))
-        if not isinstance(reward_weights, Mapping):
-            raise TypeError(
-                f"reward_weights must be None, a RewardWeights or a dict with keys from "
-                f"{names}, got {reward_weights!r} of type {type(reward_weights).__name__}"
-            )
-        unknown = [k for k in reward_weights if k not in names]
-        if unknown:
-            raise TypeError(f"reward_weights has unknown keys {unknown}; allowed: {names}")
-        return cls(**reward_weights)
-
-    def speed_term(self, speed: float, commanded: float) -> float:
-        """The speed term of the reward for an average speed ``speed`` against ``commanded``
-        [m/s]: −w_speed · max(|relative error| − tolerance, 0)²."""
-        excess = max(abs(speed - commanded) / commanded - self.speed_tolerance, 0.0)
-        return -self.speed * excess**2  # as −w e² was written before: the same bits at tol 0
 
 
 def real_range(name: str, value, low: float, high: float, unit: str) -> tuple[float, float]:
@@ -203,7 +96,7 @@ class ElSpiderBase(gym.Env):
         motors: RobotMotors = DEFAULT_MOTORS,
         kappa: float = 0.0,
         reset_noise_scale: float = 0.005,
-        reward_weights: RewardWeights | dict | None = None,
+        reward_weights: task.RewardWeights | dict | None = None,
         dynamics: str = "mujoco",
         body_motion: str = "stop_and_go",
         render_mode: str | None = None,
@@ -229,7 +122,7 @@ class ElSpiderBase(gym.Env):
         self.slope_range = slope_range(slope_deg)
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
-        self.weights = RewardWeights.from_arg(reward_weights)
+        self.weights = task.RewardWeights.from_arg(reward_weights)
         check_choice("body_motion", body_motion, BODY_MOTIONS)
         mu = robot.check_friction(friction)
         if controller_friction is None:
@@ -253,8 +146,8 @@ class ElSpiderBase(gym.Env):
         self._view = SceneView(*check_view(self.walker.model, width, height, camera))
         fps = self.metadata["render_fps"]
         self._clock = FrameClock(fps) if render_mode == "rgb_array_list" else None
-        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
-        self.observation_structure = dict(OBSERVATION_STRUCTURE)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (task.OBS_SIZE,), np.float32)
+        self.observation_structure = dict(task.OBSERVATION_STRUCTURE)
         self.commanded_speed = self.speed_range[0]
         self._last_power = 0.0
 
@@ -342,7 +235,7 @@ class ElSpiderBase(gym.Env):
             n for s, n in w.status_counts.items() if s not in ("solved", "held", "not_applicable")
         )
         left = w.steps_until(until_time)
-        window = round(GROUND_WINDOW / w.dt)
+        window = round(task.GROUND_WINDOW / w.dt)
         while left > 0 and not w.stop_reason:
             k = min(left, window - self._window_steps)
             self._walk(k)
@@ -377,36 +270,13 @@ class ElSpiderBase(gym.Env):
             clock.tick(w.time, self._rgb_frame)
 
     def lost_ground(self, speed: float) -> str:
-        """Why the robot has lost the ground, or "", after a window of average trunk speed
-        ``speed`` along the slope [m/s]: ``lost_ground:speed`` for |v̄ − v*| >
-        :data:`MAX_SPEED_ERROR`, ``lost_ground:slip`` for a stance foot drifted more than
-        :data:`MAX_FOOT_SLIP` since its touchdown."""
-        if not abs(speed - self.commanded_speed) <= MAX_SPEED_ERROR:  # NaN included
-            return "lost_ground:speed"
-        if self.walker.max_slip > MAX_FOOT_SLIP:
-            return "lost_ground:slip"
-        return ""
+        """:func:`~hexapod_env.envs.task.lost_ground` after a window of average trunk speed
+        ``speed`` [m/s]."""
+        return task.lost_ground(speed, self.commanded_speed, self.walker.max_slip)
 
     def reward_terms(self, cot: float, speed: float, ended: bool) -> dict:
-        """The reward terms of a step, each clipped to its bound (the gait env's Rewards).
-
-        Args:
-            cot: Cost of transport of the step against the commanded distance [-].
-            speed: Average trunk speed along the slope over the step [m/s].
-            ended: Whether the episode ends with this step (fall, divergence, lost ground).
-        """
-        wt, v_cmd = self.weights, self.commanded_speed
-        cot = min(max(cot, -COT_BOUND), COT_BOUND)
-        # The episode ends once a 0.1 s window leaves v* ± MAX_SPEED_ERROR: its last step is
-        # charged at that bound.
-        v = min(max(speed, v_cmd - MAX_SPEED_ERROR), v_cmd + MAX_SPEED_ERROR)
-        return {
-            "reward_cot": -wt.cot * cot,
-            "reward_speed": wt.speed_term(v, v_cmd),
-            "reward_alive": 0.0 if ended else wt.alive,
-            "reward_fall": -wt.fall if ended else 0.0,
-            "reward_progress": wt.progress * v / v_cmd if wt.progress else 0.0,
-        }
+        """:func:`~hexapod_env.envs.task.reward_terms` of a step under this env's weights."""
+        return task.reward_terms(self.weights, cot, speed, self.commanded_speed, ended)
 
     def finish_step(self, seg: dict, extra_info: dict | None = None):
         """Reward, termination and info for a finished segment of walking."""
@@ -458,37 +328,16 @@ class ElSpiderBase(gym.Env):
     # ------------------------------------------------------------------ observation
     def gait_position(self) -> float:
         """Position within the gait period in [0, 1) [-]."""
-        plan = self.walker.last_plan
-        if plan is None:
-            return 0.0
-        n = self.walker.planner.period_phases
-        return ((plan.phase_index % n) + plan.phase_fraction) / n
+        return task.gait_position(self.walker)
 
     def _observation(self) -> np.ndarray:
-        w = self.walker
-        d = w.data
-        rot = d.xmat[w.index.trunk_body].reshape(3, 3)
-        contacts = np.zeros(robot.N_LEGS)
-        feet = w.index.foot_geom
-        for i in range(d.ncon):
-            con = d.contact[i]
-            contacts[(feet == con.geom1) | (feet == con.geom2)] = 1.0
-        phase = 2.0 * math.pi * self.gait_position()
-        obs = np.concatenate(
-            [
-                [self.commanded_speed, math.radians(self.slope_deg)],
-                rot.T @ np.array([0.0, 0.0, -1.0]),
-                rot.T @ d.qvel[:3],
-                d.qvel[3:6],
-                d.qpos[7:],
-                d.qvel[6:],
-                contacts,
-                [math.sin(phase), math.cos(phase)],
-                [self._last_power / 1000.0],
-            ]
+        return task.observe(
+            self.walker,
+            self.commanded_speed,
+            self.slope_deg,
+            self.gait_position(),
+            self._last_power,
         )
-        # A diverged state never reaches the policy as NaN: the episode ends with a reason.
-        return np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6).astype(np.float32)
 
     # ------------------------------------------------------------------ rendering
     def render(self):

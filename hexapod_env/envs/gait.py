@@ -96,8 +96,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     | ``reward_fall`` | −w_fall on the step that terminates it | {−w_fall, 0} |
     | ``reward_progress`` | w_progress · v / v* | w_progress · [1 − V/v*, 1 + V/v*] |
 
-    with C = :data:`~hexapod_env.envs.base.COT_BOUND` = 500 (negative only with
-    regeneration), V = :data:`~hexapod_env.envs.base.MAX_SPEED_ERROR` = 1.5 m/s, v = v̄
+    with C = :data:`~hexapod_env.envs.task.COT_BOUND` = 500 (negative only with
+    regeneration), V = :data:`~hexapod_env.envs.task.MAX_SPEED_ERROR` = 1.5 m/s, v = v̄
     clipped to [v* − V, v* + V] (the episode ends once a 0.1 s window leaves that band, so
     the clip binds on its last step) and tol the ``speed_tolerance`` (0 by default: the
     plain quadratic). At the slowest command, 0.05 m/s, V / v* = 30: ``reward_speed`` ≥
@@ -116,11 +116,11 @@ class ElSpiderGaitEnv(ElSpiderBase):
     - a fall (``"fall"``: trunk below 0.3 m or tilted over 30° from the terrain normal),
       physics divergence (``"divergence"``, ``"mujoco_warning:…"``, ``"plan_singular"``),
     - lost ground: every 0.1 s of simulated time
-      (:data:`~hexapod_env.envs.base.GROUND_WINDOW`, also within a long step) the trunk's
+      (:data:`~hexapod_env.envs.task.GROUND_WINDOW`, also within a long step) the trunk's
       average speed along the slope over those 0.1 s must stay within 1.5 m/s of the command
       (else ``"lost_ground:speed"``), and no stance foot may have drifted more than 1.0 m in
       the terrain plane from where it touched down (else ``"lost_ground:slip"``;
-      :data:`~hexapod_env.envs.base.MAX_FOOT_SLIP`). Ordinary walks on flat ground stay
+      :data:`~hexapod_env.envs.task.MAX_FOOT_SLIP`). Ordinary walks on flat ground stay
       below 1.0 m/s and 0.72 m even under random actions; a slide on a slope steeper than the
       friction angle ends within 0.4 s. A walk that stops during ``reset``'s start-up phase
       ends at the first step, without walking further.
@@ -139,8 +139,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
     robot does not know μ, and an underestimate keeps the planned forces holdable, see
     :data:`~hexapod_env.envs.base.CONTROLLER_FRICTION_RATIO`; both are in ``info`` as
     ``friction`` and ``controller_friction``), ``qp_every`` (integer physics steps per QP
-    solve and plan sample, [1, 100]; 4 runs about twice as fast, see the README's Speed
-    section),
+    solve and plan sample, [1, 100]; 4 runs about twice as fast, see docs/speed.md),
     ``motors`` (:class:`~hexapod_env.model.motors.RobotMotors`), ``kappa`` (regeneration, 0–1),
     ``reset_noise_scale`` [rad], ``reward_weights`` (RewardWeights or dict), ``dynamics``
     ("mujoco" | "pinocchio"), ``body_motion`` ("stop_and_go", the paper's rest-to-rest trunk,

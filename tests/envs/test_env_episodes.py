@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hexapod_env
-from hexapod_env.envs.base import COT_BOUND, MAX_FOOT_SLIP, MAX_SPEED_ERROR
+from hexapod_env.envs.task import COT_BOUND, MAX_FOOT_SLIP, MAX_SPEED_ERROR
 from hexapod_env.model.motors import DEFAULT_MOTORS
 
 TERMS = ("reward_cot", "reward_speed", "reward_alive", "reward_fall", "reward_progress")
