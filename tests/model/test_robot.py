@@ -27,7 +27,8 @@ def test_home_footprint(home_data, flat_model):
     assert length == pytest.approx(2 * 1.08 * np.cos(np.pi / 6), abs=1e-6)
     assert width == pytest.approx(2 * 1.08, abs=1e-6)
     assert abs(length - 1.9) < 0.05
-    # The paper's 2.1 m width is 6 cm below what Table 2's links give (2.16 m); see README.
+    # The paper's 2.1 m width is 6 cm below what Table 2's links give (2.16 m); see
+    # assets/elspider/README.md.
     assert abs(width - 2.1) < 0.07
     # Feet touch the ground (sphere centres one radius up) and the trunk is at home height.
     np.testing.assert_allclose(feet[:, 2], robot.GEOMETRY.foot_radius, atol=1e-9)
