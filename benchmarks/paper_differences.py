@@ -16,8 +16,19 @@ unique: the Joule floor of the objective (``EnergyQP(min_joule=...)``) picks one
 optimal set, and with it the forces. The third part replays flat and 20° at 0.1 m/s (6 phases
 by default) with larger floors: power (metered without any Joule term) and F_t/F_n.
 
-Usage: python benchmarks/paper_differences.py [--phases 2] [--parts slope,ratio,floor]
-[--out FILE.json]
+Fourth part (``frames``, point 5 continued): the friction pyramid (eqs. 34-36) written with
+world z as its normal instead of the slope's, footholds shifted along the slope (centred under
+the centre of mass projected along gravity, or uphill), a larger friction coefficient, and
+their combinations; 0.1 m/s and, for the first rows, 0.3 m/s.
+
+Fifth part (``closed``, point 6 continued): the closed-loop walk of Fig. 17 (energy QP, flat
+and 10°, 0.133 m/s, the default drives) stepped by hand to take apart its F_t/F_n: measured
+against planned contact forces, the PD term's share of the applied torque, the tracking error
+and the slip, against the same plan replayed quasi-statically and with the full dynamics with
+the default drives (the objective alone) and closed loop with nearly ideal drives.
+
+Usage: PYTHONPATH=. python benchmarks/paper_differences.py [--phases 2]
+[--parts slope,ratio,floor,frames,closed] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -28,11 +39,13 @@ import math
 import numpy as np
 from common import write_json
 
+from hexapod_env.control import ForceLimits
 from hexapod_env.control.problem import contact_frame
 from hexapod_env.experiments.replay import replay
-from hexapod_env.model.motors import IDEAL_MOTORS
-from hexapod_env.model.robot import terrain_normal
+from hexapod_env.model.motors import DEFAULT_MOTORS, IDEAL_MOTORS
+from hexapod_env.model.robot import GEOMETRY, terrain_normal
 from hexapod_env.planner import PlannerConfig
+from hexapod_env.walker import Walker, WalkerConfig
 
 QP = ("energy", "torque", "pinv")
 G = 9.81
@@ -165,13 +178,194 @@ def floor_variants(phases: int) -> list[dict]:
     return rows
 
 
+GRAVITY_SHIFT = -GEOMETRY.home_height * math.tan(math.radians(20.0))
+"""Stance shift along the slope that centres the support polygon under the centre of mass
+projected along gravity on 20° [m] (negative: downhill)."""
+FRAMES = {
+    "ours (terrain-frame pyramid, feet centred along the normal)": ({}, {}),
+    "pyramid in the world frame (normal = world z)": ({}, {"friction_frame": "world"}),
+    f"stance centred under the CoM along gravity (shift {GRAVITY_SHIFT:+.3f} m)": (
+        {"stance_shift": GRAVITY_SHIFT},
+        {},
+    ),
+    "stance shifted 0.1 m downhill": ({"stance_shift": -0.1}, {}),
+    "stance shifted 0.1 m uphill": ({"stance_shift": 0.1}, {}),
+    "stance shifted 0.2 m uphill": ({"stance_shift": 0.2}, {}),
+    "world-frame pyramid + stance centred along gravity": (
+        {"stance_shift": GRAVITY_SHIFT},
+        {"friction_frame": "world"},
+    ),
+    "friction coefficient 1.0 instead of 0.6": ({}, {"limits": ForceLimits(friction=1.0)}),
+}
+FAST_ROWS = 3
+"""The first rows of :data:`FRAMES` also replayed at 0.3 m/s."""
+
+
+def _saturation(res, normal: np.ndarray, mu: float) -> float:
+    """Share of loaded stance samples on which a row of the friction pyramid binds
+    (max(|F_x|, |F_y|) within 1 % of μ F_n in the frame of ``normal``, the QP's) [-]."""
+    f = res.forces @ contact_frame(normal)
+    mask = res.stance & (f[..., 2] > 1.0)
+    edge = np.maximum(np.abs(f[..., 0]), np.abs(f[..., 1])) / np.where(mask, f[..., 2], 1.0)
+    return float(np.mean(edge[mask] > 0.99 * mu))
+
+
+def frame_variants(phases: int) -> list[dict]:
+    """Part 4: friction-pyramid frame, footholds and friction on 20°, quasi-static, ideal."""
+    rows = []
+    for k, (label, (plan, opts)) in enumerate(FRAMES.items()):
+        for speed in (0.1, 0.3) if k < FAST_ROWS else (0.1,):
+            cfg = PlannerConfig(speed=speed, slope_deg=20.0, **plan)
+            res = {c: replay(cfg, c, phases, IDEAL_MOTORS, quasi_static=True, **opts) for c in QP}
+            power = {c: r.average_power for c, r in res.items()}
+            e = res["energy"]
+            mass = e.energy / (e.cot * G * e.distance)
+            mu = opts.get("limits", ForceLimits()).friction
+            world = opts.get("friction_frame") == "world"
+            normal = np.array([0.0, 0.0, 1.0]) if world else terrain_normal(20.0)
+            row = {
+                "plan": label,
+                "speed": speed,
+                **{f"power_{c}_W": p for c, p in power.items()},
+                "cot_energy": e.cot,
+                "cot_energy_330kg": e.cot * mass / 330.0,
+                "saving_vs_torque_pct": 100.0 * (1.0 - power["energy"] / power["torque"]),
+                "saving_vs_pinv_pct": 100.0 * (1.0 - power["energy"] / power["pinv"]),
+                "ft_fn_LF": _ratio(e, LEGS["LF"], 20.0),
+                "ft_fn_RH": _ratio(e, LEGS["RH"], 20.0),
+                "friction_bound_share": {c: _saturation(r, normal, mu) for c, r in res.items()},
+                "not_solved": {
+                    c: sum(r.solver_status.values()) - r.solver_status.get("solved", 0)
+                    for c, r in res.items()
+                },
+            }
+            rows.append(row)
+            print(
+                f"{label:62s} {speed:.1f} m/s P {power['energy']:7.1f} / {power['torque']:7.1f}"
+                f" / {power['pinv']:7.1f} W  CoT {row['cot_energy']:.3f} (330 kg:"
+                f" {row['cot_energy_330kg']:.3f})  saving {row['saving_vs_torque_pct']:+.2f} %"
+                f" / {row['saving_vs_pinv_pct']:+.2f} %  F_t/F_n {row['ft_fn_LF']:.3f} /"
+                f" {row['ft_fn_RH']:.3f}  bound "
+                + " / ".join(f"{v:.2f}" for v in row["friction_bound_share"].values())
+                + f"  not solved {row['not_solved']}",
+                flush=True,
+            )
+    return rows
+
+
+R_SCALES = (0.3, 0.1, 0.03)
+"""Further winding-resistance factors of the closed-loop energy QP on flat ground [-]."""
+CLOSED_SPEED = 0.133
+"""Commanded speed of the closed-loop study (CampaignConfig.closed_speed) [m/s]."""
+
+
+def _leg_ratios(
+    forces: np.ndarray, mask: np.ndarray, rot: np.ndarray, form: str = "mean"
+) -> dict[str, float]:
+    """F_t/F_n of LF and RH over ``mask`` (n, 6) with F_n > 1 N, contact frame: the mean of
+    the ratios (``"mean"``, the campaign's), their median or the ratio of the means."""
+    out = {}
+    for name, leg in LEGS.items():
+        f = forces[:, leg] @ rot
+        m = mask[:, leg] & (f[:, 2] > 1.0)
+        ft, fn = np.hypot(f[m, 0], f[m, 1]), f[m, 2]
+        value = {"mean": np.mean(ft / fn), "median": np.median(ft / fn)}.get(form)
+        out[name] = float(ft.mean() / fn.mean() if value is None else value)
+    return out
+
+
+def closed_walk(slope: float, phases: int, controller: str = "energy", motors=DEFAULT_MOTORS):
+    """One closed-loop walk stepped by hand: traces plus each step's optimiser torque."""
+    walker = Walker(
+        PlannerConfig(speed=CLOSED_SPEED, slope_deg=slope),
+        WalkerConfig(controller=controller, motors=motors, record=True),
+    )
+    n = int(round(phases * walker.planner.phase_duration / walker.dt))
+    tau_opt = np.zeros((n, 18))
+    for i in range(n):
+        if not walker.step():
+            tau_opt = tau_opt[:i]
+            break
+        tau_opt[i] = walker.last_output.tau_opt
+    return walker, walker.result(), tau_opt
+
+
+def closed_variants(phases: int) -> list[dict]:
+    """Part 5: what drives the energy QP's closed-loop F_t/F_n (Fig. 17)."""
+    rows = []
+    for slope in (0.0, 10.0):
+        rot = contact_frame(terrain_normal(slope))
+        cfg = PlannerConfig(speed=CLOSED_SPEED, slope_deg=slope)
+        for label, regime in (("replay quasi-static", True), ("replay full dynamics", False)):
+            for motors, mname in ((DEFAULT_MOTORS, "default"), (IDEAL_MOTORS, "ideal")):
+                res = replay(cfg, "energy", phases, motors, quasi_static=regime)
+                r = _leg_ratios(res.forces, res.stance, rot)
+                rows.append({"slope": slope, "case": f"{label}, {mname} drives", **r})
+                print(f"{slope:4.0f} deg {label}, {mname} drives: F_t/F_n {r}", flush=True)
+        walks = [
+            ("energy", DEFAULT_MOTORS, "default"),
+            ("energy", DEFAULT_MOTORS.scaled(resistance=1e-3), "R x 1e-3"),
+            ("torque", DEFAULT_MOTORS, "default"),
+        ]
+        if slope == 0.0:
+            walks += [
+                ("energy", DEFAULT_MOTORS.scaled(resistance=k), f"R x {k:g}") for k in R_SCALES
+            ]
+        for controller, motors, mname in walks:
+            walker, res, tau_opt = closed_walk(slope, phases, controller, motors)
+            tr = walker.traces.arrays()
+            stance = tr["stance"]
+            solved = np.asarray(tr["status"]) == "solved"
+            measured = _leg_ratios(tr["contact_forces"], stance, rot)
+            planned = _leg_ratios(tr["planned_forces"], stance & solved[:, None], rot)
+            # Stance-joint torques: applied (actuator) vs the optimiser's term of eq. (41).
+            joint_stance = np.repeat(stance, 3, axis=1)
+            tau = tr["tau"][: len(tau_opt)]
+            pd = tau - tau_opt
+            js = joint_stance[: len(tau_opt)]
+            pd_share = float(np.linalg.norm(pd[js]) / np.linalg.norm(tau[js]))
+            rel = np.abs(tr["contact_forces"] - tr["planned_forces"])[stance & solved[:, None]]
+            row = {
+                "slope": slope,
+                "case": f"closed loop {controller}, {mname} drives",
+                "measured": measured,
+                "measured_median": _leg_ratios(tr["contact_forces"], stance, rot, "median"),
+                "measured_ratio_of_means": _leg_ratios(tr["contact_forces"], stance, rot, "ratio"),
+                "planned": planned,
+                "pd_share_stance_rms": pd_share,
+                "mean_abs_force_error_N": float(rel.mean()),
+                "mean_tracking_error_rad": float(np.mean(tr["tracking_error"])),
+                "max_tracking_error_rad": res.max_tracking_error,
+                "max_slip_m": res.max_slip,
+                "average_power_W": res.average_power,
+                "stop_reason": res.stop_reason,
+            }
+            rows.append(row)
+            print(
+                f"{slope:4.0f} deg {row['case']}: measured {measured} (median"
+                f" {row['measured_median']}, ratio of means {row['measured_ratio_of_means']}),"
+                f" planned {planned}, PD"
+                f" share {pd_share:.3f}, |ΔF| {row['mean_abs_force_error_N']:.1f} N, tracking"
+                f" {row['mean_tracking_error_rad']:.4f} / {res.max_tracking_error:.4f} rad,"
+                f" slip {res.max_slip:.4f} m, P {res.average_power:.1f} W {res.stop_reason}",
+                flush=True,
+            )
+    return rows
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--phases", type=int, default=2, help="gait phases per replay")
-    parser.add_argument("--parts", default="slope,ratio,floor")
+    parser.add_argument("--parts", default="slope,ratio,floor,frames,closed")
     parser.add_argument("--out", default="benchmarks/results/paper_differences.json")
     args = parser.parse_args(argv)
-    parts = {"slope": slope_variants, "ratio": ratio_variants, "floor": floor_variants}
+    parts = {
+        "slope": slope_variants,
+        "ratio": ratio_variants,
+        "floor": floor_variants,
+        "frames": frame_variants,
+        "closed": closed_variants,
+    }
     chosen = args.parts.split(",")
     results = {name: parts[name](args.phases) for name in chosen}
     write_json({"phases": args.phases, **results}, args.out)

@@ -21,6 +21,9 @@ from hexapod_env.model.motors import IDEAL_MOTORS, RobotMotors
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.walker.plan_state import plan_target, set_plan_state
 
+FRICTION_FRAMES = ("terrain", "world")
+"""Frames of the friction pyramid a replay accepts (``replay(friction_frame=...)``)."""
+
 
 @dataclass
 class ReplayResult:
@@ -56,6 +59,7 @@ def replay(
     dynamics: str = "mujoco",
     quasi_static: bool = False,
     controller_options: dict | None = None,
+    friction_frame: str = "terrain",
 ) -> ReplayResult:
     """Replay ``n_phases`` of the plan through ``controller`` (``pd`` is not applicable).
 
@@ -74,6 +78,9 @@ def replay(
             with the full dynamics the swing legs' inertia adds power that grows with v³.
         controller_options: Further keyword arguments of the controller's class (e.g.
             ``{"min_joule": 1e-6}`` for the energy QP, ``{"solver": "osqp"}``).
+        friction_frame: Normal of the unilateral constraint and the friction pyramid (eqs.
+            34-36): ``"terrain"`` (the default: the slope's normal) or ``"world"`` (world z on
+            any slope, a reading of the paper's cone on a slope; issue 20).
     """
     if controller == "pd":
         raise ValueError("controller must be energy, torque or pinv for a replay (pd has no model)")
@@ -82,7 +89,12 @@ def replay(
     model = robot.load_model(planner_config.slope_deg)
     data = mujoco.MjData(model)
     index = robot.RobotIndex(model)
-    normal = robot.terrain_normal(planner_config.slope_deg)
+    if friction_frame not in FRICTION_FRAMES:
+        raise ValueError(f"friction_frame must be one of {FRICTION_FRAMES}, got {friction_frame!r}")
+    if friction_frame == "world":
+        normal = np.array([0.0, 0.0, 1.0])
+    else:
+        normal = robot.terrain_normal(planner_config.slope_deg)
     planner = Planner(planner_config)
     ctrl = make_controller(
         controller,

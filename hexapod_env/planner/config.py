@@ -77,6 +77,10 @@ class PlannerConfig:
             from rest to rest in every phase) or ``"continuous"`` (a smooth start from rest in
             phase 0, then constant speed without stops; see :mod:`hexapod_env.planner.blend`).
             Height and attitude changes go from rest to rest within a phase in both modes.
+        stance_shift: Offset of every neutral foot position along terrain x (uphill) relative
+            to the trunk [m], in [-0.3, 0.3]; 0 (the default) centres the stance under the
+            trunk along the terrain normal. On a slope, ``-body_height * tan(slope)`` centres it
+            under the centre of mass projected along gravity instead.
     """
 
     gait: str = gaits.TRIPOD
@@ -94,6 +98,7 @@ class PlannerConfig:
     swing_profile: str = "polynomial"
     slope_deg: float = 0.0
     body_motion: str = STOP_AND_GO
+    stance_shift: float = 0.0
 
     def __post_init__(self):
         gait = gaits.get_gait(self.gait)
@@ -104,6 +109,7 @@ class PlannerConfig:
         _check_range("speed", self.speed, 0.0, MAX_SPEED, low_open=True)
         _check_range("body_height", self.body_height, 0.0, MAX_BODY_HEIGHT, low_open=True)
         _check_range("stance_width", self.stance_width, -MAX_STANCE_WIDTH, MAX_STANCE_WIDTH)
+        _check_range("stance_shift", self.stance_shift, -MAX_STANCE_WIDTH, MAX_STANCE_WIDTH)
         _check_range("body_roll", self.body_roll, -MAX_ATTITUDE, MAX_ATTITUDE)
         _check_range("body_pitch", self.body_pitch, -MAX_ATTITUDE, MAX_ATTITUDE)
         _check_range("swing_fraction", self.swing_fraction, 0.0, 1.0, low_open=True)

@@ -35,15 +35,18 @@ RADIAL_DIRECTIONS = np.array([robot.mount_rotation(leg)[:, 0] for leg in robot.L
 """Unit radial direction of every leg in the trunk frame (6, 3) [-]."""
 
 
-def neutral_feet(body_x: float, stance_width: float) -> np.ndarray:
+def neutral_feet(body_x: float, stance_width: float, stance_shift: float = 0.0) -> np.ndarray:
     """Neutral foot centres (6, 3) [m] in the terrain frame for the trunk at ``body_x`` [m].
 
     The neutral position is the home foot position (thigh horizontal, shank vertical) moved
-    radially by ``stance_width`` [m], with the foot sphere resting on the terrain.
+    radially by ``stance_width`` [m] and along terrain x by ``stance_shift`` [m], with the foot
+    sphere resting on the terrain.
     """
     reach = _G.trunk_radius + _G.coxa_length + _G.thigh_length + stance_width
     feet = RADIAL_DIRECTIONS * reach
     feet[:, 0] += body_x
+    if stance_shift:
+        feet[:, 0] += stance_shift
     feet[:, 2] = _G.foot_radius
     return feet
 
@@ -139,7 +142,10 @@ class PhaseSequence:
         self.n_phases = n_phases
         self._phases: list[Phase] = []
         self.starts: list[float] = []  # start times of the generated phases [s], read only
-        self._home = (neutral_feet(0.0, config.stance_width), BodyPose(0.0, config.body_height))
+        self._home = (
+            neutral_feet(0.0, config.stance_width, config.stance_shift),
+            BodyPose(0.0, config.body_height),
+        )
         self._feet, self._pose = self._home
         self._segment = (0, 0.0, 0.0)
 
@@ -233,7 +239,7 @@ class PhaseSequence:
         x_end = x_m + (k + 1 - m) * cfg.step_length
         end = BodyPose(x_end, cfg.body_height, cfg.body_roll, cfg.body_pitch)
         swing = self.gait.swing_mask(k)
-        target = neutral_feet(end.x, cfg.stance_width)
+        target = neutral_feet(end.x, cfg.stance_width, cfg.stance_shift)
         target[:, 0] += 0.5 * (self.gait.n_phases - 1) * cfg.step_length
         feet_start = self._feet
         delta = np.where(swing[:, None], target - feet_start, 0.0)

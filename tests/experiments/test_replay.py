@@ -1,8 +1,9 @@
 """The kinematic replay of the numerical study (Table 3) with the paper's ideal drives."""
 
+import numpy as np
 import pytest
 
-from hexapod_env.control import EnergyQP
+from hexapod_env.control import EnergyQP, ForceLimits
 from hexapod_env.experiments.replay import replay
 from hexapod_env.model.motors import IDEAL_MOTORS
 from hexapod_env.planner import PlannerConfig
@@ -38,3 +39,25 @@ def test_controller_options_reach_the_controller():
         cfg, "energy", 2, IDEAL_MOTORS, quasi_static=True, controller_options={"min_joule": 1e-3}
     )
     assert high.average_power > low.average_power * 1.01
+
+
+def test_friction_frame_world_bounds_world_tangential_forces():
+    """Issue 20, point 5: ``friction_frame="world"`` writes the pyramid (eqs. 34-36) with world
+    z as the normal; the default is the terrain frame, and on flat ground both are one."""
+    slope = PlannerConfig(speed=0.3, slope_deg=20.0)
+    args = ("energy", 1, IDEAL_MOTORS)
+    terrain = replay(slope, *args, quasi_static=True, dt=0.01)
+    default = replay(slope, *args, quasi_static=True, dt=0.01, friction_frame="terrain")
+    world = replay(slope, *args, quasi_static=True, dt=0.01, friction_frame="world")
+    assert np.array_equal(terrain.forces, default.forces)
+    loaded = world.stance & (world.forces[..., 2] > 1.0)
+    f = world.forces[loaded]
+    assert np.all(np.abs(f[:, :2]) <= ForceLimits().friction * f[:, 2:] + 1e-6)
+    assert np.all(f[:, 2] >= ForceLimits().normal_min - 1e-6)
+    assert not np.allclose(world.forces, terrain.forces)
+    flat = PlannerConfig(speed=0.3)
+    a = replay(flat, *args, quasi_static=True, dt=0.01)
+    b = replay(flat, *args, quasi_static=True, dt=0.01, friction_frame="world")
+    assert np.allclose(a.forces, b.forces)
+    with pytest.raises(ValueError, match="friction_frame"):
+        replay(flat, *args, dt=0.01, friction_frame="slope")

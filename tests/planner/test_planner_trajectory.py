@@ -320,3 +320,19 @@ def test_compiled_plain_path_equals_the_general_one(body_motion):
             assert np.array_equal(kernel.plain_joints(timing), general)  # bit for bit
         assert np.array_equal(planner.sample(t).q, general[0])
     assert plain > 0
+
+
+def test_stance_shift_moves_every_foothold_along_terrain_x():
+    """Issue 20: ``stance_shift`` moves the neutral stance along the slope relative to the trunk
+    (footholds centred under the centre of mass along gravity, or uphill); 0 is today's plan."""
+    base = PlannerConfig(speed=0.2, slope_deg=20.0)
+    default = Planner(base, n_phases=3)
+    shifted = Planner(PlannerConfig(speed=0.2, slope_deg=20.0, stance_shift=-0.05), n_phases=3)
+    axis = robot.terrain_rotation(20.0)[:, 0]
+    for t in (0.0, 0.7, 1.2):
+        a, c = default.sample(t), shifted.sample(t)
+        assert np.allclose(c.body_position, a.body_position)
+        assert np.allclose(c.foot_positions - a.foot_positions, -0.05 * axis)
+    for bad in (0.31, -0.5, float("nan")):
+        with pytest.raises(ValueError, match="stance_shift"):
+            PlannerConfig(stance_shift=bad)
