@@ -27,8 +27,12 @@ against planned contact forces, the PD term's share of the applied torque, the t
 and the slip, against the same plan replayed quasi-statically and with the full dynamics with
 the default drives (the objective alone) and closed loop with nearly ideal drives.
 
+Sixth part (``meter``, point 6): the full-dynamics replay of the closed-loop plan with the
+QP's drives of a smaller winding resistance than the metered ones (``replay(meter_motors=...)``):
+power and F_t/F_n when the objective's Joule weight is smaller than the copper loss metered.
+
 Usage: PYTHONPATH=. python benchmarks/paper_differences.py [--phases 2]
-[--parts slope,ratio,floor,frames,closed] [--out FILE.json]
+[--parts slope,ratio,floor,frames,closed,meter] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -195,6 +199,7 @@ FRAMES = {
         {"stance_shift": GRAVITY_SHIFT},
         {"friction_frame": "world"},
     ),
+    "friction coefficient 0.8 instead of 0.6": ({}, {"limits": ForceLimits(friction=0.8)}),
     "friction coefficient 1.0 instead of 0.6": ({}, {"limits": ForceLimits(friction=1.0)}),
 }
 FAST_ROWS = 3
@@ -202,11 +207,11 @@ FAST_ROWS = 3
 
 
 def _saturation(res, normal: np.ndarray, mu: float) -> float:
-    """Share of loaded stance samples on which a row of the friction pyramid binds
-    (max(|F_x|, |F_y|) within 1 % of μ F_n in the frame of ``normal``, the QP's) [-]."""
+    """Share of loaded stance samples on which a row of the friction pyramid (36) binds
+    (|F_x| + |F_y| within 1 % of μ F_n in the frame of ``normal``, the QP's) [-]."""
     f = res.forces @ contact_frame(normal)
     mask = res.stance & (f[..., 2] > 1.0)
-    edge = np.maximum(np.abs(f[..., 0]), np.abs(f[..., 1])) / np.where(mask, f[..., 2], 1.0)
+    edge = (np.abs(f[..., 0]) + np.abs(f[..., 1])) / np.where(mask, f[..., 2], 1.0)
     return float(np.mean(edge[mask] > 0.99 * mu))
 
 
@@ -233,6 +238,10 @@ def frame_variants(phases: int) -> list[dict]:
                 "saving_vs_pinv_pct": 100.0 * (1.0 - power["energy"] / power["pinv"]),
                 "ft_fn_LF": _ratio(e, LEGS["LF"], 20.0),
                 "ft_fn_RH": _ratio(e, LEGS["RH"], 20.0),
+                "ft_fn_LF_RH_by_controller": {
+                    c: [_ratio(r, LEGS["LF"], 20.0), _ratio(r, LEGS["RH"], 20.0)]
+                    for c, r in res.items()
+                },
                 "friction_bound_share": {c: _saturation(r, normal, mu) for c, r in res.items()},
                 "not_solved": {
                     c: sum(r.solver_status.values()) - r.solver_status.get("solved", 0)
@@ -244,8 +253,11 @@ def frame_variants(phases: int) -> list[dict]:
                 f"{label:62s} {speed:.1f} m/s P {power['energy']:7.1f} / {power['torque']:7.1f}"
                 f" / {power['pinv']:7.1f} W  CoT {row['cot_energy']:.3f} (330 kg:"
                 f" {row['cot_energy_330kg']:.3f})  saving {row['saving_vs_torque_pct']:+.2f} %"
-                f" / {row['saving_vs_pinv_pct']:+.2f} %  F_t/F_n {row['ft_fn_LF']:.3f} /"
-                f" {row['ft_fn_RH']:.3f}  bound "
+                f" / {row['saving_vs_pinv_pct']:+.2f} %  F_t/F_n LF/RH (e, t, p) "
+                + ", ".join(
+                    f"{a:.3f}/{b:.3f}" for a, b in row["ft_fn_LF_RH_by_controller"].values()
+                )
+                + "  bound "
                 + " / ".join(f"{v:.2f}" for v in row["friction_bound_share"].values())
                 + f"  not solved {row['not_solved']}",
                 flush=True,
@@ -353,10 +365,36 @@ def closed_variants(phases: int) -> list[dict]:
     return rows
 
 
+def meter_variants(phases: int) -> list[dict]:
+    """Part 6: the QP's Joule weight apart from the metered copper loss (flat, 0.133 m/s, full
+    dynamics replay: the forces the closed loop plans, part 5): the QP with drives of R × k,
+    the meter with the default drives."""
+    rows = []
+    rot = contact_frame(terrain_normal(0.0))
+    cfg = PlannerConfig(speed=CLOSED_SPEED)
+    for k in (1.0, 0.3, 0.1, 0.03, 1e-3):
+        qp_motors = DEFAULT_MOTORS if k == 1.0 else DEFAULT_MOTORS.scaled(resistance=k)
+        res = replay(cfg, "energy", phases, qp_motors, meter_motors=DEFAULT_MOTORS)
+        r = _leg_ratios(res.forces, res.stance, rot)
+        row = {"qp_resistance_scale": k, "power_W": res.average_power, "cot": res.cot, **r}
+        rows.append(row)
+        print(
+            f"QP drives R x {k:g}, meter default: P {res.average_power:.1f} W, CoT"
+            f" {res.cot:.3f}, F_t/F_n {r['LF']:.3f} / {r['RH']:.3f}  {res.solver_status}",
+            flush=True,
+        )
+    for c in ("torque", "pinv"):
+        res = replay(cfg, c, phases, DEFAULT_MOTORS)
+        r = _leg_ratios(res.forces, res.stance, rot)
+        rows.append({"controller": c, "power_W": res.average_power, "cot": res.cot, **r})
+        print(f"{c}, default drives: P {res.average_power:.1f} W, F_t/F_n {r}", flush=True)
+    return rows
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--phases", type=int, default=2, help="gait phases per replay")
-    parser.add_argument("--parts", default="slope,ratio,floor,frames,closed")
+    parser.add_argument("--parts", default="slope,ratio,floor,frames,closed,meter")
     parser.add_argument("--out", default="benchmarks/results/paper_differences.json")
     args = parser.parse_args(argv)
     parts = {
@@ -365,6 +403,7 @@ def main(argv=None) -> None:
         "floor": floor_variants,
         "frames": frame_variants,
         "closed": closed_variants,
+        "meter": meter_variants,
     }
     chosen = args.parts.split(",")
     results = {name: parts[name](args.phases) for name in chosen}

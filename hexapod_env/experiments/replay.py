@@ -15,7 +15,7 @@ import numpy as np
 
 from hexapod_env.control import ForceLimits, make_controller
 from hexapod_env.dynamics import make_dynamics
-from hexapod_env.energy import EnergyMeter, cost_of_transport
+from hexapod_env.energy import EnergyMeter, PowerModel, cost_of_transport
 from hexapod_env.model import robot
 from hexapod_env.model.motors import IDEAL_MOTORS, RobotMotors
 from hexapod_env.planner import Planner, PlannerConfig
@@ -60,6 +60,7 @@ def replay(
     quasi_static: bool = False,
     controller_options: dict | None = None,
     friction_frame: str = "terrain",
+    meter_motors: RobotMotors | None = None,
 ) -> ReplayResult:
     """Replay ``n_phases`` of the plan through ``controller`` (``pd`` is not applicable).
 
@@ -81,6 +82,9 @@ def replay(
         friction_frame: Normal of the unilateral constraint and the friction pyramid (eqs.
             34-36): ``"terrain"`` (the default: the slope's normal) or ``"world"`` (world z on
             any slope, a reading of the paper's cone on a slope; issue 20).
+        meter_motors: Motor constants of the power meter alone; None (the default) meters with
+            ``motors``, the controller's. Other drives here separate the objective's Joule
+            weight from the copper loss that is metered (issue 20).
     """
     if controller == "pd":
         raise ValueError("controller must be energy, torque or pinv for a replay (pd has no model)")
@@ -104,7 +108,12 @@ def replay(
         **(controller_options or {}),
     )
     dyn_backend = make_dynamics(dynamics, model)
-    meter = EnergyMeter(ctrl.power_model)
+    if meter_motors is None:
+        meter = EnergyMeter(ctrl.power_model)
+    elif isinstance(meter_motors, RobotMotors):
+        meter = EnergyMeter(PowerModel(meter_motors, kappa))
+    else:
+        raise TypeError(f"meter_motors must be RobotMotors or None, got {meter_motors!r}")
     n = int(round(n_phases * planner.phase_duration / dt))
     times, powers = np.empty(n), np.empty(n)
     forces, stances = np.zeros((n, robot.N_LEGS, 3)), np.zeros((n, robot.N_LEGS), bool)

@@ -5,7 +5,7 @@ import pytest
 
 from hexapod_env.control import EnergyQP, ForceLimits
 from hexapod_env.experiments.replay import replay
-from hexapod_env.model.motors import IDEAL_MOTORS
+from hexapod_env.model.motors import DEFAULT_MOTORS, IDEAL_MOTORS
 from hexapod_env.planner import PlannerConfig
 
 
@@ -61,3 +61,23 @@ def test_friction_frame_world_bounds_world_tangential_forces():
     assert np.allclose(a.forces, b.forces)
     with pytest.raises(ValueError, match="friction_frame"):
         replay(flat, *args, dt=0.01, friction_frame="slope")
+
+
+def test_meter_motors_meters_apart_from_the_controller():
+    """Issue 20, point 6: ``meter_motors`` meters the power with other drives than the QP's
+    objective uses; the forces stay the controller's, None (the default) meters with its own."""
+    cfg = PlannerConfig(speed=0.3)
+    ideal = replay(cfg, "energy", 1, IDEAL_MOTORS, quasi_static=True, dt=0.01)
+    same = replay(
+        cfg, "energy", 1, IDEAL_MOTORS, quasi_static=True, dt=0.01, meter_motors=IDEAL_MOTORS
+    )
+    lossy = replay(
+        cfg, "energy", 1, IDEAL_MOTORS, quasi_static=True, dt=0.01, meter_motors=DEFAULT_MOTORS
+    )
+    own = replay(cfg, "energy", 1, DEFAULT_MOTORS, quasi_static=True, dt=0.01)
+    assert same.average_power == ideal.average_power
+    assert np.array_equal(lossy.forces, ideal.forces)
+    # Copper loss counted: more power than ideal, and more than the QP that weighs it (own).
+    assert lossy.average_power > own.average_power > ideal.average_power
+    with pytest.raises(TypeError, match="meter_motors"):
+        replay(cfg, "energy", 1, dt=0.01, meter_motors="default")
