@@ -1,10 +1,11 @@
 """The kinematic replay of the numerical study (Table 3) with the paper's ideal drives."""
 
+import numpy as np
 import pytest
 
-from hexapod_env.control import EnergyQP
+from hexapod_env.control import EnergyQP, ForceLimits
 from hexapod_env.experiments.replay import replay
-from hexapod_env.model.motors import IDEAL_MOTORS
+from hexapod_env.model.motors import DEFAULT_MOTORS, IDEAL_MOTORS
 from hexapod_env.planner import PlannerConfig
 
 
@@ -38,3 +39,45 @@ def test_controller_options_reach_the_controller():
         cfg, "energy", 2, IDEAL_MOTORS, quasi_static=True, controller_options={"min_joule": 1e-3}
     )
     assert high.average_power > low.average_power * 1.01
+
+
+def test_friction_frame_world_bounds_world_tangential_forces():
+    """Issue 20, point 5: ``friction_frame="world"`` writes the pyramid (eqs. 34-36) with world
+    z as the normal; the default is the terrain frame, and on flat ground both are one."""
+    slope = PlannerConfig(speed=0.3, slope_deg=20.0)
+    args = ("energy", 1, IDEAL_MOTORS)
+    terrain = replay(slope, *args, quasi_static=True, dt=0.01)
+    default = replay(slope, *args, quasi_static=True, dt=0.01, friction_frame="terrain")
+    world = replay(slope, *args, quasi_static=True, dt=0.01, friction_frame="world")
+    assert np.array_equal(terrain.forces, default.forces)
+    loaded = world.stance & (world.forces[..., 2] > 1.0)
+    f = world.forces[loaded]
+    assert np.all(np.abs(f[:, :2]) <= ForceLimits().friction * f[:, 2:] + 1e-6)
+    assert np.all(f[:, 2] >= ForceLimits().normal_min - 1e-6)
+    assert not np.allclose(world.forces, terrain.forces)
+    flat = PlannerConfig(speed=0.3)
+    a = replay(flat, *args, quasi_static=True, dt=0.01)
+    b = replay(flat, *args, quasi_static=True, dt=0.01, friction_frame="world")
+    assert np.allclose(a.forces, b.forces)
+    with pytest.raises(ValueError, match="friction_frame"):
+        replay(flat, *args, dt=0.01, friction_frame="slope")
+
+
+def test_meter_motors_meters_apart_from_the_controller():
+    """Issue 20, point 6: ``meter_motors`` meters the power with other drives than the QP's
+    objective uses; the forces stay the controller's, None (the default) meters with its own."""
+    cfg = PlannerConfig(speed=0.3)
+    ideal = replay(cfg, "energy", 1, IDEAL_MOTORS, quasi_static=True, dt=0.01)
+    same = replay(
+        cfg, "energy", 1, IDEAL_MOTORS, quasi_static=True, dt=0.01, meter_motors=IDEAL_MOTORS
+    )
+    lossy = replay(
+        cfg, "energy", 1, IDEAL_MOTORS, quasi_static=True, dt=0.01, meter_motors=DEFAULT_MOTORS
+    )
+    own = replay(cfg, "energy", 1, DEFAULT_MOTORS, quasi_static=True, dt=0.01)
+    assert same.average_power == ideal.average_power
+    assert np.array_equal(lossy.forces, ideal.forces)
+    # Copper loss counted: more power than ideal, and more than the QP that weighs it (own).
+    assert lossy.average_power > own.average_power > ideal.average_power
+    with pytest.raises(TypeError, match="meter_motors"):
+        replay(cfg, "energy", 1, dt=0.01, meter_motors="default")
