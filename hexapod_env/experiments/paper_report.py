@@ -388,6 +388,20 @@ def eq2_lines(eq2: list[dict], eq2_ft: list[dict]) -> list[str]:
     return lines
 
 
+DIFFERENCES = [
+    "## Differences from the paper: where their causes are measured",
+    "",
+    "Beyond the two readings of eq. (2) above, the causes of the other differences (Table 3's",
+    "margins on 20°, the energy QP's F_t/F_n in Figs. 6 and 17, the Joule floor of the",
+    "objective) are measured outside this campaign, by `benchmarks/paper_differences.py` and",
+    "`benchmarks/min_joule_sweep.py`; their tables, with the commands that made them and the",
+    "paper's values beside ours, are in the repository's",
+    "`docs/paper_results/investigations/README.md`.",
+    "",
+]
+"""Report section pointing to the measured causes of the differences from the paper."""
+
+
 def write_report(out, cfg, t3, t4, fig10, ft, kappa, sens, eq2=(), eq2_ft=()) -> dict:
     lines = ["# Paper reproduction: energy QP against torque QP, pseudo-inverse and PD", ""]
     lines += [f"Campaign settings: `{json.dumps(cfg.__dict__)}`", ""]
@@ -463,6 +477,7 @@ def write_report(out, cfg, t3, t4, fig10, ft, kappa, sens, eq2=(), eq2_ft=()) ->
         "",
     ]
     lines += eq2_lines(list(eq2), list(eq2_ft))
+    lines += DIFFERENCES
     lines += ["## Extension: regeneration κ (closed loop, flat)", ""]
     lines += md_table(kappa, ["controller", "kappa", "average_power_W", "cot"])
     lines += ["", "## Sensitivity to the winding resistance R (closed loop, flat)", ""]
