@@ -73,8 +73,12 @@ class ElSpiderGaitEnv(ElSpiderBase):
 
     Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``; entries that are not
     real numbers (strings, booleans, complex) raise ``TypeError``. An action whose phase
-    would leave the legs' workspace is replaced by the nominal phase and flagged with
-    ``info["unreachable_action"] = True`` (the policy sees it through the reward).
+    would leave the legs' workspace is replaced by the nominal phase or, where that is out of
+    reach too (a phase starts where the last one left the feet), by a recovery step (the
+    shortest step of the box, see :meth:`recovery_configs`) and flagged with
+    ``info["unreachable_action"] = True``; ``info["phase_source"]`` says which ("action",
+    "nominal", "recovery"). The policy sees it through the reward. A valid action never
+    raises.
 
     ## Observation Space
     ``Box(-inf, inf, (56,), float32)``; ``env.observation_structure`` gives name → size:
@@ -115,6 +119,10 @@ class ElSpiderGaitEnv(ElSpiderBase):
 
     - a fall (``"fall"``: trunk below 0.3 m or tilted over 30° from the terrain normal),
       physics divergence (``"divergence"``, ``"mujoco_warning:…"``, ``"plan_singular"``),
+    - no reachable phase (``"plan_unreachable"``: neither the action's, the nominal nor a
+      recovery phase; the step then walks no further, ``info["phase_source"]`` is "" and the
+      reward is the terms' bounded values for zero energy and distance, fall penalty
+      included),
     - lost ground: every 0.1 s of simulated time
       (:data:`~hexapod_env.envs.base.GROUND_WINDOW`, also within a long step) the trunk's
       average speed along the slope over those 0.1 s must stay within 1.5 m/s of the command
@@ -187,21 +195,60 @@ class ElSpiderGaitEnv(ElSpiderBase):
             stance_width=values["stance_width"],
         )
 
+    def recovery_configs(self, k: int) -> tuple:
+        """The fallbacks for phase ``k`` when the action's phase is unreachable, in order.
+
+        Each phase starts where phase ``k - 1`` left the trunk and the feet, so after a run of
+        long or short steps the nominal step from there can bring a support foot out of reach.
+        The recovery steps move the trunk by the box's shortest step (the ``step_length`` row's
+        value at −1) at the commanded speed, which keeps the support feet close to where the
+        last (checked) phase left them, and land the swing feet near their neutral positions,
+        so that the stance returns towards the nominal one within a gait period: first with
+        phase ``k - 1``'s body height and stance width (the trunk holds its posture), then with
+        the nominal ones.
+        """
+        nominal = self.nominal_config(self.commanded_speed)
+        shortest = next(r.low for r in self.action_ranges if r.name == "step_length")
+        short = dataclasses.replace(nominal, step_length=shortest)
+        last = self.walker.planner.phase(k - 1).config
+        hold = dataclasses.replace(
+            short, body_height=last.body_height, stance_width=last.stance_width
+        )
+        return (("nominal", nominal), ("recovery", hold), ("recovery", short))
+
+    def plan_phase(self, k: int, action: np.ndarray) -> str:
+        """Plan phase ``k`` for a clipped action; returns where the phase came from.
+
+        ``"action"`` when the action's phase is reachable, else the first reachable of
+        :meth:`recovery_configs` (``"nominal"`` or ``"recovery"``), or ``""`` when none is
+        (the planner is then left as it was, with phase ``k`` not generated).
+        """
+        planner = self.walker.planner
+        try:
+            candidates = (("action", self.phase_config(action)),)
+        except ValueError:  # outside the planner's ranges
+            candidates = ()
+        for source, config in candidates + self.recovery_configs(k):
+            try:
+                planner.set_config(config)
+                planner.ensure_phase(k)
+            except ValueError:  # the legs' workspace or joint limits
+                continue
+            return source
+        return ""
+
     def step(self, action):
         a = self.check_action(action)
-        planner = self.walker.planner
         k = self._next_phase
-        unreachable = False
-        try:
-            planner.set_config(self.phase_config(a))
-            planner.ensure_phase(k)
-        except ValueError:  # outside the planner's ranges or the legs' workspace
-            unreachable = True
-            planner.set_config(self.nominal_config(self.commanded_speed))
-            planner.ensure_phase(k)
-        seg = self.run_walker(planner.phase_end_time(k))
-        self._next_phase = k + 1
-        return self.finish_step(seg, {"unreachable_action": unreachable, "phase": k})
+        source = self.plan_phase(k, a)
+        if source:
+            seg = self.run_walker(self.walker.planner.phase_end_time(k))
+            self._next_phase = k + 1
+        else:  # no phase is reachable from here: the episode ends without walking on
+            self.walker.stop("plan_unreachable")
+            seg = {"energy": 0.0, "distance": 0.0, "duration": 0.0, "solver_failures": 0}
+        extra = {"unreachable_action": source != "action", "phase_source": source, "phase": k}
+        return self.finish_step(seg, extra)
 
     def on_reset(self) -> None:
         # Phase 0 starts from the initial pose that reset() already fixed, so it is the
