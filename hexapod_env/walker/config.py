@@ -174,7 +174,7 @@ class WalkResult:
         stop_reason: "" for a completed walk, else "fall", "divergence", "plan_singular" (a
             plan sample with non-finite joint targets), "mujoco_warning:…", or a reason a
             task gave :meth:`~hexapod_env.walker.Walker.stop` (the environments'
-            "lost_ground:speed" and "lost_ground:slip").
+            "lost_ground:speed", "lost_ground:slip" and the gait envs' "plan_unreachable").
         solver_status: Count of controller calls per status name.
         warnings: MuJoCo warning counts by name (non-zero only).
         max_slip: Largest in-plane displacement of any stance foot within one stance
