@@ -68,8 +68,13 @@ def compare(args: argparse.Namespace) -> int:
     env_kwargs = env_kwargs_arg(args.env_kwargs)
     try:
         check_env_id(args.env)
+        if not args.env.startswith("hexapod_env/"):
+            raise ValueError(
+                f"--env must be one of this package's hexapod_env/ ids, got {args.env!r}"
+            )
+        check_grid(args.speeds, args.slopes)
         check_env_kwargs(args.env, env_kwargs)
-    except ValueError as e:
+    except (TypeError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
     import gymnasium as gym
 
@@ -109,6 +114,10 @@ def compare(args: argparse.Namespace) -> int:
         note = scan_note(shape[0], args.tune)
         if note:
             print(f"note: {note}", file=sys.stderr)
+    try:
+        filmed = video_agents(args.video, agents, args.tune > 0 or tuned is not None)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     policy = agents.get("policy")
     files = {
         "model": policy.model_path if policy else None,
@@ -134,7 +143,7 @@ def compare(args: argparse.Namespace) -> int:
             runner=runner,
             tune_candidates=args.tune,
             max_steps=args.max_steps,
-            video_agents=video_agents(args.video, agents, args.tune > 0 or tuned is not None),
+            video_agents=filmed,
             tune_steps=args.tune_steps,
             tuned=tuned,
             env_kwargs=env_kwargs,
@@ -185,15 +194,43 @@ def policy_agent(model: Path, vecnormalize: str | None, without: bool):
     return PolicyAgent(model.resolve(), found.resolve())
 
 
+def check_grid(speeds: list[float], slopes: list[float]) -> None:
+    """``--speeds`` [m/s] and ``--slopes`` [deg] within the envs' ranges
+    (:func:`hexapod_env.envs.base.speed_range`, :func:`~hexapod_env.envs.base.slope_range`).
+
+    Raises:
+        ValueError: a value outside its range or not finite, named with its flag.
+    """
+    from hexapod_env.envs.base import slope_range, speed_range
+
+    for flag, values, check in (
+        ("--speeds", speeds, speed_range),
+        ("--slopes", slopes, slope_range),
+    ):
+        for v in values:
+            try:
+                check(v)
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"{flag}: {e}") from None
+
+
 def video_agents(requested: list[str] | None, agents: dict, tuned: bool) -> tuple[str, ...]:
     """Agents to film: none without --video; the policy (else the energy baseline) with a bare
-    --video; "all" for every agent."""
+    --video; "all" for every agent.
+
+    Raises:
+        ValueError: a requested name that is no agent of this comparison.
+    """
     if requested is None:
         return ()
     if not requested:
         return ("policy",) if "policy" in agents else (next(iter(agents)),)
+    names = (*agents, "tuned_constant") if tuned else tuple(agents)
     if requested == ["all"]:
-        return (*agents, "tuned_constant") if tuned else tuple(agents)
+        return names
+    unknown = [r for r in requested if r not in names]
+    if unknown:
+        raise ValueError(f"--video: unknown agents {unknown}; choose from {[*names, 'all']}")
     return tuple(requested)
 
 
@@ -215,6 +252,10 @@ def add_runner_options(p: argparse.ArgumentParser, default_workers: int) -> None
 CONTROLLER_NAMES = ("energy", "torque", "pinv", "pd")
 """The pure-QP baselines' controllers (:data:`hexapod_env.control.CONTROLLERS`)."""
 PRETRAINED = AGENTS / "pretrained"
+MAX_EPISODES = 1000
+"""Upper bound of ``compare --episodes`` (held-out episodes per setting and agent): the
+documented comparisons use 20, and a number beyond 1000 is taken for a typo rather than a
+run that would go on for days."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -237,7 +278,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
     c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
-    c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
+    c.add_argument(
+        "--episodes",
+        type=int,
+        default=2,
+        help=f"held-out episodes per setting and agent, 1 to {MAX_EPISODES}",
+    )
     c.add_argument(
         "--no-vecnormalize",
         action="store_true",
@@ -311,8 +357,8 @@ def main(argv=None) -> int:
         raise SystemExit("--workers must be >= 1")
     if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
         raise SystemExit("--max-steps must be >= 1")
-    if getattr(args, "episodes", 1) < 1:
-        raise SystemExit("--episodes must be >= 1")
+    if not 1 <= getattr(args, "episodes", 1) <= MAX_EPISODES:
+        raise SystemExit(f"--episodes must be within [1, {MAX_EPISODES}], got {args.episodes}")
     return args.func(args)
 
 
