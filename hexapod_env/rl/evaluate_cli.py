@@ -79,7 +79,8 @@ def compare(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     probe = gym.make(args.env)
-    shape, obs_shape = probe.action_space.shape, probe.observation_space.shape
+    action_space, obs_shape = probe.action_space, probe.observation_space.shape
+    shape = action_space.shape
     probe.close()
     settings = [Setting(v, s) for v in args.speeds for s in args.slopes]
     agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
@@ -104,9 +105,9 @@ def compare(args: argparse.Namespace) -> int:
         from hexapod_env.rl.tuning import load_tuned
 
         try:
-            tuned = load_tuned(Path(args.tuned_from), args.env, settings, env_kwargs)
+            tuned = load_tuned(Path(args.tuned_from), args.env, settings, env_kwargs, action_space)
         except ValueError as e:
-            raise SystemExit(str(e)) from None
+            raise SystemExit(f"error: {e}") from None
     note = None
     if not args.tuned_from and args.tune > 0:
         from hexapod_env.rl.tuning import scan_note

@@ -233,7 +233,11 @@ def save_tuned(out_dir: Path, env_id: str, actions: dict, env_kwargs: dict | Non
 
 
 def load_tuned(
-    folder: Path, env_id: str, settings: list[Setting], env_kwargs: dict | None = None
+    folder: Path,
+    env_id: str,
+    settings: list[Setting],
+    env_kwargs: dict | None = None,
+    action_space=None,
 ) -> dict:
     """The tuned constants an earlier evaluation found, for reuse without a new search.
 
@@ -242,14 +246,26 @@ def load_tuned(
     kwargs were recorded (no ``"env_kwargs"`` key) is refused too: nothing says what it was
     tuned under. Whoever knows can add ``"env_kwargs": {...}`` to it by hand.
 
+    Args:
+        action_space: The env's action space (a Gymnasium ``Box``); when given, every
+            constant must have its shape, be finite and lie within its bounds.
+
     Raises:
-        ValueError: no tuned constants in ``folder``, another env id, other or unrecorded
-            env kwargs, or a missing setting.
+        ValueError: no tuned constants in ``folder``, a file that is not JSON or lacks its
+            keys, another env id, other or unrecorded env kwargs, a missing setting, or a
+            constant that does not fit ``action_space``; the message names ``--tuned-from``
+            and the file.
     """
     path = Path(folder) / TUNED_FILE
+    where = f"--tuned-from {folder}: {path}"
     if not path.is_file():
         raise ValueError(f"--tuned-from {folder}: no {TUNED_FILE} there")
-    data = json.loads(path.read_text())
+    try:
+        data = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{where} is not JSON: {e}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("env_id"), str):
+        raise ValueError(f'{where} is not a tuned-constants file (no "env_id")')
     if data["env_id"] != env_id:
         raise ValueError(f"--tuned-from {folder}: tuned on {data['env_id']}, not {env_id}")
     if "env_kwargs" not in data:
@@ -259,13 +275,43 @@ def load_tuned(
             "was tuned with to the file"
         )
     wanted = _canonical(env_kwargs or {})
-    if _canonical(data["env_kwargs"]) != wanted:
+    if not isinstance(data["env_kwargs"], dict) or _canonical(data["env_kwargs"]) != wanted:
         raise ValueError(
             f"--tuned-from {folder}: tuned under --env-kwargs {json.dumps(data['env_kwargs'])}, "
             f"not {json.dumps(wanted)}; constants tuned for other env settings do not carry over"
         )
-    found = {Setting(r["speed"], r["slope"]): np.array(r["action"]) for r in data["settings"]}
+    found = {}
+    rows = data.get("settings")
+    for r in rows if isinstance(rows, list) else [None]:
+        try:
+            setting, action = Setting(r["speed"], r["slope"]), np.array(r["action"], float)
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(
+                f'{where}: "settings" must be a list of {{"speed", "slope", "action"}} '
+                f"objects with numbers, got {r!r}"
+            ) from None
+        found[setting] = action
     missing = [s for s in settings if s not in found]
     if missing:
         raise ValueError(f"--tuned-from {folder}: no tuned constant for {missing}")
+    if action_space is not None:
+        for s in settings:
+            check_constant(where, s, found[s], action_space)
     return {s: found[s] for s in settings}
+
+
+def check_constant(where: str, setting: Setting, action: np.ndarray, action_space) -> None:
+    """Raise ValueError unless ``action`` has the shape of ``action_space`` (a ``Box``), is
+    finite and lies within its bounds; ``where`` names the file in the message."""
+    shape = tuple(action_space.shape)
+    if action.shape != shape:
+        raise ValueError(
+            f"{where}: the constant for {setting} has shape {action.shape}, the env's "
+            f"actions {shape}"
+        )
+    low, high = action_space.low, action_space.high
+    if not np.all(np.isfinite(action)) or np.any(action < low) or np.any(action > high):
+        raise ValueError(
+            f"{where}: the constant for {setting} must be finite and within the action box "
+            f"[{low.min():g}, {high.max():g}], got {action.tolist()}"
+        )

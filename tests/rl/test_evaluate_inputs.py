@@ -1,6 +1,8 @@
 """evaluate.py compare refuses bad input where it enters, before any episode runs or any
 results folder is written, with a message naming the flag (review defects 1, 2, 3, 10, 17)."""
 
+import json
+
 import pytest
 
 from hexapod_env.rl import evaluate_cli as evaluate
@@ -57,3 +59,48 @@ def test_an_unknown_video_agent_is_refused(tmp_path):
 def test_episodes_outside_its_documented_bound_are_refused(tmp_path, n):
     msg = refused(tmp_path, "--episodes", n)
     assert f"--episodes must be within [1, {evaluate.MAX_EPISODES}]" in msg
+
+
+GAIT = "hexapod_env/ElSpiderGait-v1"
+"""compare's default env: 6-D actions in [-1, 1]."""
+
+
+def tuned_folder(tmp_path, text: str):
+    folder = tmp_path / "earlier"
+    folder.mkdir()
+    (folder / "tuned_actions.json").write_text(text)
+    return folder
+
+
+def tuned_json(action) -> str:
+    row = {"speed": 0.1, "slope": 0.0, "action": action}
+    return json.dumps({"env_id": GAIT, "env_kwargs": {}, "settings": [row]})
+
+
+@pytest.mark.parametrize(
+    ("text", "says"),
+    [
+        ("nonsense", "is not JSON"),
+        ("\x80\x81", "is not JSON"),
+        ('{"env_kwargs": {}, "settings": []}', 'no "env_id"'),
+        ("[1, 2]", 'no "env_id"'),
+        (json.dumps({"env_id": GAIT, "env_kwargs": {}, "settings": 5}), '"settings" must be'),
+        (json.dumps({"env_id": GAIT, "env_kwargs": {}, "settings": [{}]}), '"settings" must be'),
+        (tuned_json([0.0, 0.0]), "has shape (2,), the env's actions (6,)"),
+        (tuned_json([float("nan")] * 6), "must be finite and within the action box [-1, 1]"),
+        (tuned_json([50.0] * 6), "must be finite and within the action box [-1, 1]"),
+    ],
+)
+def test_a_bad_tuned_constants_file_is_refused_naming_it(tmp_path, text, says):
+    folder = tuned_folder(tmp_path, text)
+    msg = refused(tmp_path, "--tuned-from", str(folder))
+    assert msg.startswith(f"error: --tuned-from {folder}: {folder / 'tuned_actions.json'}")
+    assert says in msg
+
+
+def test_good_tuned_constants_are_still_used(tmp_path):
+    folder = tuned_folder(tmp_path, tuned_json([0.5] * 6))
+    out = tmp_path / "out"
+    assert evaluate.main([*CLI, "--tuned-from", str(folder), "--out", str(out)]) == 0
+    saved = json.loads((out / "tuned_actions.json").read_text())
+    assert saved["settings"][0]["action"] == [0.5] * 6
