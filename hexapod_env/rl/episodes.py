@@ -74,11 +74,18 @@ class PolicyAgent:
     def __repr__(self) -> str:
         return f"PolicyAgent({str(self.model_path)!r})"
 
-    def check(self, obs_shape=None) -> None:
-        """Load the model and statistics once (then drop them); ValueError naming a bad file."""
-        from hexapod_env.rl.model_files import check_policy_files
+    def check(self, obs_shape=None, action_shape=None) -> None:
+        """Load the model and statistics once (then drop them); ValueError naming a bad file,
+        or a model whose observations or actions do not have the env's shapes."""
+        from hexapod_env.rl.model_files import check_policy_files, load_model
 
         check_policy_files(self.model_path, self.vecnormalize_path, obs_shape)
+        if action_shape is not None:
+            got = tuple(load_model(self.model_path).action_space.shape)
+            if got != tuple(action_shape):
+                raise ValueError(
+                    f"model {self.model_path} acts with shape {got}, the env {tuple(action_shape)}"
+                )
 
     def _load(self) -> None:
         import torch

@@ -104,3 +104,9 @@ def test_good_tuned_constants_are_still_used(tmp_path):
     assert evaluate.main([*CLI, "--tuned-from", str(folder), "--out", str(out)]) == 0
     saved = json.loads((out / "tuned_actions.json").read_text())
     assert saved["settings"][0]["action"] == [0.5] * 6
+
+
+def test_a_policy_for_other_actions_is_refused_before_the_baselines_run(tmp_path):
+    gait_model = evaluate.PRETRAINED / "ElSpiderGait-v1" / "model.zip"
+    msg = refused(tmp_path, "--env", "hexapod_env/ElSpiderBody-v0", "--model", str(gait_model))
+    assert msg == f"error: model {gait_model} acts with shape (6,), the env (4,)"
