@@ -82,6 +82,24 @@ def model_entry(path: str | Path | None) -> dict | None:
     return {"path": str(path), "sha256": sha256(path) if path.is_file() else None}
 
 
+ENTRY_POINTS = ("hexapod-evaluate", "hexapod-train", "evaluate.py", "train.py")
+"""Program names a user runs: the console scripts and the repository's shims."""
+
+
+def program_name(default: str) -> str:
+    """The program the user ran, for a command line in ``run.json``: ``sys.argv[0]``'s name
+    when it is one of :data:`ENTRY_POINTS`, ``python -m <module>`` for a CLI module run with
+    ``-m``, else ``default`` (``main`` called from Python)."""
+    import sys
+
+    name = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
+    if name in ENTRY_POINTS:
+        return name
+    if name in ("evaluate_cli.py", "train_cli.py"):
+        return f"python -m hexapod_env.rl.{name.removesuffix('.py')}"
+    return default
+
+
 def run_record(
     command: list[str],
     env_id: str | None,

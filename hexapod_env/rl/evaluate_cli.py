@@ -36,7 +36,7 @@ def paper(args: argparse.Namespace) -> int:
     import dataclasses
 
     from hexapod_env.experiments.paper import CampaignConfig, run_campaign
-    from hexapod_env.experiments.provenance import run_record
+    from hexapod_env.experiments.provenance import program_name, run_record
     from hexapod_env.experiments.runners import make_runner
 
     cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
@@ -45,7 +45,9 @@ def paper(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     runner = make_runner(args.ray, args.ray_address, args.workers)
     try:
-        record = run_record(["evaluate.py", *args.argv], None, None, command_name="paper")
+        record = run_record(
+            [program_name("evaluate.py"), *args.argv], None, None, command_name="paper"
+        )
         summary = run_campaign(
             out, cfg, progress=not args.no_progress, runner=runner, record=record
         )
@@ -59,7 +61,7 @@ def paper(args: argparse.Namespace) -> int:
 
 
 def compare(args: argparse.Namespace) -> int:
-    from hexapod_env.experiments.provenance import run_record
+    from hexapod_env.experiments.provenance import program_name, run_record
     from hexapod_env.experiments.runners import make_runner
     from hexapod_env.rl.episodes import Setting, ZeroAgent
     from hexapod_env.rl.evaluation import evaluate
@@ -126,7 +128,7 @@ def compare(args: argparse.Namespace) -> int:
         "tuned_from": Path(args.tuned_from) / "tuned_actions.json" if args.tuned_from else None,
     }
     record = run_record(
-        ["evaluate.py", *args.argv],
+        [program_name("evaluate.py"), *args.argv],
         args.env,
         env_kwargs,
         files,

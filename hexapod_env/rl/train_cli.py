@@ -138,9 +138,9 @@ def sweep_main(argv: list[str]) -> int:
             max_failures=args.max_failures,
             max_concurrent=args.max_concurrent,
         )
-        from hexapod_env.experiments.provenance import run_record
+        from hexapod_env.experiments.provenance import program_name, run_record
 
-        record = run_record(["train.py", "sweep", *argv], args.env, env_kwargs, {})
+        record = run_record([program_name("train.py"), "sweep", *argv], args.env, env_kwargs, {})
         summary = run_sweep(cfg, address=args.ray_address, workers=args.workers, record=record)
     except (ValueError, FileNotFoundError) as e:
         raise SystemExit(f"error: {e}") from None
@@ -194,7 +194,9 @@ def main(argv=None) -> int:
             init_log_std=args.init_log_std,
             progress=not args.no_progress,
         )
-        run = train(cfg, argv=["train.py", *argv])
+        from hexapod_env.experiments.provenance import program_name
+
+        run = train(cfg, argv=[program_name("train.py"), *argv])
     except ValueError as e:
         raise SystemExit(f"error: {e}") from None
     except InterruptedRunError as e:

@@ -2,11 +2,17 @@
 results folder is written, with a message naming the flag (review defects 1, 2, 3, 10, 17)."""
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
 from hexapod_env.rl import evaluate_cli as evaluate
 
+ROOT = Path(__file__).resolve().parents[2]
+"""The repository root."""
 CLI = [
     "compare",
     "--speeds",
@@ -110,3 +116,20 @@ def test_a_policy_for_other_actions_is_refused_before_the_baselines_run(tmp_path
     gait_model = evaluate.PRETRAINED / "ElSpiderGait-v1" / "model.zip"
     msg = refused(tmp_path, "--env", "hexapod_env/ElSpiderBody-v0", "--model", str(gait_model))
     assert msg == f"error: model {gait_model} acts with shape (6,), the env (4,)"
+
+
+def test_run_json_names_the_program_the_user_ran(tmp_path):
+    """Run as the console script hexapod-evaluate (the file pip writes for it), run.json says
+    so, not evaluate.py."""
+    script = tmp_path / "hexapod-evaluate"
+    script.write_text(
+        "import sys\nfrom hexapod_env.rl.evaluate_cli import main\nsys.exit(main())\n"
+    )
+    out = tmp_path / "out"
+    argv = [*CLI, "--env", "hexapod_env/ElSpiderBody-v0", "--out", str(out)]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "egl"}
+    done = subprocess.run(
+        [sys.executable, str(script), *argv], cwd=ROOT, env=env, capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads((out / "run.json").read_text())["command"] == ["hexapod-evaluate", *argv]
