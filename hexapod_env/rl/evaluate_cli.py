@@ -36,7 +36,7 @@ def paper(args: argparse.Namespace) -> int:
     import dataclasses
 
     from hexapod_env.experiments.paper import CampaignConfig, run_campaign
-    from hexapod_env.experiments.provenance import run_record
+    from hexapod_env.experiments.provenance import program_name, run_record
     from hexapod_env.experiments.runners import make_runner
 
     cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
@@ -45,7 +45,9 @@ def paper(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     runner = make_runner(args.ray, args.ray_address, args.workers)
     try:
-        record = run_record(["evaluate.py", *args.argv], None, None, command_name="paper")
+        record = run_record(
+            [program_name("evaluate.py"), *args.argv], None, None, command_name="paper"
+        )
         summary = run_campaign(
             out, cfg, progress=not args.no_progress, runner=runner, record=record
         )
@@ -59,7 +61,7 @@ def paper(args: argparse.Namespace) -> int:
 
 
 def compare(args: argparse.Namespace) -> int:
-    from hexapod_env.experiments.provenance import run_record
+    from hexapod_env.experiments.provenance import program_name, run_record
     from hexapod_env.experiments.runners import make_runner
     from hexapod_env.rl.episodes import Setting, ZeroAgent
     from hexapod_env.rl.evaluation import evaluate
@@ -68,13 +70,19 @@ def compare(args: argparse.Namespace) -> int:
     env_kwargs = env_kwargs_arg(args.env_kwargs)
     try:
         check_env_id(args.env)
+        if not args.env.startswith("hexapod_env/"):
+            raise ValueError(
+                f"--env must be one of this package's hexapod_env/ ids, got {args.env!r}"
+            )
+        check_grid(args.speeds, args.slopes)
         check_env_kwargs(args.env, env_kwargs)
-    except ValueError as e:
+    except (TypeError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
     import gymnasium as gym
 
     probe = gym.make(args.env)
-    shape, obs_shape = probe.action_space.shape, probe.observation_space.shape
+    action_space, obs_shape = probe.action_space, probe.observation_space.shape
+    shape = action_space.shape
     probe.close()
     settings = [Setting(v, s) for v in args.speeds for s in args.slopes]
     agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
@@ -89,7 +97,7 @@ def compare(args: argparse.Namespace) -> int:
     if model.exists():
         agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
         try:  # before any episode: a bad file must not cost a grid of baselines
-            agents["policy"].check(obs_shape)
+            agents["policy"].check(obs_shape, shape)
         except ValueError as e:
             raise SystemExit(f"error: {e}") from None
     elif args.model:
@@ -99,9 +107,9 @@ def compare(args: argparse.Namespace) -> int:
         from hexapod_env.rl.tuning import load_tuned
 
         try:
-            tuned = load_tuned(Path(args.tuned_from), args.env, settings, env_kwargs)
+            tuned = load_tuned(Path(args.tuned_from), args.env, settings, env_kwargs, action_space)
         except ValueError as e:
-            raise SystemExit(str(e)) from None
+            raise SystemExit(f"error: {e}") from None
     note = None
     if not args.tuned_from and args.tune > 0:
         from hexapod_env.rl.tuning import scan_note
@@ -109,6 +117,10 @@ def compare(args: argparse.Namespace) -> int:
         note = scan_note(shape[0], args.tune)
         if note:
             print(f"note: {note}", file=sys.stderr)
+    try:
+        filmed = video_agents(args.video, agents, args.tune > 0 or tuned is not None)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     policy = agents.get("policy")
     files = {
         "model": policy.model_path if policy else None,
@@ -116,7 +128,7 @@ def compare(args: argparse.Namespace) -> int:
         "tuned_from": Path(args.tuned_from) / "tuned_actions.json" if args.tuned_from else None,
     }
     record = run_record(
-        ["evaluate.py", *args.argv],
+        [program_name("evaluate.py"), *args.argv],
         args.env,
         env_kwargs,
         files,
@@ -134,7 +146,7 @@ def compare(args: argparse.Namespace) -> int:
             runner=runner,
             tune_candidates=args.tune,
             max_steps=args.max_steps,
-            video_agents=video_agents(args.video, agents, args.tune > 0 or tuned is not None),
+            video_agents=filmed,
             tune_steps=args.tune_steps,
             tuned=tuned,
             env_kwargs=env_kwargs,
@@ -185,15 +197,43 @@ def policy_agent(model: Path, vecnormalize: str | None, without: bool):
     return PolicyAgent(model.resolve(), found.resolve())
 
 
+def check_grid(speeds: list[float], slopes: list[float]) -> None:
+    """``--speeds`` [m/s] and ``--slopes`` [deg] within the envs' ranges
+    (:func:`hexapod_env.envs.base.speed_range`, :func:`~hexapod_env.envs.base.slope_range`).
+
+    Raises:
+        ValueError: a value outside its range or not finite, named with its flag.
+    """
+    from hexapod_env.envs.base import slope_range, speed_range
+
+    for flag, values, check in (
+        ("--speeds", speeds, speed_range),
+        ("--slopes", slopes, slope_range),
+    ):
+        for v in values:
+            try:
+                check(v)
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"{flag}: {e}") from None
+
+
 def video_agents(requested: list[str] | None, agents: dict, tuned: bool) -> tuple[str, ...]:
     """Agents to film: none without --video; the policy (else the energy baseline) with a bare
-    --video; "all" for every agent."""
+    --video; "all" for every agent.
+
+    Raises:
+        ValueError: a requested name that is no agent of this comparison.
+    """
     if requested is None:
         return ()
     if not requested:
         return ("policy",) if "policy" in agents else (next(iter(agents)),)
+    names = (*agents, "tuned_constant") if tuned else tuple(agents)
     if requested == ["all"]:
-        return (*agents, "tuned_constant") if tuned else tuple(agents)
+        return names
+    unknown = [r for r in requested if r not in names]
+    if unknown:
+        raise ValueError(f"--video: unknown agents {unknown}; choose from {[*names, 'all']}")
     return tuple(requested)
 
 
@@ -215,6 +255,10 @@ def add_runner_options(p: argparse.ArgumentParser, default_workers: int) -> None
 CONTROLLER_NAMES = ("energy", "torque", "pinv", "pd")
 """The pure-QP baselines' controllers (:data:`hexapod_env.control.CONTROLLERS`)."""
 PRETRAINED = AGENTS / "pretrained"
+MAX_EPISODES = 1000
+"""Upper bound of ``compare --episodes`` (held-out episodes per setting and agent): the
+documented comparisons use 20, and a number beyond 1000 is taken for a typo rather than a
+run that would go on for days."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -237,7 +281,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--speeds", type=float, nargs="+", default=[0.1, 0.2], help="m/s")
     c.add_argument("--slopes", type=float, nargs="+", default=[0.0, 10.0], help="deg")
-    c.add_argument("--episodes", type=int, default=2, help="held-out episodes per setting")
+    c.add_argument(
+        "--episodes",
+        type=int,
+        default=2,
+        help=f"held-out episodes per setting and agent, 1 to {MAX_EPISODES}",
+    )
     c.add_argument(
         "--no-vecnormalize",
         action="store_true",
@@ -311,8 +360,8 @@ def main(argv=None) -> int:
         raise SystemExit("--workers must be >= 1")
     if getattr(args, "max_steps", None) is not None and args.max_steps < 1:
         raise SystemExit("--max-steps must be >= 1")
-    if getattr(args, "episodes", 1) < 1:
-        raise SystemExit("--episodes must be >= 1")
+    if not 1 <= getattr(args, "episodes", 1) <= MAX_EPISODES:
+        raise SystemExit(f"--episodes must be within [1, {MAX_EPISODES}], got {args.episodes}")
     return args.func(args)
 
 
