@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from hexapod_env.experiments.provenance import sha256
+from hexapod_env.resources import AGENTS
 
 MANIFEST = "manifest.json"
 """Per policy folder: ``{"files": {name: sha256}}`` for every other file in it."""
@@ -187,11 +188,13 @@ def verify_manifest(path: str | Path) -> None:
     path = Path(path)
     manifest = path.parent / MANIFEST
     if not manifest.is_file():
+        if is_shipped(path.parent):
+            raise ValueError(
+                f"{path} is in the shipped policy folder {path.parent}, which has no {MANIFEST}: "
+                "its files cannot be checked; restore the folder (git checkout, or reinstall)"
+            )
         return
-    try:
-        listed = json.loads(manifest.read_text())["files"]
-    except (ValueError, KeyError, TypeError) as e:
-        raise ValueError(f"{manifest} is not a manifest: {e}") from None
+    listed = read_manifest(manifest)
     if path.name not in listed:
         raise ValueError(f"{path} is not listed in {manifest}; it was not shipped with the policy")
     found = sha256(path)
@@ -202,13 +205,46 @@ def verify_manifest(path: str | Path) -> None:
         )
 
 
+def is_shipped(folder: Path) -> bool:
+    """Whether ``folder`` is one of the package's shipped policy folders
+    (``agents/pretrained/<id>/``), which must carry a manifest."""
+    try:
+        return Path(folder).resolve().parent == (AGENTS / "pretrained").resolve()
+    except OSError:
+        return False
+
+
+def read_manifest(manifest: Path) -> dict[str, str]:
+    """The ``{name: sha256}`` table of a ``manifest.json``.
+
+    Raises:
+        ValueError: the file is not JSON, or its ``files`` is not an object of strings.
+    """
+    try:
+        listed = json.loads(Path(manifest).read_text())["files"]
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as e:
+        raise ValueError(f"{manifest} is not a manifest: {type(e).__name__}: {e}") from None
+    if not isinstance(listed, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in listed.items()
+    ):
+        raise ValueError(
+            f'{manifest} is not a manifest: "files" must be an object of file name to sha256, '
+            f"got {type(listed).__name__}"
+        )
+    return listed
+
+
 def write_manifest(folder: Path) -> Path:
-    """Write ``manifest.json``: the sha256 of every other file in ``folder``."""
+    """Write ``manifest.json``: the sha256 of every other file in ``folder``. The new
+    manifest replaces the old one in a single rename, so the folder never lacks one."""
     folder = Path(folder)
     files = {p.name: sha256(p) for p in sorted(folder.iterdir()) if p.is_file()}
     files.pop(MANIFEST, None)
+    files.pop(MANIFEST + ".new", None)
     path = folder / MANIFEST
-    path.write_text(json.dumps({"files": files}, indent=2) + "\n")
+    new = folder / (MANIFEST + ".new")
+    new.write_text(json.dumps({"files": files}, indent=2) + "\n")
+    new.replace(path)
     return path
 
 

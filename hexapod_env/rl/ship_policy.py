@@ -18,7 +18,6 @@ import sys
 from pathlib import Path
 
 from hexapod_env.rl.model_files import (
-    MANIFEST,
     ObsStatistics,
     unpickle_vecnormalize,
     write_manifest,
@@ -33,9 +32,11 @@ def pickle_to_npz(pkl: Path) -> Path:
 
 def ship_folder(folder: Path) -> Path:
     """The ``.npz`` of the folder's ``vecnormalize.pkl`` (where it has one), then its
-    ``manifest.json``; returns the manifest. The old manifest is not consulted."""
+    ``manifest.json``; returns the manifest. The old manifest is not consulted, and it stays
+    until the new one replaces it: a pickle that does not load leaves the folder as it was."""
     folder = Path(folder)
-    (folder / MANIFEST).unlink(missing_ok=True)  # its hashes are about to be rewritten
+    if not folder.is_dir():
+        raise ValueError(f"{folder} is not a folder")
     pkl = folder / "vecnormalize.pkl"
     if pkl.is_file():
         pickle_to_npz(pkl)

@@ -146,6 +146,36 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
     return model
 
 
+def check_start_model(flag: str, model_zip: Path) -> None:
+    """Refuse a ``--resume`` / ``--init-from`` model before anything is made: missing, a
+    folder, not a readable SB3 zip (truncated, random bytes), or failing its manifest.
+
+    Raises:
+        ValueError: naming the flag and the file.
+    """
+    import zipfile
+
+    if model_zip.is_dir():
+        raise ValueError(f"{flag} {model_zip}: is a folder, not a model .zip")
+    if not model_zip.is_file():
+        raise ValueError(f"{flag} {model_zip}: no such model file")
+    try:
+        verify_manifest(model_zip)
+        with zipfile.ZipFile(model_zip) as z:
+            names = set(z.namelist())
+            bad = z.testzip()
+    except (OSError, zipfile.BadZipFile) as e:
+        msg = f"{flag} {model_zip}: not a Stable-Baselines3 model zip (truncated or another file"
+        raise ValueError(f"{msg}): {type(e).__name__}: {e}") from None
+    except ValueError as e:
+        raise ValueError(f"{flag} {model_zip}: {e}") from None
+    if bad is not None or not {"data", "policy.pth"} <= names:
+        raise ValueError(
+            f"{flag} {model_zip}: not a Stable-Baselines3 model zip (a damaged entry {bad!r}, "
+            f"or no data / policy.pth among {sorted(names)})"
+        )
+
+
 def warm_start_statistics(venv, model_zip: Path):
     """Copy the observation statistics saved with ``model_zip`` into a new VecNormalize.
 
@@ -227,8 +257,9 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
     run = Path(cfg.run_dir)
     if cfg.resume and cfg.init_from:
         raise ValueError("--resume and --init-from exclude each other")
-    if cfg.init_from and not Path(cfg.init_from).is_file():
-        raise ValueError(f"--init-from {cfg.init_from}: no such model file")
+    for flag, start in (("--resume", cfg.resume), ("--init-from", cfg.init_from)):
+        if start:
+            check_start_model(flag, Path(start))
     check_init_log_std(cfg)
     resume_steps = 0
     if cfg.resume:  # into its own run folder, or a new one (e.g. from a shipped model)

@@ -1,0 +1,98 @@
+"""Policy folders and their files as a user meets them through ``ship_policy``,
+``evaluate.py`` and ``train.py``: manifests that are missing or malformed, and model or
+statistics files that are not what their name says (review defects 4, 6 and 12)."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from hexapod_env.rl import evaluate_cli as evaluate
+from hexapod_env.rl import model_files, ship_policy
+from hexapod_env.rl import train_cli as train
+
+ROOT = Path(__file__).resolve().parents[2]
+ENV = "hexapod_env/ElSpiderBody-v0"
+SHIPPED = ROOT / "agents" / "pretrained" / "ElSpiderBody-v0"
+COMPARE = [
+    "compare",
+    "--env",
+    ENV,
+    "--speeds",
+    "0.1",
+    "--slopes",
+    "0",
+    "--episodes",
+    "1",
+    "--controllers",
+    "energy",
+    "--max-steps",
+    "1",
+    "--no-progress",
+]
+
+
+def shipped_copy(folder: Path) -> Path:
+    """A copy of the shipped Body-v0 folder, manifest included; returns the folder."""
+    shutil.copytree(SHIPPED, folder)
+    return folder
+
+
+# --- defect 4: ship_policy keeps the manifest; shipped folders need one ---------------------
+
+
+def test_ship_policy_keeps_the_old_manifest_when_the_pickle_does_not_load(tmp_path, capsys):
+    folder = shipped_copy(tmp_path / "sp")
+    before = (folder / "manifest.json").read_text()
+    (folder / "vecnormalize.pkl").write_bytes(b"\x80\x04garbage, not a pickle")
+    with pytest.raises(SystemExit) as e:
+        ship_policy.main(["folder", str(folder)])
+    assert "vecnormalize.pkl" in str(e.value)
+    assert (folder / "manifest.json").read_text() == before
+    assert not (folder / "manifest.json.new").exists()
+
+
+def test_ship_policy_rewrites_the_manifest(tmp_path):
+    folder = shipped_copy(tmp_path / "sp")
+    (folder / "README.md").write_text("edited\n")
+    assert ship_policy.main(["folder", str(folder)]) == 0
+    listed = json.loads((folder / "manifest.json").read_text())["files"]
+    assert listed["README.md"] == model_files.sha256(folder / "README.md")
+    assert "manifest.json.new" not in listed and not (folder / "manifest.json.new").exists()
+
+
+def test_a_shipped_folder_without_manifest_is_refused(tmp_path, monkeypatch):
+    agents = tmp_path / "agents"
+    folder = shipped_copy(agents / "pretrained" / "ElSpiderBody-v0")
+    (folder / "manifest.json").unlink()
+    out = tmp_path / "o"
+    monkeypatch.setattr(model_files, "AGENTS", agents)
+    with pytest.raises(ValueError, match="has no manifest.json"):
+        model_files.verify_manifest(folder / "model.zip")
+    with pytest.raises(SystemExit, match="has no manifest.json"):
+        evaluate.main([*COMPARE, "--model", str(folder / "model.zip"), "--out", str(out)])
+    assert not out.exists()
+    # a user's own folder without one is still fine (nothing to check against)
+    own = shipped_copy(tmp_path / "own")
+    (own / "manifest.json").unlink()
+    model_files.verify_manifest(own / "model.zip")
+
+
+# --- defect 6: a manifest whose "files" is not an object ------------------------------------
+
+
+@pytest.mark.parametrize("files", [None, "model.zip", 5, ["model.zip"], {"model.zip": 5}])
+def test_a_manifest_of_the_wrong_shape_is_not_a_manifest(tmp_path, files, capsys):
+    folder = shipped_copy(tmp_path / "m")
+    (folder / "manifest.json").write_text(json.dumps({"files": files}))
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit, match=r"manifest.json is not a manifest"):
+        evaluate.main([*COMPARE, "--model", str(folder / "model.zip"), "--out", str(out)])
+    assert not out.exists()
+    for flag in ("--resume", "--init-from"):
+        run = tmp_path / f"run{flag}"
+        argv = ["--env", ENV, "--run-dir", str(run), "--total-steps", "8", "--no-progress"]
+        with pytest.raises(SystemExit, match=r"manifest.json is not a manifest"):
+            train.main([*argv, flag, str(folder / "model.zip")])
+        assert not run.exists()
