@@ -48,6 +48,7 @@ from hexapod_env.rl.run_folder import (
 from hexapod_env.rl.training_config import (
     EVAL_SEED_OFFSET,
     TrainConfig,
+    check_counts,
     check_env_id,
     check_env_kwargs,
     check_init_log_std,
@@ -251,9 +252,13 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
 
     torch.set_num_threads(1)  # the env step bounds training here; extra threads only contend
     check_env_id(cfg.env_id)
+    check_counts(cfg)
     if not cfg.hyperparams:
         cfg.hyperparams = load_hyperparams(cfg.env_id, cfg.algo)
-    n_envs = cfg.n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
+    if cfg.n_envs is None:
+        cfg.n_envs = cfg.hyperparams["n_envs"]
+        check_counts(cfg)  # the hyperparameter file's n_envs
+    n_envs = cfg.n_envs
     run = Path(cfg.run_dir)
     if cfg.resume and cfg.init_from:
         raise ValueError("--resume and --init-from exclude each other")

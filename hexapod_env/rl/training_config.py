@@ -102,14 +102,80 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
     file = Path(path) if path else HYPERPARAM_DIR / f"{algo}.yml"
     if not file.is_file():
         raise ValueError(f"--hyperparams {file}: the hyperparameter file does not exist")
-    table = yaml.safe_load(file.read_text()) or {}
+    try:
+        table = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    except (UnicodeDecodeError, yaml.YAMLError) as e:
+        msg = f"--hyperparams {file}: not a YAML file: {type(e).__name__}: {e}"
+        raise ValueError(msg) from None
+    if not isinstance(table, dict):
+        raise ValueError(f"--hyperparams {file}: must map env ids to hyperparameters")
     if env_id not in table:
-        raise ValueError(f"no hyperparameters for env id {env_id!r} in {file}")
+        raise ValueError(f"--hyperparams {file}: no hyperparameters for env id {env_id!r}")
+    if not isinstance(table[env_id], dict):
+        raise ValueError(
+            f"--hyperparams {file}: {env_id!r} must map hyperparameter names to values, "
+            f"got {table[env_id]!r}"
+        )
     params = dict(table[env_id])
     missing = [k for k in REQUIRED_KEYS[algo] if k not in params]
     if missing:
-        raise ValueError(f"hyperparameters for {env_id!r} in {file} lack keys {missing}")
+        raise ValueError(f"--hyperparams {file}: {env_id!r} lacks keys {missing}")
+    for key, (kinds, lo, hi) in HYPERPARAM_TYPES.items():
+        if key not in params:
+            continue
+        value = params[key]
+        if isinstance(value, bool) and bool not in kinds or not isinstance(value, kinds):
+            names = " or ".join(k.__name__ for k in kinds)
+            raise ValueError(f"--hyperparams {file}: {env_id} {key} must be {names}, got {value!r}")
+        if lo is not None and not (lo <= value <= hi):
+            raise ValueError(
+                f"--hyperparams {file}: {env_id} {key} must be within [{lo}, {hi}], got {value!r}"
+            )
     return params
+
+
+HYPERPARAM_TYPES: dict[str, tuple[tuple[type, ...], float | None, float | None]] = {
+    "n_envs": ((int,), 1, 256),
+    "normalize": ((bool,), None, None),
+    "policy": ((str,), None, None),
+    "policy_kwargs": ((dict,), None, None),
+    "n_steps": ((int,), 1, 1_000_000),
+    "batch_size": ((int,), 1, 10_000_000),
+    "n_epochs": ((int,), 1, 10_000),
+    "buffer_size": ((int,), 1, 100_000_000),
+    "learning_starts": ((int,), 0, 100_000_000),
+    "gradient_steps": ((int,), -1, 10_000),
+    "train_freq": ((int, list), None, None),
+    "gamma": ((int, float), 0.0, 1.0),
+    "gae_lambda": ((int, float), 0.0, 1.0),
+    "learning_rate": ((int, float), 0.0, 1.0),
+    "clip_range": ((int, float), 0.0, 10.0),
+    "ent_coef": ((int, float, str), None, None),
+    "tau": ((int, float), 0.0, 1.0),
+}
+"""Per hyperparameter: the YAML types it may have and its allowed range (None: any)."""
+
+COUNT_RANGES = {
+    "seed": (0, 2**31 - 1),
+    "n_envs": (1, 256),
+    "eval_freq": (1, 10**9),
+    "eval_episodes": (1, 10_000),
+    "checkpoint_freq": (1, 10**9),
+    "total_steps": (1, 10**10),
+}
+"""Allowed range of each integer setting of a run (the flag is ``--`` + the name with dashes);
+``n_envs`` may also be None (from the hyperparameters)."""
+
+
+def check_counts(cfg: TrainConfig) -> None:
+    """Raise ValueError naming the flag for an integer setting out of :data:`COUNT_RANGES`."""
+    for name, (lo, hi) in COUNT_RANGES.items():
+        value = getattr(cfg, name)
+        if name == "n_envs" and value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+            flag = "--" + name.replace("_", "-")
+            raise ValueError(f"{flag} must be an integer within [{lo}, {hi}], got {value!r}")
 
 
 LOG_STD_RANGE = (-5.0, 1.0)

@@ -1,0 +1,99 @@
+"""train.py's flags and input files checked where they enter, before any run folder exists
+(review defects 5, 8, 9 and 15), as a user meets them through ``train.main``."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from hexapod_env.rl import train_cli as train
+
+TINY = """\
+hexapod_env/ElSpiderBody-v0:
+  n_envs: 1
+  normalize: true
+  policy: MlpPolicy
+  n_steps: 8
+  batch_size: 8
+  n_epochs: 1
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [8, 8]}
+"""
+ENV = "hexapod_env/ElSpiderBody-v0"
+
+
+@pytest.fixture
+def tiny(tmp_path) -> Path:
+    path = tmp_path / "tiny.yml"
+    path.write_text(TINY)
+    return path
+
+
+def refused(run: Path, argv: list[str], match: str) -> None:
+    """train.py exits with a message matching ``match`` and leaves no run folder."""
+    with pytest.raises(SystemExit) as e:
+        train.main(
+            ["--env", ENV, "--run-dir", str(run), "--total-steps", "8", "--no-progress", *argv]
+        )
+    assert isinstance(e.value.code, str), e.value.code
+    assert e.value.code.startswith("error: ") and re.search(match, e.value.code)
+    assert not run.exists()
+
+
+# --- defect 5: numeric flags ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "flag, value",
+    [
+        ("--n-envs", "-1"),
+        ("--n-envs", "0"),
+        ("--n-envs", "100000"),
+        ("--seed", "-1"),
+        ("--eval-episodes", "0"),
+        ("--eval-freq", "-5"),
+        ("--eval-freq", "0"),
+        ("--checkpoint-freq", "-1"),
+    ],
+)
+def test_numeric_flags_out_of_range_are_refused(tmp_path, tiny, flag, value):
+    refused(
+        tmp_path / "r",
+        ["--hyperparams", str(tiny), flag, value],
+        rf"{flag} must be an integer within \[",
+    )
+
+
+def test_n_envs_of_the_hyperparameter_file_is_checked(tmp_path):
+    path = tmp_path / "nenv0.yml"
+    path.write_text(TINY.replace("n_envs: 1", "n_envs: 0"))
+    refused(
+        tmp_path / "r",
+        ["--hyperparams", str(path)],
+        r"--hyperparams .*n_envs must be within \[1, 256\]",
+    )
+
+
+# --- defect 8: bad hyperparameter files -----------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        (b"a: [\n b", "not a YAML file"),
+        (bytes(range(128, 256)) * 3, "not a YAML file"),
+        (b"- 1\n- 2\n", "must map env ids"),
+        (b"hexapod_env/ElSpiderBody-v0: 5\n", "must map hyperparameter names"),
+        (TINY.replace("n_steps: 8", "n_steps: abc").encode(), "n_steps must be int, got 'abc'"),
+        (TINY.replace("gamma: 0.98", "gamma: 1.5").encode(), r"gamma must be within \[0.0, 1.0\]"),
+        (TINY.replace("normalize: true", "normalize: 3").encode(), "normalize must be bool"),
+    ],
+)
+def test_a_bad_hyperparameter_file_is_named(tmp_path, content, match):
+    path = tmp_path / "bad.yml"
+    path.write_bytes(content)
+    refused(tmp_path / "r", ["--hyperparams", str(path)], rf"--hyperparams {path}: .*{match}")
