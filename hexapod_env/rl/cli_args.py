@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 
 def env_kwargs(text: str, reserved: tuple[str, ...] = ()) -> dict:
@@ -25,3 +26,31 @@ def env_kwargs(text: str, reserved: tuple[str, ...] = ()) -> dict:
     if taken:
         raise SystemExit(f"--env-kwargs may not set {taken}: this command sets them")
     return value
+
+
+def check_creatable(path: str | Path, flag: str) -> None:
+    """Refuse an output folder that cannot be made, before any work starts: the folder is
+    made (with missing parents) and removed again, so nothing is left behind. An existing
+    folder is left to the command's own rule (most refuse one).
+
+    Raises:
+        SystemExit: naming ``flag``, the folder and why (a file on its path, no permission,
+            a read-only file system).
+    """
+    path = Path(path)
+    if path.exists():
+        return
+    made = []
+    try:
+        for folder in reversed([path, *path.parents]):
+            if folder.exists():
+                if not folder.is_dir():
+                    raise NotADirectoryError(f"{folder} is a file, not a folder")
+                continue
+            folder.mkdir()
+            made.append(folder)
+    except OSError as e:
+        raise SystemExit(f"error: {flag} {path}: cannot create the folder: {e}") from None
+    finally:
+        for folder in reversed(made):
+            folder.rmdir()

@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from hexapod_env.resources import AGENTS
+from hexapod_env.rl.cli_args import check_creatable
 
 
 def paper(args: argparse.Namespace) -> int:
@@ -42,6 +43,7 @@ def paper(args: argparse.Namespace) -> int:
     cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
     cfg = dataclasses.replace(cfg, workers=args.workers)
     out = Path(args.out or f"results/paper-{time.strftime('%Y%m%d-%H%M%S')}")
+    check_creatable(out, "--out")
     start = time.perf_counter()
     runner = make_runner(args.ray, args.ray_address, args.workers)
     try:
@@ -82,6 +84,7 @@ def compare(args: argparse.Namespace) -> int:
     out = Path(args.out or f"results/compare-{time.strftime('%Y%m%d-%H%M%S')}")
     if out.exists():
         raise SystemExit(f"--out {out} exists; choose a new results folder")
+    check_creatable(out, "--out")
     if args.tune < 0 or (args.tune_steps is not None and args.tune_steps < 1):
         raise SystemExit(
             f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"

@@ -113,13 +113,17 @@ def build_sweep_parser() -> argparse.ArgumentParser:
 
 def sweep_main(argv: list[str]) -> int:
     args = build_sweep_parser().parse_args(argv)
+    from hexapod_env.rl.cli_args import check_creatable
     from hexapod_env.rl.sweep import SweepConfig, load_space, run_sweep
     from hexapod_env.rl.training_config import check_env_id
 
     env_kwargs = env_kwargs_arg(args.env_kwargs)
-    for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes"):
+    for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes", "eval_freq"):
         if getattr(args, flag) < 1:
             raise SystemExit(f"--{flag.replace('_', '-')} must be >= 1")
+    if args.checkpoint_freq < 1:
+        raise SystemExit("--checkpoint-freq must be >= 1")
+    check_creatable(args.sweep_dir, "--sweep-dir")
     try:
         check_env_id(args.env)
         cfg = SweepConfig(
@@ -175,6 +179,9 @@ def main(argv=None) -> int:
         env_kwargs = {}
     if args.total_steps < 1:
         raise SystemExit("--total-steps must be >= 1")
+    from hexapod_env.rl.cli_args import check_creatable
+
+    check_creatable(args.run_dir, "--run-dir")
     try:
         check_env_id(args.env)
         cfg = TrainConfig(

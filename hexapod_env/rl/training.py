@@ -273,7 +273,10 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
     check_env_kwargs(cfg.env_id, cfg.env_kwargs)
     created = not run.exists()
-    run.mkdir(parents=True, exist_ok=True)
+    try:
+        run.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--run-dir {run}: cannot create the folder: {e}") from None
     config = write_config(run, cfg, argv)
     env = eval_env = None
     try:
@@ -353,15 +356,17 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
 
 
 def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
-    """Write ``config.json`` (``config-resume-<n>.json`` for a resume) with the command line
+    """Write ``config.json`` (``config-resume-<n>.json`` for a resume into a run that has one;
+    a resume into a new folder writes its config.json) with the command line
     and every setting; returns the file. A resume trains with the checkpoint's own
     hyperparameters, which its file says instead of the YAML's."""
     record = {"argv": argv or sys.argv, **asdict(cfg)}
-    if cfg.resume:
+    if cfg.resume:  # config.json stays the run's first start; a new folder gets its own
         record["hyperparams"] = {
             "from_checkpoint": cfg.resume,
             **{k: cfg.hyperparams[k] for k in ("n_envs", "normalize") if k in cfg.hyperparams},
         }
+    if cfg.resume and (run / "config.json").exists():
         n = 1
         while (run / f"config-resume-{n}.json").exists():
             n += 1

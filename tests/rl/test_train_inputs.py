@@ -1,6 +1,7 @@
 """train.py's flags and input files checked where they enter, before any run folder exists
 (review defects 5, 8, 9 and 15), as a user meets them through ``train.main``."""
 
+import json
 import re
 from pathlib import Path
 
@@ -97,3 +98,54 @@ def test_a_bad_hyperparameter_file_is_named(tmp_path, content, match):
     path = tmp_path / "bad.yml"
     path.write_bytes(content)
     refused(tmp_path / "r", ["--hyperparams", str(path)], rf"--hyperparams {path}: .*{match}")
+
+
+# --- defect 9: output folders that cannot be made -------------------------------------------
+
+
+@pytest.mark.parametrize("where", ["under_a_file", "read_only"])
+def test_a_folder_that_cannot_be_made_is_named(tmp_path, tiny, where):
+    from hexapod_env.rl import evaluate_cli as evaluate
+
+    if where == "under_a_file":
+        (tmp_path / "afile").write_text("x")
+        parent = tmp_path / "afile"
+    else:
+        parent = Path("/proc")  # no folder can be made there, not even by root
+    refused(parent / "r", ["--hyperparams", str(tiny)], r"--run-dir .*cannot create the folder")
+    for argv, flag in (
+        (["sweep", "--env", ENV, "--sweep-dir", str(parent / "s")], "--sweep-dir"),
+        (["--env", ENV, "--run-dir", str(parent / "r2")], "--run-dir"),
+    ):
+        with pytest.raises(SystemExit, match=rf"{flag} .*cannot create the folder"):
+            train.main(argv)
+    for argv in (
+        ["compare", "--env", ENV, "--speeds", "0.1", "--slopes", "0", "--episodes", "1"],
+        ["paper", "--quick"],
+    ):
+        with pytest.raises(SystemExit, match=r"--out .*cannot create the folder"):
+            evaluate.main([*argv, "--no-progress", "--out", str(parent / "o" / "p")])
+    assert not (parent / "o").exists()
+
+
+# --- defect 15: a resume into a new folder writes config.json --------------------------------
+
+
+def test_a_resume_into_a_new_folder_has_config_json(tmp_path, tiny):
+    first = tmp_path / "first"
+    common = ["--env", ENV, "--hyperparams", str(tiny), "--total-steps", "8", "--no-progress"]
+    common += ["--eval-freq", "1000", "--checkpoint-freq", "1000"]
+    assert train.main([*common, "--run-dir", str(first)]) == 0
+    new = tmp_path / "new"
+    argv = [*common, "--run-dir", str(new), "--resume", str(first / "final" / "model.zip")]
+    assert train.main(argv) == 0
+    config = json.loads((new / "config.json").read_text())
+    assert config["resume"] == str(first / "final" / "model.zip")
+    assert not list(new.glob("config-resume-*.json"))
+    # a resume into the run's own folder keeps its config.json and adds config-resume-1.json
+    before = (first / "config.json").read_text()
+    steps = sorted((first / "checkpoints").glob("model_*_steps.zip"))
+    latest = steps[-1] if steps else first / "final" / "model.zip"
+    assert train.main([*common, "--run-dir", str(first), "--resume", str(latest)]) == 0
+    assert (first / "config.json").read_text() == before
+    assert (first / "config-resume-1.json").is_file()
