@@ -111,10 +111,19 @@ def load_statistics(path: str | Path) -> ObsStatistics:
         ValueError: the file is missing, unreadable or holds no VecNormalize statistics
             (the message names the file).
     """
+    import zipfile
+
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"statistics file {path} is a folder, not a file")
     if not path.is_file():
         raise ValueError(f"statistics file {path} does not exist")
     verify_manifest(path)
+    if path.suffix == ".npz" and not zipfile.is_zipfile(path):
+        raise ValueError(
+            f"statistics file {path} is not an .npz archive (random bytes, truncated or "
+            "another format); write it again with python -m hexapod_env.rl.ship_policy npz"
+        )
     if path.suffix == ".npz":
         try:
             with np.load(path, allow_pickle=False) as z:
@@ -258,6 +267,8 @@ def load_model(path: str | Path, device: str = "cpu"):
     from stable_baselines3 import PPO, SAC
 
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"model {path} is a folder, not a model .zip")
     if not path.is_file():
         raise ValueError(f"model {path} does not exist")
     verify_manifest(path)

@@ -96,3 +96,30 @@ def test_a_manifest_of_the_wrong_shape_is_not_a_manifest(tmp_path, files, capsys
         with pytest.raises(SystemExit, match=r"manifest.json is not a manifest"):
             train.main([*argv, flag, str(folder / "model.zip")])
         assert not run.exists()
+
+
+# --- defect 12: messages that say what is wrong ---------------------------------------------
+
+
+def test_a_model_folder_and_random_statistics_are_named_for_what_they_are(tmp_path):
+    folder = tmp_path / "p"
+    folder.mkdir()
+    (folder / "model.zip").mkdir()
+    with pytest.raises(ValueError, match="is a folder, not a model .zip"):
+        model_files.load_model(folder / "model.zip")
+    stats = tmp_path / "vecnormalize.npz"
+    stats.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(ValueError, match="is not an .npz archive") as e:
+        model_files.load_statistics(stats)
+    assert "allow_pickle" not in str(e.value)
+
+
+def test_a_truncated_init_from_zip_is_not_a_model(tmp_path):
+    cut = tmp_path / "cut" / "model.zip"
+    cut.parent.mkdir()
+    cut.write_bytes((SHIPPED / "model.zip").read_bytes()[:2000])
+    run = tmp_path / "run"
+    argv = ["--env", ENV, "--run-dir", str(run), "--total-steps", "8", "--no-progress"]
+    with pytest.raises(SystemExit, match=r"--init-from .*not a Stable-Baselines3 model zip"):
+        train.main([*argv, "--init-from", str(cut)])
+    assert not run.exists()
