@@ -48,6 +48,7 @@ from hexapod_env.rl.run_folder import (
 from hexapod_env.rl.training_config import (
     EVAL_SEED_OFFSET,
     TrainConfig,
+    check_counts,
     check_env_id,
     check_env_kwargs,
     check_init_log_std,
@@ -146,6 +147,36 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
     return model
 
 
+def check_start_model(flag: str, model_zip: Path) -> None:
+    """Refuse a ``--resume`` / ``--init-from`` model before anything is made: missing, a
+    folder, not a readable SB3 zip (truncated, random bytes), or failing its manifest.
+
+    Raises:
+        ValueError: naming the flag and the file.
+    """
+    import zipfile
+
+    if model_zip.is_dir():
+        raise ValueError(f"{flag} {model_zip}: is a folder, not a model .zip")
+    if not model_zip.is_file():
+        raise ValueError(f"{flag} {model_zip}: no such model file")
+    try:
+        verify_manifest(model_zip)
+        with zipfile.ZipFile(model_zip) as z:
+            names = set(z.namelist())
+            bad = z.testzip()
+    except (OSError, zipfile.BadZipFile) as e:
+        msg = f"{flag} {model_zip}: not a Stable-Baselines3 model zip (truncated or another file"
+        raise ValueError(f"{msg}): {type(e).__name__}: {e}") from None
+    except ValueError as e:
+        raise ValueError(f"{flag} {model_zip}: {e}") from None
+    if bad is not None or not {"data", "policy.pth"} <= names:
+        raise ValueError(
+            f"{flag} {model_zip}: not a Stable-Baselines3 model zip (a damaged entry {bad!r}, "
+            f"or no data / policy.pth among {sorted(names)})"
+        )
+
+
 def warm_start_statistics(venv, model_zip: Path):
     """Copy the observation statistics saved with ``model_zip`` into a new VecNormalize.
 
@@ -221,14 +252,19 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
 
     torch.set_num_threads(1)  # the env step bounds training here; extra threads only contend
     check_env_id(cfg.env_id)
+    check_counts(cfg)
     if not cfg.hyperparams:
         cfg.hyperparams = load_hyperparams(cfg.env_id, cfg.algo)
-    n_envs = cfg.n_envs = cfg.n_envs or int(cfg.hyperparams["n_envs"])
+    if cfg.n_envs is None:
+        cfg.n_envs = cfg.hyperparams["n_envs"]
+        check_counts(cfg)  # the hyperparameter file's n_envs
+    n_envs = cfg.n_envs
     run = Path(cfg.run_dir)
     if cfg.resume and cfg.init_from:
         raise ValueError("--resume and --init-from exclude each other")
-    if cfg.init_from and not Path(cfg.init_from).is_file():
-        raise ValueError(f"--init-from {cfg.init_from}: no such model file")
+    for flag, start in (("--resume", cfg.resume), ("--init-from", cfg.init_from)):
+        if start:
+            check_start_model(flag, Path(start))
     check_init_log_std(cfg)
     resume_steps = 0
     if cfg.resume:  # into its own run folder, or a new one (e.g. from a shipped model)
@@ -237,7 +273,10 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
     check_env_kwargs(cfg.env_id, cfg.env_kwargs)
     created = not run.exists()
-    run.mkdir(parents=True, exist_ok=True)
+    try:
+        run.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"--run-dir {run}: cannot create the folder: {e}") from None
     config = write_config(run, cfg, argv)
     env = eval_env = None
     try:
@@ -317,15 +356,17 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
 
 
 def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
-    """Write ``config.json`` (``config-resume-<n>.json`` for a resume) with the command line
+    """Write ``config.json`` (``config-resume-<n>.json`` for a resume into a run that has one;
+    a resume into a new folder writes its config.json) with the command line
     and every setting; returns the file. A resume trains with the checkpoint's own
     hyperparameters, which its file says instead of the YAML's."""
     record = {"argv": argv or sys.argv, **asdict(cfg)}
-    if cfg.resume:
+    if cfg.resume:  # config.json stays the run's first start; a new folder gets its own
         record["hyperparams"] = {
             "from_checkpoint": cfg.resume,
             **{k: cfg.hyperparams[k] for k in ("n_envs", "normalize") if k in cfg.hyperparams},
         }
+    if cfg.resume and (run / "config.json").exists():
         n = 1
         while (run / f"config-resume-{n}.json").exists():
             n += 1
