@@ -221,7 +221,7 @@ def test_unknown_env_and_missing_key(tmp_path, tiny_yaml):
         train.main(["--env", "hexapod_env/Nope-v0", "--run-dir", str(tmp_path / "a")])
     bad = tmp_path / "bad.yml"
     bad.write_text(yaml.safe_dump({ENV: {"n_envs": 1}}))
-    with pytest.raises(SystemExit, match="lack keys"):
+    with pytest.raises(SystemExit, match=r"--hyperparams .*bad\.yml: .* lacks keys"):
         train.main(args(tmp_path / "b", bad))
     with pytest.raises(SystemExit, match="does not exist"):
         train.main(args(tmp_path / "c", tmp_path / "missing.yml"))
@@ -571,14 +571,15 @@ def test_resume_from_a_model_into_a_new_run_folder(trained, tiny_yaml, tmp_path)
     source = latest_checkpoint(trained)
     run = tmp_path / "more"
     assert train.main(args(run, tiny_yaml, steps=16, extra=("--resume", str(source)))) == 0
-    assert (run / "config-resume-1.json").exists() and not (run / "config.json").exists()
+    # A new folder gets config.json (config-resume-<n>.json only beside an existing one).
+    assert (run / "config.json").exists() and not (run / "config-resume-1.json").exists()
     assert saved_steps(run / "final" / "model.zip") == saved_steps(source) + 16
     # Resumed again without --env-kwargs: the run's own settings, from its config.
     bare = args(run, tiny_yaml, steps=16, extra=("--resume", str(run / "final" / "model.zip")))
     i = bare.index("--env-kwargs")
     del bare[i : i + 2]
     assert train.main(bare) == 0
-    again = json.loads((run / "config-resume-2.json").read_text())
+    again = json.loads((run / "config-resume-1.json").read_text())
     assert again["env_kwargs"] == {"qp_every": 4, "max_episode_steps": 8}
     other = [*bare]
     other[other.index("--env") + 1] = "hexapod_env/ElSpiderGait-v1"
