@@ -11,6 +11,23 @@ import pytest
 
 from hexapod_env.model import robot
 
+TINY_COMPARE = [
+    "compare",
+    "--speeds",
+    "0.1",
+    "--slopes",
+    "0",
+    "--episodes",
+    "1",
+    "--controllers",
+    "energy",
+    "--max-steps",
+    "1",
+    "--no-progress",
+]
+"""``evaluate.py`` arguments of the smallest comparison (one 1-step episode of the energy-QP
+baseline at 0.1 m/s on flat ground), before ``--env`` and ``--out``; the CLI tests share it."""
+
 
 @pytest.fixture(scope="session")
 def flat_model():

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import TINY_COMPARE
 
 from hexapod_env.rl import evaluate_cli as evaluate
 from hexapod_env.rl import train_cli as train
@@ -21,22 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 """The repository root (the shims train.py and evaluate.py, README.md, agents/)."""
 ENV = "hexapod_env/ElSpiderBody-v0"
 SHIPPED = ROOT / "agents" / "pretrained" / "ElSpiderBody-v0"
-CLI = [
-    "compare",
-    "--env",
-    ENV,
-    "--speeds",
-    "0.1",
-    "--slopes",
-    "0",
-    "--episodes",
-    "1",
-    "--controllers",
-    "energy",
-    "--max-steps",
-    "1",
-    "--no-progress",
-]
+CLI = [*TINY_COMPARE, "--env", ENV]
 
 
 def digest(path: Path) -> str:

@@ -8,25 +8,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import TINY_COMPARE
 
 from hexapod_env.rl import evaluate_cli as evaluate
 
 ROOT = Path(__file__).resolve().parents[2]
 """The repository root."""
-CLI = [
-    "compare",
-    "--speeds",
-    "0.1",
-    "--slopes",
-    "0",
-    "--episodes",
-    "1",
-    "--controllers",
-    "energy",
-    "--max-steps",
-    "1",
-    "--no-progress",
-]
+CLI = TINY_COMPARE
 
 
 def refused(tmp_path, *extra) -> str:

@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from conftest import TINY_COMPARE
 
 from hexapod_env.rl import evaluate_cli as evaluate
 from hexapod_env.rl import model_files, ship_policy
@@ -15,22 +16,7 @@ from hexapod_env.rl import train_cli as train
 ROOT = Path(__file__).resolve().parents[2]
 ENV = "hexapod_env/ElSpiderBody-v0"
 SHIPPED = ROOT / "agents" / "pretrained" / "ElSpiderBody-v0"
-COMPARE = [
-    "compare",
-    "--env",
-    ENV,
-    "--speeds",
-    "0.1",
-    "--slopes",
-    "0",
-    "--episodes",
-    "1",
-    "--controllers",
-    "energy",
-    "--max-steps",
-    "1",
-    "--no-progress",
-]
+COMPARE = [*TINY_COMPARE, "--env", ENV]
 
 
 def shipped_copy(folder: Path) -> Path:
