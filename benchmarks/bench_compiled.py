@@ -1,12 +1,10 @@
-"""Compiled steps or Python steps: interleaved walks in one process (not a test).
+"""The fast solve step or the reference: interleaved walks in one process (not a test).
 
-The walker runs the held steps between two solves in one compiled call each
-(``WalkerConfig.compiled_held``), each solve step whose warm QP step is accepted, with the
-held steps of its block, in one more (``compiled_solve``), and, on a plain plan, whole runs
-of solve and held steps until the stance set changes or a warm step is refused in one call
-(``compiled_run``). This VM's speed swings by up to 2× within minutes, more than the
+The walker takes each solve step whose warm QP step is accepted through one compiled call
+(``WalkerConfig.fast``, :mod:`hexapod_env.walker.fast`) or through the layers' Python APIs
+(the reference). This VM's speed swings by up to 2× within minutes, more than the
 differences measured here, so separate benchmark runs cannot show them: the script
-interleaves short walks of the four modes in one process (the order rotates every round),
+interleaves short walks of the two modes in one process (the order rotates every round),
 each round also timing a bare ``mj_step`` of the walking robot, and
 reports per mode the median CPU time per physics step, its real-time factor and the per-round
 speed-up over Python stepping.
@@ -28,10 +26,8 @@ from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
 MODES = {
-    "python": {"compiled_held": False, "compiled_solve": False},
-    "held": {"compiled_held": True, "compiled_solve": False},
-    "held+solve": {"compiled_held": True, "compiled_solve": True, "compiled_run": False},
-    "run": {"compiled_held": True, "compiled_solve": True, "compiled_run": True},
+    "python": {"fast": False},
+    "fast": {"fast": True},
 }
 """The walker settings compared, by name."""
 

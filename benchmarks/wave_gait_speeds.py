@@ -25,7 +25,7 @@ def walk(speed: float, slope: float, phases: int) -> dict:
     """One walk of ``phases`` phases; the swing torques are read after every solve."""
     walker = Walker(
         PlannerConfig(gait="wave", speed=speed, slope_deg=slope),
-        WalkerConfig(controller="energy", record=False, compiled_solve=False),
+        WalkerConfig(controller="energy", record=False, fast=False),
     )
     limit = walker.controller.tau_limit
     end = phases * walker.planner.phase_duration

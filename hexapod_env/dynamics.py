@@ -62,8 +62,10 @@ class MujocoDynamics:
         self._Jdot = np.zeros((3, model.nv))
         self._foot_body = model.site_bodyid[self.index.foot_site].copy()
         self._sites = tuple(int(s) for s in self.index.foot_site)
-        self._chains = foot_chains(model, self._foot_body)
-        self._roots = model.body_rootid[self._foot_body].astype(np.int64)
+        self.chains = foot_chains(model, self._foot_body)
+        """Which dofs move each foot (6, nv) (:func:`foot_chains`)."""
+        self.roots = model.body_rootid[self._foot_body].astype(np.int64)
+        """The root body of each foot's tree (6,)."""
         # Per checked stance tuple: itself (ints), its leg and foot-site indices as arrays.
         self._stances: dict[tuple, tuple[tuple[int, ...], np.ndarray, np.ndarray]] = {}
         self._no_jdot: dict[int, np.ndarray] = {}
@@ -80,16 +82,16 @@ class MujocoDynamics:
         mujoco.mj_fullM(m, data, M)
         jc = np.empty((3 * len(stance), m.nv))
         cdof, com, xpos = data.cdof, data.subtree_com, data.site_xpos
-        foot_jacobians(cdof, com, xpos, sites, legs, self._chains, self._roots, jc)
+        foot_jacobians(cdof, com, xpos, sites, legs, self.chains, self.roots, jc)
         jdv = self._jdot_v(data, stance) if with_jdot else self._zeros(3 * len(stance))
         return ContactDynamics(M, data.qfrc_bias.copy(), jc, jdv, stance)
 
-    def jacobian_args(self, stance: tuple[int, ...]) -> tuple[np.ndarray, ...]:
-        """``(sites, legs, chains, roots)``: the index arguments of :func:`foot_jacobians`
-        for the stance legs (indices), as :meth:`compute` passes them."""
+    def stance_arrays(self, stance: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """``(foot sites, legs)`` of the stance legs (indices) as the int64 arrays that
+        :func:`foot_jacobians` takes."""
         known = self._stances.get(stance) if type(stance) is tuple else None
         _, legs, sites = known if known is not None else self._check_stance(stance)
-        return sites, legs, self._chains, self._roots
+        return sites, legs
 
     def _jdot_v(self, data: mujoco.MjData, stance: tuple[int, ...]) -> np.ndarray:
         """J̇_c q̇ of the stance feet (3k,) [m/s²]."""

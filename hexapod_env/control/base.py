@@ -350,9 +350,15 @@ class Controller(ABC):
 
     def commit(self, tau, tau_opt, forces, info: SolveInfo) -> ControlOutput:
         """The output of a finished step, keeping ``tau`` as the torque to hold should a later
-        step fail (for callers that ran eq. (41) on their own, e.g. compiled)."""
+        step fail (:meth:`keep`)."""
         self._last_tau = tau
         return ControlOutput(tau, tau_opt, forces, info)
+
+    def keep(self, tau: np.ndarray) -> None:
+        """Keep ``tau`` (18,) [N·m], the applied torque of a step finished outside
+        :meth:`compute` (a compiled caller's), as the torque to hold should a later step
+        fail; the caller must not write to it afterwards."""
+        self._last_tau = tau
 
     def hold(
         self, tau_opt: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, target

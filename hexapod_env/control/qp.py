@@ -445,12 +445,11 @@ class DaqpBackend:
             return None
         return self._sides.get(key)
 
-    def accept_warm(self, key, side: np.ndarray, hits: int = 1) -> None:
-        """Record a solution that a caller obtained with the warm step on ``warm_side(key)``
-        (``hits``: the number of such warm steps in a row that this records, ``side`` the
-        active set of the last)."""
+    def accept_warm(self, key, side: np.ndarray) -> None:
+        """Record a solution that a caller obtained with the warm step on ``warm_side(key)``,
+        whose optimal active set is ``side`` (the caller must not write to it afterwards)."""
         self._sides[key] = side
-        self.warm_hits += hits
+        self.warm_hits += 1
 
     def _warm(self, qp: QP, key, start: float) -> QPResult | None:
         side = self.warm_side(key)

@@ -432,11 +432,12 @@ class QPController(ForceController):
         info = self.accept_warm(call, predicted)
         return (call.tau_opt, call.world, info), True
 
-    def warm_call(self, stance: tuple[int, ...], omega: np.ndarray) -> WarmCall | None:
-        """The arguments of :func:`qp_kernels.warm_distribution` for ``stance``, with this
-        step's objective written (None where the warm step is not available: a new stance
-        set or a backend without it). Pass the result to :meth:`accept_warm` if the caller's
-        warm step is accepted."""
+    def warm_call(self, stance: tuple[int, ...], omega: np.ndarray | None) -> WarmCall | None:
+        """The arguments of :func:`warm_distribution` for ``stance``, with this step's
+        objective written for the joint velocities ``omega`` (None: the caller writes it, as
+        :attr:`warm_objective` says), or None where the warm step is not available (a new
+        stance set or a backend without it). Pass the result to :meth:`accept_warm` if the
+        caller's warm step is accepted."""
         backend = self.backend
         key = (stance, False)
         side = backend.warm_side(key) if hasattr(backend, "warm_side") else None
@@ -448,17 +449,25 @@ class QPController(ForceController):
         if cached is None or cached[1].shape != side.shape:
             cached = self._warm_buffers(key, template, NV, side)
         static, new_side = cached
-        self.set_objective(qp, static[0], omega)
+        if new_side is side:  # the guess came from another caller's buffer pair
+            new_side = np.empty_like(side)
+        if omega is not None:
+            self.set_objective(qp, static[0], omega)
         counts = np.empty(len(qp.row_kinds), dtype=np.int64)
         out = (np.empty(qp.n), new_side, np.empty(N_JOINTS), np.empty(template.nf), counts)
         return WarmCall(key, qp, static, side, out)
 
-    def accept_warm(self, call: WarmCall, predicted: float, hits: int = 1) -> SolveInfo:
-        """Keep an accepted warm step's active set as the next guess; returns its info
-        (``hits``: how many accepted warm steps this settles, the last one ``call``)."""
-        self.backend.accept_warm(call.key, call.out[1], hits)
+    def accept_warm(self, call: WarmCall, predicted: float) -> SolveInfo:
+        """Keep an accepted warm step's active set as the next guess; returns its info."""
+        self.backend.accept_warm(call.key, call.out[1])
         self._buffers[call.key] = (call.static, call.side)  # the old guess: next output buffer
-        return SolveInfo("solved", 0, 0.0, predicted, active_counts(call.qp, call.out[4]))
+        return self.warm_info(call.qp, predicted, call.out[4])
+
+    @staticmethod
+    def warm_info(qp: QP, predicted: float, counts: np.ndarray) -> SolveInfo:
+        """The info of an accepted warm step of ``qp`` with eq. (13)'s ``predicted`` power [W]
+        and its active rows per kind ``counts``."""
+        return SolveInfo("solved", 0, 0.0, predicted, active_counts(qp, counts))
 
     def _warm_buffers(self, key, template: ConstraintQP, nv: int, side: np.ndarray):
         """The per-stance-set arguments of :func:`qp_kernels.warm_distribution`, built once."""

@@ -154,7 +154,7 @@ class Planner(PhaseSchedule):
 
     def plain_phase(self, t: float) -> tuple | None:
         """The compiled sampling arguments of the phase holding planner time ``t`` [s], for
-        a caller that samples it itself (:mod:`hexapod_env.walker.warm_run`): ``(args of
+        a caller that samples it itself (:mod:`hexapod_env.walker.fast`): ``(args of
         plain_sample, phase start [s], next phase's start [s], swing duration [s])``, the
         times as :meth:`sample` and :meth:`stance_mask` compare them; None where the phase
         is not plain or the plan has ended."""

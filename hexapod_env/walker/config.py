@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from hexapod_env.checks import check_integer, check_real
 from hexapod_env.control import PDGains
 from hexapod_env.control.pinv import VARIANTS as PINV_VARIANTS
+from hexapod_env.energy import meter_step
 from hexapod_env.jit import kernel
 from hexapod_env.model import robot
 from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
@@ -26,6 +27,11 @@ BAD_STATE_WARNINGS = (3, 4, 5)
 MAX_QP_EVERY = 100
 """Most physics steps per optimiser solve [-]: 0.1 s at 1 kHz, one body-env action period
 (longer blocks follow references planned too long ago to be a closed-loop controller)."""
+
+
+SLIP_EVERY = 10
+"""Physics steps between slip and tracking-error samples when traces are off (also sampled
+at every stance change)."""
 
 
 @kernel
@@ -53,6 +59,23 @@ def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings)
     if height < fall_height or up < cos_tilt:
         return FELL
     return 0
+
+
+@kernel
+def meter_and_check(meter, qvel_before, applied, dt, checks) -> int:
+    """After a physics step: eq. (12)'s energy of the step into the meter
+    (:func:`~hexapod_env.energy.meter_step`), then :func:`state_check`'s code.
+
+    Args:
+        meter: ``(acc, c, r, regen)``: the meter's accumulator and power coefficients.
+        qvel_before: Joint velocities before the step (18,) [rad/s].
+        applied: The actuators' torque of the step (18,) [N·m]. dt: The step [s].
+        checks: The arguments of :func:`state_check`.
+    """
+    acc, c, r, regen = meter
+    meter_step(acc, c, r, regen, qvel_before, applied, dt)
+    qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings = checks
+    return state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings)
 
 
 @kernel
@@ -112,18 +135,10 @@ class WalkerConfig:
         fall_height: Trunk height above the terrain below which the robot has fallen [m].
         fall_tilt_deg: Trunk tilt from the terrain normal beyond which it has fallen [deg].
         record: Keep per-step traces (power, forces, tracking error, ...).
-        compiled_held: Run the held steps between two solves in one compiled call each
-            (:mod:`hexapod_env.walker.held_steps`; bit-identical, used only without traces and where
-            numba and MuJoCo's C library load). False steps them from Python (for comparison).
-        compiled_solve: Run each solve step whose warm optimiser step is accepted in one
-            compiled call (:mod:`hexapod_env.walker.warm_step`; bit-identical, for the QP
-            controllers with the DAQP solver on the ``"mujoco"`` dynamics, under the same
-            conditions as ``compiled_held``). False solves every step from Python.
-        compiled_run: With ``compiled_solve``, walk a plain plan (no modulator, a phase
-            without offsets or height law of its own) on from such a step, solve and held
-            steps alike, until the stance set changes or a warm step is refused, in one
-            compiled call (:mod:`hexapod_env.walker.warm_run`; bit-identical). False leaves one
-            compiled call per solve step (for comparison).
+        fast: Take each solve step whose warm optimiser step is accepted through one compiled
+            call (:mod:`hexapod_env.walker.fast`; bit-identical, for the QP controllers with
+            the DAQP solver on the ``"mujoco"`` dynamics). False solves every step through
+            the layers' Python APIs (the reference, for comparison).
     """
 
     controller: str = "energy"
@@ -140,9 +155,7 @@ class WalkerConfig:
     fall_height: float = 0.3
     fall_tilt_deg: float = 30.0
     record: bool = True
-    compiled_held: bool = True
-    compiled_solve: bool = True
-    compiled_run: bool = True
+    fast: bool = True
 
     def __post_init__(self):
         check_integer("qp_every", self.qp_every, 1, MAX_QP_EVERY)

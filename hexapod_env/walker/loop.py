@@ -27,16 +27,18 @@ from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.model import robot
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.walker.actuation import reference_controls, torque_control, use_pd_actuators
-from hexapod_env.walker.compiled import SLIP_EVERY, CompiledSteps
 from hexapod_env.walker.config import (
     DIVERGED,
+    SLIP_EVERY,
     WARNED,
     WalkerConfig,
     WalkResult,
+    meter_and_check,
     slip_sample,
     state_check,
     tracking_error,
 )
+from hexapod_env.walker.fast import FastSolve
 from hexapod_env.walker.plan_state import plan_target, set_plan_state
 from hexapod_env.walker.traces import Traces
 
@@ -49,7 +51,7 @@ _NO_FORCES = np.zeros((robot.N_LEGS, 3))
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
 
 
-class Walker(CompiledSteps):
+class Walker:
     """Planner, controller and MuJoCo physics in one loop.
 
     Args:
@@ -131,44 +133,70 @@ class Walker(CompiledSteps):
         self.max_slip = 0.0
         self.max_tracking_error = 0.0
         self.traces = Traces() if self.config.record else None
-        self.last_output = None
-        self.last_plan = None
-        # The block of steps between two solves: its controls and position references.
-        n = self.config.qp_every
-        self._controls = np.zeros((n, robot.N_JOINTS))
-        self._q_refs = np.zeros((n, robot.N_JOINTS))
-        self._q_ref = self._q_refs[0]
+        self._last_output = self._last_plan = None
         self._block_stance: np.ndarray | None = None
         self._block_row = self._block_left = 0
         self._bind()
 
     def _bind(self) -> None:
-        """Views into MjData and the compiled paths' arguments, fetched once per reset (MjData's
-        buffers stay put across resets); a copied or unpickled walker binds its own."""
-        self._warnings = self.data.warning.number
-        self._trunk_xmat = self.data.xmat[self.index.trunk_body]
-        self._joint_qvel = self.data.qvel[6:]
-        self._ctrl = self.data.ctrl
-        self._applied = self.data.actuator_force
+        """Views into MjData and the fast solve step's arenas, made once per reset (MjData's
+        buffers stay put across resets); a copied or unpickled walker makes its own."""
+        d = self.data
+        self._warnings = d.warning.number
+        self._trunk_xmat = d.xmat[self.index.trunk_body]
+        self._joint_qvel = d.qvel[6:]
+        self._ctrl = d.ctrl
+        self._applied = d.actuator_force
         self._qvel_before = np.zeros(robot.N_JOINTS)
-        power = self.meter.model
-        self._power_args = (power.c, power.r, power.regen)
         self._checks = (
-            self.data.qpos,
-            self.data.qvel,
+            d.qpos,
+            d.qvel,
             self._trunk_xmat,
             self.normal,
             self.config.fall_height,
             self._cos_tilt,
             self._warnings,
         )
-        self._setup_compiled()
+        power = self.meter.model
+        self._meter = (self.meter.accumulator, power.c, power.r, power.regen)
+        # The block of steps between two solves: its controls and position references.
+        self._fast = FastSolve(self) if self.config.fast and FastSolve.available(self) else None
+        if self._fast is not None:
+            self._controls, self._q_refs = self._fast.controls, self._fast.q_refs
+            self._M = self._fast.mass_matrix
+        else:
+            n = self.config.qp_every
+            self._controls = np.zeros((n, robot.N_JOINTS))
+            self._q_refs = np.zeros((n, robot.N_JOINTS))
+        self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
+
+    def __getstate__(self) -> dict:
+        # The fast step's arenas hold views into this walker's MjData: a copy makes its own.
+        self.last_output  # noqa: B018 - made now, while the fast step's buffers hold it
+        state = self.__dict__.copy()
+        state.pop("_fast", None)
+        return state
 
     def __setstate__(self, state: dict) -> None:
-        # A copy's arrays are its own: re-create the views into its MjData and, for the
-        # compiled paths, the addresses of its own MuJoCo structures and buffers.
         self.__dict__.update(state)
+        controls, q_refs = self._controls, self._q_refs
         self._bind()
+        self._controls[:], self._q_refs[:] = controls, q_refs
+
+    @property
+    def last_output(self):
+        """The controller output of the last solve step (None before the first)."""
+        if self._last_output is None and self._last_plan is not None:
+            self._last_output = self._fast.output()
+        return self._last_output
+
+    @property
+    def last_plan(self):
+        """The plan sample of the last solve step (None before the first)."""
+        plan = self._last_plan
+        if type(plan) is float:  # the fast step sampled a plain phase at this time
+            plan = self._last_plan = self._plan(plan)
+        return plan
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
@@ -191,38 +219,35 @@ class Walker(CompiledSteps):
     def replan(self) -> None:
         """Make the next step sample the plan and solve anew (e.g. after a new action)."""
         self._block_left = 0
+        if self._fast is not None:
+            self._fast.replan()
 
     def step(self) -> bool:
         """Advance one physics step; returns False once the walk has stopped.
 
         A new optimiser solve (and plan sample) starts a block of at most ``qp_every`` steps,
         cut short when the plan's stance set changes; within it the actuators follow the
-        controls computed at its start (:mod:`hexapod_env.walker.actuation`).
+        controls computed at its start (:mod:`hexapod_env.walker.actuation`). A fatal MuJoCo
+        error stops the walk with ``stop_reason`` "mujoco_error:<MuJoCo's message>".
         """
-        self._step(1)
+        if self.stop_reason:
+            return False
+        try:
+            self._step()
+        except mujoco.FatalError as error:
+            self._ctrl[:] = 0.0
+            self.stop_reason = f"mujoco_error:{error}"
         return not self.stop_reason
 
-    def _step(self, limit: int) -> int:
-        """One step as :meth:`step`; a compiled solve step may run up to ``limit`` steps in
-        all (its held steps, and on a plain plan further blocks: :meth:`_compiled_step`).
-        Returns the number of steps run."""
-        if self.stop_reason:
-            return 0
+    def _step(self) -> None:
+        """One physics step of the walk: the only place the walk steps MuJoCo."""
         m, d = self.model, self.data
         t_before = d.time
         stance = self.stance_mask(t_before)
         self._qvel_before[:] = self._joint_qvel
-        done = 0
         if self._block_left == 0 or stance is not self._block_stance:
-            plan, stepped = None, False
-            if self._compiled_solve:
-                plan, stepped, done = self._compiled_step(t_before, stance, limit)
-                if plan is None:  # every step ran compiled
-                    return done
-                t_before = d.time  # after the ``done`` compiled steps, in the same stance
-            if not stepped:
-                mujoco.mj_step1(m, d)
-            status = self._solve(t_before, stance, plan)
+            mujoco.mj_step1(m, d)
+            status = self._solve(t_before, stance)
             mujoco.mj_step2(m, d)
         else:
             row = self._block_row
@@ -233,25 +258,16 @@ class Walker(CompiledSteps):
             status = "held"
             mujoco.mj_step(m, d)
         self.status_counts[status] = self.status_counts.get(status, 0) + 1
-        self.meter.update(self._qvel_before, self._applied, self.dt)
+        code = meter_and_check(self._meter, self._qvel_before, self._applied, self.dt, self._checks)
         self._steps += 1
-        self._check(t_before, stance, status)
-        return 1 + done
+        self._check(t_before, stance, status, code)
 
     def advance(self, n_steps: int) -> bool:
         """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of
-        :meth:`step` would, bit for bit; returns False once the walk has stopped.
-
-        Runs of held steps go to one compiled call each (:mod:`hexapod_env.walker.held_steps`)
-        where available, which is most steps with ``qp_every`` > 1; with compiled solve steps
-        (:mod:`hexapod_env.walker.warm_step`) a block's solve and held steps are often one call.
-        """
-        left = int(n_steps)
-        while left > 0 and not self.stop_reason:
-            k = self._held_run(left) if self._compiled_held and self._block_left else 0
-            if k == 0:
-                k = max(self._step(left), 1)
-            left -= k
+        :meth:`step`; returns False once the walk has stopped."""
+        for _ in range(int(n_steps)):
+            if not self.step():
+                break
         return not self.stop_reason
 
     def steps_until(self, end_time: float) -> int:
@@ -279,9 +295,21 @@ class Walker(CompiledSteps):
             return self.planner.sample(t)
         return self.modulator.sample(self.planner, t)
 
-    def _solve(self, t: float, stance: np.ndarray, plan=None) -> str:
-        """Plan sample (unless given), optimiser solve and the controls of a new block;
-        returns the status."""
+    def _solve(self, t: float, stance: np.ndarray) -> str:
+        """Plan sample, optimiser solve and the controls of a new block, after ``mj_step1``;
+        returns the status. The fast solve step (:mod:`hexapod_env.walker.fast`) answers
+        where it can, else the readable reference path below."""
+        plan = None if self.modulator is None else self._plan(t)
+        if self._fast is not None:
+            mujoco.mj_fullM(self.model, self.data, self._M)
+            if self._fast.solve(t, stance, plan):
+                self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
+                return "solved"
+        return self._reference_solve(t, stance, plan)
+
+    def _reference_solve(self, t: float, stance: np.ndarray, plan=None) -> str:
+        """:meth:`_solve` through the layers' Python APIs (``plan``: the sample at ``t``,
+        if taken)."""
         ctrl, d = self.controller, self.data
         if plan is None:
             plan = self._plan(t)
@@ -322,10 +350,16 @@ class Walker(CompiledSteps):
             self.stop_reason = "divergence"
             controls[0] = 0.0
         self._ctrl[:] = controls[0]
-        self._q_ref = q_refs[0]
-        self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
-        self.last_output, self.last_plan = out, plan
+        self._start_block(stance, n, out, plan)
         return out.info.status
+
+    def _start_block(self, stance: np.ndarray, n: int, out, plan) -> None:
+        """A new block of ``n`` steps from the solve step's output ``out`` and plan sample
+        ``plan`` (or the time [s] of a plain plan's sample, taken again if asked for);
+        ``out`` None: the fast step's, made if asked for (:attr:`last_output`)."""
+        self._q_ref = self._q_refs[0]
+        self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
+        self._last_output, self._last_plan = out, plan
 
     def _check(self, t_before: float, stance: np.ndarray, status: str, code=None) -> None:
         """After a step: stop on a bad state (``code`` of :func:`state_check`, computed here

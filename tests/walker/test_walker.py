@@ -256,8 +256,8 @@ def test_replan_forces_a_solve_on_the_next_step():
 
 
 def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
-    """Through Python's plan samples (compiled runs sample in their kernel, see below)."""
-    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, compiled_run=False))
+    """Through the reference's plan samples (the fast step samples in its kernel, below)."""
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, fast=False))
     walker.reset()
     sample = walker.planner.sample
     calls = []
@@ -277,9 +277,9 @@ def test_singular_plan_sample_stops_the_walk_without_actuating_nan():
 
 
 @pytest.mark.parametrize("qp_every", [1, 4])
-def test_a_non_finite_plan_in_a_compiled_run_stops_the_walk_without_actuating_nan(qp_every):
+def test_a_non_finite_plan_in_the_fast_step_stops_the_walk_without_actuating_nan(qp_every):
     walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=qp_every, record=False))
-    assert walker._compiled_run
+    assert walker._fast is not None
     walker.advance(60)
     k = walker.planner._phase_index(walker.time)
     coef = walker.planner._kernel(k).sample_args[1]  # the affine terms the kernel samples

@@ -1,0 +1,420 @@
+"""The walker's fast solve step: plan sample to actuator controls in one compiled call.
+
+Most solve steps of a walk keep the previous step's optimal active set. For them the chain
+plan sample → eq. (41)'s target → J_c → the warm force distribution → eq. (41)'s output →
+the block's controls is a fixed sequence of the layers' own kernels
+(:func:`~hexapod_env.planner.sampling.plain_sample`,
+:func:`~hexapod_env.walker.plan_state._target_acceleration`,
+:func:`~hexapod_env.dynamics.foot_jacobians`,
+:func:`~hexapod_env.control.qp_controller.warm_distribution`,
+:func:`~hexapod_env.control.base.eq41_output`,
+:func:`~hexapod_env.walker.actuation.reference_controls`), which :func:`solve_kernel` runs
+back to back. MuJoCo is called only through its Python bindings, around the kernel, by the
+walker's one loop (:meth:`~hexapod_env.walker.Walker.step`): ``mj_step1``, ``mj_fullM``,
+this kernel, ``mj_step2``.
+
+Whatever the kernel cannot finish (a new stance set, a guess that fails the KKT check, a
+non-finite input or output, a swing torque over its limit) it refuses before touching the
+actuators, and the walker runs the readable reference solve for that step instead
+(:meth:`~hexapod_env.walker.Walker._solve`), which reaches the same kernels through the
+layers' Python APIs: an accepted fast step is bit-identical to it (``tests/walker``).
+
+The kernel's fixed arrays reach it as two float *arenas* with a table of named offsets
+(:class:`Arena`): one per walk (the mass-matrix buffer, gains, the block's controls, the plan
+buffers) and one per stance set (copies of the controller's warm-step statics).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hexapod_env.control.base import _finite, eq41_output
+from hexapod_env.control.energy_qp import _energy_objective
+from hexapod_env.control.problem import contact_frame, stance_layout
+from hexapod_env.control.qp_controller import (
+    DYNAMICS_TOL,
+    OBJECTIVE_ENERGY,
+    QPController,
+    warm_distribution,
+)
+from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
+from hexapod_env.jit import kernel
+from hexapod_env.model import robot
+from hexapod_env.planner.sampling import plain_sample
+from hexapod_env.walker.actuation import reference_controls
+from hexapod_env.walker.plan_state import _target_acceleration, stance_indices
+
+ACCEPTED, REFUSED = 0, 1
+"""Codes of :func:`solve_kernel`."""
+
+
+class Arena:
+    """Named arrays carved out of one contiguous buffer, so that a kernel receives them as
+    one array and a table of ``(offset, rows, columns)``.
+
+    Args:
+        shapes: Name → shape ((n,) or (rows, columns)) of each array, in order.
+        dtype: Element type of the buffer.
+    """
+
+    def __init__(self, shapes: dict[str, tuple[int, ...]], dtype=np.float64):
+        rows, offset = [], 0
+        for shape in shapes.values():
+            r, c = (1, shape[0]) if len(shape) == 1 else shape
+            rows.append((offset, r, c))
+            offset += r * c
+        self.buffer = np.zeros(offset, dtype=dtype)
+        self.layout = np.array(rows, dtype=np.int64).reshape(len(rows), 3)
+        self._views = {}
+        for (name, shape), (start, r, c) in zip(shapes.items(), rows, strict=True):
+            self._views[name] = self.buffer[start : start + r * c].reshape(shape)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The named array (a view into :attr:`buffer`)."""
+        return self._views[name]
+
+
+@kernel
+def vector(buffer, layout, i):
+    """Row ``i`` of an :class:`Arena`'s table as a flat view of its buffer."""
+    start = layout[i, 0]
+    return buffer[start : start + layout[i, 1] * layout[i, 2]]
+
+
+@kernel
+def matrix(buffer, layout, i):
+    """Row ``i`` of an :class:`Arena`'s table as a (rows, columns) view of its buffer."""
+    start, rows, cols = layout[i, 0], layout[i, 1], layout[i, 2]
+    return buffer[start : start + rows * cols].reshape((rows, cols))
+
+
+# Rows of the walk arena (:class:`FastSolve`) and of a stance set's float and int arenas.
+W_M, W_QDD, W_ROT, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = 0, 1, 2, 3, 4, 5, 6, 7
+W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS = 8, 9, 10, 11, 12
+S_JC, S_PROBLEM, S_FRICTION, S_H, S_F, S_C, S_LOWER, S_UPPER = 0, 1, 2, 3, 4, 5, 6, 7
+S_POWER_C, S_POWER_R, S_POWER_REGEN, S_SCALARS, S_X, S_TAU_OPT, S_WORLD = range(8, 15)
+I_SITES, I_LEGS, I_FLAT, I_SJ, I_STARTS, I_CHAINS, I_ROOTS, I_COUNTS = range(8)
+
+
+@kernel
+def solve_kernel(plain, tau, params, coef, swing, basis, state, walk, stance, warm):
+    """One warm solve step after ``mj_step1`` and ``mj_fullM``: the block's controls
+    written and the first of them in ``ctrl``, or a refusal with the actuators untouched.
+
+    Args:
+        plain, tau, params, coef, swing, basis: Whether to sample a plain phase at its local
+            time ``tau`` [s] into the walk arena's plan buffers (:func:`plain_sample`, with
+            that phase's arguments); else the caller has written the plan sample there.
+        state: ``(qpos, qvel, qfrc_bias, cdof, subtree_com, site_xpos, trunk_xmat, ctrl)``,
+            views into MjData.
+        walk: ``(buffer, layout)`` of the walk arena (M already written by ``mj_fullM``).
+        stance: ``(buffer, layout, ints, int_layout)`` of the stance set's arenas.
+        warm: ``(side, new_side, objective, measured)``: the guessed active set, the buffer
+            for the new one, how the objective changes (:data:`OBJECTIVE_ENERGY`: eq. (13)'s
+            terms of ω, else constant) and whether ω is the measured joint velocity (else q̇_d).
+
+    Returns:
+        (code, predicted power [W]): :data:`ACCEPTED` or :data:`REFUSED`.
+    """
+    qpos, qvel, h, cdof, subtree_com, site_xpos, xmat, ctrl = state
+    wb, wl = walk
+    sb, sl, si, sil = stance
+    side, new_side, objective, measured = warm
+    joints, vectors = matrix(wb, wl, W_JOINTS), matrix(wb, wl, W_VECTORS)
+    if plain:
+        plain_sample(tau, params, coef, swing, basis, joints, vectors)
+    q, qd, qdd_joints = joints[0], joints[1], joints[2]
+    M, qdd, scalars = matrix(wb, wl, W_M), vector(wb, wl, W_QDD), vector(wb, wl, W_SCALARS)
+    _target_acceleration(vectors[2], vectors[4], qdd_joints, xmat, qdd)
+    Jc = matrix(sb, sl, S_JC)
+    sites, legs = vector(si, sil, I_SITES), vector(si, sil, I_LEGS)
+    chains, roots = matrix(si, sil, I_CHAINS), vector(si, sil, I_ROOTS)
+    foot_jacobians(cdof, subtree_com, site_xpos, sites, legs, chains, roots, Jc)
+    finite = _finite(q) and _finite(qd) and _finite(qdd) and _finite(qpos) and _finite(qvel)
+    if not (finite and _finite(M) and _finite(h) and _finite(Jc)):
+        return REFUSED, 0.0
+    sj, f = vector(si, sil, I_SJ), vector(sb, sl, S_F)
+    power_c, power_r = vector(sb, sl, S_POWER_C), vector(sb, sl, S_POWER_R)
+    power_regen = vector(sb, sl, S_POWER_REGEN)
+    joint_q, joint_qd = qpos[7:], qvel[6:]
+    omega = joint_qd if measured else qd
+    if objective == OBJECTIVE_ENERGY:
+        _energy_objective(power_c, power_regen, omega, sj, f)
+    s = vector(sb, sl, S_SCALARS)
+    H, C = matrix(sb, sl, S_H), matrix(sb, sl, S_C)
+    qp = (H, f, C, vector(sb, sl, S_LOWER), vector(sb, sl, S_UPPER), int(s[0]))
+    limit = vector(wb, wl, W_LIMIT)
+    static = (
+        sj,
+        vector(sb, sl, S_PROBLEM),
+        matrix(sb, sl, S_FRICTION),
+        s[1],
+        limit,
+        qp,
+        (s[2], s[3]),
+        (power_c, power_r, power_regen),
+        vector(si, sil, I_STARTS),
+    )
+    tau_opt, world = vector(sb, sl, S_TAU_OPT), vector(sb, sl, S_WORLD)
+    out = (vector(sb, sl, S_X), new_side, tau_opt, world, vector(si, sil, I_COUNTS))
+    code, residual, predicted = warm_distribution(
+        (M, h, Jc), qdd, matrix(wb, wl, W_ROT), static, side, omega, out
+    )
+    if code != 0 or not residual <= scalars[1]:
+        return REFUSED, 0.0
+    kp, kd = vector(wb, wl, W_KP), vector(wb, wl, W_KD)
+    tau_out, forces = vector(wb, wl, W_TAU), matrix(wb, wl, W_FORCES)
+    forces[:] = 0.0
+    flat = vector(si, sil, I_FLAT)
+    if eq41_output(tau_opt, world, flat, kp, kd, q, joint_q, qd, joint_qd, limit, tau_out, forces):
+        return REFUSED, 0.0
+    controls, q_refs = matrix(wb, wl, W_CONTROLS), matrix(wb, wl, W_QREFS)
+    if not reference_controls(tau_opt, kp, kd, q, qd, qdd_joints, scalars[0], controls, q_refs):
+        return REFUSED, 0.0
+    for j in range(ctrl.shape[0]):
+        ctrl[j] = controls[0, j]
+    return ACCEPTED, predicted
+
+
+class StanceEntry:
+    """The fast step's arrays for one stance set: copies of the controller's warm-step
+    statics (:meth:`QPController.warm_call`) and the step's outputs, in two arenas, and the
+    pair of buffers the new active set alternates between.
+
+    Args:
+        legs: Stance legs (indices). call: The controller's warm call for them.
+        dynamics: The MuJoCo dynamics backend (foot sites, chains, tree roots).
+    """
+
+    def __init__(self, legs: tuple[int, ...], call, dynamics: MujocoDynamics):
+        sj, problem, friction, normal_min, _, qp, tols, power, starts = call.static
+        H, f, C, lower, upper, n_eq = qp
+        self.legs, self.key, self.qp, self.static = legs, call.key, call.qp, call.static
+        nv = dynamics.model.nv
+        floats = Arena(
+            {
+                "Jc": (3 * len(legs), nv),
+                "problem": problem.shape,
+                "friction": friction.shape,
+                "H": H.shape,
+                "f": f.shape,
+                "C": C.shape,
+                "lower": lower.shape,
+                "upper": upper.shape,
+                "power_c": power[0].shape,
+                "power_r": power[1].shape,
+                "power_regen": power[2].shape,
+                "scalars": (4,),
+                "x": (qp[0].shape[0],),
+                "tau_opt": (robot.N_JOINTS,),
+                "world": (3 * len(legs),),
+            }
+        )
+        for name, value in (("friction", friction), ("H", H), ("f", f), ("C", C)):
+            floats[name][:] = value
+        floats["lower"][:], floats["upper"][:] = lower, upper
+        for name, value in zip(("power_c", "power_r", "power_regen"), power, strict=True):
+            floats[name][:] = value
+        floats["scalars"][:] = (n_eq, normal_min, *tols)
+        sites, leg_array = dynamics.stance_arrays(legs)
+        columns = (
+            ("sites", sites),
+            ("legs", leg_array),
+            ("flat_index", stance_layout(legs)),
+            ("sj", sj),
+            ("starts", starts),
+            ("chains", dynamics.chains),
+            ("roots", dynamics.roots),
+            ("counts", np.zeros(len(call.qp.row_kinds), dtype=np.int64)),
+        )
+        ints = Arena({name: value.shape for name, value in columns}, dtype=np.int64)
+        for name, value in columns:
+            ints[name][:] = value
+        self.floats, self.ints = floats, ints
+        self.arenas = (floats.buffer, floats.layout, ints.buffer, ints.layout)
+        self.sides = (np.empty_like(call.side), np.empty_like(call.side))
+
+    def new_side(self, side: np.ndarray) -> np.ndarray:
+        """The buffer for the next active set: whichever of the pair ``side`` is not."""
+        first, second = self.sides
+        return second if side is first else first
+
+
+class FastSolve:
+    """:func:`solve_kernel` for one walker: its walk arena, built once per reset, and an
+    entry per stance set (:class:`StanceEntry`).
+
+    Available (:meth:`available`) for the QP controllers on the DAQP backend with MuJoCo's
+    dynamics and an objective the kernel can write (``warm_objective``).
+
+    Args:
+        walker: The walker (its model, data, controller, dynamics, planner).
+    """
+
+    def __init__(self, walker):
+        self.walker = walker
+        ctrl, model = walker.controller, walker.model
+        n, nv = walker.config.qp_every, model.nv
+        self.arena = Arena(
+            {
+                "M": (nv, nv),
+                "qdd": (nv,),
+                "rot": (3, 3),
+                "kp": (robot.N_JOINTS,),
+                "kd": (robot.N_JOINTS,),
+                "tau_limit": (robot.N_JOINTS,),
+                "controls": (n, robot.N_JOINTS),
+                "q_refs": (n, robot.N_JOINTS),
+                "joints": (3, robot.N_JOINTS),
+                "vectors": (17, 3),
+                "tau": (robot.N_JOINTS,),
+                "forces": (robot.N_LEGS, 3),
+                "scalars": (2,),
+            }
+        )
+        a = self.arena
+        a["rot"][:] = contact_frame(walker.normal)
+        a["kp"][:], a["kd"][:] = ctrl.gains.kp, ctrl.gains.kd
+        a["tau_limit"][:] = ctrl.tau_limit
+        a["scalars"][:] = (walker.dt, DYNAMICS_TOL**2)
+        d = walker.data
+        self._state = (
+            d.qpos,
+            d.qvel,
+            d.qfrc_bias,
+            d.cdof,
+            d.subtree_com,
+            d.site_xpos,
+            d.xmat[walker.index.trunk_body],
+            d.ctrl,
+        )
+        self._walk = (a.buffer, a.layout)
+        self._no_phase = (np.zeros(18), np.zeros((1, 1, 1)), np.zeros(1, dtype=bool))
+        self._no_phase += (np.zeros((8, 51)),)
+        self._entries: dict[tuple[int, ...], StanceEntry] = {}
+        self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
+        self._phase = (None, 0.0, 0.0)  # the last plain phase met (:meth:`_plain_phase`)
+        self._objective = (ctrl.warm_objective, ctrl.velocity == "measured")
+        self.last = None
+        """(entry, predicted power [W], solve time [s]) of the last accepted step."""
+
+    @staticmethod
+    def available(walker) -> bool:
+        """Whether the walker's controller and dynamics have the fast solve step."""
+        ctrl = walker.controller
+        return (
+            isinstance(ctrl, QPController)
+            and hasattr(ctrl.backend, "warm_side")
+            and ctrl.warm_objective is not None
+            and isinstance(walker.dynamics, MujocoDynamics)
+        )
+
+    @property
+    def controls(self) -> np.ndarray:
+        """The block's controls (qp_every, 18), shared with the walker."""
+        return self.arena["controls"]
+
+    @property
+    def q_refs(self) -> np.ndarray:
+        """The block's position references (qp_every, 18), shared with the walker."""
+        return self.arena["q_refs"]
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """The (nv, nv) buffer that ``mj_fullM`` fills before :meth:`solve`."""
+        return self.arena["M"]
+
+    def solve(self, t: float, stance: np.ndarray, plan=None) -> bool:
+        """The solve step at time ``t`` [s] for the plan's stance mask ``stance`` (6,), after
+        ``mj_step1`` and ``mj_fullM``; returns whether it was accepted (else nothing was
+        written to the actuators: solve from Python).
+
+        Args:
+            plan: The plan sample at ``t`` (a modulated plan's); None samples the planner's
+                own phase in the kernel, or refuses where that phase is not plain.
+        """
+        entry = self._entry if stance is self._mask else self._find(stance)
+        if entry is None:
+            return False
+        ctrl = self.walker.controller
+        side = ctrl.backend.warm_side(entry.key)
+        if side is None:
+            return False
+        if plan is None:
+            phase = self._phase
+            if not phase[1] <= t < phase[2]:  # another phase: as the planner compares
+                phase = self._phase = self._plain_phase(t)
+            if phase[0] is None:
+                return False
+            plain, tau, (params, coef, swing, basis) = True, t - phase[1], phase[0]
+        else:
+            plain, tau, (params, coef, swing, basis) = False, 0.0, self._no_phase
+            self._write_plan(plan)
+        new_side = entry.new_side(side)
+        begin = time.perf_counter()
+        code, predicted = solve_kernel(
+            plain,
+            tau,
+            params,
+            coef,
+            swing,
+            basis,
+            self._state,
+            self._walk,
+            entry.arenas,
+            (side, new_side, *self._objective),
+        )
+        if code != ACCEPTED:
+            return False
+        ctrl.backend.accept_warm(entry.key, new_side)
+        ctrl.keep(self.arena["tau"].copy())
+        self.last = (entry, predicted, time.perf_counter() - begin)
+        return True
+
+    def replan(self) -> None:
+        """Forget the phase last met (the plan may have changed)."""
+        self._phase = (None, 0.0, 0.0)
+
+    def output(self):
+        """The :class:`~hexapod_env.control.base.ControlOutput` of the last accepted step
+        (copies), with its info."""
+        entry, predicted, solve_time = self.last
+        ctrl, a = self.walker.controller, self.arena
+        info = ctrl.warm_info(entry.qp, predicted, entry.ints["counts"])
+        info.solve_time = solve_time
+        forces = a["forces"].copy()
+        return ctrl.commit(a["tau"].copy(), entry.floats["tau_opt"].copy(), forces, info)
+
+    def _plain_phase(self, t: float) -> tuple:
+        """``(sampling arguments or None, start [s], end [s])`` of the planner's phase at
+        time ``t`` [s] (:meth:`~hexapod_env.planner.Planner.plain_phase`); arguments None
+        where it is not plain (the range then covers ``t`` only)."""
+        phase = self.walker.planner.plain_phase(t)
+        if phase is None:
+            return None, t, t
+        return phase[0], phase[1], phase[2]
+
+    def _write_plan(self, plan) -> None:
+        """A plan sample's targets into the plan buffers (the kernel reads them there)."""
+        joints, vectors = self.arena["joints"], self.arena["vectors"]
+        joints[0], joints[1], joints[2] = plan.q, plan.qd, plan.qdd
+        vectors[2], vectors[4] = plan.body_acceleration, plan.body_angular_acceleration
+
+    def _find(self, stance: np.ndarray) -> StanceEntry | None:
+        """The entry of a stance mask, made once the controller's warm step has statics for
+        it (its H is constant by then: :meth:`QPController.warm_call` answers only after a
+        solve of the set); None before."""
+        legs = stance_indices(stance)
+        entry = self._entries.get(legs)
+        if entry is None:
+            call = self.walker.controller.warm_call(legs, None)
+            if call is None:
+                return None
+            entry = self._entries[legs] = StanceEntry(legs, call, self.walker.dynamics)
+        self._mask, self._entry = stance, entry
+        return entry
+
+
+__all__ = ["ACCEPTED", "REFUSED", "Arena", "FastSolve", "StanceEntry", "solve_kernel"]
