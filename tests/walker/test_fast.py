@@ -113,9 +113,10 @@ def test_swing_torque_limit_steps_walk_as_the_reference(kernel_codes, controller
     _assert_same_walk(quick, reference)
 
 
-@pytest.mark.parametrize("slope", [10.0, 20.0])
-def test_slopes_walk_as_the_reference(slope):
-    quick, reference = (_walk(f, "energy", 2, 600, slope_deg=slope) for f in (True, False))
+@pytest.mark.parametrize("gait, slope", [("tripod", 10.0), ("tripod", 20.0), ("quadruped", 0.0)])
+def test_gaits_and_slopes_walk_as_the_reference(gait, slope):
+    walks = (_walk(f, "energy", 2, 600, gait=gait, slope_deg=slope) for f in (True, False))
+    quick, reference = walks
     assert quick.status_counts["solved"] > 100
     _assert_same_walk(quick, reference)
 
@@ -272,8 +273,8 @@ for fast in (True, False):
                 if modulated:
                     w.modulator = PassThrough()
                 assert w.advance(150), w.stop_reason
-                counts.append(w.status_counts.get("solved", 0))
-print(len(counts), min(counts))
+                counts.append(sum(w.status_counts.values()))
+print(len(counts), min(counts), max(counts))
 """
 
 
@@ -289,8 +290,8 @@ def test_every_path_walks_with_numba_bounds_checking(tmp_path):
         env=env,
     )
     assert out.returncode == 0, out.stderr[-3000:]
-    n, least = map(int, out.stdout.split())
-    assert n == 32 and least > 0
+    n, least, most = map(int, out.stdout.split())
+    assert n == 32 and least == most == 150
 
 
 def test_the_walker_imports_and_walks_without_numba():
