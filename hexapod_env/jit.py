@@ -3,11 +3,38 @@
 The controllers and the walker run a handful of tiny array computations every physics step
 (3×3 inverses, 24×24 products, eq. 13's power, eq. 41's PD term). As NumPy expressions each
 is a dozen array operations of 1–5 µs of call overhead apiece; compiled, each kernel is one
-call of about a microsecond. :func:`kernel` compiles a function in numba's nopython mode with
-an on-disk cache (one folder per version of the package's sources: :func:`cache_folder`), so
-only the first run after a change pays the compilation (about a minute).
-``error_model="numpy"`` makes a division by zero give ±inf or NaN, as NumPy does, instead of
-raising.
+call of about a microsecond. :func:`kernel` compiles a function in numba's nopython mode
+with an on-disk cache, so only the first process after a change of the sources pays the
+compilation (about a minute); every later one, a Ray or subprocess worker included, loads
+the machine code from disk. ``error_model="numpy"`` makes a division by zero give ±inf or
+NaN, as NumPy does, instead of raising.
+
+**The cache cannot go stale.** numba keys a cached kernel on the source of the file that
+defines it only, so a kernel calling one from another module would keep running that
+callee's old machine code after the callee changed (in a working copy, or after an upgrade
+that leaves an old cache behind). Each version of the package's sources (and numba's) gets
+its own folder instead, named by their digest (:func:`package_digest`): a process running
+other sources never reads a kernel compiled from them.
+
+**Only numba's public configuration is used.** :func:`kernel` points numba's documented
+cache directory (``numba.config.CACHE_DIR``, the ``NUMBA_CACHE_DIR`` setting) at that folder
+while it creates the package's dispatcher, which fixes its cache path then, and restores the
+previous value at once: the user's own numba code keeps the user's setting.
+
+Where the folder lives (:func:`cache_roots`, first writable one wins, :func:`cache_folder`):
+
+1. ``<NUMBA_CACHE_DIR>/hexapod_env/kernels-<digest>`` when the user has set numba's cache
+   directory: the package's kernels go where the user sends numba's, in a folder of their own;
+2. ``hexapod_env/__pycache__/kernels-<digest>`` beside the sources (a checkout or an editable
+   install);
+3. ``$XDG_CACHE_HOME/hexapod_env/kernels-<digest>`` (default ``~/.cache``): a read-only
+   install (system site-packages, a container image) shares one per-user cache;
+4. none of these writable: no cache, kernels are compiled in each process, with one
+   :class:`RuntimeWarning` saying so. The same holds where ``NUMBA_CACHE_LOCATOR_CLASSES``
+   replaces numba's locators (numba's cache directory then may not be consulted).
+
+Folders of older versions beyond the newest few are removed at import once a day old
+(:func:`prune_caches`).
 
 Without numba the kernels run unchanged as plain Python on NumPy arrays: the same results,
 only much slower. Kernels are therefore written in the subset both understand (loops over
@@ -21,7 +48,9 @@ import hashlib
 import inspect
 import os
 import shutil
+import threading
 import time
+import warnings
 from pathlib import Path
 
 try:
@@ -32,12 +61,16 @@ except ImportError:  # pragma: no cover - exercised only where numba is absent
 ENABLED = numba is not None
 """Whether kernels are compiled (numba importable)."""
 PACKAGE = Path(__file__).resolve().parent
+APP_NAME = PACKAGE.name
+"""The name of the package's folder in a shared cache directory."""
 KEEP_OLD_CACHES = 2
 """Caches of other package versions kept besides the current one (for processes still
 running older sources); older ones are removed at import once :data:`PRUNE_AGE` old."""
 PRUNE_AGE = 86400.0
 """Age [s] of an old version's cache folder before it may be removed (a process still running
 that version writes into it only while it compiles, which a day outlasts)."""
+OPTIONS = {"nogil": True, "error_model": "numpy"}
+"""numba's compilation options of every kernel (besides ``cache``)."""
 
 
 def package_digest(package: Path = PACKAGE) -> str:
@@ -70,105 +103,131 @@ def prune_caches(
             shutil.rmtree(path, ignore_errors=True)
 
 
-def _package_locator(folder: Path):
-    """A numba cache locator class that files the package's kernels under ``folder``, by
-    their folder in the package; None where this numba has no such hook."""
-    from numba.core import caching
-
-    impl = getattr(caching, "CacheImpl", None) or getattr(caching, "_CacheImpl", None)
-    base = getattr(caching, "InTreeCacheLocator", None)
-    base = base or getattr(caching, "_InTreeCacheLocator", None)
-    if not (impl and base and isinstance(getattr(impl, "_locator_classes", None), list)):
-        return None, None
-
-    class PackageLocator(base):
-        """numba's in-tree cache of a package file, moved into the folder of the package's
-        digest (:func:`cache_folder`)."""
-
-        def __init__(self, py_func, py_file):
-            super().__init__(py_func, py_file)
-            relative = Path(py_file).resolve().parent.relative_to(PACKAGE)
-            self._cache_path = str(folder / relative)
-
-        @classmethod
-        def from_function(cls, py_func, py_file):
-            if not _in_package(py_file):
-                return None
-            return super().from_function(py_func, py_file)
-
-    return impl, PackageLocator
+def user_cache_root() -> Path | None:
+    """The per-user cache folder of the package: ``$XDG_CACHE_HOME/hexapod_env``, or
+    ``~/.cache/hexapod_env`` where that variable is unset or not an absolute path (as the
+    XDG base directory specification asks); None where there is no home folder."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):
+        try:
+            base = str(Path.home() / ".cache")
+        except (RuntimeError, KeyError):  # no HOME and no password entry
+            return None
+    return Path(base) / APP_NAME
 
 
-def _in_package(path) -> bool:
+def cache_roots(package: Path = PACKAGE) -> tuple[Path, ...]:
+    """The folders that may hold the ``kernels-<digest>`` folders, in the order tried: the
+    user's numba cache directory (``NUMBA_CACHE_DIR``) if set, the package's
+    ``__pycache__``, then the per-user cache (:func:`user_cache_root`)."""
+    roots = []
+    user_dir = getattr(getattr(numba, "config", None), "CACHE_DIR", "")
+    if user_dir:
+        roots.append(Path(user_dir).expanduser() / APP_NAME)
+    roots.append(package / "__pycache__")
+    user_cache = user_cache_root()
+    if user_cache is not None:
+        roots.append(user_cache)
+    return tuple(roots)
+
+
+def writable(folder: Path) -> bool:
+    """Whether ``folder`` can be made (if missing) and a file written in it."""
     try:
-        Path(path).resolve().relative_to(PACKAGE)
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe-{os.getpid()}-{threading.get_ident()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError:
+        return False
+    return True
+
+
+def cache_folder(package: Path = PACKAGE) -> Path | None:
+    """The folder of the compiled kernels of this version of ``package``: the first writable
+    ``<root>/kernels-<digest>`` of :func:`cache_roots`, or None (no cache: kernels are
+    compiled in each process) with a :class:`RuntimeWarning` where none is writable or
+    ``NUMBA_CACHE_LOCATOR_CLASSES`` is set. Old versions' folders in that root are pruned
+    (:func:`prune_caches`)."""
+    if numba is None:
+        return None
+    if numba.config.CACHE_LOCATOR_CLASSES:
+        warnings.warn(
+            f"{APP_NAME}: NUMBA_CACHE_LOCATOR_CLASSES is set, so numba may not cache the "
+            "package's kernels where their version is known; they are compiled in each "
+            "process instead (about a minute at the first walk)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return None
+    name = "kernels-" + package_digest(package)[:20]
+    roots = cache_roots(package)
+    for root in roots:
+        if writable(root / name):
+            with contextlib.suppress(OSError):  # another process pruning: nothing lost
+                prune_caches(root, name)
+            return root / name
+    warnings.warn(
+        f"{APP_NAME}: no writable folder for the compiled-kernel cache (tried "
+        + ", ".join(str(root) for root in roots)
+        + "); kernels are compiled in each process (about a minute at the first walk). "
+        "Set NUMBA_CACHE_DIR or XDG_CACHE_HOME to a writable folder to cache them.",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return None
+
+
+CACHE_FOLDER = cache_folder()
+"""The package's kernel cache (:func:`cache_folder`); None: kernels are not cached."""
+
+
+@contextlib.contextmanager
+def numba_cache_dir(folder: Path):
+    """Point numba's cache directory (``numba.config.CACHE_DIR``) at ``folder`` inside the
+    ``with`` block, then restore the previous value (also on an exception)."""
+    saved = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = str(folder)
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = saved
+
+
+def in_folder(path, folder: Path) -> bool:
+    """Whether ``path`` (a str, a Path or None) lies inside ``folder``."""
+    if path is None:
+        return False
+    try:
+        Path(path).resolve().relative_to(folder.resolve())
     except (ValueError, OSError):
         return False
     return True
 
 
-def cache_folder() -> Path | None:
-    """Where the package's compiled kernels are cached: ``__pycache__/kernels-<digest>``
-    beside this module, or None (no cache: compiled in each process).
-
-    numba keys a cached kernel on the source of the file that defines it only, so a kernel
-    calling one from another module would keep running that callee's old machine code after
-    the callee changed (in a working copy, or after an upgrade that leaves ``__pycache__``
-    behind). Each version of the package's sources therefore gets its own folder, named by
-    their digest (:func:`package_digest`): a process running older sources reads and writes
-    only the folder of its own version. None where numba's cache locators cannot be
-    extended, are overridden by ``NUMBA_CACHE_LOCATOR_CLASSES``, or the folder is not
-    writable.
-    """
-    if numba is None or getattr(numba.config, "CACHE_LOCATOR_CLASSES", ""):
-        return None
-    name = "kernels-" + package_digest()[:20]
-    root = PACKAGE / "__pycache__"
-    folder = root / name
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        probe = folder / f".probe-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError:  # pragma: no cover - a read-only install
-        return None
-    global _LOCATOR
-    impl, _LOCATOR = _package_locator(folder)
-    if _LOCATOR is None:
-        return None
-    impl._locator_classes.insert(0, _LOCATOR)  # this import's own class (a copy has its own)
-    with contextlib.suppress(OSError):  # another process pruning: nothing lost
-        prune_caches(root, name)
-    return folder
-
-
-_LOCATOR = None
-"""The cache locator class of this import of the package (:func:`cache_folder`)."""
-CACHE_FOLDER = cache_folder()
-"""The package's kernel cache (:func:`cache_folder`); None: kernels are not cached."""
-
-
 def kernel(fn):
-    """Compile ``fn`` with numba (nopython, NumPy error model) when available; cached on
-    disk (:data:`CACHE_FOLDER`) if ``fn`` is defined in this package, so kernels defined
-    elsewhere (tests) that call the package's are compiled afresh in each process."""
+    """Compile ``fn`` with numba (nopython, NumPy error model) when available.
+
+    A function defined in this package is cached on disk in :data:`CACHE_FOLDER`: numba's
+    cache directory points there while the dispatcher is made (it fixes its cache path
+    then) and is restored right after. Should numba still choose another place (the folder
+    became unwritable since the import), the kernel gets no cache rather than one keyed on
+    its own file alone. Functions defined elsewhere (tests) that call the package's kernels
+    are compiled afresh in each process.
+    """
     if numba is None:  # pragma: no cover
         return fn
-    cache = CACHE_FOLDER is not None and _in_package(inspect.getfile(fn))
-    dispatcher = numba.njit(cache=cache, nogil=True, error_model="numpy")(fn)
-    if cache and type(_locator_of(dispatcher)) is not _LOCATOR:
-        # numba fell back to a cache keyed on this file alone (the package folder could not
-        # be written): no cache rather than one that can go stale.
-        from numba.core.caching import NullCache
-
-        dispatcher._cache = NullCache()
+    if CACHE_FOLDER is None or not in_folder(inspect.getfile(fn), PACKAGE):
+        return numba.njit(cache=False, **OPTIONS)(fn)
+    try:
+        with numba_cache_dir(CACHE_FOLDER):
+            dispatcher = numba.njit(cache=True, **OPTIONS)(fn)
+    except RuntimeError:  # numba found no writable place at all
+        return numba.njit(cache=False, **OPTIONS)(fn)
+    stats = getattr(dispatcher, "stats", None)  # None: NUMBA_DISABLE_JIT left fn as it is
+    if stats is not None and not in_folder(stats.cache_path, CACHE_FOLDER):
+        return numba.njit(cache=False, **OPTIONS)(fn)
     return dispatcher
-
-
-def _locator_of(dispatcher):
-    """The cache locator numba chose for ``dispatcher`` (None if it has none)."""
-    impl = getattr(getattr(dispatcher, "_cache", None), "_impl", None)
-    return getattr(impl, "_locator", None)
 
 
 if numba is not None:
@@ -180,4 +239,13 @@ else:  # pragma: no cover
         return items
 
 
-__all__ = ["CACHE_FOLDER", "ENABLED", "cache_folder", "kernel", "package_digest", "unroll"]
+__all__ = [
+    "CACHE_FOLDER",
+    "ENABLED",
+    "cache_folder",
+    "cache_roots",
+    "kernel",
+    "package_digest",
+    "unroll",
+    "user_cache_root",
+]
