@@ -19,9 +19,12 @@ other sources never reads a kernel compiled from them.
 **Only numba's public configuration is used.** :func:`kernel` points numba's documented
 cache directory (``numba.config.CACHE_DIR``, the ``NUMBA_CACHE_DIR`` setting) at that folder
 while it creates the package's dispatcher, which fixes its cache path then, and restores the
-previous value at once: the user's own numba code keeps the user's setting.
+previous value at once: the user's own numba code keeps the user's setting. (A thread
+decorating its own ``cache=True`` function at that very moment, while another imports this
+package, would see the package's folder: import the package first in threaded code.)
 
-Where the folder lives (:func:`cache_roots`, first writable one wins, :func:`cache_folder`):
+Where the folder lives (:func:`cache_roots`, first writable one wins, :func:`cache_folder`;
+chosen once, when this module is first imported):
 
 1. ``<NUMBA_CACHE_DIR>/hexapod_env/kernels-<digest>`` when the user has set numba's cache
    directory: the package's kernels go where the user sends numba's, in a folder of their own;
@@ -147,8 +150,13 @@ def cache_folder(package: Path = PACKAGE) -> Path | None:
     """The folder of the compiled kernels of this version of ``package``: the first writable
     ``<root>/kernels-<digest>`` of :func:`cache_roots`, or None (no cache: kernels are
     compiled in each process) with a :class:`RuntimeWarning` where none is writable or
-    ``NUMBA_CACHE_LOCATOR_CLASSES`` is set. Old versions' folders in that root are pruned
-    (:func:`prune_caches`)."""
+    ``NUMBA_CACHE_LOCATOR_CLASSES`` is set.
+
+    The probe of the chosen folder (a file written and removed) renews its time stamp: a
+    version in use counts as recently changed, so the processes of other versions that
+    share its root keep it. Old versions' folders in that root are pruned
+    (:func:`prune_caches`).
+    """
     if numba is None:
         return None
     if numba.config.CACHE_LOCATOR_CLASSES:

@@ -153,6 +153,15 @@ def test_choosing_the_folder_prunes_old_versions_in_its_root(
     )
 
 
+def test_the_folder_in_use_counts_as_recent_for_other_versions_pruning(tmp_path, no_user_settings):
+    pkg = _package(tmp_path)
+    folder = jit.cache_folder(pkg)
+    stamp = time.time() - 86400.0 * 5
+    os.utime(folder, (stamp, stamp))  # filled days ago, unchanged since
+    assert jit.cache_folder(pkg) == folder
+    assert time.time() - folder.stat().st_mtime < 3600.0
+
+
 def test_old_versions_beyond_the_newest_few_are_pruned_once_a_day_old(tmp_path):
     root = tmp_path / "__pycache__"
     for i in range(7):  # kernels-01..03 changed 1-3 hours ago, kernels-04..06 days ago
