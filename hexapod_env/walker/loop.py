@@ -35,7 +35,6 @@ from hexapod_env.walker.config import (
     WalkResult,
     meter_and_check,
     slip_sample,
-    state_check,
     tracking_error,
 )
 from hexapod_env.walker.fast import FastSolve
@@ -230,14 +229,7 @@ class Walker:
         controls computed at its start (:mod:`hexapod_env.walker.actuation`). A fatal MuJoCo
         error stops the walk with ``stop_reason`` "mujoco_error:<MuJoCo's message>".
         """
-        if self.stop_reason:
-            return False
-        try:
-            self._step()
-        except mujoco.FatalError as error:
-            self._ctrl[:] = 0.0
-            self.stop_reason = f"mujoco_error:{error}"
-        return not self.stop_reason
+        return self.advance(1)
 
     def _step(self) -> None:
         """One physics step of the walk: the only place the walk steps MuJoCo."""
@@ -260,14 +252,26 @@ class Walker:
         self.status_counts[status] = self.status_counts.get(status, 0) + 1
         code = meter_and_check(self._meter, self._qvel_before, self._applied, self.dt, self._checks)
         self._steps += 1
-        self._check(t_before, stance, status, code)
+        if (
+            code
+            or d.time <= t_before  # MuJoCo's silent reset leaves the clock at zero
+            or self._steps % SLIP_EVERY == 0
+            or stance is not self._was_stance
+            or self.traces is not None
+        ):
+            self._check(t_before, stance, status, code)
 
     def advance(self, n_steps: int) -> bool:
         """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of
         :meth:`step`; returns False once the walk has stopped."""
-        for _ in range(int(n_steps)):
-            if not self.step():
-                break
+        try:
+            for _ in range(int(n_steps)):
+                if self.stop_reason:
+                    break
+                self._step()
+        except mujoco.FatalError as error:
+            self._ctrl[:] = 0.0
+            self.stop_reason = self.stop_reason or f"mujoco_error:{error}"
         return not self.stop_reason
 
     def steps_until(self, end_time: float) -> int:
@@ -361,14 +365,12 @@ class Walker:
         self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
         self._last_output, self._last_plan = out, plan
 
-    def _check(self, t_before: float, stance: np.ndarray, status: str, code=None) -> None:
-        """After a step: stop on a bad state (``code`` of :func:`state_check`, computed here
-        if None), record traces, sample slip."""
+    def _check(self, t_before: float, stance: np.ndarray, status: str, code: int) -> None:
+        """After a step: stop on a bad state (``code`` of :func:`state_check`), record traces,
+        sample slip."""
         d = self.data
         if self.stop_reason:
             return
-        if code is None:
-            code = state_check(*self._checks)
         if self._stop_on(code, d.time <= t_before):  # MuJoCo's reset leaves the clock at zero
             return
         if self.traces is not None:
