@@ -22,11 +22,13 @@ and solves the equality-constrained QP it defines,
     minimise ½ xᵀ D x + fᵀ x   subject to   a_iᵀ x = β_i  (i ∈ 𝒜),        D diagonal,
 
 by fixing the variables whose bounds are active and eliminating the rest through the Schur
-complement S = A_F D_F⁻¹ A_Fᵀ of the active rows (one small Cholesky factorisation). The
-result is accepted only if it satisfies the KKT conditions of the *whole* QP: every bound and
-row, active or not, holds within ``primal_tol`` (the active ones as equalities, so round-off
-from an ill-conditioned S cannot slip through) and every active inequality's multiplier has
-the sign of a binding constraint (within ``dual_tol``). For a convex QP those conditions are
+complement S = A_F D_F⁻¹ A_Fᵀ of the active rows (one small Cholesky factorisation), then
+refining x itself on the active rows (see :func:`_attempt`: x recovered from the multipliers
+alone misses those rows by ~1e-7 where D spans seven decades). The result is accepted only
+if it satisfies the KKT conditions of the *whole* QP: every bound and row, active or not,
+holds within ``primal_tol`` (the active ones as equalities, so round-off cannot slip
+through) and every active inequality's multiplier has the sign of a binding constraint
+(within ``dual_tol``). For a convex QP those conditions are
 sufficient for optimality, so an accepted step is the same optimum the full solver would
 return, to round-off. Otherwise nothing is returned and the caller runs the full solver.
 
@@ -88,7 +90,7 @@ NOT_OPTIMAL = 1
 DEPENDENT = 2
 """The active rows are (numerically) linearly dependent: S is not positive definite."""
 REFINEMENTS = 1
-"""Steps of iterative refinement of the multipliers on the active rows."""
+"""Steps of iterative refinement of the solution on the active rows (:func:`_attempt`)."""
 WARM_UPDATES = 3
 """Changes of the guessed active set that the controllers' warm step may make before it
 gives the step to the full solver (:func:`solve_on_active_set`'s ``updates``)."""
@@ -104,8 +106,8 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         ``lower``/``upper``, −1 for none) whose side to set to ``side`` next: the most
         violated inactive bound or row (made active at the violated bound) or, where the
         primal point is feasible, the active inequality whose multiplier is most negative
-        (made inactive). A primal violation of an active row, which only round-off from an
-        ill-conditioned S causes, suggests nothing.
+        (made inactive). A primal violation of an active row, which only round-off causes,
+        suggests nothing.
     """
     n, m = C.shape[1], C.shape[0]
     fixed = np.zeros(n, dtype=np.bool_)
@@ -152,23 +154,24 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
     if not cholesky(S, na):
         return DEPENDENT, -1, 0
     cho_solve(S, na, mu)
-    # x_F = −D_F⁻¹ (f + A_Fᵀ μ), then one step of iterative refinement on the active rows:
-    # D ranges over ~7 decades (the u variables' regularisation), so the first μ leaves
-    # residuals of ~1e-7 there; S δ = A x − β removes them.
+    # x_F = −D_F⁻¹ (f + A_Fᵀ μ) loses the active rows: where D is tiny (the u variables'
+    # regularisation, ~1e-10 against ~1e-3 for τ) x_F is a large multiple of a small
+    # difference, so μ's round-off (~1e-17) becomes ~1e-7 of x_F. Refining μ cannot mend that
+    # (its correction lies below μ's last digit), so x itself is refined: with the residual r
+    # of the active rows, S δ = r, x_F −= D_F⁻¹ A_Fᵀ δ and μ += δ (the projection onto the
+    # active rows in D's metric, keeping stationarity); one step leaves ~1e-13.
     grad = np.empty(n)
+    for i in range(n):
+        grad[i] = f[i]
+    for a in range(na):
+        r = rows[a]
+        for i in range(n):
+            grad[i] += C[r, i] * mu[a]
+    for i in range(n):
+        if not fixed[i]:
+            x[i] = -dinv[i] * grad[i]
     resid = np.empty(na)
-    for sweep in range(REFINEMENTS + 1):
-        for i in range(n):
-            grad[i] = f[i]
-        for a in range(na):
-            r = rows[a]
-            for i in range(n):
-                grad[i] += C[r, i] * mu[a]
-        for i in range(n):
-            if not fixed[i]:
-                x[i] = -dinv[i] * grad[i]
-        if sweep == REFINEMENTS:
-            break
+    for _ in range(REFINEMENTS):
         for a in range(na):
             r = rows[a]
             v = -beta[a]
@@ -179,6 +182,13 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         cho_solve(S, na, resid)
         for a in range(na):
             mu[a] += resid[a]
+        for i in range(n):
+            step = 0.0
+            for a in range(na):
+                step += C[rows[a], i] * resid[a]
+            grad[i] += step
+            if not fixed[i]:
+                x[i] -= dinv[i] * step
     # The checks are those of the plain KKT test, in the same arithmetic; the worst failure
     # of each kind is kept as the suggested change.
     worst_primal, add, add_side = -1.0, -1, 0
@@ -201,7 +211,7 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
             worst_dual, drop = -(mu[a] * side[n + r]), n + r
     off_bound = False
     for r in range(m):
-        # Every row is checked, the active ones too: an ill-conditioned S would show here.
+        # Every row is checked, the active ones too: round-off in the solve would show here.
         new_side[n + r] = 1 if r < n_eq else side[n + r]
         v = 0.0
         for i in range(n):
