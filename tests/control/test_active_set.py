@@ -1,11 +1,14 @@
 """The warm active-set step: exact on a correct guess, refused on a wrong one, same as DAQP."""
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
 
+import hexapod_env
 from hexapod_env.control import EnergyQP, TorqueQP
 from hexapod_env.control import qp as aset
+from hexapod_env.control.energy_qp import U_REGULARISATION, split_terms
 from hexapod_env.control.qp import INF, QP, DaqpBackend
 from hexapod_env.dynamics import MujocoDynamics
 from hexapod_env.model import robot
@@ -162,3 +165,76 @@ def test_compiled_warm_path_is_the_general_path(cls):
         assert a.info.predicted_power == b.info.predicted_power
         assert a.info.active == b.info.active and a.info.status == b.info.status
     assert fused.backend.warm_hits == general.backend.warm_hits > 250
+
+
+def split_regularised_qp(seed):
+    """The energy QP's shape with seeded random data: three stance legs, x = [τ (9); u (9)],
+    H = diag(2r, 2·U_REGULARISATION·r) (seven decades apart), f = [−g_v; g_u + g_v] of random
+    joint velocities, 6 base equalities on τ with a right-hand side of ~1e3, the rows
+    v = u − τ ≥ 0, u ≥ 0 and the torque limits as bounds (:mod:`hexapod_env.control.energy_qp`).
+    """
+    rng = np.random.default_rng(seed)
+    nf = 9
+    r = np.tile([2.24e-3, 5.4e-4, 5.4e-4], 3)  # the ElSpider's Joule coefficients [W/(N·m)²]
+    limit = np.tile([400.0, 1200.0, 800.0], 3)
+    qp = QP(2 * nf, 6 + nf, 6, [("base", 6), ("split", nf)])
+    qp.H[np.diag_indices(2 * nf)] = np.concatenate([2.0 * r, 2.0 * U_REGULARISATION * r])
+    g_u, g_v = split_terms(1.25, 0.0, rng.normal(0.0, 0.3, nf))  # the ElSpider's c, κη²
+    qp.f[:] = np.concatenate([-g_v, g_u + g_v])
+    base = rng.normal(size=(6, nf))
+    qp.C[:6, :nf] = base
+    qp.lo[:6] = qp.hi[:6] = base @ rng.uniform(-300.0, 300.0, nf)
+    qp.C[6:] = np.hstack([-np.eye(nf), np.eye(nf)])
+    qp.lo[6:] = 0.0
+    qp.lb[:nf], qp.ub[:nf] = -limit, limit
+    qp.lb[nf:] = 0.0
+    return qp
+
+
+HARD_SEEDS = range(12)
+
+
+@pytest.mark.parametrize("seed", HARD_SEEDS)
+def test_warm_step_on_daqps_active_set_passes_the_kkt_check(seed):
+    """With H spanning seven decades the warm step, given the active set DAQP finds optimal,
+    returns DAQP's solution and passes the check at the backend's own tolerance. (Recovering
+    x from the multipliers alone, as before, missed the active rows by 1e-7..1e-6 and was
+    refused here.)"""
+    qp = split_regularised_qp(seed)
+    daqp = DaqpBackend(warm_active_set=False)
+    res = daqp.solve(qp, "k")
+    assert res.ok
+    side = daqp._sides["k"]
+    assert np.count_nonzero(side[qp.n + qp.n_eq :]) > 0  # some v = u − τ ≥ 0 rows bind
+    x, new_side = np.empty(qp.n), np.empty_like(side)
+    tol = daqp.settings["primal_tol"]
+    code = aset.solve_on_active_set(
+        qp.H, qp.f, qp.C, qp.lower, qp.upper, qp.n_eq, side, tol, daqp.dual_tol, x, new_side
+    )
+    assert code == aset.ACCEPTED
+    np.testing.assert_allclose(x, res.x, rtol=0, atol=1e-10)
+    assert new_side.tolist() == side.tolist()
+
+
+@pytest.mark.parametrize(("qp_every", "bound"), [(1, 0.02), (4, 0.08)])
+def test_random_actions_stay_on_the_warm_step(qp_every, bound):
+    """Through gym.make, one env step of seeded random actions (1,560 physics steps): the
+    solves that leave the warm step for DAQP stay below ``bound``.
+
+    The DAQP calls left are those at the start of a stance phase: the first solve of a stance
+    set has no active set to start from, and the next one or two change more constraints
+    than :data:`~hexapod_env.control.qp.WARM_UPDATES` mends. This walk has four stance phases
+    and 8 (qp_every=1) or 9 (qp_every=4) DAQP calls; the bounds allow ~30, four times as many.
+    Before the warm step refined x itself, 468 of 1,560 (30 %) and 119 of 391 solves went to
+    DAQP.
+    """
+    env = gym.make(hexapod_env.GAIT_V1_ENV_ID, speed=0.1, qp_every=qp_every)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    env.step(rng.uniform(-1.0, 1.0, env.action_space.shape).astype(np.float32))
+    walker = env.unwrapped.walker
+    solves = sum(n for status, n in walker.status_counts.items() if status != "held")
+    daqp_calls = solves - walker.controller.backend.warm_hits
+    env.close()
+    assert solves > 350
+    assert 0 < daqp_calls <= bound * solves
