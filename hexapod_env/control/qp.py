@@ -180,15 +180,16 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
                     v += C[r, i] * x[i]
             resid[a] = v
         cho_solve(S, na, resid)
+        step = np.zeros(n)
         for a in range(na):
             mu[a] += resid[a]
+            r = rows[a]
+            for i in range(n):
+                step[i] += C[r, i] * resid[a]
         for i in range(n):
-            step = 0.0
-            for a in range(na):
-                step += C[rows[a], i] * resid[a]
-            grad[i] += step
+            grad[i] += step[i]
             if not fixed[i]:
-                x[i] -= dinv[i] * step
+                x[i] -= dinv[i] * step[i]
     # The checks are those of the plain KKT test, in the same arithmetic; the worst failure
     # of each kind is kept as the suggested change.
     worst_primal, add, add_side = -1.0, -1, 0
