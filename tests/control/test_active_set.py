@@ -198,8 +198,8 @@ HARD_SEEDS = range(12)
 def test_warm_step_on_daqps_active_set_passes_the_kkt_check(seed):
     """With H spanning seven decades the warm step, given the active set DAQP finds optimal,
     returns DAQP's solution and passes the check at the backend's own tolerance. (Recovering
-    x from the multipliers alone, as before, missed the active rows by 1e-7..1e-6 and was
-    refused here.)"""
+    x from the multipliers alone, as before, missed the active rows by 5e-8..3e-7: refused for
+    8 of these 12 seeds, 5e-8..1e-7 away from DAQP's solution for the other 4.)"""
     qp = split_regularised_qp(seed)
     daqp = DaqpBackend(warm_active_set=False)
     res = daqp.solve(qp, "k")
