@@ -39,6 +39,10 @@ class PhaseSchedule:
             any joint target of the first two periods is unreachable or outside the limits.
     """
 
+    _span: tuple | None = None
+    """The support phase of the last :meth:`~hexapod_env.planner.Planner.stance_mask` query:
+    (start [s], end [s], swing duration [s], swing stance mask); None once the plan changes."""
+
     def __init__(self, config: PlannerConfig | None = None, n_phases: int | None = None):
         self.config = config if config is not None else PlannerConfig()
         if n_phases is not None and (
@@ -117,6 +121,7 @@ class PhaseSchedule:
         self._truncate(self._used)
         self._phases.set_config(config)
         self.config = config
+        self._span = None
 
     def ensure_phase(self, k: int) -> Phase:
         """Generate phases up to ``k`` and check their reachability and joint limits.
@@ -133,6 +138,7 @@ class PhaseSchedule:
             raise ValueError(f"phase index must be < n_phases = {self.n_phases}, got {k}")
         self._generate(k)
         self._used = max(self._used, k + 1)
+        self._span = None
         return self._phases[k]
 
     def _generate(self, k: int) -> None:
@@ -151,6 +157,7 @@ class PhaseSchedule:
     def _truncate(self, n: int) -> None:
         self._phases.truncate(n)
         del self._kernels[n:]
+        self._span = None
 
     def _kernel(self, k: int) -> PhaseKernel:
         """Float kernel of phase ``k``, built on first use and kept."""

@@ -143,14 +143,20 @@ class Planner(PhaseSchedule):
 
         The returned read-only mask is the very object :meth:`sample` would return, so two
         instants of the same support phase give the identical object (``is`` compares them).
-        Like :meth:`sample`, the first query in a new phase builds that phase.
+        Like :meth:`sample`, the first query in a new phase builds that phase. Queries within
+        the phase of the last one (once per physics step) compare ``t`` with its span only.
         """
+        span = self._span
+        if span is not None and span[0] <= t < span[1]:  # the bounds of _phase_index
+            return span[3] if t - span[0] < span[2] else _ALL_STANCE
         k = self._built_phase(t)
         if k is None:
             return _ALL_STANCE
         kernel = self._kernel(k)
-        tau = t - self._phases.starts[k]
-        return kernel.swing_stance if tau < kernel.swing_duration else _ALL_STANCE
+        start = self._phases.starts[k]
+        span = (start, self._phases.start_time(k + 1), kernel.swing_duration, kernel.swing_stance)
+        self._span = span
+        return span[3] if t - start < span[2] else _ALL_STANCE
 
     def plain_phase(self, t: float) -> tuple | None:
         """The compiled sampling arguments of the phase holding planner time ``t`` [s], for
