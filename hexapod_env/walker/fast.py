@@ -55,11 +55,19 @@ class Arena:
     one array and a table of ``(offset, rows, columns)``.
 
     Args:
-        shapes: Name → shape ((n,) or (rows, columns)) of each array, in order.
+        shapes: Name → shape ((n,) or (rows, columns)) of each array.
+        order: The names in the order of the table, as the kernels index it.
         dtype: Element type of the buffer.
+
+    Raises:
+        ValueError: if ``shapes`` does not list exactly ``order``, in that order.
     """
 
-    def __init__(self, shapes: dict[str, tuple[int, ...]], dtype=np.float64):
+    def __init__(
+        self, shapes: dict[str, tuple[int, ...]], order: tuple[str, ...], dtype=np.float64
+    ):
+        if tuple(shapes) != order:
+            raise ValueError(f"arena arrays must be {order}, in that order; got {tuple(shapes)}")
         rows, offset = [], 0
         for shape in shapes.values():
             r, c = (1, shape[0]) if len(shape) == 1 else shape
@@ -90,12 +98,19 @@ def matrix(buffer, layout, i):
     return buffer[start : start + rows * cols].reshape((rows, cols))
 
 
-# Rows of the walk arena (:class:`FastSolve`) and of a stance set's float and int arenas.
-W_M, W_QDD, W_ROT, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = 0, 1, 2, 3, 4, 5, 6, 7
-W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS = 8, 9, 10, 11, 12
-S_JC, S_PROBLEM, S_FRICTION, S_H, S_F, S_C, S_LOWER, S_UPPER = 0, 1, 2, 3, 4, 5, 6, 7
-S_POWER_C, S_POWER_R, S_POWER_REGEN, S_SCALARS, S_X, S_TAU_OPT, S_WORLD = range(8, 15)
-I_SITES, I_LEGS, I_FLAT, I_SJ, I_STARTS, I_CHAINS, I_ROOTS, I_COUNTS = range(8)
+WALK_ROWS = ("M", "qdd", "rot", "kp", "kd", "tau_limit", "controls", "q_refs")
+WALK_ROWS += ("joints", "vectors", "tau", "forces", "scalars")
+"""The walk arena's arrays (:class:`FastSolve`), in the order of its table."""
+STANCE_ROWS = ("Jc", "problem", "friction", "H", "f", "C", "lower", "upper", "power_c")
+STANCE_ROWS += ("power_r", "power_regen", "scalars", "x", "tau_opt", "world")
+"""A stance set's float arena (:class:`StanceEntry`), in the order of its table."""
+STANCE_INT_ROWS = ("sites", "legs", "flat_index", "sj", "starts", "chains", "roots", "counts")
+"""A stance set's int arena, in the order of its table."""
+W_M, W_QDD, W_ROT, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = range(8)
+W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS = range(8, len(WALK_ROWS))
+S_JC, S_PROBLEM, S_FRICTION, S_H, S_F, S_C, S_LOWER, S_UPPER = range(8)
+S_POWER_C, S_POWER_R, S_POWER_REGEN, S_SCALARS, S_X, S_TAU_OPT, S_WORLD = range(8, len(STANCE_ROWS))
+I_SITES, I_LEGS, I_FLAT, I_SJ, I_STARTS, I_CHAINS, I_ROOTS, I_COUNTS = range(len(STANCE_INT_ROWS))
 
 
 @kernel
@@ -210,7 +225,8 @@ class StanceEntry:
                 "x": (qp[0].shape[0],),
                 "tau_opt": (robot.N_JOINTS,),
                 "world": (3 * len(legs),),
-            }
+            },
+            STANCE_ROWS,
         )
         for name, value in (("friction", friction), ("H", H), ("f", f), ("C", C)):
             floats[name][:] = value
@@ -229,7 +245,8 @@ class StanceEntry:
             ("roots", dynamics.roots),
             ("counts", np.zeros(len(call.qp.row_kinds), dtype=np.int64)),
         )
-        ints = Arena({name: value.shape for name, value in columns}, dtype=np.int64)
+        shapes = {name: value.shape for name, value in columns}
+        ints = Arena(shapes, STANCE_INT_ROWS, dtype=np.int64)
         for name, value in columns:
             ints[name][:] = value
         self.floats, self.ints = floats, ints
@@ -272,7 +289,8 @@ class FastSolve:
                 "tau": (robot.N_JOINTS,),
                 "forces": (robot.N_LEGS, 3),
                 "scalars": (2,),
-            }
+            },
+            WALK_ROWS,
         )
         a = self.arena
         a["rot"][:] = contact_frame(walker.normal)

@@ -307,3 +307,16 @@ def test_the_walker_imports_and_walks_without_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "{'solved': 5, 'held': 15}"
+
+
+def test_an_arena_names_its_arrays_in_the_order_of_its_table():
+    arena = fast.Arena({"a": (2, 3), "b": (4,)}, ("a", "b"))
+    assert arena.layout.tolist() == [[0, 2, 3], [6, 1, 4]]
+    arena["a"][1, 2], arena["b"][3] = 5.0, 7.0
+    assert arena.buffer[5] == 5.0 and arena.buffer[9] == 7.0
+    np.testing.assert_array_equal(fast.matrix(arena.buffer, arena.layout, 0), arena["a"])
+    np.testing.assert_array_equal(fast.vector(arena.buffer, arena.layout, 1), arena["b"])
+    with pytest.raises(ValueError, match="in that order"):
+        fast.Arena({"b": (4,), "a": (2, 3)}, ("a", "b"))
+    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
+    assert walker._fast.arena.layout.shape == (len(fast.WALK_ROWS), 3)
