@@ -303,6 +303,35 @@ def test_stance_mask_is_the_sample_stance(gait):
         planner.stance_mask(-1.0)
 
 
+def test_stance_mask_in_any_order_at_the_edges_and_after_a_new_config():
+    """stance_mask answers within the last query's phase from that phase's span: the very
+    mask a sample gives, whatever the order of the queries, at the exact phase and swing
+    edges and after set_config re-plans the coming phases (as the gait env does)."""
+    config = PlannerConfig(speed=0.1)
+    planner = Planner(config)
+    edges = []
+    for k in range(4):
+        start = planner.phase_start_time(k)
+        planner.ensure_phase(k)
+        swing_end = start + planner._kernel(k).swing_duration
+        for t in (start, swing_end):
+            edges += [t, math.nextafter(t, 0.0), math.nextafter(t, math.inf)]
+        t = math.nextafter(swing_end, 0.0)
+        for _ in range(8):  # the times whose local time is the swing duration itself
+            t = math.nextafter(t, math.inf)
+            if t - start == planner._kernel(k).swing_duration:
+                edges.append(t)
+    rng = np.random.default_rng(0)
+    times = edges + list(rng.uniform(0.0, planner.phase_end_time(3), 200))
+    for t in rng.permutation(times):
+        assert planner.stance_mask(float(t)) is planner.sample(float(t)).stance
+    boundary = planner.phase_start_time(4)
+    planner.stance_mask(math.nextafter(boundary, 0.0))  # phase 3's span, then a new config
+    planner.set_config(PlannerConfig(speed=0.2))
+    for t in np.linspace(boundary - 0.2, planner.phase_end_time(6), 301):
+        assert planner.stance_mask(float(t)) is planner.sample(float(t)).stance
+
+
 @pytest.mark.parametrize("body_motion", ["stop_and_go", "continuous"])
 def test_compiled_plain_path_equals_the_general_one(body_motion):
     from hexapod_env.planner.trajectory import _JOINT_ROWS
