@@ -19,7 +19,6 @@ shipped ones, nothing can make a zip from elsewhere safe.
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +26,7 @@ import numpy as np
 
 from hexapod_env.experiments.provenance import sha256
 from hexapod_env.resources import AGENTS
+from hexapod_env.rl.run_folder import saved_beside
 
 MANIFEST = "manifest.json"
 """Per policy folder: ``{"files": {name: sha256}}`` for every other file in it."""
@@ -173,13 +173,7 @@ def unpickle_vecnormalize(path: Path):
 def beside(model_zip: Path, suffix: str) -> Path | None:
     """The statistics file with ``suffix`` saved with a model, or None: ``vecnormalize<suffix>``
     beside it, else a checkpoint's ``model_vecnormalize_<N>_steps<suffix>``."""
-    model_zip = Path(model_zip)
-    plain = model_zip.with_name(f"{STATS_NAME}{suffix}")
-    if plain.is_file():
-        return plain
-    m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
-    found = model_zip.with_name(f"{m[1]}_{STATS_NAME}_{m[2]}_steps{suffix}") if m else None
-    return found if found is not None and found.is_file() else None
+    return saved_beside(model_zip, STATS_NAME, suffix)
 
 
 def find_statistics(model_zip: Path) -> Path | None:

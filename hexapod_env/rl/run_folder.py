@@ -23,17 +23,17 @@ CHECKPOINT_NAME = re.compile(r"model_(\d+)_steps\.zip")
 """CheckpointCallback's file names (``name_prefix="model"``)."""
 
 
-def saved_beside(model_zip: Path, name: str) -> Path | None:
-    """A file saved with a model, or None: ``<name>.pkl`` beside it (best, final and shipped
-    models), else the one CheckpointCallback writes beside ``model_<N>_steps.zip``,
-    ``model_<name>_<N>_steps.pkl``."""
+def saved_beside(model_zip: Path, name: str, suffix: str = ".pkl") -> Path | None:
+    """A file saved with a model, or None: ``<name><suffix>`` beside it (best, final and
+    shipped models), else the one CheckpointCallback writes beside ``model_<N>_steps.zip``,
+    ``model_<name>_<N>_steps<suffix>``."""
     model_zip = Path(model_zip)
-    beside = model_zip.with_name(f"{name}.pkl")
-    if beside.exists():
+    beside = model_zip.with_name(f"{name}{suffix}")
+    if beside.is_file():
         return beside
     m = re.fullmatch(r"(.*)_(\d+)_steps\.zip", model_zip.name)
-    checkpoint = model_zip.with_name(f"{m[1]}_{name}_{m[2]}_steps.pkl") if m else None
-    return checkpoint if checkpoint is not None and checkpoint.exists() else None
+    checkpoint = model_zip.with_name(f"{m[1]}_{name}_{m[2]}_steps{suffix}") if m else None
+    return checkpoint if checkpoint is not None and checkpoint.is_file() else None
 
 
 def vecnormalize_for(model_zip: Path) -> Path | None:
