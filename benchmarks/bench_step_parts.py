@@ -47,9 +47,9 @@ def main(argv=None) -> None:
     bindings = types.SimpleNamespace(**{n: getattr(mujoco, n) for n in dir(mujoco)})
     for name in PARTS:
         setattr(bindings, name, timed(totals, name, getattr(mujoco, name)))
-    loop.mujoco = bindings
+    loop.mujoco = fast.mujoco = bindings
     fast.solve_kernel = timed(totals, "fast solve kernel", fast.solve_kernel)
-    fast.FastSolve.solve = timed(totals, "fast step (kernel included)", fast.FastSolve.solve)
+    fast.FastSolve.solve = timed(totals, "fast step (mj_fullM, kernel)", fast.FastSolve.solve)
     loop.meter_and_check = timed(totals, "meter and check", loop.meter_and_check)
     walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=args.qp_every))
     walker.run(0.3)  # compile and warm up
@@ -68,7 +68,8 @@ def main(argv=None) -> None:
     print(f"  bare mj_step        {bare / n * 1e6:6.1f} us")
     for key, value in totals.items():
         print(f"  {key:28s} {value / n * 1e6:6.1f} us per physics step")
-    accounted = sum(totals[k] for k in totals if k != "fast solve kernel")
+    inside = ("fast solve kernel", "mj_fullM")  # both timed within the fast step too
+    accounted = sum(value for key, value in totals.items() if key not in inside)
     print(f"  the rest (Python)   {(total - accounted) / n * 1e6:6.1f} us")
 
 

@@ -9,9 +9,9 @@ the block's controls is a fixed sequence of the layers' own kernels
 :func:`~hexapod_env.control.qp_controller.warm_distribution`,
 :func:`~hexapod_env.control.base.eq41_output`,
 :func:`~hexapod_env.walker.actuation.reference_controls`), which :func:`solve_kernel` runs
-back to back. MuJoCo is called only through its Python bindings, around the kernel, by the
-walker's one loop (:meth:`~hexapod_env.walker.Walker.step`): ``mj_step1``, ``mj_fullM``,
-this kernel, ``mj_step2``.
+back to back. MuJoCo is called only through its Python bindings, around the kernel: the
+walker's one loop (:meth:`~hexapod_env.walker.Walker.step`) runs ``mj_step1``, then
+:meth:`FastSolve.solve` (``mj_fullM`` and this kernel), then ``mj_step2``.
 
 Whatever the kernel cannot finish (a new stance set, a guess that fails the KKT check, a
 non-finite input or output, a swing torque over its limit) it refuses before touching the
@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 
+import mujoco
 import numpy as np
 
 from hexapod_env.control.base import _finite, eq41_output
@@ -309,6 +310,7 @@ class FastSolve:
             d.ctrl,
         )
         self._walk = (a.buffer, a.layout)
+        self._mass_matrix, self._tau = a["M"], a["tau"]
         self._no_phase = (np.zeros(18), np.zeros((1, 1, 1)), np.zeros(1, dtype=bool))
         self._no_phase += (np.zeros((8, 51)),)
         self._entries: dict[tuple[int, ...], StanceEntry] = {}
@@ -339,15 +341,10 @@ class FastSolve:
         """The block's position references (qp_every, 18), shared with the walker."""
         return self.arena["q_refs"]
 
-    @property
-    def mass_matrix(self) -> np.ndarray:
-        """The (nv, nv) buffer that ``mj_fullM`` fills before :meth:`solve`."""
-        return self.arena["M"]
-
     def solve(self, t: float, stance: np.ndarray, plan=None) -> bool:
         """The solve step at time ``t`` [s] for the plan's stance mask ``stance`` (6,), after
-        ``mj_step1`` and ``mj_fullM``; returns whether it was accepted (else nothing was
-        written to the actuators: solve from Python).
+        ``mj_step1``: MuJoCo's mass matrix, then :func:`solve_kernel`; returns whether it was
+        accepted (else nothing was written to the actuators: solve from Python).
 
         Args:
             plan: The plan sample at ``t`` (a modulated plan's); None samples the planner's
@@ -372,6 +369,8 @@ class FastSolve:
             self._write_plan(plan)
         new_side = entry.new_side(side)
         begin = time.perf_counter()
+        walker = self.walker
+        mujoco.mj_fullM(walker.model, walker.data, self._mass_matrix)
         code, predicted = solve_kernel(
             plain,
             tau,
@@ -387,7 +386,7 @@ class FastSolve:
         if code != ACCEPTED:
             return False
         ctrl.backend.accept_warm(entry.key, new_side)
-        ctrl.keep(self.arena["tau"].copy())
+        ctrl.keep(self._tau.copy())
         self.last = (entry, predicted, time.perf_counter() - begin)
         return True
 

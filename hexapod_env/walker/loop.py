@@ -162,7 +162,6 @@ class Walker:
         self._fast = FastSolve(self) if self.config.fast and FastSolve.available(self) else None
         if self._fast is not None:
             self._controls, self._q_refs = self._fast.controls, self._fast.q_refs
-            self._M = self._fast.mass_matrix
         else:
             n = self.config.qp_every
             self._controls = np.zeros((n, robot.N_JOINTS))
@@ -304,11 +303,9 @@ class Walker:
         returns the status. The fast solve step (:mod:`hexapod_env.walker.fast`) answers
         where it can, else the readable reference path below."""
         plan = None if self.modulator is None else self._plan(t)
-        if self._fast is not None:
-            mujoco.mj_fullM(self.model, self.data, self._M)
-            if self._fast.solve(t, stance, plan):
-                self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
-                return "solved"
+        if self._fast is not None and self._fast.solve(t, stance, plan):
+            self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
+            return "solved"
         return self._reference_solve(t, stance, plan)
 
     def _reference_solve(self, t: float, stance: np.ndarray, plan=None) -> str:
