@@ -207,7 +207,7 @@ class StanceEntry:
     def __init__(self, legs: tuple[int, ...], call, dynamics: MujocoDynamics):
         sj, problem, friction, normal_min, _, qp, tols, power, starts = call.static
         H, f, C, lower, upper, n_eq = qp
-        self.legs, self.key, self.qp, self.static = legs, call.key, call.qp, call.static
+        self.key, self.qp = call.key, call.qp
         nv = dynamics.model.nv
         floats = Arena(
             {
