@@ -6,6 +6,8 @@ Importing the package registers the Gymnasium environments:
 - ``hexapod_env/ElSpiderGait-v1``: the same with a wider action box (longer steps, lower
   step height, taller stance).
 - ``hexapod_env/ElSpiderBody-v0``: trunk speed scaling, height, pitch and roll at 10 Hz.
+- ``hexapod_env/ElSpiderBody-v1``: those and the footholds of the upcoming steps (step
+  length, step height, stance width) at 10 Hz.
 
 On a machine with no display (no ``DISPLAY`` or ``WAYLAND_DISPLAY``) and no ``MUJOCO_GL``
 set, importing the package sets ``MUJOCO_GL=egl``, so offscreen rendering works without a
@@ -25,6 +27,7 @@ __version__ = "0.1.0"
 GAIT_ENV_ID = "hexapod_env/ElSpiderGait-v0"
 GAIT_V1_ENV_ID = "hexapod_env/ElSpiderGait-v1"
 BODY_ENV_ID = "hexapod_env/ElSpiderBody-v0"
+BODY_V1_ENV_ID = "hexapod_env/ElSpiderBody-v1"
 
 register(
     id=GAIT_ENV_ID,
@@ -41,5 +44,10 @@ register(
     entry_point="hexapod_env.envs.body:ElSpiderBodyEnv",
     max_episode_steps=100,
 )
+register(
+    id=BODY_V1_ENV_ID,
+    entry_point="hexapod_env.envs.body:ElSpiderBodyV1Env",
+    max_episode_steps=300,
+)
 
-__all__ = ["BODY_ENV_ID", "GAIT_ENV_ID", "GAIT_V1_ENV_ID", "__version__"]
+__all__ = ["BODY_ENV_ID", "BODY_V1_ENV_ID", "GAIT_ENV_ID", "GAIT_V1_ENV_ID", "__version__"]

@@ -13,7 +13,7 @@ hexapod_env/ElSpiderGait-v0: &gait
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
 hexapod_env/ElSpiderGait-v1: *gait  # same observation and reward; only the action box differs
-hexapod_env/ElSpiderBody-v0:
+hexapod_env/ElSpiderBody-v0: &body
   n_envs: 2
   normalize: true
   policy: MlpPolicy
@@ -26,3 +26,4 @@ hexapod_env/ElSpiderBody-v0:
   train_freq: 1
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
+hexapod_env/ElSpiderBody-v1: *body  # same observation and reward; v1 adds the steps' plan to the action

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from gymnasium import spaces
 
+from hexapod_env.envs import phasing
 from hexapod_env.envs.base import ElSpiderBase
+from hexapod_env.envs.gait import gait_ranges
 from hexapod_env.envs.ranges import ActionRange, map_action
-from hexapod_env.planner import BodyOffset, quintic
+from hexapod_env.planner import BodyOffset, PlannerConfig, quintic
 
 BODY_ACTIONS = (
     ActionRange("speed_scale", 0.6, 1.0, 1.4, "-"),
@@ -159,3 +162,167 @@ class ElSpiderBodyEnv(ElSpiderBase):
 
     def gait_position(self) -> float:
         return super().gait_position() if math.isfinite(self.walker.time) else 0.0
+
+
+BODY_V1_ACTIONS = (
+    ActionRange("speed_scale", 0.6, 1.0, 1.4, "-"),
+    ActionRange("height_offset", -0.08, 0.0, 0.05, "m"),
+    ActionRange("pitch_offset", -0.1, 0.0, 0.1, "rad"),
+    ActionRange("roll_offset", -0.1, 0.0, 0.1, "rad"),
+    ActionRange("step_length", 0.06, 0.1, 0.25, "m"),
+    ActionRange("step_height", 0.03, 0.08, 0.12, "m"),
+    ActionRange("body_height", 0.42, 0.525, 0.75, "m"),
+    ActionRange("stance_width", -0.25, 0.0, 0.12, "m"),
+)
+"""Action dimensions of v1: v0's four trunk targets, then the upcoming steps' plan (as
+``ElSpiderGait-v1``'s rows): name, physical value at −1, 0 (nominal) and +1, unit."""
+
+_STEP_ROWS = ("step_length", "step_height", "body_height", "stance_width")
+"""The rows of :data:`BODY_V1_ACTIONS` that set the upcoming phases' planner configuration."""
+
+_TRUNK_ROWS = ("speed_scale", "height_offset", "pitch_offset", "roll_offset")
+"""The rows of :data:`BODY_V1_ACTIONS` the trajectory modulator blends, in its order."""
+
+NOMINAL_TRUNK = (1.0, 0.0, 0.0, 0.0)
+"""The nominal trunk target: clock rate 1, no height, pitch or roll offset."""
+
+OFFSET_CHECKS = (0.25, 0.5, 0.75, 1.0)
+"""Fractions of the action period at which a new trunk target is checked for reach [-]."""
+
+
+class ElSpiderBodyV1Env(ElSpiderBodyEnv):
+    """ElSpider hexapod: shape the trunk path and the footholds at 10 Hz (``ElSpiderBody-v1``).
+
+    ## Description
+    :class:`ElSpiderBodyEnv`'s trunk targets (clock rate, height, pitch and roll offsets,
+    each blended along a quintic over the 0.1 s) plus the plan of the upcoming steps: step
+    length, step height, body height and stance width. A phase's plan is fixed when it
+    starts, by the action in force then; the running phase is never re-planned, so the plan
+    stays continuous (the planner moves the trunk to a new body height from rest to rest
+    within the phase). Every phase that starts within an action's period (in planner
+    time, at the clock rate the action sets) is planned when the action arrives and checked
+    for reach and joint limits; an unreachable one is replaced by the nominal phase or a
+    recovery step, as in :class:`~hexapod_env.envs.gait.ElSpiderGaitEnv`
+    (:mod:`hexapod_env.envs.phasing`). The new trunk target is then checked at
+    :data:`OFFSET_CHECKS` of the period. Where the trunk would leave the legs' reach, it
+    holds its current offsets and clock rate for the period instead, or failing that
+    blends back to the nominal trunk; where none of them stays in reach, the episode ends
+    (``"plan_unreachable"``). The zero action is the paper's nominal plan, step for step
+    the same walk as ``ElSpiderBody-v0``'s zero action ("pure QP" baseline).
+
+    ## Action Space
+    ``Box(-1, 1, (8,), float32)``, piecewise-linear with 0 nominal:
+
+    | # | action | −1 | 0 | +1 | unit |
+    |---|--------|----|---|----|------|
+    | 0 | speed scaling (planner clock rate) | 0.6 | 1.0 | 1.4 | - |
+    | 1 | trunk height offset along the terrain normal | −0.08 | 0 | 0.05 | m |
+    | 2 | trunk pitch offset (positive: nose down) | −0.1 | 0 | 0.1 | rad |
+    | 3 | trunk roll offset | −0.1 | 0 | 0.1 | rad |
+    | 4 | step length of the upcoming steps (× 0.8 for wave) | 0.06 | 0.10 | 0.25 | m |
+    | 5 | step height of the upcoming steps | 0.03 | 0.08 | 0.12 | m |
+    | 6 | body height of the upcoming steps above the terrain | 0.42 | 0.525 | 0.75 | m |
+    | 7 | stance width of the upcoming footholds (< 0: nearer the trunk) | −0.25 | 0 | 0.12 | m |
+
+    A phase lasts its step length over the commanded speed in planner time, so at clock
+    rate 1 longer steps keep the commanded speed. Values outside [−1, 1] are clipped; NaN or
+    inf raise ``ValueError``; entries that are not real numbers raise ``TypeError``. A valid
+    action never raises. ``info`` gives ``phase_sources`` (the source of each phase planned
+    in the step: "action", "nominal" or "recovery"), ``trunk_source`` ("action", "hold" or
+    "nominal") and ``unreachable_action`` (True if either fell back).
+
+    ## Observation Space, Rewards, Starting State, Episode End, Arguments
+    As :class:`ElSpiderBodyEnv`, with ``max_episode_steps=300`` (30 s) when made with
+    gym.make: long enough that the start from rest and the change to the policy's stance
+    weigh little in an episode's CoT. The episode also ends with ``"plan_unreachable"``
+    where no phase or no trunk target is reachable (``trunk_source`` is then "").
+
+    ## Version History
+    - v1: the upcoming steps' plan (footholds and body height) in the action.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.action_ranges = gait_ranges(BODY_V1_ACTIONS, self.gait)
+        self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
+
+    def on_reset(self) -> None:
+        super().on_reset()
+        self._next_phase = 1  # phase 0, the nominal start-up, was handed out by reset
+
+    def foothold_config(self, values: dict) -> PlannerConfig:
+        """The planner configuration of the upcoming phases for an action's values.
+
+        Raises:
+            ValueError: where a value lies outside the planner's ranges.
+        """
+        steps = {name: values[name] for name in _STEP_ROWS}
+        return dataclasses.replace(self.nominal_config(self.commanded_speed), **steps)
+
+    def step(self, action):
+        a = self.check_action(action)
+        values = map_action(self.action_ranges, a)
+        t = self.walker.time
+        self.modulator.set_target(t, np.array([values[name] for name in _TRUNK_ROWS]))
+        sources = self._plan_footholds(t, values)
+        trunk = self._choose_trunk(t)
+        extra = {
+            "speed_scale": self.modulator.values(t + ACTION_PERIOD)[0][0],
+            "phase_sources": sources,
+            "trunk_source": trunk,
+            "unreachable_action": trunk != "action" or any(s != "action" for s in sources),
+        }
+        self._step_index += 1
+        if "" in sources or not trunk:  # nothing reachable from here: walk no further
+            self.walker.stop("plan_unreachable")
+            seg = {"energy": 0.0, "distance": 0.0, "duration": 0.0, "solver_failures": 0}
+        else:
+            seg = self.run_walker(self._step_index * ACTION_PERIOD)
+        return self.finish_step(seg, extra)
+
+    def _plan_footholds(self, t: float, values: dict) -> tuple[str, ...]:
+        """Plan every phase that starts by the end of this action's period; their sources."""
+        planner = self.walker.planner
+        tau_end = self.modulator.planner_time(t + ACTION_PERIOD)
+        try:
+            config = (("action", self.foothold_config(values)),)
+        except ValueError:  # outside the planner's ranges
+            config = ()
+        shortest = next(r.low for r in self.action_ranges if r.name == "step_length")
+        nominal = self.nominal_config(self.commanded_speed)
+        sources = []
+        k = self._next_phase
+        while planner.phase_start_time(k) <= tau_end and (
+            planner.n_phases is None or k < planner.n_phases
+        ):
+            fallbacks = phasing.recovery_configs(planner, k, nominal, shortest)
+            source = phasing.plan_phase(planner, k, config + fallbacks)
+            sources.append(source)
+            if not source:
+                break
+            k += 1
+        self._next_phase = k
+        return tuple(sources)
+
+    def _choose_trunk(self, t: float) -> str:
+        """Keep the action's trunk target if the plan stays in reach over the period with
+        it, else the first of: hold the trunk's current offsets and clock rate ("hold"),
+        or blend to the nominal trunk ("nominal"); returns which. Where none stays in
+        reach, returns ``""`` (with the nominal target set)."""
+        action = self.modulator.values(t + ACTION_PERIOD)[0]  # the goal of the new target
+        held = self.modulator.values(t)[0]
+        for source, goal in (("action", action), ("hold", held), ("nominal", NOMINAL_TRUNK)):
+            self.modulator.set_target(t, np.array(goal))
+            if self._trunk_reachable(t):
+                return source
+        return ""
+
+    def _trunk_reachable(self, t: float) -> bool:
+        """Whether the plan with the modulator's target stays in reach over the period."""
+        planner = self.walker.planner
+        for u in OFFSET_CHECKS:
+            try:
+                self.modulator.sample(planner, t + u * ACTION_PERIOD)
+            except ValueError:
+                return False
+        return True

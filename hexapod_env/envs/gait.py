@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 from gymnasium import spaces
 
+from hexapod_env.envs import phasing
 from hexapod_env.envs.base import ElSpiderBase
 from hexapod_env.envs.ranges import ActionRange, map_action
 from hexapod_env.planner.gaits import nominal_step_length
@@ -195,25 +196,12 @@ class ElSpiderGaitEnv(ElSpiderBase):
         )
 
     def recovery_configs(self, k: int) -> tuple:
-        """The fallbacks for phase ``k`` when the action's phase is unreachable, in order.
-
-        Each phase starts where phase ``k - 1`` left the trunk and the feet, so after a run of
-        long or short steps the nominal step from there can bring a support foot out of reach.
-        The recovery steps move the trunk by the box's shortest step (the ``step_length`` row's
-        value at −1) at the commanded speed, which keeps the support feet close to where the
-        last (checked) phase left them, and land the swing feet near their neutral positions,
-        so that the stance returns towards the nominal one within a gait period: first with
-        phase ``k - 1``'s body height and stance width (the trunk holds its posture), then with
-        the nominal ones.
-        """
-        nominal = self.nominal_config(self.commanded_speed)
+        """The fallbacks for phase ``k`` when the action's phase is unreachable, in order
+        (:func:`~hexapod_env.envs.phasing.recovery_configs`, with the box's shortest step,
+        the ``step_length`` row's value at −1)."""
         shortest = next(r.low for r in self.action_ranges if r.name == "step_length")
-        short = dataclasses.replace(nominal, step_length=shortest)
-        last = self.walker.planner.phase(k - 1).config
-        hold = dataclasses.replace(
-            short, body_height=last.body_height, stance_width=last.stance_width
-        )
-        return (("nominal", nominal), ("recovery", hold), ("recovery", short))
+        nominal = self.nominal_config(self.commanded_speed)
+        return phasing.recovery_configs(self.walker.planner, k, nominal, shortest)
 
     def plan_phase(self, k: int, action: np.ndarray) -> str:
         """Plan phase ``k`` for a clipped action; returns where the phase came from.
@@ -222,19 +210,11 @@ class ElSpiderGaitEnv(ElSpiderBase):
         :meth:`recovery_configs` (``"nominal"`` or ``"recovery"``), or ``""`` when none is
         (the planner is then left as it was, with phase ``k`` not generated).
         """
-        planner = self.walker.planner
         try:
             candidates = (("action", self.phase_config(action)),)
         except ValueError:  # outside the planner's ranges
             candidates = ()
-        for source, config in candidates + self.recovery_configs(k):
-            try:
-                planner.set_config(config)
-                planner.ensure_phase(k)
-            except ValueError:  # the legs' workspace or joint limits
-                continue
-            return source
-        return ""
+        return phasing.plan_phase(self.walker.planner, k, candidates + self.recovery_configs(k))
 
     def step(self, action):
         a = self.check_action(action)

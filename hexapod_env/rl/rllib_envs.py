@@ -24,6 +24,7 @@ RLLIB_NAMES = {
     "ElSpiderGait-v0": "hexapod_env/ElSpiderGait-v0",
     "ElSpiderGait-v1": "hexapod_env/ElSpiderGait-v1",
     "ElSpiderBody-v0": "hexapod_env/ElSpiderBody-v0",
+    "ElSpiderBody-v1": "hexapod_env/ElSpiderBody-v1",
 }
 """RLlib env name -> Gymnasium id."""
 

@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--env",
         default="hexapod_env/ElSpiderGait-v1",
-        help="registered env id (hexapod_env/ElSpiderGait-v0, -v1 or ElSpiderBody-v0)",
+        help="registered env id (hexapod_env/ElSpiderGait-v0 or -v1, ElSpiderBody-v0 or -v1)",
     )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
     p.add_argument("--run-dir", required=True, help="run folder; must not exist unless --resume")

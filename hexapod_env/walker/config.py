@@ -185,9 +185,10 @@ class WalkResult:
         energy: Metered electrical energy [J]. average_power: energy / duration [W].
         average_speed: distance / duration [m/s]. cot: E/(m g d) [-].
         stop_reason: "" for a completed walk, else "fall", "divergence", "plan_singular" (a
-            plan sample with non-finite joint targets), "mujoco_warning:…", or a reason a
-            task gave :meth:`~hexapod_env.walker.Walker.stop` (the environments'
-            "lost_ground:speed", "lost_ground:slip" and the gait envs' "plan_unreachable").
+            plan sample with non-finite joint targets), "plan_unreachable" (a modulated
+            trunk out of the legs' reach), "mujoco_warning:…", or a reason a task gave
+            :meth:`~hexapod_env.walker.Walker.stop` (the environments' "lost_ground:speed",
+            "lost_ground:slip" and "plan_unreachable" where no phase is reachable).
         solver_status: Count of controller calls per status name.
         warnings: MuJoCo warning counts by name (non-zero only).
         max_slip: Largest in-plane displacement of any stance foot within one stance

@@ -302,11 +302,21 @@ class Walker:
         """Plan sample, optimiser solve and the controls of a new block, after ``mj_step1``;
         returns the status. The fast solve step (:mod:`hexapod_env.walker.fast`) answers
         where it can, else the readable reference path below."""
-        plan = None if self.modulator is None else self._plan(t)
+        try:
+            plan = None if self.modulator is None else self._plan(t)
+        except ValueError:  # the modulated trunk out of the legs' reach: never actuate it
+            return self._halt("plan_unreachable")
         if self._fast is not None and self._fast.solve(t, stance, plan):
             self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
             return "solved"
         return self._reference_solve(t, stance, plan)
+
+    def _halt(self, reason: str) -> str:
+        """Stop the walk for ``reason`` in a solve step, with the actuators off; returns
+        ``reason`` as the step's status."""
+        self.stop_reason = reason
+        self._ctrl[:] = 0.0
+        return reason
 
     def _reference_solve(self, t: float, stance: np.ndarray, plan=None) -> str:
         """:meth:`_solve` through the layers' Python APIs (``plan``: the sample at ``t``,
@@ -326,9 +336,7 @@ class Walker:
             if all(np.isfinite(v).all() for v in (plan.q, plan.qd, plan.qdd)):
                 raise
             # A plan sample at a singular leg pose (NaN rates): stop, never actuate NaN.
-            self.stop_reason = "plan_singular"
-            self._ctrl[:] = 0.0
-            return "plan_singular"
+            return self._halt("plan_singular")
         n = self.config.qp_every
         controls, q_refs = self._controls, self._q_refs
         if out.info.status == "fallback_hold":  # apply the held torque itself, for one step

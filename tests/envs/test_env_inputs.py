@@ -7,7 +7,7 @@ import pytest
 
 import hexapod_env
 
-IDS = (hexapod_env.GAIT_ENV_ID, hexapod_env.BODY_ENV_ID)
+IDS = (hexapod_env.GAIT_ENV_ID, hexapod_env.BODY_ENV_ID, hexapod_env.BODY_V1_ENV_ID)
 
 BAD_KWARGS = [
     # point 3: qp_every

@@ -8,7 +8,12 @@ import pytest
 
 import hexapod_env
 
-ENV_IDS = (hexapod_env.GAIT_ENV_ID, hexapod_env.GAIT_V1_ENV_ID, hexapod_env.BODY_ENV_ID)
+ENV_IDS = (
+    hexapod_env.GAIT_ENV_ID,
+    hexapod_env.GAIT_V1_ENV_ID,
+    hexapod_env.BODY_ENV_ID,
+    hexapod_env.BODY_V1_ENV_ID,
+)
 GAITS = ("tripod", "quadruped", "wave")
 
 
@@ -62,7 +67,7 @@ def test_random_and_corner_actions_never_raise(env_id, gait):
     env.reset(seed=3)
     shape = env.action_space.shape
     actions = [env.action_space.sample() for _ in range(2)]
-    actions += [np.full(shape, -1.0), np.full(shape, 1.0), np.array([1.0, -1.0] * 3)[: shape[0]]]
+    actions += [np.full(shape, -1.0), np.full(shape, 1.0), np.array([1.0, -1.0] * 4)[: shape[0]]]
     for a in actions:
         obs, reward, term, trunc, info = env.step(np.asarray(a, np.float32))
         assert np.isfinite(obs).all() and np.isfinite(reward)

@@ -1,0 +1,127 @@
+"""``ElSpiderBody-v1``: trunk targets and the upcoming steps' plan at 10 Hz (issue 23)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hexapod_env
+from hexapod_env.envs import BODY_V1_ACTIONS
+from hexapod_env.envs.body import ACTION_PERIOD
+
+V1 = hexapod_env.BODY_V1_ENV_ID
+
+
+def action(**values) -> np.ndarray:
+    """The normalised v1 action giving the named rows these physical values (others 0)."""
+    return np.array(
+        [r.normalised(values.get(r.name, r.nominal)) for r in BODY_V1_ACTIONS], np.float32
+    )
+
+
+def test_gymnasium_check_env_and_spaces():
+    env = gym.make(V1)
+    assert env.action_space.shape == (8,)
+    assert env.spec.max_episode_steps == 300
+    check_env(env.unwrapped)
+
+
+def test_the_zero_action_walks_exactly_as_body_v0s():
+    v0, v1 = gym.make(hexapod_env.BODY_ENV_ID), gym.make(V1)
+    obs0, _ = v0.reset(seed=4)
+    obs1, _ = v1.reset(seed=4)
+    np.testing.assert_array_equal(obs0, obs1)
+    for _ in range(12):  # across the first phase boundary (1 s at 0.1 m/s)
+        obs0, r0, *_, info0 = v0.step(np.zeros(4, np.float32))
+        obs1, r1, *_, info1 = v1.step(np.zeros(8, np.float32))
+        np.testing.assert_array_equal(obs0, obs1)
+        assert r0 == r1 and info0["energy"] == info1["energy"]
+        assert info1["phase_sources"] in ((), ("action",)) and info1["trunk_source"] == "action"
+        assert not info1["unreachable_action"]
+
+
+def test_footholds_apply_to_the_upcoming_phases_and_never_to_the_running_one():
+    env = gym.make(V1)
+    env.reset(seed=0)
+    planner = env.unwrapped.walker.planner
+    long_tall = action(step_length=0.16, step_height=0.05, body_height=0.6, stance_width=-0.05)
+    planned = []
+    for _ in range(15):
+        *_, info = env.step(long_tall)
+        planned += info["phase_sources"]
+    assert planned == ["action"]  # phase 1 starts at 1 s; phase 2 (1.6 s long) not yet
+    assert planner.phase(0).config == env.unwrapped.nominal_config(0.1)  # the running one
+    cfg = planner.phase(1).config
+    assert (cfg.step_length, cfg.step_height, cfg.body_height, cfg.stance_width) == (
+        pytest.approx(0.16),
+        pytest.approx(0.05),
+        pytest.approx(0.6),
+        pytest.approx(-0.05),
+    )
+    assert planner.phase_duration_of(1) == pytest.approx(0.16 / 0.1)
+    assert info["distance"] > 0.0
+
+
+def test_a_phase_is_planned_within_the_period_it_starts_in_at_the_actions_clock_rate():
+    env = gym.make(V1)
+    env.reset(seed=0)
+    fast = action(speed_scale=1.4)
+    for i in range(8):  # planner time 1.4 x 0.1 s per step: phase 1 (at 1 s) in step 8
+        *_, info = env.step(fast)
+        assert info["phase_sources"] == ((("action",)) if i == 7 else ())
+
+
+def test_an_unreachable_phase_falls_back_and_an_unreachable_trunk_holds():
+    env = gym.make(V1)
+    env.reset(seed=0)
+    # Long steps from a tall, wide stance straighten the knees: out of the planner's reach.
+    out_of_reach = action(step_length=0.25, body_height=0.75, stance_width=0.12)
+    sources, flagged = [], []
+    for _ in range(25):
+        obs, reward, term, trunc, info = env.step(out_of_reach)
+        sources += info["phase_sources"]
+        if info["phase_sources"]:
+            flagged.append(info["unreachable_action"])
+        assert np.isfinite(obs).all() and np.isfinite(reward) and not term
+    assert sources == ["nominal", "nominal"] and flagged == [True, True]
+    # A tall narrow stance with long steps is reachable, but not with the trunk raised too.
+    env.reset(seed=0)
+    trunks = []
+    for _ in range(40):
+        a = action(height_offset=0.05, step_length=0.25, body_height=0.75, stance_width=-0.25)
+        obs, reward, term, trunc, info = env.step(a)
+        trunks.append(info["trunk_source"])
+        assert np.isfinite(obs).all() and not term, info["termination_reason"]
+    assert "hold" in trunks and trunks[0] == "action"
+
+
+def test_a_trunk_target_out_of_reach_stops_the_walk_instead_of_raising():
+    """The walker's own guard: a modulated sample out of reach stops the walk."""
+    env = gym.make(V1)
+    env.reset(seed=0)
+    u = env.unwrapped
+    u.modulator.set_target(u.walker.time, np.array([1.0, 0.6, 0.0, 0.0]))  # 0.6 m up
+    seg = u.run_walker(u.walker.time + ACTION_PERIOD)
+    assert u.walker.stop_reason == "plan_unreachable"
+    assert seg["duration"] < ACTION_PERIOD
+    assert np.all(u.walker.data.ctrl == 0.0)
+    obs, reward, term, _, info = env.step(np.zeros(8, np.float32))
+    assert term and info["termination_reason"] == "plan_unreachable"
+    assert np.isfinite(obs).all() and np.isfinite(reward)
+
+
+def test_seeded_random_actions_are_deterministic():
+    rng = np.random.default_rng(2)
+    actions = rng.uniform(-1, 1, (6, 8)).astype(np.float32)
+    runs = []
+    for _ in range(2):
+        env = gym.make(V1, qp_every=4)
+        out = [env.reset(seed=9)[0]]
+        for a in actions:
+            obs, r, term, trunc, info = env.step(a)
+            out.append((obs, r, info["phase_sources"], info["trunk_source"]))
+        runs.append(out)
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    for a, b in zip(runs[0][1:], runs[1][1:], strict=True):
+        np.testing.assert_array_equal(a[0], b[0])
+        assert a[1:] == b[1:]
