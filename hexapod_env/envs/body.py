@@ -8,7 +8,7 @@ import math
 import numpy as np
 from gymnasium import spaces
 
-from hexapod_env.envs import phasing
+from hexapod_env.envs import phasing, task
 from hexapod_env.envs.base import ElSpiderBase
 from hexapod_env.envs.gait import gait_ranges
 from hexapod_env.envs.ranges import ActionRange, map_action
@@ -231,24 +231,61 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
     in the step: "action", "nominal" or "recovery"), ``trunk_source`` ("action", "hold" or
     "nominal") and ``unreachable_action`` (True if either fell back).
 
-    ## Observation Space, Rewards, Starting State, Episode End, Arguments
+    ## Observation Space
+    :class:`ElSpiderBodyEnv`'s, then ``episode_speed``: the trunk's average speed along the
+    slope since reset [m/s] (0 at reset); ``Box(-inf, inf, (57,), float32)``.
+
+    ## Rewards
+    :class:`ElSpiderBodyEnv`'s terms, except that ``reward_speed`` charges the error of
+    ``episode_speed`` against the command, not of the step's own 0.1 s average. Under a
+    stop-and-go plan the trunk's speed swings within every phase, and the mean of a
+    quadratic charged on 0.1 s windows is smallest for a walk slower than commanded (for
+    windows of relative speed s·x with mean s and variance s²σ², E[(s x − 1)²] is least at
+    s = 1/(1 + σ²) < 1); the average since reset has no such bias, and it is what the
+    speed target is judged on.
+
+    ## Starting State, Episode End, Arguments
     As :class:`ElSpiderBodyEnv`, with ``max_episode_steps=300`` (30 s) when made with
     gym.make: long enough that the start from rest and the change to the policy's stance
     weigh little in an episode's CoT. The episode also ends with ``"plan_unreachable"``
     where no phase or no trunk target is reachable (``trunk_source`` is then "").
 
     ## Version History
-    - v1: the upcoming steps' plan (footholds and body height) in the action.
+    - v1: the upcoming steps' plan (footholds and body height) in the action; the speed
+      term on the average speed since reset, which the observation gains; 30 s episodes.
     """
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.action_ranges = gait_ranges(BODY_V1_ACTIONS, self.gait)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
+        self.observation_structure = {**self.observation_structure, "episode_speed": 1}
+        size = sum(self.observation_structure.values())
+        self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
 
     def on_reset(self) -> None:
         super().on_reset()
         self._next_phase = 1  # phase 0, the nominal start-up, was handed out by reset
+        self._episode_start = (self.walker.trunk_advance(), self.walker.time)
+
+    def episode_speed(self) -> float:
+        """The trunk's average speed along the slope since reset [m/s] (0 at reset)."""
+        x0, t0 = self._episode_start
+        elapsed = self.walker.time - t0
+        return (self.walker.trunk_advance() - x0) / elapsed if elapsed > 0.0 else 0.0
+
+    def reward_terms(self, cot: float, speed: float, ended: bool) -> dict:
+        """The body env's terms, with the speed term charged on :meth:`episode_speed`."""
+        terms = super().reward_terms(cot, speed, ended)
+        v_cmd = self.commanded_speed
+        v = min(
+            max(self.episode_speed(), v_cmd - task.MAX_SPEED_ERROR), v_cmd + task.MAX_SPEED_ERROR
+        )
+        terms["reward_speed"] = self.weights.speed_term(v, v_cmd)
+        return terms
+
+    def _observation(self) -> np.ndarray:
+        return np.append(super()._observation(), np.float32(self.episode_speed()))
 
     def foothold_config(self, values: dict) -> PlannerConfig:
         """The planner configuration of the upcoming phases for an action's values.

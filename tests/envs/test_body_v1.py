@@ -30,14 +30,31 @@ def test_the_zero_action_walks_exactly_as_body_v0s():
     v0, v1 = gym.make(hexapod_env.BODY_ENV_ID), gym.make(V1)
     obs0, _ = v0.reset(seed=4)
     obs1, _ = v1.reset(seed=4)
-    np.testing.assert_array_equal(obs0, obs1)
+    np.testing.assert_array_equal(obs0, obs1[:-1])
     for _ in range(12):  # across the first phase boundary (1 s at 0.1 m/s)
         obs0, r0, *_, info0 = v0.step(np.zeros(4, np.float32))
         obs1, r1, *_, info1 = v1.step(np.zeros(8, np.float32))
-        np.testing.assert_array_equal(obs0, obs1)
-        assert r0 == r1 and info0["energy"] == info1["energy"]
+        np.testing.assert_array_equal(obs0, obs1[:-1])
+        assert info0["energy"] == info1["energy"] and info0["reward_cot"] == info1["reward_cot"]
         assert info1["phase_sources"] in ((), ("action",)) and info1["trunk_source"] == "action"
         assert not info1["unreachable_action"]
+
+
+def test_the_speed_term_and_the_last_observation_are_the_average_speed_since_reset():
+    env = gym.make(V1, speed=0.2, reward_weights={"speed": 50.0})
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (57,) and obs[-1] == 0.0
+    assert list(env.unwrapped.observation_structure)[-1] == "episode_speed"
+    distance = duration = 0.0
+    for _ in range(15):
+        obs, reward, *_, info = env.step(np.zeros(8, np.float32))
+        distance += info["distance"]
+        duration += info["duration"]
+        average = distance / duration
+        assert obs[-1] == pytest.approx(average, rel=1e-6)
+        assert info["reward_speed"] == pytest.approx(-50.0 * (average / 0.2 - 1.0) ** 2)
+        assert info["speed"] == pytest.approx(info["distance"] / info["duration"])
+    assert abs(info["speed"] - average) > 0.01  # the step's own speed is not what is charged
 
 
 def test_footholds_apply_to_the_upcoming_phases_and_never_to_the_running_one():
