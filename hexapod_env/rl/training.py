@@ -76,12 +76,38 @@ def ignore_stop_signals(env):
     return env
 
 
+WORKER_START_METHOD = "forkserver"
+"""How the SubprocVecEnv workers start: forked from a server process (SB3's default on POSIX),
+which :func:`start_worker_server` starts with SIGINT ignored."""
+
+
+def start_worker_server() -> None:
+    """Start the multiprocessing fork server with SIGINT ignored, so that it and every env
+    worker forked from it ignore Ctrl-C from birth: a Ctrl-C while they import the package
+    and make their envs (a minute with a cold kernel cache) then reaches the main process
+    only, which stops the run cleanly, instead of killing a worker with a traceback. A
+    server already running is kept; outside the main thread nothing changes."""
+    import threading
+    from multiprocessing import forkserver
+
+    if threading.current_thread() is not threading.main_thread():
+        forkserver.ensure_running()
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool):
     """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1)."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     sub = subproc and n_envs > 1
+    if sub:
+        start_worker_server()
     # "module:id" makes every worker process import the package, which registers the ids.
     full_id = env_id if ":" in env_id else f"hexapod_env:{env_id}"
     return sb3_make(
@@ -90,6 +116,7 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
         seed=seed,
         env_kwargs=env_kwargs,
         vec_env_cls=SubprocVecEnv if sub else DummyVecEnv,
+        vec_env_kwargs={"start_method": WORKER_START_METHOD} if sub else None,
         wrapper_class=ignore_stop_signals if sub else None,
     )
 
@@ -113,6 +140,33 @@ def stop_on_signals():
     previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
         yield received
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@contextmanager
+def abort_on_signals(received: list[int]):
+    """While inside (in the main thread, within :func:`stop_on_signals`): SIGINT / SIGTERM
+    raise :class:`InterruptedRunError` at once, as does one that ``received`` already
+    holds; the flagging handlers come back on exit. For the start of a run, before any
+    step: the envs' workers may take a minute to start, and there is nothing to save."""
+    import threading
+
+    def abort(signum):
+        name = signal.Signals(signum).name
+        raise InterruptedRunError(signum, f"{name} before training started: nothing to save")
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if received:
+        abort(received[0])
+    previous = {
+        sig: signal.signal(sig, lambda signum, frame: abort(signum)) for sig in STOP_SIGNALS
+    }
+    try:
+        yield
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
@@ -280,11 +334,14 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
     config = write_config(run, cfg, argv)
     env = eval_env = None
     try:
-        env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
-        eval_env = make_vec_env(cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False)
-        env, eval_env = normalise(cfg, env, eval_env)
-        model = build_model(cfg, env, run / "tb")
-    except Exception:  # statistics or weights that do not fit: no half-made run left behind
+        with abort_on_signals(received):  # nothing trained yet: a signal ends it at once
+            env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
+            eval_env = make_vec_env(
+                cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False
+            )
+            env, eval_env = normalise(cfg, env, eval_env)
+            model = build_model(cfg, env, run / "tb")
+    except Exception:  # bad files or a signal before training: no half-made run left behind
         for e in (env, eval_env):
             if e is not None:
                 e.close()

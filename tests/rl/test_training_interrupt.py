@@ -95,3 +95,28 @@ def test_a_signal_saves_a_resumable_checkpoint_and_final(tmp_path, sig, n_envs):
     assert saved_steps(run / "final" / "model.zip") >= last + 16
     assert (run / f"final-{last}" / "model.zip").is_file()
     assert len(json.loads((run / "run.json").read_text())["resumes"]) == 1
+
+
+def test_ctrl_c_while_the_env_workers_start_stops_cleanly(tmp_path):
+    """Ctrl-C before training is under way (the SubprocVecEnv workers still making their
+    envs) stops the run at once and cleanly: no traceback from any process, exit 130, and
+    no half-made run folder (before the fix the fork server died with a traceback)."""
+    run = tmp_path / "run"
+    proc = start(tmp_path, run, 2)
+    try:
+        deadline = time.monotonic() + 120
+        while not (run / "config.json").is_file():  # written just before the envs are made
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no config.json within 120 s"
+            time.sleep(0.05)
+        time.sleep(0.3)  # the workers are importing the package and making their envs
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert "Traceback" not in err, err
+    assert proc.returncode == 130, err
+    assert "interrupted: SIGINT before training started: nothing to save" in err
+    assert not run.exists()  # no half-made run folder is left behind
