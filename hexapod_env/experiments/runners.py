@@ -15,6 +15,7 @@ second try would raise the same error.
 from __future__ import annotations
 
 import multiprocessing as mp
+import signal
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -97,7 +98,8 @@ class LocalRunner(_Runner):
 
     A worker process that dies (a crash in native code, a kill) breaks the pool: every job
     not yet finished is reported as failed, the finished ones are kept, and the grid never
-    hangs. Nothing is retried (use :class:`RayRunner` for retries).
+    hangs. Nothing is retried (use :class:`RayRunner` for retries). On Ctrl-C the workers
+    end quietly and the main process gets the ``KeyboardInterrupt``.
 
     A context manager too (doing nothing), so that callers treat every runner alike.
 
@@ -122,8 +124,20 @@ class LocalRunner(_Runner):
         if self.workers == 1 or len(items) <= 1:
             yield from map(guarded, indexed)
             return
-        with ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork")) as pool:
-            yield from _pool_stream({pool.submit(guarded, x): x[0] for x in indexed})
+        context = mp.get_context("fork")
+        with ProcessPoolExecutor(self.workers, context, initializer=_quiet_on_ctrl_c) as pool:
+            try:
+                yield from _pool_stream({pool.submit(guarded, x): x[0] for x in indexed})
+            except KeyboardInterrupt:  # the jobs not started yet are dropped, not run
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+
+
+def _quiet_on_ctrl_c() -> None:
+    """In each pool worker: SIGINT ends the worker without a traceback (the default action),
+    so that a Ctrl-C, which reaches the whole process group, is reported once, by the main
+    process."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 class RayRunner(_Runner):

@@ -55,11 +55,20 @@ def paper(args: argparse.Namespace) -> int:
         )
     except (FileExistsError, RuntimeError) as e:
         raise SystemExit(f"error: {e}") from None
+    except KeyboardInterrupt:
+        return interrupted(out, "what was written so far")
     print((out / "report.md").read_text())
     print(f"numerical study: energy QP lowest everywhere: {summary['numerical_energy_lowest']}")
     print(f"closed loop: energy QP lowest everywhere: {summary['closed_energy_lowest']}")
     print(f"wrote {out} in {time.perf_counter() - start:.0f} s")
     return 0
+
+
+def interrupted(kept: Path, what: str) -> int:
+    """Report a Ctrl-C (SIGINT) on stderr, saying where ``what`` is kept; returns 130."""
+    where = f"{what} are in {kept}" if kept.exists() else "nothing had finished yet"
+    print(f"interrupted: SIGINT; {where}", file=sys.stderr)
+    return 130
 
 
 def compare(args: argparse.Namespace) -> int:
@@ -138,23 +147,26 @@ def compare(args: argparse.Namespace) -> int:
         command_name="compare",
         tuning_note=note,
     )
-    with make_runner(args.ray, args.ray_address, args.workers) as runner:
-        summary = evaluate(
-            args.env,
-            agents,
-            settings,
-            args.episodes,
-            out,
-            progress=not args.no_progress,
-            runner=runner,
-            tune_candidates=args.tune,
-            max_steps=args.max_steps,
-            video_agents=filmed,
-            tune_steps=args.tune_steps,
-            tuned=tuned,
-            env_kwargs=env_kwargs,
-            record=record,
-        )
+    try:
+        with make_runner(args.ray, args.ray_address, args.workers) as runner:
+            summary = evaluate(
+                args.env,
+                agents,
+                settings,
+                args.episodes,
+                out,
+                progress=not args.no_progress,
+                runner=runner,
+                tune_candidates=args.tune,
+                max_steps=args.max_steps,
+                video_agents=filmed,
+                tune_steps=args.tune_steps,
+                tuned=tuned,
+                env_kwargs=env_kwargs,
+                record=record,
+            )
+    except KeyboardInterrupt:
+        return interrupted(out / "episodes.jsonl", "the episodes that finished")
     print((out / "summary.md").read_text())
     failures = json.loads((out / "failures.json").read_text())
     print(f"wrote {out} ({len(summary)} rows, {len(failures)} failed jobs)")

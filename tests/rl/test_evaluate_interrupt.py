@@ -1,0 +1,48 @@
+"""evaluate.py stopped by Ctrl-C (SIGINT to its process group, as a terminal sends it): the
+episodes that finished stay in episodes.jsonl, and it exits with 130 and one message, no
+traceback from the main process or its pool workers. A real subprocess of a small grid."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_ctrl_c_keeps_the_finished_episodes_and_exits_cleanly(tmp_path):
+    out = tmp_path / "grid"
+    cmd = [sys.executable, str(ROOT / "evaluate.py"), "compare"]
+    cmd += ["--env", "hexapod_env/ElSpiderBody-v0", "--speeds", "0.1", "--slopes", "0"]
+    cmd += ["--controllers", "energy", "--episodes", "200", "--max-steps", "2"]
+    cmd += ["--env-kwargs", json.dumps({"qp_every": 4}), "--workers", "2", "--no-progress"]
+    cmd += ["--out", str(out)]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a shell job has
+    )
+    log = out / "episodes.jsonl"
+    try:
+        deadline = time.monotonic() + 240
+        while not (log.is_file() and len(log.read_text().splitlines()) >= 3):
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, "no episode within 240 s"
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert "Traceback" not in err, err
+    assert proc.returncode == 130, err
+    assert f"interrupted: SIGINT; the episodes that finished are in {log}" in err
+    rows = [json.loads(line) for line in log.read_text().splitlines()]
+    assert 3 <= len(rows) < 200 and all(r["agent"] == "baseline:energy" for r in rows)
