@@ -183,6 +183,12 @@ _STEP_ROWS = ("step_length", "step_height", "body_height", "stance_width")
 _TRUNK_ROWS = ("speed_scale", "height_offset", "pitch_offset", "roll_offset")
 """The rows of :data:`BODY_V1_ACTIONS` the trajectory modulator blends, in its order."""
 
+MAX_TRUNK_CHANGE = np.array([0.05, 0.005, 0.01, 0.01])
+"""Largest change of the trunk targets per action period (clock rate [-], height [m], pitch
+and roll [rad]): rates of 0.5 /s, 0.05 m/s and 0.1 rad/s. Each period blends rest to rest, so
+a height step of 5 mm peaks at 2.9 m/s² (5.77 Δh / 0.1²): the trunk path stays within what the
+legs can push, however the policy acts."""
+
 NOMINAL_TRUNK = (1.0, 0.0, 0.0, 0.0)
 """The nominal trunk target: clock rate 1, no height, pitch or roll offset."""
 
@@ -195,7 +201,10 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
 
     ## Description
     :class:`ElSpiderBodyEnv`'s trunk targets (clock rate, height, pitch and roll offsets,
-    each blended along a quintic over the 0.1 s) plus the plan of the upcoming steps: step
+    each blended along a quintic over the 0.1 s), rate-limited: each moves at most
+    :data:`MAX_TRUNK_CHANGE` per period towards the action's value (0.5 /s, 0.05 m/s,
+    0.1 rad/s; in v0 a target jumps anywhere in its range within 0.1 s, at tens of m/s² that
+    the contacts cannot hold). Then the plan of the upcoming steps: step
     length, step height, body height and stance width. A phase's plan is fixed when it
     starts, by the action in force then; the running phase is never re-planned, so the plan
     stays continuous (the planner moves the trunk to a new body height from rest to rest
@@ -251,8 +260,9 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
     where no phase or no trunk target is reachable (``trunk_source`` is then "").
 
     ## Version History
-    - v1: the upcoming steps' plan (footholds and body height) in the action; the speed
-      term on the average speed since reset, which the observation gains; 30 s episodes.
+    - v1: the upcoming steps' plan (footholds and body height) in the action; rate-limited
+      trunk targets; the speed term on the average speed since reset, which the observation
+      gains; 30 s episodes.
     """
 
     def __init__(self, **kwargs):
@@ -300,7 +310,7 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
         a = self.check_action(action)
         values = map_action(self.action_ranges, a)
         t = self.walker.time
-        self.modulator.set_target(t, np.array([values[name] for name in _TRUNK_ROWS]))
+        self.modulator.set_target(t, self.trunk_goal(t, values))
         sources = self._plan_footholds(t, values)
         trunk = self._choose_trunk(t)
         extra = {
@@ -316,6 +326,13 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
         else:
             seg = self.run_walker(self._step_index * ACTION_PERIOD)
         return self.finish_step(seg, extra)
+
+    def trunk_goal(self, t: float, values: dict) -> np.ndarray:
+        """The trunk target of this period: the action's, moved at most
+        :data:`MAX_TRUNK_CHANGE` from where the trunk is at ``t`` [s]."""
+        now = np.array(self.modulator.values(t)[0])
+        wanted = np.array([values[name] for name in _TRUNK_ROWS])
+        return now + np.clip(wanted - now, -MAX_TRUNK_CHANGE, MAX_TRUNK_CHANGE)
 
     def _plan_footholds(self, t: float, values: dict) -> tuple[str, ...]:
         """Plan every phase that starts by the end of this action's period; their sources."""

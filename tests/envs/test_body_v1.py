@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import hexapod_env
 from hexapod_env.envs import BODY_V1_ACTIONS
-from hexapod_env.envs.body import ACTION_PERIOD
+from hexapod_env.envs.body import ACTION_PERIOD, NOMINAL_TRUNK
 
 V1 = hexapod_env.BODY_V1_ENV_ID
 
@@ -82,10 +82,31 @@ def test_footholds_apply_to_the_upcoming_phases_and_never_to_the_running_one():
 def test_a_phase_is_planned_within_the_period_it_starts_in_at_the_actions_clock_rate():
     env = gym.make(V1)
     env.reset(seed=0)
+    u = env.unwrapped
     fast = action(speed_scale=1.4)
-    for i in range(8):  # planner time 1.4 x 0.1 s per step: phase 1 (at 1 s) in step 8
+    tau, i = 0.0, 0
+    while tau + 1e-9 < 1.0:  # phase 1 starts at planner time 1 s (0.1 m / 0.1 m/s)
         *_, info = env.step(fast)
-        assert info["phase_sources"] == ((("action",)) if i == 7 else ())
+        assert info["phase_sources"] == ()
+        tau = u.modulator.planner_time(u.walker.time + ACTION_PERIOD)
+        i += 1
+    assert 7 <= i < 10  # the clock speeds up by at most 0.05 per period
+    *_, info = env.step(fast)  # the period in which phase 1 starts plans it
+    assert info["phase_sources"] == ("action",)
+
+
+def test_trunk_targets_move_at_most_their_rate_limit_per_period():
+    env = gym.make(V1)
+    env.reset(seed=0)
+    u = env.unwrapped
+    extreme = action(speed_scale=0.6, height_offset=-0.08, pitch_offset=0.1, roll_offset=-0.1)
+    before = np.array(NOMINAL_TRUNK)
+    for _ in range(5):
+        *_, info = env.step(extreme)
+        goal = np.array(u.modulator.values(u.walker.time)[0])
+        np.testing.assert_allclose(goal - before, [-0.05, -0.005, 0.01, -0.01], atol=1e-12)
+        before = goal
+    assert info["speed_scale"] == pytest.approx(0.75)
 
 
 def test_an_unreachable_phase_falls_back_and_an_unreachable_trunk_holds():
