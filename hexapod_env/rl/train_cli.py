@@ -115,14 +115,15 @@ def sweep_main(argv: list[str]) -> int:
     args = build_sweep_parser().parse_args(argv)
     from hexapod_env.rl.cli_args import check_creatable
     from hexapod_env.rl.sweep import SweepConfig, load_space, run_sweep
-    from hexapod_env.rl.training_config import check_env_id
+    from hexapod_env.rl.training_config import check_count, check_env_id
 
     env_kwargs = env_kwargs_arg(args.env_kwargs)
-    for flag in ("num_samples", "total_steps", "n_envs", "eval_episodes", "eval_freq"):
-        if getattr(args, flag) < 1:
-            raise SystemExit(f"--{flag.replace('_', '-')} must be >= 1")
-    if args.checkpoint_freq < 1:
-        raise SystemExit("--checkpoint-freq must be >= 1")
+    counts = ("num_samples", "total_steps", "seed", "n_envs", "eval_episodes", "eval_freq")
+    try:
+        for name in (*counts, "checkpoint_freq"):
+            check_count(name, getattr(args, name))
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     check_creatable(args.sweep_dir, "--sweep-dir")
     try:
         check_env_id(args.env)
@@ -167,7 +168,12 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from hexapod_env.rl.run_folder import run_settings
     from hexapod_env.rl.training import InterruptedRunError, train
-    from hexapod_env.rl.training_config import TrainConfig, check_env_id, load_hyperparams
+    from hexapod_env.rl.training_config import (
+        TrainConfig,
+        check_count,
+        check_env_id,
+        load_hyperparams,
+    )
 
     if args.env_kwargs is not None:
         env_kwargs = env_kwargs_arg(args.env_kwargs)
@@ -177,8 +183,10 @@ def main(argv=None) -> int:
             raise SystemExit(f"--env {args.env}: the run in {args.run_dir} trained on {env_id}")
     else:
         env_kwargs = {}
-    if args.total_steps < 1:
-        raise SystemExit("--total-steps must be >= 1")
+    try:  # before anything else: with --resume, the steps to add
+        check_count("total_steps", args.total_steps)
+    except ValueError as e:
+        raise SystemExit(f"error: {e}") from None
     from hexapod_env.rl.cli_args import check_creatable
 
     check_creatable(args.run_dir, "--run-dir")

@@ -162,20 +162,30 @@ COUNT_RANGES = {
     "eval_episodes": (1, 10_000),
     "checkpoint_freq": (1, 10**9),
     "total_steps": (1, 10**10),
+    "num_samples": (1, 10_000),
 }
-"""Allowed range of each integer setting of a run (the flag is ``--`` + the name with dashes);
-``n_envs`` may also be None (from the hyperparameters)."""
+"""Allowed range of each integer setting of a run or a sweep (the flag is ``--`` + the name
+with dashes); a run's ``n_envs`` may also be None (from the hyperparameters)."""
+
+RUN_COUNTS = ("seed", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "total_steps")
+"""The :data:`COUNT_RANGES` settings a :class:`TrainConfig` has."""
+
+
+def check_count(name: str, value) -> None:
+    """Raise ValueError naming the flag unless ``value`` is an integer within
+    ``COUNT_RANGES[name]``."""
+    lo, hi = COUNT_RANGES[name]
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        flag = "--" + name.replace("_", "-")
+        raise ValueError(f"{flag} must be an integer within [{lo}, {hi}], got {value!r}")
 
 
 def check_counts(cfg: TrainConfig) -> None:
     """Raise ValueError naming the flag for an integer setting out of :data:`COUNT_RANGES`."""
-    for name, (lo, hi) in COUNT_RANGES.items():
+    for name in RUN_COUNTS:
         value = getattr(cfg, name)
-        if name == "n_envs" and value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-            flag = "--" + name.replace("_", "-")
-            raise ValueError(f"{flag} must be an integer within [{lo}, {hi}], got {value!r}")
+        if not (name == "n_envs" and value is None):
+            check_count(name, value)
 
 
 LOG_STD_RANGE = (-5.0, 1.0)

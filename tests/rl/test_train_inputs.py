@@ -69,6 +69,38 @@ def test_numeric_flags_out_of_range_are_refused(tmp_path, tiny, flag, value):
     )
 
 
+@pytest.mark.parametrize("value", ["0", "-3"])
+def test_total_steps_out_of_range_is_refused_with_its_range(tmp_path, value):
+    run = tmp_path / "r"
+    with pytest.raises(SystemExit) as e:
+        train.main(["--env", ENV, "--run-dir", str(run), "--total-steps", value])
+    assert (
+        e.value.code == f"error: --total-steps must be an integer within [1, {10**10}], got {value}"
+    )
+    assert not run.exists()
+
+
+@pytest.mark.parametrize(
+    "flag, value",
+    [
+        ("--num-samples", "0"),
+        ("--total-steps", "0"),
+        ("--seed", "-1"),
+        ("--n-envs", "0"),
+        ("--eval-episodes", "0"),
+        ("--eval-freq", "-2"),
+        ("--checkpoint-freq", "0"),
+    ],
+)
+def test_sweep_counts_out_of_range_are_refused_with_the_run_ranges(tmp_path, flag, value):
+    with pytest.raises(SystemExit) as e:
+        train.main(["sweep", "--sweep-dir", str(tmp_path / "s"), flag, value])
+    assert re.fullmatch(
+        rf"error: {flag} must be an integer within \[\d+, \d+\], got {value}", e.value.code
+    )
+    assert not (tmp_path / "s").exists()
+
+
 def test_n_envs_of_the_hyperparameter_file_is_checked(tmp_path):
     path = tmp_path / "nenv0.yml"
     path.write_text(TINY.replace("n_envs: 1", "n_envs: 0"))
