@@ -102,3 +102,26 @@ def assert_trunk_and_feet_rates(lo, mid, hi, h):
     assert np.allclose(mid.body_angular_velocity, [spin[2, 1], spin[0, 2], spin[1, 0]])
     fd_alpha = (hi.body_angular_velocity - lo.body_angular_velocity) / (2 * h)
     assert np.allclose(mid.body_angular_acceleration, fd_alpha, atol=1e-4)
+
+
+def interrupt_when(proc, ready, what: str, sig=None, group: bool = True, wait_s: float = 240):
+    """Send ``sig`` (SIGINT) to a subprocess started with ``start_new_session=True`` (to its
+    process group, as a terminal's Ctrl-C does, or with ``group=False`` to it alone) once
+    ``ready()`` is true; returns its stderr. The process is killed if anything fails."""
+    import os
+    import signal
+    import time
+
+    sig = signal.SIGINT if sig is None else sig
+    try:
+        deadline = time.monotonic() + wait_s
+        while not ready():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline, f"no {what} within {wait_s} s"
+            time.sleep(0.05)
+        (os.killpg if group else os.kill)(proc.pid, sig)
+        return proc.communicate(timeout=180)[1]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()

@@ -3,12 +3,11 @@ episodes that finished stay in episodes.jsonl, and it exits with 130 and one mes
 traceback from the main process or its pool workers. A real subprocess of a small grid."""
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
+
+from conftest import interrupt_when
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -29,18 +28,8 @@ def test_ctrl_c_keeps_the_finished_episodes_and_exits_cleanly(tmp_path):
         start_new_session=True,  # its own process group, as a shell job has
     )
     log = out / "episodes.jsonl"
-    try:
-        deadline = time.monotonic() + 240
-        while not (log.is_file() and len(log.read_text().splitlines()) >= 3):
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no episode within 240 s"
-            time.sleep(0.1)
-        os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    three = lambda: log.is_file() and len(log.read_text().splitlines()) >= 3  # noqa: E731
+    err = interrupt_when(proc, three, "three episodes")
     assert "Traceback" not in err, err
     assert proc.returncode == 130, err
     assert f"interrupted: SIGINT; the episodes that finished are in {log}" in err

@@ -3,7 +3,6 @@
 and it exits cleanly with a message (issue 21, point 10). A real subprocess of a tiny run."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from conftest import interrupt_when
 
 from hexapod_env.rl import train_cli as train
 from hexapod_env.rl.run_folder import checkpoint_steps, saved_steps
@@ -60,22 +60,14 @@ def start(tmp_path: Path, run: Path, n_envs: int) -> subprocess.Popen:
 def test_a_signal_saves_a_resumable_checkpoint_and_final(tmp_path, sig, n_envs):
     run = tmp_path / "run"
     proc = start(tmp_path, run, n_envs)
-    try:
-        deadline = time.monotonic() + 240
-        while len(checkpoint_steps(run)) < 2:  # training is under way (the second is written)
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no checkpoint within 240 s"
-            time.sleep(0.2)
-        before = checkpoint_steps(run)[-1]
-        if sig == signal.SIGINT:
-            os.killpg(proc.pid, sig)  # Ctrl-C: the main process and its env workers
-        else:
-            os.kill(proc.pid, sig)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    seen = []
+
+    def training() -> bool:  # under way: the second checkpoint is written
+        seen[:] = checkpoint_steps(run)
+        return len(seen) >= 2
+
+    err = interrupt_when(proc, training, "second checkpoint", sig, group=sig == signal.SIGINT)
+    before = seen[-1]
     assert proc.returncode == 128 + sig, err
     assert "Traceback" not in err
     assert f"interrupted: {signal.Signals(sig).name} at" in err and "--resume" in err
@@ -103,19 +95,15 @@ def test_ctrl_c_while_the_env_workers_start_stops_cleanly(tmp_path):
     no half-made run folder (before the fix the fork server died with a traceback)."""
     run = tmp_path / "run"
     proc = start(tmp_path, run, 2)
-    try:
-        deadline = time.monotonic() + 120
-        while not (run / "config.json").is_file():  # written just before the envs are made
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline, "no config.json within 120 s"
-            time.sleep(0.05)
+    config = run / "config.json"  # written just before the envs are made
+
+    def making_envs() -> bool:
+        if not config.is_file():
+            return False
         time.sleep(0.3)  # the workers are importing the package and making their envs
-        os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=180)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+        return True
+
+    err = interrupt_when(proc, making_envs, "config.json")
     assert "Traceback" not in err, err
     assert proc.returncode == 130, err
     assert "interrupted: SIGINT before training started: nothing to save" in err
