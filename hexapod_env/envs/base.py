@@ -14,9 +14,17 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hexapod_env.checks import check_choice, check_real, is_real
+from hexapod_env.checks import check_choice, check_real
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
 from hexapod_env.envs import task
+from hexapod_env.envs.commands import (
+    RandomSpeedSteps,
+    SpeedCommand,
+    episode_command,
+    schedule_from_arg,
+)
+from hexapod_env.envs.randomize import RobotRandomization
+from hexapod_env.envs.ranges import real_range
 from hexapod_env.envs.render import FrameClock, SceneView, check_view, has_display
 from hexapod_env.model import robot
 from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
@@ -33,27 +41,6 @@ forces inside the true cone despite that error and the PD term's own tangential 
 QPs' pyramid (eqs. 35–36) is inscribed in the cone, so any ratio ≤ 1 plans holdable forces;
 0.75 tolerates a 25 % overestimate of μ and is the ratio the environments have always used
 (controller 0.6 on the default ground 0.8)."""
-
-
-def real_range(name: str, value, low: float, high: float, unit: str) -> tuple[float, float]:
-    """``value`` as a (low, high) range within [low, high]: a real number gives a fixed
-    value, a pair (sequence of two real numbers, low <= high) a range.
-
-    Raises:
-        TypeError: neither a real number nor a pair of them (a string included).
-        ValueError: a number outside [low, high], or a pair with low > high.
-    """
-    allowed = f"a number within [{low:g}, {high:g}] {unit} or a (low, high) pair of them"
-    if is_real(value):
-        pair = (value, value)
-    elif isinstance(value, str | bytes) or np.ndim(value) != 1 or len(value) != 2:
-        raise TypeError(f"{name} must be {allowed}, got {value!r}")
-    else:
-        pair = tuple(value)
-    lo, hi = (check_real(name, v, low, high, unit=unit) for v in pair)
-    if lo > hi:
-        raise ValueError(f"{name} must be {allowed} with low <= high, got {value!r}")
-    return lo, hi
 
 
 def speed_range(speed) -> tuple[float, float]:
@@ -99,6 +86,8 @@ class ElSpiderBase(gym.Env):
         reward_weights: task.RewardWeights | dict | None = None,
         dynamics: str = "mujoco",
         body_motion: str = "stop_and_go",
+        speed_schedule=None,
+        randomize=None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 320,
@@ -122,6 +111,16 @@ class ElSpiderBase(gym.Env):
         self.slope_range = slope_range(slope_deg)
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
+        self.speed_schedule = schedule_from_arg(speed_schedule)
+        if isinstance(self.speed_schedule, RandomSpeedSteps) and not (
+            self.speed_range[1] > self.speed_range[0]
+        ):
+            raise ValueError(
+                "speed_schedule with random steps draws each new command from the speed "
+                "range: speed must be a (low, high) range with low < high within [0.05, 0.5] "
+                f"m/s, got {speed!r}"
+            )
+        self.randomization = RobotRandomization.from_arg(randomize)
         self.weights = task.RewardWeights.from_arg(reward_weights)
         check_choice("body_motion", body_motion, BODY_MOTIONS)
         mu = robot.check_friction(friction)
@@ -146,9 +145,14 @@ class ElSpiderBase(gym.Env):
         self._view = SceneView(*check_view(self.walker.model, width, height, camera))
         fps = self.metadata["render_fps"]
         self._clock = FrameClock(fps) if render_mode == "rgb_array_list" else None
-        self.observation_space = spaces.Box(-np.inf, np.inf, (task.OBS_SIZE,), np.float32)
-        self.observation_structure = dict(task.OBSERVATION_STRUCTURE)
+        self.observation_structure = task.observation_structure(self.speed_schedule is not None)
+        n_obs = sum(self.observation_structure.values())
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
         self.commanded_speed = self.speed_range[0]
+        self.command = SpeedCommand(self.commanded_speed)
+        self.robot = None
+        """This episode's :class:`~hexapod_env.envs.randomize.RobotDraw` (None without
+        ``randomize``)."""
         self._last_power = 0.0
 
     # ------------------------------------------------------------------ episode
@@ -175,25 +179,36 @@ class ElSpiderBase(gym.Env):
             self.slope_deg = float(self.np_random.uniform(lo, hi))
             self._view.close()  # the renderer is bound to the old model
             self._make_walker()
+        if self.randomization is not None:  # before the walker's reset, which binds anew
+            cfg = self.walker_config
+            self.robot = self.randomization.draw(self.np_random)
+            self.robot.apply(self.walker, cfg.motors, cfg.kappa)
         self.walker.planner_config = self.nominal_config(self.commanded_speed)
         self.walker.reset(self.np_random, self.reset_noise_scale)
+        self.command = episode_command(
+            self.speed_schedule, self.commanded_speed, self.speed_range, self.np_random
+        )
         self._last_power = 0.0
         self._totals = {"energy": 0.0, "distance": 0.0, "solver_failures": 0}
         self._window_start, self._window_steps = self.walker.trunk_advance(), 0
         if self._clock is not None:  # before on_reset: the gait env walks its first phase there
             self._clock.start(self.walker.time, self._rgb_frame())
         self.on_reset()
+        self.commanded_speed = self.command.at(self.walker.time)
         return self._observation(), self._info_reset()
 
     def on_reset(self) -> None:
         """Hook for subclasses (called at the end of :meth:`reset`)."""
 
     def _info_reset(self) -> dict:
-        return {
+        info = {
             "commanded_speed": self.commanded_speed,
             "slope_deg": self.slope_deg,
             **self._friction_info(),
         }
+        if self.robot is not None:
+            info["robot"] = self.robot.as_info()
+        return info
 
     def check_action(self, action) -> np.ndarray:
         """Validate an action: type, shape and finiteness; out-of-box values are clipped to
@@ -229,6 +244,7 @@ class ElSpiderBase(gym.Env):
         reason, so a slide ends within 0.1 s however long an env step lasts.
         """
         w = self.walker
+        self.follow_command()
         w.replan()  # the action just taken applies from this very step
         e0, x0, t0 = w.meter.energy, w.trunk_advance(), w.time
         f0 = sum(
@@ -269,24 +285,57 @@ class ElSpiderBase(gym.Env):
                 return
             clock.tick(w.time, self._rgb_frame)
 
+    def follow_command(self) -> None:
+        """Make the nominal plan follow the command in force, before a segment is walked.
+
+        With a ``speed_schedule``, the phases not generated yet take the nominal plan at the
+        command in force now (:meth:`nominal_config`), from the phase after the current one
+        (the body env's; the gait env plans each phase from the command itself and overrides
+        this). That next phase is generated and checked at once; where it is out of the legs'
+        reach the plan keeps its speed and the next step tries again.
+        """
+        if self.speed_schedule is None:
+            return
+        planner, plan = self.walker.planner, self.walker.last_plan
+        old, new = planner.config, self.nominal_config(self.commanded_speed)
+        if new == old:
+            return
+        planner.set_config(new)
+        try:
+            planner.ensure_phase(0 if plan is None else plan.phase_index + 1)
+        except ValueError:  # the legs' workspace or joint limits
+            planner.set_config(old)
+
     def lost_ground(self, speed: float) -> str:
         """:func:`~hexapod_env.envs.task.lost_ground` after a window of average trunk speed
-        ``speed`` [m/s]."""
-        return task.lost_ground(speed, self.commanded_speed, self.walker.max_slip)
+        ``speed`` [m/s], against the command in force at the window's end."""
+        commanded = self.command.at(self.walker.time)
+        return task.lost_ground(speed, commanded, self.walker.max_slip)
 
-    def reward_terms(self, cot: float, speed: float, ended: bool) -> dict:
-        """:func:`~hexapod_env.envs.task.reward_terms` of a step under this env's weights."""
-        return task.reward_terms(self.weights, cot, speed, self.commanded_speed, ended)
+    def reward_terms(
+        self, cot: float, speed: float, ended: bool, commanded: float | None = None
+    ) -> dict:
+        """:func:`~hexapod_env.envs.task.reward_terms` of a step under this env's weights,
+        against the step's commanded speed ``commanded`` [m/s] (None: the command in force)."""
+        v_cmd = self.commanded_speed if commanded is None else commanded
+        return task.reward_terms(self.weights, cot, speed, v_cmd, ended)
 
     def finish_step(self, seg: dict, extra_info: dict | None = None):
-        """Reward, termination and info for a finished segment of walking."""
+        """Reward, termination and info for a finished segment of walking.
+
+        The step's command v* is the time-weighted mean of the commanded speed over the
+        segment (:meth:`~hexapod_env.envs.commands.SpeedCommand.mean`; the held command where
+        none changes), so the CoT charges the energy against the commanded distance ∫ v* dt;
+        afterwards :attr:`commanded_speed` is the command in force at the segment's end.
+        """
         w = self.walker
         duration = max(seg["duration"], w.dt)
-        v_cmd = self.commanded_speed
+        v_cmd = self.command.mean(w.time - seg["duration"], w.time)
         cot = seg["energy"] / (self.mass * STANDARD_GRAVITY * v_cmd * duration)
         speed = seg["distance"] / duration
         terminated = w.stop_reason != ""
-        terms = self.reward_terms(cot, speed, terminated)
+        terms = self.reward_terms(cot, speed, terminated, v_cmd)
+        self.commanded_speed = self.command.at(w.time)
         reward = (
             terms["reward_cot"]
             + terms["reward_speed"]
@@ -321,9 +370,11 @@ class ElSpiderBase(gym.Env):
         return self._observation(), float(reward), terminated, False, info
 
     def _friction_info(self) -> dict:
-        """The ground's μ and the μ the controller plans with [-]."""
+        """The ground's μ (this episode's draw with ``randomize``) and the μ the controller
+        plans with [-]."""
         cfg = self.walker_config
-        return {"friction": cfg.friction, "controller_friction": cfg.controller_friction}
+        mu = cfg.friction if self.robot is None else self.robot.friction
+        return {"friction": mu, "controller_friction": cfg.controller_friction}
 
     # ------------------------------------------------------------------ observation
     def gait_position(self) -> float:
@@ -331,12 +382,16 @@ class ElSpiderBase(gym.Env):
         return task.gait_position(self.walker)
 
     def _observation(self) -> np.ndarray:
+        preview = None
+        if self.speed_schedule is not None:
+            preview = self.command.preview(self.walker.time)
         return task.observe(
             self.walker,
             self.commanded_speed,
             self.slope_deg,
             self.gait_position(),
             self._last_power,
+            preview,
         )
 
     # ------------------------------------------------------------------ rendering

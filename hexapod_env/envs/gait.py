@@ -179,8 +179,13 @@ class ElSpiderGaitEnv(ElSpiderBase):
         self.action_ranges = gait_ranges(self.ACTION_RANGES, self.gait)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
 
+    def follow_command(self) -> None:
+        """Nothing: each phase is planned from the command in force at its start
+        (:meth:`phase_config`, :meth:`recovery_configs`)."""
+
     def phase_config(self, action: np.ndarray):
-        """The planner configuration of the next phase for an (already clipped) action."""
+        """The planner configuration of the next phase for an (already clipped) action, at
+        the command in force at the phase's start (:attr:`commanded_speed`)."""
         values = map_action(self.action_ranges, action)
         base = self.nominal_config(self.commanded_speed)
         phase_time = values["step_length"] / self.commanded_speed * values["duration_scale"]

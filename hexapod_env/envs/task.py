@@ -28,6 +28,19 @@ OBSERVATION_STRUCTURE = {
 }
 """Observation layout: name → size, in order (float32)."""
 OBS_SIZE = sum(OBSERVATION_STRUCTURE.values())
+PREVIEW_STRUCTURE = {
+    "next_commanded_speed": 1,  # the command after the next change [m/s]
+    "time_to_command_change": 1,  # time until that change, at most 10 s [s]
+}
+"""Entries appended to :data:`OBSERVATION_STRUCTURE` when the env has a ``speed_schedule``
+(:meth:`~hexapod_env.envs.commands.SpeedCommand.preview`)."""
+
+
+def observation_structure(preview: bool) -> dict[str, int]:
+    """The observation layout, name → size in order: :data:`OBSERVATION_STRUCTURE`, then
+    :data:`PREVIEW_STRUCTURE` if ``preview`` (an env with a speed schedule)."""
+    return {**OBSERVATION_STRUCTURE, **(PREVIEW_STRUCTURE if preview else {})}
+
 
 GROUND_WINDOW = 0.1
 """Window of simulated time over which the walk is checked for lost ground [s]."""
@@ -122,15 +135,22 @@ class RewardWeights:
 
 
 def observe(
-    walker, commanded_speed: float, slope_deg: float, position: float, last_power: float
+    walker,
+    commanded_speed: float,
+    slope_deg: float,
+    position: float,
+    last_power: float,
+    preview: tuple[float, float] | None = None,
 ) -> np.ndarray:
-    """The observation (:data:`OBSERVATION_STRUCTURE`) of a walker's state.
+    """The observation (:func:`observation_structure`) of a walker's state.
 
     Args:
         walker: The walk observed.
-        commanded_speed: v* [m/s]. slope_deg: Terrain slope [deg].
+        commanded_speed: v* in force [m/s]. slope_deg: Terrain slope [deg].
         position: Position within the gait period in [0, 1) (:func:`gait_position`).
         last_power: Average electrical power over the last env step [W].
+        preview: (next commanded speed [m/s], time until it [s]) where the env has a speed
+            schedule (:data:`PREVIEW_STRUCTURE`); None leaves them out.
     """
     w = walker
     d = w.data
@@ -152,6 +172,7 @@ def observe(
             contacts,
             [math.sin(phase), math.cos(phase)],
             [last_power / 1000.0],
+            () if preview is None else preview,
         ]
     )
     # A diverged state never reaches the policy as NaN: the episode ends with a reason.
