@@ -85,12 +85,22 @@ class ElSpiderGaitEnv(ElSpiderBase):
     commanded speed [m/s], slope [rad], gravity direction in the trunk frame (3), trunk linear
     velocity (3, trunk frame) [m/s], trunk angular velocity (3, trunk frame) [rad/s], joint
     positions (18) [rad], joint velocities (18) [rad/s], foot contacts (6) {0, 1}, gait phase
-    (sin, cos of 2π × position in the period), last step's average power [kW].
+    (sin, cos of 2π × position in the period), last step's average power [kW]. The commanded
+    speed is the one in force at the end of the last step.
+
+    With a ``speed_schedule`` the observation has 58 entries: two more at its end, the next
+    commanded speed [m/s] (``next_commanded_speed``) and the time until it [s]
+    (``time_to_command_change``, at most 10 s,
+    :data:`~hexapod_env.envs.commands.PREVIEW_HORIZON`); with no change ahead they read the
+    current command and 10 s. Nothing of ``randomize``'s draws is observed.
 
     ## Rewards
     With E the electrical energy metered over the phase (DC-motor model, eqs. 10–13), Δt its
     duration, v̄ the trunk's average speed along the slope, v* the commanded speed and w the
-    weights (``reward_weights``), each term bounded per step:
+    weights (``reward_weights``), each term bounded per step (with a ``speed_schedule``, v*
+    is the time-weighted mean command over the step, ∫ v* dt / Δt, so the CoT charges E
+    against the commanded distance; ``info["commanded_speed"]`` is that v*; m is the robot's
+    nominal mass, 319.9 kg, a ``randomize`` payload left out):
 
     | term | formula | bounds |
     |------|---------|--------|
@@ -112,7 +122,9 @@ class ElSpiderGaitEnv(ElSpiderBase):
     ## Starting State
     The first pose of the nominal plan (home stance, thigh horizontal, shank vertical) with
     joint noise uniform in ±``reset_noise_scale`` rad; the commanded speed is drawn per episode
-    from ``speed`` when it is a (low, high) range. All randomness comes from ``self.np_random``.
+    from ``speed`` when it is a (low, high) range, and with ``randomize`` a robot (payload,
+    ground μ, motor constants; in ``info["robot"]`` at reset). All randomness comes from
+    ``self.np_random`` (random command steps too, drawn as the episode reaches them).
 
     ## Episode End
     Terminated, with ``info["termination_reason"]``, on
@@ -155,6 +167,28 @@ class ElSpiderGaitEnv(ElSpiderBase):
     (integer pixels within the scene's offscreen buffer, [1, 1280] × [1, 720]), ``camera``
     (a camera of the model: "track"). Every argument is checked when the env is made: a
     wrong type raises ``TypeError``, a value out of range ``ValueError``, naming it.
+
+    ``speed_schedule`` (default None: the command is held all episode) makes the commanded
+    speed change within an episode, from the command drawn from ``speed``:
+    True or a :class:`~hexapod_env.envs.commands.RandomSpeedSteps` (steps to a speed drawn
+    uniformly from the ``speed`` range, which must then be a range, after holds of
+    ``min_hold`` + an exponential of mean ``mean_hold − min_hold`` [s]; defaults 4 s mean,
+    1 s least), or a list of (time [s], speed [m/s]) pairs /
+    :class:`~hexapod_env.envs.commands.SpeedProfile` (times > 0 and strictly increasing,
+    speeds within [0.05, 0.5] m/s). Each phase is planned at the command in force at its
+    start, so the zero action walks the nominal plan at the new speed; the lost-ground check
+    compares with the command in force at each window's end.
+
+    ``randomize`` (default None: off) draws a robot per episode: True for
+    :class:`~hexapod_env.envs.randomize.RobotRandomization`'s default ranges, or a
+    RobotRandomization / a dict of some of its fields: payload mass [kg] (0–40) and position
+    on the trunk's top face [m] (±0.1), the ground's μ (0.6–1.0), and scales of the winding
+    resistance R (0.8–1.25) and torque constant K_T (0.9–1.1, K_V with it). The physics gets
+    the payload and μ, the energy meter the motor constants; the controller keeps the
+    nominal ``motors`` and its ``controller_friction`` (from the ``friction`` argument, not
+    the drawn μ). With ``dynamics="mujoco"`` (the default) the QP's M and h are the
+    physics model's, so the controller does know the payload; with ``"pinocchio"`` it plans
+    with its own nominal model. ``info["friction"]`` is the drawn μ.
 
     ## Rendering
     ``render_mode``: "rgb_array" or "depth_array" (offscreen, EGL; the frame after the step),

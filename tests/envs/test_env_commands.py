@@ -29,7 +29,7 @@ def _walk(env, n_steps, action=ZERO):
 
 
 def test_a_profile_adds_the_preview_to_the_observation_and_it_matches():
-    env = gym.make(GAIT, speed=0.1, speed_schedule=[(3.5, 0.2), (6.5, 0.15)])
+    env = gym.make(GAIT, speed=0.1, speed_schedule=[(3.5, 0.2), (6.75, 0.15)])
     u = env.unwrapped
     names = list(u.observation_structure)
     assert names[-2:] == ["next_commanded_speed", "time_to_command_change"]
@@ -39,15 +39,16 @@ def test_a_profile_adds_the_preview_to_the_observation_and_it_matches():
     t = u.walker.time
     np.testing.assert_allclose(obs[-2:], [0.2, 3.5 - t], rtol=1e-6)
     seen = []
-    for obs, _, info in _walk(env, 7):
+    for obs, _, info in _walk(env, 10):
         t = info["time"]
-        expected = (0.2, 3.5 - t) if t < 3.5 else (0.15, 6.5 - t) if t < 6.5 else None
+        expected = (0.2, 3.5 - t) if t < 3.5 else (0.15, 6.75 - t) if t < 6.75 else None
         if expected is None:  # the profile is done: the command itself, the horizon
             expected = (0.15, PREVIEW_HORIZON)
         np.testing.assert_allclose(obs[-2:], expected, rtol=1e-6)
-        assert obs[0] == np.float32(0.1 if t < 3.5 else 0.2 if t < 6.5 else 0.15)
+        assert obs[0] == np.float32(0.1 if t < 3.5 else 0.2 if t < 6.75 else 0.15)
         seen.append(expected)
     assert len({e[0] for e in seen}) == 2  # the walk saw both changes
+    assert seen[-1] == (0.15, PREVIEW_HORIZON)  # and went past the last
 
 
 def test_without_a_schedule_the_observation_keeps_its_layout():
@@ -164,6 +165,16 @@ def test_the_body_env_plan_follows_the_new_command():
     after = np.mean([s for t, s, _ in speeds if t > 4.0])
     assert abs(before - 0.1) < 0.03 and after > 0.16
     assert speeds[-1][2] == 0.2
+
+
+def test_lost_ground_compares_with_the_command_in_force():
+    """After a step from 0.05 to 0.5 m/s, a window at 1.8 m/s is within 1.5 m/s of it."""
+    env = gym.make(GAIT, speed=0.05, speed_schedule=[(0.5, 0.5)])
+    env.reset(seed=0)  # the start-up phase runs past the change
+    u = env.unwrapped
+    assert u.walker.time > 0.5 and u.commanded_speed == 0.5
+    assert u.lost_ground(1.8) == ""
+    assert u.lost_ground(2.1) == "lost_ground:speed"
 
 
 BAD = [
