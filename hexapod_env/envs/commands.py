@@ -196,11 +196,26 @@ def episode_command(
         return SpeedCommand(initial)
     if isinstance(schedule, SpeedProfile):
         return SpeedCommand(initial, schedule.changes)
-    lo, hi = speed_range
-    extra = schedule.mean_hold - schedule.min_hold
+    return SpeedCommand(initial, (), RandomChanges(schedule, speed_range, rng))
 
-    def draw(time: float) -> tuple[float, float]:
-        hold = schedule.min_hold + (float(rng.exponential(extra)) if extra > 0 else 0.0)
-        return time + hold, float(rng.uniform(lo, hi))
 
-    return SpeedCommand(initial, (), draw)
+class RandomChanges:
+    """The next change of :class:`RandomSpeedSteps` after a given time, drawn from ``rng``
+    (a plain object, so that an env holding it pickles and copies).
+
+    Args:
+        steps: The hold-time distribution. speed_range: (low, high) of the new speeds [m/s].
+        rng: Where the draws come from (the env's ``np_random``).
+    """
+
+    def __init__(
+        self, steps: RandomSpeedSteps, speed_range: tuple[float, float], rng: np.random.Generator
+    ):
+        self.steps, self.speed_range, self.rng = steps, speed_range, rng
+
+    def __call__(self, time: float) -> tuple[float, float]:
+        """(time [s], speed [m/s]) of the change after one at ``time`` [s]."""
+        steps, rng = self.steps, self.rng
+        extra = steps.mean_hold - steps.min_hold
+        hold = steps.min_hold + (float(rng.exponential(extra)) if extra > 0 else 0.0)
+        return time + hold, float(rng.uniform(*self.speed_range))

@@ -2,7 +2,9 @@
 episode, the policy sees the next command and the time until it, the reward charges the
 command in force and the nominal plan follows it; without a schedule nothing changes."""
 
+import copy
 import math
+import pickle
 
 import gymnasium as gym
 import numpy as np
@@ -143,6 +145,18 @@ def test_random_steps_are_seeded_and_stay_in_the_range():
     assert (np.diff([0.0] + [t for t, _ in changes]) >= 1.0).all()  # min_hold
     _, command_c, _ = _random_episode(4, n_steps=1)
     assert _changes(command_c, 5.0)[:1] != changes[:1]
+
+
+def test_a_pickled_or_copied_env_draws_the_same_random_steps():
+    env = gym.make(GAIT, speed=(0.08, 0.2), speed_schedule=RandomSpeedSteps(mean_hold=2.0))
+    env.reset(seed=5)
+    env.step(ZERO)
+    clones = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    walks = [[e.step(ZERO)[0] for _ in range(6)] for e in [env, *clones]]
+    assert len({float(o[0]) for o in walks[0]}) >= 2  # a change among the steps compared
+    for walk in walks[1:]:
+        for a, b in zip(walks[0], walk, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_true_means_random_steps_with_the_default_hold():

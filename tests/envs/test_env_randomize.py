@@ -2,7 +2,9 @@
 drawn per episode into the physics and the energy meter, the controller left nominal, the
 draws in info at reset; the fast step sees each episode's model."""
 
+import copy
 import math
+import pickle
 
 import gymnasium as gym
 import mujoco
@@ -83,6 +85,22 @@ def test_randomised_episodes_are_seeded():
     assert robot_a == robot_b
     for a, b in zip(rows_a, rows_b, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_pickled_or_copied_randomised_env_walks_on_the_same():
+    env = gym.make(GAIT, randomize=True)
+    env.reset(seed=2)
+    clones = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    walks = [[e.step(ZERO)[:2] for _ in range(2)] for e in [env, *clones]]
+    for walk in walks[1:]:
+        for (obs_a, reward_a), (obs_b, reward_b) in zip(walks[0], walk, strict=True):
+            np.testing.assert_array_equal(obs_a, obs_b)
+            # a clone's rewards differ by ~4e-16 from the second step on, randomize off too
+            assert reward_a == pytest.approx(reward_b, rel=1e-12)
+    assert clones[0].unwrapped.robot == env.unwrapped.robot
+    model, copied = env.unwrapped.walker.model, clones[1].unwrapped.walker.model
+    np.testing.assert_array_equal(model.body_mass, copied.body_mass)
+    np.testing.assert_array_equal(model.geom_friction, copied.geom_friction)
 
 
 def _fixed(**values):
