@@ -150,7 +150,7 @@ class ElSpiderBase(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
         self.commanded_speed = self.speed_range[0]
         self.command = SpeedCommand(self.commanded_speed)
-        self.robot = None
+        self.robot_draw = None
         """This episode's :class:`~hexapod_env.envs.randomize.RobotDraw` (None without
         ``randomize``)."""
         self._last_power = 0.0
@@ -181,8 +181,8 @@ class ElSpiderBase(gym.Env):
             self._make_walker()
         if self.randomization is not None:  # before the walker's reset, which binds anew
             cfg = self.walker_config
-            self.robot = self.randomization.draw(self.np_random)
-            self.robot.apply(self.walker, cfg.motors, cfg.kappa)
+            self.robot_draw = self.randomization.draw(self.np_random)
+            self.robot_draw.apply(self.walker, cfg.motors, cfg.kappa)
         self.walker.planner_config = self.nominal_config(self.commanded_speed)
         self.walker.reset(self.np_random, self.reset_noise_scale)
         self.command = episode_command(
@@ -206,8 +206,8 @@ class ElSpiderBase(gym.Env):
             "slope_deg": self.slope_deg,
             **self._friction_info(),
         }
-        if self.robot is not None:
-            info["robot"] = self.robot.as_info()
+        if self.robot_draw is not None:
+            info["robot"] = self.robot_draw.as_info()
         return info
 
     def check_action(self, action) -> np.ndarray:
@@ -373,7 +373,7 @@ class ElSpiderBase(gym.Env):
         """The ground's μ (this episode's draw with ``randomize``) and the μ the controller
         plans with [-]."""
         cfg = self.walker_config
-        mu = cfg.friction if self.robot is None else self.robot.friction
+        mu = cfg.friction if self.robot_draw is None else self.robot_draw.friction
         return {"friction": mu, "controller_friction": cfg.controller_friction}
 
     # ------------------------------------------------------------------ observation

@@ -97,7 +97,7 @@ def test_a_pickled_or_copied_randomised_env_walks_on_the_same():
             np.testing.assert_array_equal(obs_a, obs_b)
             # a clone's rewards differ by ~4e-16 from the second step on, randomize off too
             assert reward_a == pytest.approx(reward_b, rel=1e-12)
-    assert clones[0].unwrapped.robot == env.unwrapped.robot
+    assert clones[0].unwrapped.robot_draw == env.unwrapped.robot_draw
     model, copied = env.unwrapped.walker.model, clones[1].unwrapped.walker.model
     np.testing.assert_array_equal(model.body_mass, copied.body_mass)
     np.testing.assert_array_equal(model.geom_friction, copied.geom_friction)
