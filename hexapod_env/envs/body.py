@@ -241,12 +241,15 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
     "nominal") and ``unreachable_action`` (True if either fell back).
 
     ## Observation Space
-    :class:`ElSpiderBodyEnv`'s, then ``episode_speed``: the trunk's average speed along the
-    slope since reset [m/s] (0 at reset); ``Box(-inf, inf, (57,), float32)``.
+    :class:`ElSpiderBodyEnv`'s, then ``episode_speed_ratio``: the trunk's average speed
+    along the slope since reset over the mean commanded speed since reset [-] (the distance
+    walked over the distance commanded; 0 at reset); ``Box(-inf, inf, (57,), float32)``, 59
+    entries with a ``speed_schedule`` (its two preview entries come before this one).
 
     ## Rewards
-    :class:`ElSpiderBodyEnv`'s terms, except that ``reward_speed`` charges the error of
-    ``episode_speed`` against the command, not of the step's own 0.1 s average. Under a
+    :class:`ElSpiderBodyEnv`'s terms, except that ``reward_speed`` charges the error of the
+    average speed since reset against the mean command since reset (so the ratio the
+    observation ends with), not of the step's own 0.1 s average. Under a
     stop-and-go plan the trunk's speed swings within every phase, and the mean of a
     quadratic charged on 0.1 s windows is smallest for a walk slower than commanded (for
     windows of relative speed s·x with mean s and variance s²σ², E[(s x − 1)²] is least at
@@ -261,15 +264,15 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
 
     ## Version History
     - v1: the upcoming steps' plan (footholds and body height) in the action; rate-limited
-      trunk targets; the speed term on the average speed since reset, which the observation
-      gains; 30 s episodes.
+      trunk targets; the speed term on the average speed since reset against the command's,
+      whose ratio the observation gains; 30 s episodes.
     """
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.action_ranges = gait_ranges(BODY_V1_ACTIONS, self.gait)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
-        self.observation_structure = {**self.observation_structure, "episode_speed": 1}
+        self.observation_structure = {**self.observation_structure, "episode_speed_ratio": 1}
         size = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
 
@@ -284,18 +287,28 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
         elapsed = self.walker.time - t0
         return (self.walker.trunk_advance() - x0) / elapsed if elapsed > 0.0 else 0.0
 
-    def reward_terms(self, cot: float, speed: float, ended: bool) -> dict:
-        """The body env's terms, with the speed term charged on :meth:`episode_speed`."""
-        terms = super().reward_terms(cot, speed, ended)
-        v_cmd = self.commanded_speed
-        v = min(
-            max(self.episode_speed(), v_cmd - task.MAX_SPEED_ERROR), v_cmd + task.MAX_SPEED_ERROR
-        )
-        terms["reward_speed"] = self.weights.speed_term(v, v_cmd)
+    def episode_command(self) -> float:
+        """The time-weighted mean commanded speed since reset [m/s] (the command at reset)."""
+        return self.command.mean(self._episode_start[1], self.walker.time)
+
+    def follow_command(self) -> None:
+        """Nothing: each phase is planned at the command in force when its action arrives
+        (:meth:`foothold_config` and the fallbacks)."""
+
+    def reward_terms(
+        self, cot: float, speed: float, ended: bool, commanded: float | None = None
+    ) -> dict:
+        """The body env's terms, with the speed term charged on :meth:`episode_speed`
+        against :meth:`episode_command`."""
+        terms = super().reward_terms(cot, speed, ended, commanded)
+        goal = self.episode_command()
+        v = min(max(self.episode_speed(), goal - task.MAX_SPEED_ERROR), goal + task.MAX_SPEED_ERROR)
+        terms["reward_speed"] = self.weights.speed_term(v, goal)
         return terms
 
     def _observation(self) -> np.ndarray:
-        return np.append(super()._observation(), np.float32(self.episode_speed()))
+        ratio = self.episode_speed() / self.episode_command()
+        return np.append(super()._observation(), np.float32(ratio))
 
     def foothold_config(self, values: dict) -> PlannerConfig:
         """The planner configuration of the upcoming phases for an action's values.
