@@ -241,15 +241,15 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
     "nominal") and ``unreachable_action`` (True if either fell back).
 
     ## Observation Space
-    :class:`ElSpiderBodyEnv`'s, then ``episode_speed_ratio``: the trunk's average speed
-    along the slope since reset over the mean commanded speed since reset [-] (the distance
-    walked over the distance commanded; 0 at reset); ``Box(-inf, inf, (57,), float32)``, 59
-    entries with a ``speed_schedule`` (its two preview entries come before this one).
+    :class:`ElSpiderBodyEnv`'s, then ``episode_speed``: the trunk's average speed along the
+    slope since reset [m/s] (0 at reset); ``Box(-inf, inf, (57,), float32)``. With a
+    ``speed_schedule``, 60 entries: the two preview entries, ``episode_speed``, then
+    ``episode_command``, the time-weighted mean commanded speed since reset [m/s].
 
     ## Rewards
     :class:`ElSpiderBodyEnv`'s terms, except that ``reward_speed`` charges the error of the
-    average speed since reset against the mean command since reset (so the ratio the
-    observation ends with), not of the step's own 0.1 s average. Under a
+    average speed since reset against the mean command since reset (the command itself
+    without a schedule), not of the step's own 0.1 s average. Under a
     stop-and-go plan the trunk's speed swings within every phase, and the mean of a
     quadratic charged on 0.1 s windows is smallest for a walk slower than commanded (for
     windows of relative speed s·x with mean s and variance s²σ², E[(s x − 1)²] is least at
@@ -265,14 +265,17 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
     ## Version History
     - v1: the upcoming steps' plan (footholds and body height) in the action; rate-limited
       trunk targets; the speed term on the average speed since reset against the command's,
-      whose ratio the observation gains; 30 s episodes.
+      which the observation gains; 30 s episodes.
     """
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.action_ranges = gait_ranges(BODY_V1_ACTIONS, self.gait)
         self.action_space = spaces.Box(-1.0, 1.0, (len(self.action_ranges),), np.float32)
-        self.observation_structure = {**self.observation_structure, "episode_speed_ratio": 1}
+        extra = {"episode_speed": 1}
+        if self.speed_schedule is not None:
+            extra["episode_command"] = 1
+        self.observation_structure = {**self.observation_structure, **extra}
         size = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float32)
 
@@ -307,8 +310,10 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
         return terms
 
     def _observation(self) -> np.ndarray:
-        ratio = self.episode_speed() / self.episode_command()
-        return np.append(super()._observation(), np.float32(ratio))
+        extra = [self.episode_speed()]
+        if self.speed_schedule is not None:
+            extra.append(self.episode_command())
+        return np.append(super()._observation(), np.array(extra, np.float32))
 
     def foothold_config(self, values: dict) -> PlannerConfig:
         """The planner configuration of the upcoming phases for an action's values.

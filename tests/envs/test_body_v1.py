@@ -44,36 +44,39 @@ def test_the_speed_term_and_the_last_observation_are_the_average_speed_since_res
     env = gym.make(V1, speed=0.2, reward_weights={"speed": 50.0})
     obs, _ = env.reset(seed=1)
     assert obs.shape == (57,) and obs[-1] == 0.0
-    assert list(env.unwrapped.observation_structure)[-1] == "episode_speed_ratio"
+    assert list(env.unwrapped.observation_structure)[-1] == "episode_speed"
     distance = duration = 0.0
     for _ in range(15):
         obs, reward, *_, info = env.step(np.zeros(8, np.float32))
         distance += info["distance"]
         duration += info["duration"]
-        ratio = distance / duration / 0.2
-        assert obs[-1] == pytest.approx(ratio, rel=1e-6)
-        assert info["reward_speed"] == pytest.approx(-50.0 * (ratio - 1.0) ** 2)
+        average = distance / duration
+        assert obs[-1] == pytest.approx(average, rel=1e-6)
+        assert info["reward_speed"] == pytest.approx(-50.0 * (average / 0.2 - 1.0) ** 2)
         assert info["speed"] == pytest.approx(info["distance"] / info["duration"])
-    assert abs(info["speed"] / 0.2 - ratio) > 0.05  # the step's own speed is not what is charged
+    assert abs(info["speed"] - average) > 0.01  # the step's own speed is not what is charged
 
 
 def test_with_a_speed_schedule_the_speed_term_is_against_the_mean_command_since_reset():
     env = gym.make(V1, speed=0.1, speed_schedule=[(0.5, 0.2)], reward_weights={"speed": 50.0})
     obs, _ = env.reset(seed=1)
-    assert obs.shape == (59,)
-    assert list(env.unwrapped.observation_structure)[-3:] == [
+    assert obs.shape == (60,)
+    assert list(env.unwrapped.observation_structure)[-4:] == [
         "next_commanded_speed",
         "time_to_command_change",
-        "episode_speed_ratio",
+        "episode_speed",
+        "episode_command",
     ]
     distance = duration = 0.0
     for _ in range(10):
         obs, reward, *_, info = env.step(np.zeros(8, np.float32))
         distance += info["distance"]
         duration += info["duration"]
-    commanded = 0.1 * 0.5 + 0.2 * (duration - 0.5)  # [m]
-    assert obs[-1] == pytest.approx(distance / commanded, rel=1e-6)
-    assert info["reward_speed"] == pytest.approx(-50.0 * (distance / commanded - 1.0) ** 2)
+    mean_command = (0.1 * 0.5 + 0.2 * (duration - 0.5)) / duration  # [m/s]
+    assert obs[-2] == pytest.approx(distance / duration, rel=1e-6)
+    assert obs[-1] == pytest.approx(mean_command, rel=1e-6)
+    expected = -50.0 * (distance / duration / mean_command - 1.0) ** 2
+    assert info["reward_speed"] == pytest.approx(expected)
     assert env.unwrapped.commanded_speed == 0.2
     cfg = env.unwrapped.walker.planner.phase(1).config  # phase 1 starts at 1 s, at 0.2 m/s
     assert cfg.speed == 0.2
