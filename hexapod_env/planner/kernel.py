@@ -30,14 +30,20 @@ from hexapod_env.planner import posture
 from hexapod_env.planner.blend import RateBlend
 from hexapod_env.planner.config import CONTINUOUS
 from hexapod_env.planner.kinematics import ik_targets
-from hexapod_env.planner.offsets import ZERO, BodyOffset, add, scale
+from hexapod_env.planner.offsets import BodyOffset, modulation
 from hexapod_env.planner.phases import Phase, attitude_matrix
-from hexapod_env.planner.sampling import affine_joints, affine_targets, basis_product, plain_sample
+from hexapod_env.planner.sampling import (
+    affine_joints,
+    modulated_sample,
+    phase_targets,
+    phase_timing,
+    phase_world,
+    plain_sample,
+)
 from hexapod_env.planner.scurve import SCurve
 from hexapod_env.planner.swing import PROFILE_IDS, SwingTiming
 
 _TRUNK_RADIUS = posture.TRUNK_RADIUS
-_NO_SWING = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 
 
 class PhaseKernel:
@@ -85,15 +91,31 @@ class PhaseKernel:
             np.ascontiguousarray(phase.lift, dtype=float),
         )
         legs = posture.leg_matrices(rot.tolist())
-        self.affine = None if self.rotating else self._affine_terms(legs)
-        # The same terms as arrays for the compiled evaluation: (A, K, B, H) per leg, swing flag.
-        self._affine_arrays = None if self.affine is None else self._stack_affine(self.affine)
-        self.up = tuple((m[2], m[5], m[8]) for m in legs)  # Z_i = C_i e_z
+        affine = None if self.rotating else self._affine_terms(legs)
+        # The affine terms as arrays for the compiled evaluation: (A, K, B, H) per leg, swing flag.
+        self._affine_arrays = None if affine is None else self._stack_affine(affine)
+        up = np.array([(m[2], m[5], m[8]) for m in legs])  # Z_i = C_i e_z
         self.world_basis = self._world_basis()
         # Three more rows for the rise (r, r', r'') along the normal.
         extra = np.zeros((3, 17, 3))
         extra[0, 0] = extra[1, 1] = extra[2, 2] = self.normal
-        self.raised_basis = np.vstack([self.world_basis, extra.reshape(3, 51)])
+        raised_basis = np.vstack([self.world_basis, extra.reshape(3, 51)])
+        self.params = self._timing_params()
+        n = len(self.feet)
+        coef, swing = self._affine_arrays or (np.zeros((n, 4, 3)), np.zeros(n, dtype=np.bool_))
+        shape = (float(self.split), float(self.split_height), float(self.rotating), 0.0)
+        self.arrays = (
+            self.params,
+            np.array((*shape, *self.body0, *self.body_delta)),
+            *self.feet_arrays,
+            coef,
+            swing,
+            up,
+            self.world_basis,
+            raised_basis,
+            np.ascontiguousarray(terrain_rotation, dtype=float),
+        )
+        """The phase as the arrays of :mod:`hexapod_env.planner.sampling`'s kernels."""
         self.sample_args = self._sample_args() if self.plain else None
         """The fixed arguments of :func:`~hexapod_env.planner.sampling.plain_sample` for
         this phase (None unless plain)."""
@@ -144,108 +166,51 @@ class PhaseKernel:
 
         Each is ``(value, rate, acceleration)`` [-, 1/s, 1/s^2]; ``s_h`` is ``s_x`` itself in
         stop-and-go motion. ``rate`` ``(sigma, sigma')`` turns planner-time derivatives into
-        real-time ones (:func:`hexapod_env.planner.offsets.scale`).
+        real-time ones (:func:`hexapod_env.planner.offsets.scale`); compiled
+        (:func:`~hexapod_env.planner.sampling.phase_timing`).
         """
-        sx = self.x_law.evaluate(tau)
-        sh = self.scurve.evaluate(tau) if self.split else sx
-        lift, progress = self.swing.evaluate(tau)
-        if rate is None:
-            return sx, sh, lift, progress
-        sx_real = scale(sx, rate)
-        sh_real = scale(sh, rate) if self.split else sx_real
-        return sx_real, sh_real, scale(lift, rate), scale(progress, rate)
+        return phase_timing(self.params, tau, modulation(None, rate))
 
-    def _rise(self, sx, sh, offset: BodyOffset | None):
-        """Rise ``r`` of the trunk along the normal beyond ``s_x db`` (a triple), or None if 0."""
-        height = ZERO if offset is None else offset.height
-        if not self.split_height:
-            return None if height == ZERO else height
-        dh = self.body_delta[1]
-        return add((dh * (sh[0] - sx[0]), dh * (sh[1] - sx[1]), dh * (sh[2] - sx[2])), height)
+    def targets(self, timing, offset: BodyOffset | None = None) -> np.ndarray:
+        """Leg-frame foot position, velocity and acceleration (6, 9) of every leg
+        (:func:`~hexapod_env.planner.sampling.phase_targets`).
 
-    def trunk(self, sx, sh, offset: BodyOffset | None = None):
-        """Trunk ``(x, height, roll, pitch)`` triples in the terrain frame, offset included."""
-        x0, h0, r0, p0 = self.body0
-        dx, dh, dr, dp = self.body_delta
-        s, sd, sdd = sx
-        u, ud, udd = sh
-        x = (x0 + s * dx, sd * dx, sdd * dx)
-        z = (h0 + u * dh, ud * dh, udd * dh)
-        roll, pitch = (r0 + u * dr, ud * dr, udd * dr), (p0 + u * dp, ud * dp, udd * dp)
-        if offset is None:
-            return x, z, roll, pitch
-        return x, add(z, offset.height), add(roll, offset.roll), add(pitch, offset.pitch)
+        Args:
+            timing: ``(s_x, s_h, lift, progress)`` from :meth:`timing`.
+            offset: Trunk offset, or None.
+        """
+        out = np.empty((len(self.feet), 9))
+        phase_targets(self.arrays, timing, modulation(offset), out)
+        return out
 
     def world(self, timing, offset: BodyOffset | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """World-frame vectors (17, 3) (see :meth:`_world_basis`) and trunk rotation (3, 3).
+        """World-frame vectors (17, 3) (see :meth:`_world_basis`) and trunk rotation (3, 3)
+        (:func:`~hexapod_env.planner.sampling.phase_world`).
 
         Args:
             timing: ``(s_x, s_h, lift, progress)`` from :meth:`timing`.
             offset: Trunk offset, or None.
         """
-        sx, sh, lift, progress = timing
-        s, sd, sdd = sx
-        coeffs = (1.0, s, sd, sdd, progress[0], progress[1], lift[0], lift[1])
-        rise = self._rise(sx, sh, offset)
-        vectors = np.empty((17, 3))
-        if rise is None:
-            basis_product(coeffs, self.world_basis, vectors)
-        else:
-            basis_product(coeffs + rise, self.raised_basis, vectors)
-        if not self.rotating and (offset is None or not offset.tilts):
-            return vectors, self.fixed_world_rotation
-        _, _, roll, pitch = self.trunk(sx, sh, offset)
-        rotation = np.empty((3, 3))
-        posture.world_attitude(roll, pitch, self.terrain_rotation, vectors, rotation)
-        return vectors, rotation
+        vectors, rotation = np.empty((17, 3)), np.empty((3, 3))
+        if phase_world(self.arrays, timing, modulation(offset), vectors, rotation):
+            return vectors, rotation
+        return vectors, self.fixed_world_rotation
 
-    def targets(self, timing, offset: BodyOffset | None = None) -> list[tuple[float, ...]]:
-        """Leg-frame foot position, velocity and acceleration (9 floats) of every leg.
+    def modulated_sample(self, tau: float, values: np.ndarray):
+        """The sample at local time ``tau`` [s] under the modulation ``values``
+        (:func:`~hexapod_env.planner.offsets.modulation`), in one compiled call
+        (:func:`~hexapod_env.planner.sampling.modulated_sample`).
 
-        Args:
-            timing: ``(s_x, s_h, lift, progress)`` from :meth:`timing`.
-            offset: Trunk offset, or None.
+        Returns:
+            Leg targets (6, 9), their IK values (6, 10: q, q̇, q̈, reach per leg), joint rows
+            (3, 18), world vectors (17, 3) and the trunk rotation (3, 3).
         """
-        sx, sh, lift, progress = timing
-        if self.affine is None or (offset is not None and offset.tilts):
-            return posture.leg_targets(self.feet_arrays, self.trunk(sx, sh, offset), lift, progress)
-        rise = self._rise(sx, sh, offset)
-        if rise is None:
-            return self._affine_targets(sx, lift, progress)
-        return self._raised_targets(sx, rise, lift, progress)
-
-    def _raised_targets(self, scurve, rise, lift, progress):
-        """:meth:`_affine_targets` with the trunk raised by ``rise`` (the ``- r Z_i`` term)."""
-        s, sd, sdd = scurve
-        r, rd, rdd = rise
-        lf, lfd, lfdd = lift
-        pg, pgd, pgdd = progress
-        out = []
-        for ((a0, a1, a2), (k0, k1, k2), swing), (z0, z1, z2) in zip(
-            self.affine, self.up, strict=True
-        ):
-            (b0, b1, b2), (h0, h1, h2) = swing or _NO_SWING
-            out.append(
-                (
-                    a0 + pg * b0 + lf * h0 - s * k0 - r * z0,
-                    a1 + pg * b1 + lf * h1 - s * k1 - r * z1,
-                    a2 + pg * b2 + lf * h2 - s * k2 - r * z2,
-                    pgd * b0 + lfd * h0 - sd * k0 - rd * z0,
-                    pgd * b1 + lfd * h1 - sd * k1 - rd * z1,
-                    pgd * b2 + lfd * h2 - sd * k2 - rd * z2,
-                    pgdd * b0 + lfdd * h0 - sdd * k0 - rdd * z0,
-                    pgdd * b1 + lfdd * h1 - sdd * k1 - rdd * z1,
-                    pgdd * b2 + lfdd * h2 - sdd * k2 - rdd * z2,
-                )
-            )
-        return out
-
-    def _affine_targets(self, scurve, lift, progress) -> np.ndarray:
-        """Leg-frame targets (6, 9) of the affine form ``x_leg = A + p B + l H - s K``."""
-        coef, swing = self._affine_arrays
-        out = np.empty((coef.shape[0], 9))
-        affine_targets(coef, swing, *scurve, *lift, *progress, out)
-        return out
+        n = len(self.feet)
+        targets, ik = np.empty((n, 9)), np.empty((n, 10))
+        joints, vectors, rotation = np.empty((3, 3 * n)), np.empty((17, 3)), np.empty((3, 3))
+        if not modulated_sample(self.arrays, tau, values, targets, ik, joints, vectors, rotation):
+            rotation = self.fixed_world_rotation
+        return targets, ik, joints, vectors, rotation
 
     @property
     def plain(self) -> bool:
@@ -253,18 +218,24 @@ class PhaseKernel:
         no separate height law)."""
         return self._affine_arrays is not None and not self.split_height
 
+    def _timing_params(self) -> np.ndarray:
+        """The phase's timing laws as one vector (18,) (``params`` of
+        :func:`~hexapod_env.planner.sampling.plain_sample`): law number (0: S-curve, 1: rate
+        blend with the S-curve for ``s_h``), duration [s], the S-curve's 11 knots, the blend's
+        end rates, swing duration [s], transition fraction, swing law number."""
+        law, swing, knots = self.x_law, self.swing, self.scurve._knots
+        if isinstance(law, SCurve):
+            laws = (0.0, law.duration, *knots, 1.0, 1.0)
+        else:
+            laws = (1.0, law.duration, *knots, law.rate_start, law.rate_end)
+        profile = float(PROFILE_IDS[swing.profile])
+        return np.array((*laws, swing.duration, swing.transition_fraction, profile))
+
     def _sample_args(self) -> tuple:
         """The arguments of :func:`~hexapod_env.planner.sampling.plain_sample` that stay
         fixed for this phase: its timing parameters as one vector, the affine terms and the
         world basis."""
-        law, swing = self.x_law, self.swing
-        if isinstance(law, SCurve):
-            laws = (0.0, law.duration, *law._knots, 1.0, 1.0)
-        else:
-            laws = (1.0, law.duration, *(0.0,) * 11, law.rate_start, law.rate_end)
-        profile = float(PROFILE_IDS[swing.profile])
-        params = np.array((*laws, swing.duration, swing.transition_fraction, profile))
-        return (params, *self._affine_arrays, self.world_basis)
+        return (self.params, *self._affine_arrays, self.world_basis)
 
     def plain_sample(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint rows (3, 18) and world vectors (17, 3) at local time ``tau`` [s] without

@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
+
 Triple = tuple[float, float, float]
 """A value with its first and second time derivatives."""
 
@@ -96,3 +98,32 @@ def add(values: Triple, offset: Triple) -> Triple:
     if offset == ZERO:
         return values
     return values[0] + offset[0], values[1] + offset[1], values[2] + offset[2]
+
+
+MODULATION_SIZE = 11
+"""Length of a :func:`modulation` array [-]."""
+
+
+def modulation(
+    offset: BodyOffset | None = None, rate: tuple[float, float] | None = None, out=None
+) -> np.ndarray:
+    """An offset and a time scaling as the one float array the sampling kernels take:
+    ``(sigma, sigma', dh, dh', dh'', droll, droll', droll'', dpitch, dpitch', dpitch'')``.
+
+    Args:
+        offset: Validated offset (:func:`as_offset`), or None for none.
+        rate: Validated ``(sigma, sigma')`` (:func:`as_rate`), or None for the identity.
+        out: (11,) array to write, or None for a new one.
+    """
+    out = np.empty(MODULATION_SIZE) if out is None else out
+    out[0], out[1] = (1.0, 0.0) if rate is None else rate
+    offset = BodyOffset() if offset is None else offset
+    out[2:5], out[5:8], out[8:11] = offset.height, offset.roll, offset.pitch
+    return out
+
+
+def from_modulation(values: np.ndarray) -> tuple[BodyOffset, tuple[float, float] | None]:
+    """The ``(offset, rate)`` of a :func:`modulation` array, for :meth:`Planner.sample`."""
+    v = values.tolist()
+    offset = BodyOffset(tuple(v[2:5]), tuple(v[5:8]), tuple(v[8:11]))
+    return offset, as_rate(v[:2])

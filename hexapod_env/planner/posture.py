@@ -96,13 +96,14 @@ def world_attitude(roll, pitch, terrain_rotation, vectors, rotation) -> None:
 
 _attitude_entries = kernel(attitude_entries)
 _leg_matrix = kernel(leg_matrix)
-_MOUNT_CS = np.array(MOUNT_COS_SIN)
+MOUNT_CS = np.array(MOUNT_COS_SIN)
+"""(6, 2) array of :data:`MOUNT_COS_SIN`, for the kernels."""
 
 
 @kernel
-def _leg_targets(f0, df, h, mount, trunk, lift, progress, out) -> None:
+def leg_targets_kernel(f0, df, h, mount, trunk, lift, progress, out) -> None:
     """:func:`leg_targets` on arrays: feet (n, 3), (n, 3), (n,); mount cos/sin (n, 2);
-    trunk (4, 3); out (n, 9)."""
+    trunk (4, 3); lift and progress triples; out (n, 9)."""
     bx, vx, ax = trunk[0, 0], trunk[0, 1], trunk[0, 2]
     bz, vz, az = trunk[1, 0], trunk[1, 1], trunk[1, 2]
     roll = (trunk[2, 0], trunk[2, 1], trunk[2, 2])
@@ -148,11 +149,11 @@ def leg_targets(feet, trunk, lift: Triple, progress: Triple) -> np.ndarray:
     """
     f0, df, h = feet
     out = np.empty((f0.shape[0], 9))
-    _leg_targets(
+    leg_targets_kernel(
         f0,
         df,
         h,
-        _MOUNT_CS,
+        MOUNT_CS,
         np.array(trunk, dtype=float),
         np.array(lift, dtype=float),
         np.array(progress, dtype=float),

@@ -23,7 +23,7 @@ import numpy as np
 
 from hexapod_env.model import robot
 from hexapod_env.planner.config import PlannerConfig
-from hexapod_env.planner.offsets import BodyOffset, as_offset, as_rate
+from hexapod_env.planner.offsets import BodyOffset, as_offset, as_rate, modulation
 from hexapod_env.planner.schedule import PhaseSchedule
 from hexapod_env.planner.validation import VALIDATION_SAMPLES, check_sample
 
@@ -171,6 +171,18 @@ class Planner(PhaseSchedule):
         phases = self._phases
         return kernel.sample_args, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
 
+    def phase_arrays(self, t: float) -> tuple | None:
+        """The phase holding planner time ``t`` [s] as its kernel arrays, for a caller that
+        samples it itself under a modulation (:mod:`hexapod_env.walker.fast`): ``(arrays of
+        :func:`~hexapod_env.planner.sampling.modulated_sample`, phase start [s], next phase's
+        start [s], swing duration [s])``, as :meth:`plain_phase`; None once a finite plan has
+        ended."""
+        k = self._built_phase(t)
+        if k is None:
+            return None
+        kernel, phases = self._kernel(k), self._phases
+        return kernel.arrays, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
+
     def _built_phase(self, t: float) -> int | None:
         """The phase holding planner time ``t`` [s], built if new; None after a finite plan.
 
@@ -217,16 +229,13 @@ class Planner(PhaseSchedule):
             joints, vectors = kernel.plain_sample(tau)
             rotation = kernel.fixed_world_rotation
             return self._sample(t, k, tau, kernel, joints, vectors, rotation)
-        timing = kernel.timing(tau, rate)
-        if offset is None and kernel.plain:
-            joints = kernel.plain_joints(timing)
-        else:
-            targets = kernel.targets(timing, offset)
-            values = kernel.joints(targets)
-            if offset is not None:
-                check_sample(values, targets, t, k)
-            joints = values[_JOINT_ROWS]  # (leg, q/qd/qdd + reach) -> (q/qd/qdd, 18)
-        vectors, rotation = kernel.world(timing, offset)
+        # Everything else (an offset, a time scaling, a tilting phase or a separate height
+        # law): the one compiled sample of hexapod_env.planner.sampling.
+        targets, values, joints, vectors, rotation = kernel.modulated_sample(
+            tau, modulation(offset, rate)
+        )
+        if offset is not None:
+            check_sample(values.reshape(-1), targets, t, k)
         return self._sample(t, k, tau, kernel, joints, vectors, rotation)
 
     @staticmethod
