@@ -9,7 +9,8 @@ from gymnasium import spaces
 
 from hexapod_env.envs.base import ElSpiderBase
 from hexapod_env.envs.ranges import ActionRange, map_action
-from hexapod_env.planner import BodyOffset, quintic
+from hexapod_env.planner import quintic
+from hexapod_env.planner.offsets import MODULATION_SIZE, from_modulation
 
 BODY_ACTIONS = (
     ActionRange("speed_scale", 0.6, 1.0, 1.4, "-"),
@@ -85,13 +86,20 @@ class TrajectoryModulator:
         """Stance mask of the plan at real time ``t`` (:meth:`Planner.stance_mask`)."""
         return planner.stance_mask(self.planner_time(t))
 
-    def sample(self, planner, t: float):
-        """Plan sample at real time ``t`` with the blended offsets and clock rate."""
+    def modulation(self, t: float, out: np.ndarray) -> float:
+        """The blended offsets and clock rate at real time ``t`` [s] written into ``out``
+        (11,) as :func:`~hexapod_env.planner.offsets.modulation` lays them out; returns the
+        planner time τ(t) [s]."""
         v, vd, vdd = self.values(t)
-        offset = BodyOffset(
-            height=(v[1], vd[1], vdd[1]), roll=(v[3], vd[3], vdd[3]), pitch=(v[2], vd[2], vdd[2])
-        )
-        return planner.sample(self.planner_time(t), offset=offset, rate=(v[0], vd[0]))
+        out[:] = (v[0], vd[0], v[1], vd[1], vdd[1], v[3], vd[3], vdd[3], v[2], vd[2], vdd[2])
+        return self.planner_time(t)
+
+    def sample(self, planner, t: float):
+        """Plan sample at real time ``t`` with the blended offsets and clock rate (those of
+        :meth:`modulation`)."""
+        values = np.empty(MODULATION_SIZE)
+        tau = self.modulation(t, values)
+        return planner.sample(tau, *from_modulation(values))
 
 
 class ElSpiderBodyEnv(ElSpiderBase):

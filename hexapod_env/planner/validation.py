@@ -38,6 +38,13 @@ def _within(values, index, low, high) -> bool:
     return True
 
 
+@kernel
+def sample_within_limits(values) -> bool:
+    """Whether the 60 IK values of a sample (q, q̇, q̈, reach per leg, flat) are reachable
+    (finite) and within the joint limits: the test of :func:`check_sample`, compiled."""
+    return _within(values, _BOUND_INDEX, _BOUND_LOW, _BOUND_HIGH)
+
+
 def validation_times(kernel: PhaseKernel) -> np.ndarray:
     """Local times [s] at which :func:`check_phase` samples the phase of ``kernel``."""
     frac = kernel.phase.config.transition_fraction
@@ -84,7 +91,7 @@ def check_sample(values: np.ndarray, targets, t: float, k: int) -> None:
     Raises:
         ValueError: naming the first leg whose target is out of reach or off a joint limit.
     """
-    if _within(values, _BOUND_INDEX, _BOUND_LOW, _BOUND_HIGH):  # NaN (unreachable) fails
+    if sample_within_limits(values):  # NaN (unreachable) fails
         return
     rows = np.array(values).reshape(robot.N_LEGS, 10)
     for i, leg in enumerate(robot.LEG_NAMES):

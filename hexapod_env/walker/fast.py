@@ -43,7 +43,9 @@ from hexapod_env.control.qp_controller import (
 from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
 from hexapod_env.jit import kernel
 from hexapod_env.model import robot
-from hexapod_env.planner.sampling import plain_sample
+from hexapod_env.planner.offsets import MODULATION_SIZE
+from hexapod_env.planner.sampling import modulated_sample, plain_sample
+from hexapod_env.planner.validation import sample_within_limits
 from hexapod_env.walker.actuation import reference_controls
 from hexapod_env.walker.plan_state import _target_acceleration, stance_indices
 
@@ -100,7 +102,8 @@ def matrix(buffer, layout, i):
 
 
 WALK_ROWS = ("M", "qdd", "rot", "kp", "kd", "tau_limit", "controls", "q_refs")
-WALK_ROWS += ("joints", "vectors", "tau", "forces", "scalars")
+WALK_ROWS += ("joints", "vectors", "tau", "forces", "scalars", "modulation", "targets", "ik")
+WALK_ROWS += ("body_rotation",)
 """The walk arena's arrays (:class:`FastSolve`), in the order of its table."""
 STANCE_ROWS = ("Jc", "problem", "friction", "H", "f", "C", "lower", "upper", "power_c")
 STANCE_ROWS += ("power_r", "power_regen", "scalars", "x", "tau_opt", "world")
@@ -108,21 +111,30 @@ STANCE_ROWS += ("power_r", "power_regen", "scalars", "x", "tau_opt", "world")
 STANCE_INT_ROWS = ("sites", "legs", "flat_index", "sj", "starts", "chains", "roots", "counts")
 """A stance set's int arena, in the order of its table."""
 W_M, W_QDD, W_ROT, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = range(8)
-W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS = range(8, len(WALK_ROWS))
+W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS, W_MODULATION, W_TARGETS, W_IK, W_BODY_ROT = range(
+    8, len(WALK_ROWS)
+)
+GIVEN, PLAIN, MODULATED = 0, 1, 2
+"""How :func:`solve_kernel` gets its plan sample: written by the caller, a plain phase's
+(:func:`plain_sample`) or a phase's under the walk arena's modulation
+(:func:`modulated_sample`)."""
 S_JC, S_PROBLEM, S_FRICTION, S_H, S_F, S_C, S_LOWER, S_UPPER = range(8)
 S_POWER_C, S_POWER_R, S_POWER_REGEN, S_SCALARS, S_X, S_TAU_OPT, S_WORLD = range(8, len(STANCE_ROWS))
 I_SITES, I_LEGS, I_FLAT, I_SJ, I_STARTS, I_CHAINS, I_ROOTS, I_COUNTS = range(len(STANCE_INT_ROWS))
 
 
 @kernel
-def solve_kernel(plain, tau, params, coef, swing, basis, state, walk, stance, warm):
+def solve_kernel(sampling, tau, phase, state, walk, stance, warm):
     """One warm solve step after ``mj_step1`` and ``mj_fullM``: the block's controls
     written and the first of them in ``ctrl``, or a refusal with the actuators untouched.
 
     Args:
-        plain, tau, params, coef, swing, basis: Whether to sample a plain phase at its local
-            time ``tau`` [s] into the walk arena's plan buffers (:func:`plain_sample`, with
-            that phase's arguments); else the caller has written the plan sample there.
+        sampling, tau, phase: How the plan sample reaches the walk arena's plan buffers
+            (:data:`GIVEN`: the caller wrote it; :data:`PLAIN`: :func:`plain_sample` of the
+            phase at its local time ``tau`` [s]; :data:`MODULATED`: :func:`modulated_sample`
+            there under the arena's modulation, refused where a target is out of reach or off
+            a joint limit); ``phase``: the phase's arrays
+            (:attr:`~hexapod_env.planner.kernel.PhaseKernel.arrays`).
         state: ``(qpos, qvel, qfrc_bias, cdof, subtree_com, site_xpos, trunk_xmat, ctrl)``,
             views into MjData.
         walk: ``(buffer, layout)`` of the walk arena (M already written by ``mj_fullM``).
@@ -139,8 +151,14 @@ def solve_kernel(plain, tau, params, coef, swing, basis, state, walk, stance, wa
     sb, sl, si, sil = stance
     side, new_side, objective, measured = warm
     joints, vectors = matrix(wb, wl, W_JOINTS), matrix(wb, wl, W_VECTORS)
-    if plain:
-        plain_sample(tau, params, coef, swing, basis, joints, vectors)
+    if sampling == PLAIN:
+        plain_sample(tau, phase[0], phase[5], phase[6], phase[8], joints, vectors)
+    elif sampling == MODULATED:
+        modulation, ik = vector(wb, wl, W_MODULATION), matrix(wb, wl, W_IK)
+        targets, rotation = matrix(wb, wl, W_TARGETS), matrix(wb, wl, W_BODY_ROT)
+        modulated_sample(phase, tau, modulation, targets, ik, joints, vectors, rotation)
+        if not sample_within_limits(ik.reshape(-1)):
+            return REFUSED, 0.0
     q, qd, qdd_joints = joints[0], joints[1], joints[2]
     M, qdd, scalars = matrix(wb, wl, W_M), vector(wb, wl, W_QDD), vector(wb, wl, W_SCALARS)
     _target_acceleration(vectors[2], vectors[4], qdd_joints, xmat, qdd)
@@ -192,6 +210,14 @@ def solve_kernel(plain, tau, params, coef, swing, basis, state, walk, stance, wa
     for j in range(ctrl.shape[0]):
         ctrl[j] = controls[0, j]
     return ACCEPTED, predicted
+
+
+def _no_phase() -> tuple:
+    """Stand-in phase arrays for :data:`GIVEN` samples (the types of
+    :attr:`~hexapod_env.planner.kernel.PhaseKernel.arrays`, never read)."""
+    one, two = np.zeros(1), np.zeros((1, 1))
+    flags, cube = np.zeros(1, dtype=np.bool_), np.zeros((1, 1, 1))
+    return (one, one, two, two, one, cube, flags, two, two, two, two)
 
 
 class StanceEntry:
@@ -290,6 +316,10 @@ class FastSolve:
                 "tau": (robot.N_JOINTS,),
                 "forces": (robot.N_LEGS, 3),
                 "scalars": (2,),
+                "modulation": (MODULATION_SIZE,),
+                "targets": (robot.N_LEGS, 9),
+                "ik": (robot.N_LEGS, 10),
+                "body_rotation": (3, 3),
             },
             WALK_ROWS,
         )
@@ -311,11 +341,11 @@ class FastSolve:
         )
         self._walk = (a.buffer, a.layout)
         self._mass_matrix, self._tau = a["M"], a["tau"]
-        self._no_phase = (np.zeros(18), np.zeros((1, 1, 1)), np.zeros(1, dtype=bool))
-        self._no_phase += (np.zeros((8, 51)),)
+        self._no_phase = _no_phase()
         self._entries: dict[tuple[int, ...], StanceEntry] = {}
         self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
         self._phase = (None, 0.0, 0.0)  # the last plain phase met (:meth:`_plain_phase`)
+        self._modulated = (None, 0.0, 0.0)  # the last phase sampled under a modulation
         self._objective = (ctrl.warm_objective, ctrl.velocity == "measured")
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
@@ -353,8 +383,7 @@ class FastSolve:
         entry = self._entry if stance is self._mask else self._find(stance)
         if entry is None:
             return False
-        ctrl = self.walker.controller
-        side = ctrl.backend.warm_side(entry.key)
+        side = self.walker.controller.backend.warm_side(entry.key)
         if side is None:
             return False
         if plan is None:
@@ -363,21 +392,45 @@ class FastSolve:
                 phase = self._phase = self._plain_phase(t)
             if phase[0] is None:
                 return False
-            plain, tau, (params, coef, swing, basis) = True, t - phase[1], phase[0]
-        else:
-            plain, tau, (params, coef, swing, basis) = False, 0.0, self._no_phase
-            self._write_plan(plan)
+            return self._run(PLAIN, t - phase[1], phase[0], entry, side)
+        self._write_plan(plan)
+        return self._run(GIVEN, 0.0, self._no_phase, entry, side)
+
+    @property
+    def modulation(self) -> np.ndarray:
+        """The modulation (11,) of :meth:`solve_modulated`'s sample, written by the caller
+        (:func:`~hexapod_env.planner.offsets.modulation`)."""
+        return self.arena["modulation"]
+
+    def solve_modulated(self, tau: float, stance: np.ndarray) -> bool:
+        """:meth:`solve` with the plan sampled in the kernel at planner time ``tau`` [s]
+        under :attr:`modulation` (any phase, :func:`modulated_sample`); refused also where a
+        target is out of reach or off a joint limit (the reference then raises)."""
+        entry = self._entry if stance is self._mask else self._find(stance)
+        if entry is None:
+            return False
+        side = self.walker.controller.backend.warm_side(entry.key)
+        if side is None:
+            return False
+        phase = self._modulated
+        if not phase[1] <= tau < phase[2]:
+            arrays = self.walker.planner.phase_arrays(tau)
+            phase = self._modulated = (None, tau, tau) if arrays is None else arrays[:3]
+        if phase[0] is None:
+            return False
+        return self._run(MODULATED, tau - phase[1], phase[0], entry, side)
+
+    def _run(self, sampling: int, tau: float, phase: tuple, entry, side) -> bool:
+        """:func:`solve_kernel` after MuJoCo's mass matrix; whether it was accepted."""
+        ctrl = self.walker.controller
         new_side = entry.new_side(side)
         begin = time.perf_counter()
         walker = self.walker
         mujoco.mj_fullM(walker.model, walker.data, self._mass_matrix)
         code, predicted = solve_kernel(
-            plain,
+            sampling,
             tau,
-            params,
-            coef,
-            swing,
-            basis,
+            phase,
             self._state,
             self._walk,
             entry.arenas,
@@ -391,8 +444,8 @@ class FastSolve:
         return True
 
     def replan(self) -> None:
-        """Forget the phase last met (the plan may have changed)."""
-        self._phase = (None, 0.0, 0.0)
+        """Forget the phases last met (the plan may have changed)."""
+        self._phase = self._modulated = (None, 0.0, 0.0)
 
     def output(self):
         """The :class:`~hexapod_env.control.base.ControlOutput` of the last accepted step

@@ -26,6 +26,7 @@ from hexapod_env.dynamics import make_dynamics
 from hexapod_env.energy import EnergyMeter, cost_of_transport
 from hexapod_env.model import robot
 from hexapod_env.planner import Planner, PlannerConfig
+from hexapod_env.planner.offsets import from_modulation
 from hexapod_env.walker.actuation import reference_controls, torque_control, use_pd_actuators
 from hexapod_env.walker.config import (
     DIVERGED,
@@ -90,7 +91,11 @@ class Walker:
         self._cos_tilt = float(np.cos(np.deg2rad(cfg.fall_tilt_deg)))
         self.modulator = None
         """Optional object with ``sample(planner, t)`` and ``stance_mask(planner, t)``
-        replacing the planner's own (:class:`~hexapod_env.envs.body.TrajectoryModulator`)."""
+        replacing the planner's own (:class:`~hexapod_env.envs.body.TrajectoryModulator`).
+        One that also has ``modulation(t, out)`` (writing the offset and time scaling at
+        ``t`` as :func:`~hexapod_env.planner.offsets.modulation` lays them out, returning the
+        planner time, with ``sample`` the planner's sample of exactly those) has its samples
+        taken inside the fast solve step."""
         self.reset()
 
     # ----------------------------------------------------------------- state getters
@@ -194,6 +199,8 @@ class Walker:
         plan = self._last_plan
         if type(plan) is float:  # the fast step sampled a plain phase at this time
             plan = self._last_plan = self._plan(plan)
+        elif type(plan) is tuple:  # it sampled at this planner time under this modulation
+            plan = self._last_plan = self.planner.sample(plan[0], *from_modulation(plan[1]))
         return plan
 
     def target(self, plan) -> ControlTarget:
@@ -302,8 +309,16 @@ class Walker:
         """Plan sample, optimiser solve and the controls of a new block, after ``mj_step1``;
         returns the status. The fast solve step (:mod:`hexapod_env.walker.fast`) answers
         where it can, else the readable reference path below."""
-        plan = None if self.modulator is None else self._plan(t)
-        if self._fast is not None and self._fast.solve(t, stance, plan):
+        fast, modulator = self._fast, self.modulator
+        if fast is not None and hasattr(modulator, "modulation"):  # sampled in the kernel
+            tau = modulator.modulation(t, fast.modulation)
+            if fast.solve_modulated(tau, stance):
+                sample = (tau, fast.modulation.copy())
+                self._start_block(stance, self.config.qp_every, None, sample)
+                return "solved"
+            return self._reference_solve(t, stance)
+        plan = None if modulator is None else self._plan(t)
+        if fast is not None and fast.solve(t, stance, plan):
             self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
             return "solved"
         return self._reference_solve(t, stance, plan)
@@ -356,7 +371,8 @@ class Walker:
 
     def _start_block(self, stance: np.ndarray, n: int, out, plan) -> None:
         """A new block of ``n`` steps from the solve step's output ``out`` and plan sample
-        ``plan`` (or the time [s] of a plain plan's sample, taken again if asked for);
+        ``plan`` (or the time [s] of a plain plan's sample, or the planner time [s] and
+        modulation of a modulated one, taken again if asked for);
         ``out`` None: the fast step's, made if asked for (:attr:`last_output`)."""
         self._q_ref = self._q_refs[0]
         self._block_stance, self._block_row, self._block_left = stance, 1, n - 1
