@@ -35,6 +35,7 @@ from hexapod_env.planner.phases import Phase, attitude_matrix
 from hexapod_env.planner.sampling import (
     affine_joints,
     modulated_sample,
+    phase_grid,
     phase_targets,
     phase_timing,
     phase_world,
@@ -211,6 +212,16 @@ class PhaseKernel:
         if not modulated_sample(self.arrays, tau, values, targets, ik, joints, vectors, rotation):
             rotation = self.fixed_world_rotation
         return targets, ik, joints, vectors, rotation
+
+    def grid(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Leg targets (n, 6, 9) and their IK values (n, 6, 10: q, q̇, q̈, reach per leg) at
+        the local times ``taus`` (n,) [s], without offset, in one compiled call
+        (:func:`~hexapod_env.planner.sampling.phase_grid`)."""
+        taus = np.ascontiguousarray(taus, dtype=float)
+        n, legs = taus.shape[0], len(self.feet)
+        targets, values = np.empty((n, legs, 9)), np.empty((n, legs, 10))
+        phase_grid(self.arrays, taus, modulation(), targets, values)
+        return targets, values
 
     @property
     def plain(self) -> bool:

@@ -260,11 +260,23 @@ def modulated_sample(phase, tau, modulation, targets, values, joints, vectors, r
     return phase_world(phase, timing, modulation, vectors, rotation)
 
 
+@kernel
+def phase_grid(phase, taus, modulation, targets, values) -> None:
+    """Leg targets (n, 6, 9) and their IK values (n, 6, 10) at the local times ``taus`` (n,)
+    [s]: :func:`phase_timing`, :func:`phase_targets` and the IK of each, in one call (the
+    sample grid of a phase's check, :func:`~hexapod_env.planner.validation.check_phase`)."""
+    for n in range(taus.shape[0]):
+        timing = phase_timing(phase[0], taus[n], modulation)
+        phase_targets(phase, timing, modulation, targets[n])
+        ik_targets(targets[n], values[n])
+
+
 __all__ = [
     "affine_joints",
     "affine_targets",
     "basis_product",
     "modulated_sample",
+    "phase_grid",
     "phase_targets",
     "phase_timing",
     "phase_world",

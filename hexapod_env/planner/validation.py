@@ -60,12 +60,11 @@ def check_phase(kernel: PhaseKernel, gait_name: str) -> None:
     """
     phase = kernel.phase
     taus = validation_times(kernel)
-    targets = [kernel.targets(kernel.timing(tau)) for tau in taus.tolist()]
-    targets = np.array(targets)[..., :3].transpose(1, 0, 2)
-    zeros = np.zeros(targets.shape[1:])
+    grid, values = kernel.grid(taus)  # the targets and their IK, compiled
+    targets = grid[..., :3].transpose(1, 0, 2)
+    angles, reaches = values[..., :3].transpose(1, 0, 2), values[..., 9].T
     failures = []
-    for leg, leg_targets in zip(robot.LEG_NAMES, targets, strict=True):
-        q, _, _, reach = kinematics.ik_points(leg_targets, zeros, zeros)
+    for leg, leg_targets, q, reach in zip(robot.LEG_NAMES, targets, angles, reaches, strict=True):
         bad = kinematics.first_bad_target(leg, leg_targets, q, reach, kinematics.PLAN_MAX_REACH)
         if bad is not None:
             failures.append((bad[0], leg, bad[1]))
