@@ -10,7 +10,12 @@ from gymnasium import spaces
 from hexapod_env.envs.base import ElSpiderBase
 from hexapod_env.envs.ranges import ActionRange, map_action
 from hexapod_env.planner import quintic
-from hexapod_env.planner.offsets import MODULATION_SIZE, from_modulation
+from hexapod_env.planner.offsets import (
+    MODULATION_SIZE,
+    blend,
+    blended_modulation,
+    from_modulation,
+)
 
 BODY_ACTIONS = (
     ActionRange("speed_scale", 0.6, 1.0, 1.4, "-"),
@@ -39,48 +44,33 @@ class TrajectoryModulator:
     """
 
     def __init__(self):
+        self._values = np.empty((3, 4))  # (value, rate, acceleration) of the four quantities
+        self._scratch = np.empty(MODULATION_SIZE)
         self.reset()
 
     def reset(self) -> None:
-        self._start = (1.0, 0.0, 0.0, 0.0)  # speed scale, height, pitch, roll
-        self._set(self._start)
-        self._t0 = 0.0
-        self._tau0 = 0.0
-
-    def _set(self, goal) -> None:
-        self._goal = tuple(float(g) for g in goal)
-        self._delta = tuple(g - s for g, s in zip(self._goal, self._start, strict=True))
+        # Blend start and change of (speed scale, height, pitch, roll); the blend's (t0, τ0).
+        self._start = np.array([1.0, 0.0, 0.0, 0.0])
+        self._delta = np.zeros(4)
+        self._clock = np.zeros(2)
 
     def set_target(self, t: float, values: np.ndarray) -> None:
         """From time ``t`` [s], blend towards ``values`` over :data:`ACTION_PERIOD`."""
-        self._tau0 = self.planner_time(t)
-        self._start = self.values(t)[0]
-        self._set(values)
-        self._t0 = t
+        tau = blend(t, ACTION_PERIOD, self._clock, self._start, self._delta, self._values)
+        self._start = self._values[0].copy()
+        self._delta = np.asarray(values, dtype=float) - self._start
+        self._clock = np.array([t, tau])
 
     def values(self, t: float) -> tuple[tuple[float, ...], ...]:
-        """Blended (value, rate, acceleration) of the four quantities at time ``t``.
-
-        Plain float 4-tuples (speed scale, height, pitch, roll): this runs every physics step.
-        """
-        u = min(max((t - self._t0) / ACTION_PERIOD, 0.0), 1.0)
-        b, bd, bdd, _ = quintic_blend(u)
-        inside = 0.0 < u < 1.0
-        rate = bd / ACTION_PERIOD if inside else 0.0
-        acc = bdd / ACTION_PERIOD**2 if inside else 0.0
-        start, delta = self._start, self._delta
-        return (
-            tuple(s + b * d for s, d in zip(start, delta, strict=True)),
-            tuple(d * rate for d in delta),
-            tuple(d * acc for d in delta),
-        )
+        """Blended (value, rate, acceleration) of the four quantities at time ``t``, as float
+        4-tuples (speed scale, height, pitch, roll) (:func:`~hexapod_env.planner.offsets.blend`,
+        compiled: this runs every physics step)."""
+        blend(t, ACTION_PERIOD, self._clock, self._start, self._delta, self._values)
+        return tuple(tuple(row) for row in self._values.tolist())
 
     def planner_time(self, t: float) -> float:
         """Planner time τ(t) = τ0 + ∫ σ dt [s]."""
-        dt = t - self._t0
-        u = min(max(dt / ACTION_PERIOD, 0.0), 1.0)
-        integral = quintic_blend(u)[3] * ACTION_PERIOD + max(dt - ACTION_PERIOD, 0.0)
-        return self._tau0 + self._start[0] * dt + self._delta[0] * integral
+        return blend(t, ACTION_PERIOD, self._clock, self._start, self._delta, self._values)
 
     def stance_mask(self, planner, t: float) -> np.ndarray:
         """Stance mask of the plan at real time ``t`` (:meth:`Planner.stance_mask`)."""
@@ -90,16 +80,14 @@ class TrajectoryModulator:
         """The blended offsets and clock rate at real time ``t`` [s] written into ``out``
         (11,) as :func:`~hexapod_env.planner.offsets.modulation` lays them out; returns the
         planner time τ(t) [s]."""
-        v, vd, vdd = self.values(t)
-        out[:] = (v[0], vd[0], v[1], vd[1], vdd[1], v[3], vd[3], vdd[3], v[2], vd[2], vdd[2])
-        return self.planner_time(t)
+        start, delta, values = self._start, self._delta, self._values
+        return blended_modulation(t, ACTION_PERIOD, self._clock, start, delta, values, out)
 
     def sample(self, planner, t: float):
         """Plan sample at real time ``t`` with the blended offsets and clock rate (those of
         :meth:`modulation`)."""
-        values = np.empty(MODULATION_SIZE)
-        tau = self.modulation(t, values)
-        return planner.sample(tau, *from_modulation(values))
+        tau = self.modulation(t, self._scratch)
+        return planner.sample(tau, *from_modulation(self._scratch))
 
 
 class ElSpiderBodyEnv(ElSpiderBase):

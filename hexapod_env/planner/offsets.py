@@ -20,6 +20,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hexapod_env.jit import kernel
+from hexapod_env.planner.swing import quintic
+
 Triple = tuple[float, float, float]
 """A value with its first and second time derivatives."""
 
@@ -127,3 +130,38 @@ def from_modulation(values: np.ndarray) -> tuple[BodyOffset, tuple[float, float]
     v = values.tolist()
     offset = BodyOffset(tuple(v[2:5]), tuple(v[5:8]), tuple(v[8:11]))
     return offset, as_rate(v[:2])
+
+
+@kernel
+def blend(t, period, clock, start, delta, values) -> float:
+    """Quantities blended from ``start`` to ``start + delta`` along the quintic over
+    ``period`` [s] from the time ``clock[0]`` [s] (zero rate and acceleration at both ends),
+    the first of them a clock rate σ: their (value, rate, acceleration) rows into ``values``
+    (3, n); returns the clock τ(t) = clock[1] + ∫ σ dt [s].
+    """
+    dt = t - clock[0]
+    u = min(max(dt / period, 0.0), 1.0)
+    b, bd, bdd = quintic(u)
+    u2 = u * u
+    integral = u2 * u2 * (2.5 - 3.0 * u + u2)  # ∫ of the quintic over u, at u
+    inside = 0.0 < u < 1.0
+    rate = bd / period if inside else 0.0
+    acc = bdd / (period * period) if inside else 0.0
+    for i in range(start.shape[0]):
+        values[0, i] = start[i] + b * delta[i]
+        values[1, i] = delta[i] * rate
+        values[2, i] = delta[i] * acc
+    warped = integral * period + max(dt - period, 0.0)
+    return clock[1] + start[0] * dt + delta[0] * warped
+
+
+@kernel
+def blended_modulation(t, period, clock, start, delta, values, out) -> float:
+    """:func:`blend` of (σ, height, pitch, roll) written as a :func:`modulation` into
+    ``out`` (11,); returns τ(t) [s]."""
+    tau = blend(t, period, clock, start, delta, values)
+    out[0], out[1] = values[0, 0], values[1, 0]
+    for k, column in enumerate((1, 3, 2)):  # height, roll, pitch
+        for row in range(3):
+            out[2 + 3 * k + row] = values[row, column]
+    return tau
