@@ -53,12 +53,19 @@ from hexapod_env.jit import kernel
 @kernel
 def cholesky(S, m) -> bool:
     """In-place lower Cholesky factor of the leading m×m block of S; False if not PD."""
+    return cholesky_pivot(S, m) < 0
+
+
+@kernel
+def cholesky_pivot(S, m) -> int:
+    """:func:`cholesky`, returning −1 on success, else the first pivot j whose row of the
+    leading (j+1)×(j+1) block depends (numerically) on the rows before it."""
     for j in range(m):
         d = S[j, j]
         for p in range(j):
             d -= S[j, p] * S[j, p]
         if not d > 1e-14 * (1.0 + abs(S[j, j])):
-            return False
+            return j
         d = math.sqrt(d)
         S[j, j] = d
         for i in range(j + 1, m):
@@ -66,7 +73,7 @@ def cholesky(S, m) -> bool:
             for p in range(j):
                 s -= S[i, p] * S[j, p]
             S[i, j] = s / d
-    return True
+    return -1
 
 
 @kernel
@@ -88,10 +95,12 @@ ACCEPTED = 0
 NOT_OPTIMAL = 1
 """An inactive constraint is violated or an active one has a multiplier of the wrong sign."""
 DEPENDENT = 2
-"""The active rows are (numerically) linearly dependent: S is not positive definite."""
+"""The active rows are (numerically) linearly dependent: S is not positive definite. The
+first active inequality row that depends on the rows before it (in row order) is then
+suggested to leave the active set (:func:`_attempt`)."""
 REFINEMENTS = 1
 """Steps of iterative refinement of the solution on the active rows (:func:`_attempt`)."""
-WARM_UPDATES = 3
+WARM_UPDATES = 8
 """Changes of the guessed active set that the controllers' warm step may make before it
 gives the step to the full solver (:func:`solve_on_active_set`'s ``updates``)."""
 
@@ -107,7 +116,11 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         violated inactive bound or row (made active at the violated bound) or, where the
         primal point is feasible, the active inequality whose multiplier is most negative
         (made inactive). A primal violation of an active row, which only round-off causes,
-        suggests nothing.
+        suggests nothing. On :data:`DEPENDENT`, the first active row that the factorisation
+        of S finds dependent on the rows before it, made inactive, so that the working set
+        stays linearly independent, as in a dual active-set method: where a new bound fixes
+        a variable that an active row also holds (u ≥ 0 with u − τ ≥ 0 active: both would
+        fix τ = 0 as τ changes sign), that row leaves. An equality row suggests nothing.
     """
     n, m = C.shape[1], C.shape[0]
     fixed = np.zeros(n, dtype=np.bool_)
@@ -151,8 +164,10 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
                 s += C[ra, i] * dinv[i] * C[rb, i]
             S[a, b] = s
             S[b, a] = s
-    if not cholesky(S, na):
-        return DEPENDENT, -1, 0
+    pivot = cholesky_pivot(S, na)
+    if pivot >= 0:
+        r = rows[pivot]
+        return DEPENDENT, (n + r if r >= n_eq else -1), 0
     cho_solve(S, na, mu)
     # x_F = −D_F⁻¹ (f + A_Fᵀ μ) loses the active rows: where D is tiny (the u variables'
     # regularisation, ~1e-10 against ~1e-3 for τ) x_F is a large multiple of a small
@@ -245,7 +260,11 @@ def solve_on_active_set(
 
     Each change is the one :func:`_attempt` suggests: the most violated inactive bound or row
     becomes active, or, at a feasible point, the active inequality with the most negative
-    multiplier becomes inactive (one step of a primal-dual active-set method). Only a point
+    multiplier becomes inactive (one step of a primal-dual active-set method), or, where the
+    active rows are dependent, the first dependent inequality row becomes inactive; where that
+    row is the one just made active, the last of its variables held at a bound is freed
+    instead (the working set stays linearly independent, and the change is an exchange of
+    the two constraints, as a dual active-set method's drop step makes it). Only a point
     that passes the whole KKT check is accepted, whatever the number of changes, so an
     accepted result is the QP's optimum either way; ``side`` itself is never written.
 
@@ -268,15 +287,31 @@ def solve_on_active_set(
     )
     if code == ACCEPTED or index < 0 or updates <= 0:
         return code
+    n = C.shape[1]
     guess = side.copy()  # the caller's guess stays as it was (and may be read-only)
     for _ in range(updates):
         guess[index] = value
+        added = index if value != 0 else -1
         code, index, value = _attempt(
             H, f, C, lower, upper, n_eq, guess, primal_tol, dual_tol, x, new_side
         )
+        if code == DEPENDENT and index >= 0 and index == added:
+            # The row just made active depends on the working set through a variable that an
+            # active bound fixes (v = u − τ ≥ 0 reached while u = 0: τ changes sign); that
+            # bound leaves instead, so the new row stays.
+            index = _fixed_variable(C, guess, added - n)
         if code == ACCEPTED or index < 0:
             return code
     return code
+
+
+@kernel
+def _fixed_variable(C, side, r) -> int:
+    """The last variable of row ``r`` of C held at a bound by ``side``, or −1 if none."""
+    for i in range(C.shape[1] - 1, -1, -1):
+        if side[i] != 0 and C[r, i] != 0.0:
+            return i
+    return -1
 
 
 def sides_from_multipliers(lam: np.ndarray) -> np.ndarray:

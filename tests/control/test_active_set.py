@@ -88,6 +88,48 @@ def test_dependent_active_rows_are_refused():
     assert code == aset.DEPENDENT
 
 
+def split_qp(tau: float):
+    """The energy QP's split in one joint: x = (τ, u), τ fixed to ``tau`` by the equality,
+    v = u − τ ≥ 0 the row, u ≥ 0 a bound, a cost on u and v: the optimum u = max(τ, 0)."""
+    qp = QP(2, 2, 1, [("eq", 1), ("v", 1)])
+    qp.H[:] = np.diag([2.0, 2e-7])
+    qp.f[:] = [-0.5, 1.0]  # g_u = 0.5, g_v = 0.5: f = (−g_v, g_u + g_v)
+    qp.C[0] = [1.0, 0.0]
+    qp.lo[0] = qp.hi[0] = tau
+    qp.C[1] = [-1.0, 1.0]
+    qp.lo[1] = 0.0
+    qp.lb[:] = [-10.0, 0.0]
+    qp.ub[:] = [10.0, INF]
+    return qp
+
+
+@pytest.mark.parametrize(
+    ("tau", "guess", "optimum", "sides"),
+    [
+        # τ turned negative: u = τ breaks u ≥ 0, whose bound then makes v's row dependent
+        # (both would fix τ = 0): v's row leaves.
+        (-1.0, [0, 0, 1, -1], [-1.0, 0.0], [0, -1, 1, 0]),
+        # τ turned positive: v = −τ breaks v ≥ 0, whose row is dependent while u's bound
+        # holds: u's bound leaves (the row just made active stays).
+        (1.0, [0, -1, 1, 0], [1.0, 1.0], [0, 0, 1, -1]),
+    ],
+    ids=["bound-added", "row-added"],
+)
+def test_a_sign_change_of_a_split_torque_is_mended_on_the_warm_step(tau, guess, optimum, sides):
+    """The change that a sign change of τ asks for makes the working set dependent; the
+    drop rule exchanges the two constraints, so two updates reach the exact optimum (before
+    it, the step gave up as DEPENDENT whatever the number of updates)."""
+    qp, side = split_qp(tau), np.array(guess)
+    x, new_side = np.empty(qp.n), np.empty_like(side)
+    args = (qp.H, qp.f, qp.C, qp.lower, qp.upper, qp.n_eq, side, 1e-9, 1e-9, x, new_side)
+    assert aset.solve_on_active_set(*args, 1) == aset.DEPENDENT  # one change: dependent
+    assert aset.solve_on_active_set(*args, 2) == aset.ACCEPTED
+    np.testing.assert_allclose(x, optimum, rtol=0, atol=1e-12)
+    assert new_side.tolist() == sides
+    res = DaqpBackend(warm_active_set=False).solve(qp, "split")
+    np.testing.assert_allclose(x, res.x, rtol=0, atol=1e-9)
+
+
 def test_daqp_multiplier_signs_match_the_convention():
     """DAQP's λ > 0 at an upper bound and λ < 0 at a lower bound (the warm step relies on it)."""
     qp = small_qp()

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.model import robot
-from hexapod_env.planner import PlannerConfig
+from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig, fast
 
 
@@ -40,13 +40,47 @@ class _PassThrough:
         return planner.stance_mask(t)
 
 
+class _Oscillating:
+    """A modulator whose offsets (height, roll, pitch) and clock rate oscillate at 2 Hz, with
+    their derivatives: its samples are taken in the fast step's kernel (``modulation``) or
+    through the planner's Python API (``sample``), from the same floats."""
+
+    OMEGA = 4.0 * np.pi  # [rad/s]
+
+    def __init__(self, amplitudes=(0.2, 0.03, 0.06, 0.05)):
+        self.amplitudes = amplitudes  # clock rate [-], height [m], roll, pitch [rad]
+
+    def _values(self, t):
+        w = self.OMEGA
+        a_rate, *amps = self.amplitudes
+        tau = t + a_rate * (1.0 - np.cos(w * t)) / w
+        rate = (1.0 + a_rate * np.sin(w * t), a_rate * w * np.cos(w * t))
+        triples = []
+        for k, a in enumerate(amps):
+            phase = w * t + k
+            triples.append((a * np.sin(phase), a * w * np.cos(phase), -a * w * w * np.sin(phase)))
+        return float(tau), tuple(map(float, rate)), [tuple(map(float, v)) for v in triples]
+
+    def modulation(self, t, out):
+        tau, rate, (height, roll, pitch) = self._values(t)
+        out[:] = (*rate, *height, *roll, *pitch)
+        return tau
+
+    def sample(self, planner, t):
+        tau, rate, (height, roll, pitch) = self._values(t)
+        return planner.sample(tau, BodyOffset(height, roll, pitch), rate)
+
+    def stance_mask(self, planner, t):
+        return planner.stance_mask(self._values(t)[0])
+
+
 def _walk(
     fast_step: bool, controller: str, qp_every: int, n_steps=1200, modulated=False, **kw
 ) -> Walker:
     config = WalkerConfig(controller=controller, qp_every=qp_every, record=False, fast=fast_step)
     walker = Walker(PlannerConfig(speed=kw.pop("speed", 0.3), **kw), config)
     if modulated:
-        walker.modulator = _PassThrough()
+        walker.modulator = modulated if modulated is not True else _PassThrough()
     walker.advance(n_steps)
     return walker
 
@@ -84,6 +118,29 @@ def test_the_fast_step_walks_as_the_reference(kernel_codes, controller, qp_every
     _assert_same_walk(quick, reference)
     backends = quick.controller.backend, reference.controller.backend
     assert backends[0].warm_hits == backends[1].warm_hits > 0
+
+
+@pytest.mark.parametrize("qp_every", [1, 3])
+def test_modulated_plans_are_sampled_in_the_kernel_as_the_reference(monkeypatch, qp_every):
+    """Offsets with non-zero height, roll and pitch rates and accelerations and a time warp
+    (clock rate 0.8-1.2) are sampled inside the fast step (:data:`fast.MODULATED`): the same
+    walk, bit for bit, as the reference's samples through ``Planner.sample``."""
+    calls, inner = [], fast.solve_kernel
+
+    def counted(*args):
+        result = inner(*args)
+        calls.append((args[0], result[0]))
+        return result
+
+    monkeypatch.setattr(fast, "solve_kernel", counted)
+    quick = _walk(True, "energy", qp_every, 1500, modulated=_Oscillating(), speed=0.2)
+    n_calls = len(calls)
+    reference = _walk(False, "energy", qp_every, 1500, modulated=_Oscillating(), speed=0.2)
+    assert len(calls) == n_calls  # the reference never calls the kernel
+    accepted = [mode for mode, code in calls if code == fast.ACCEPTED]
+    assert len(accepted) > 1000 // qp_every and set(accepted) == {fast.MODULATED}
+    _assert_same_walk(quick, reference)
+    assert quick.last_plan.body_angular_velocity.any()  # the offsets' rates reached the plan
 
 
 def test_every_refused_fast_step_is_solved_by_the_reference(kernel_codes, monkeypatch):
@@ -255,7 +312,7 @@ def test_a_fatal_mujoco_error_in_an_env_surfaces_as_an_exception(monkeypatch):
 
 
 WALK_EVERY_PATH = """
-from hexapod_env.planner import PlannerConfig
+from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 class PassThrough:
     def sample(self, planner, t):
@@ -298,7 +355,7 @@ def test_the_walker_imports_and_walks_without_numba():
     """Without numba the kernels run as Python: the same walk, only slower."""
     code = (
         "import sys; sys.modules['numba'] = None\n"
-        "from hexapod_env.planner import PlannerConfig\n"
+        "from hexapod_env.planner import BodyOffset, PlannerConfig\n"
         "from hexapod_env.walker import Walker, WalkerConfig\n"
         "w = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=4))\n"
         "assert w.advance(20)\n"
