@@ -4,7 +4,8 @@ Training sends random-looking actions, not the zero action the other env benchma
 round times one short episode per (env id, action kind, ``qp_every``) in one process, in an
 order that rotates every round, and reports per case the median simulated seconds per CPU
 second and the ratio of the zero action's speed to the random actions' (1.0: random actions
-cost no more), with the share of solves that left the warm QP step for DAQP.
+cost no more), with the share of solves that left the warm QP step for DAQP and, under random
+actions, the share that ended in a fallback (relaxed QP, pseudo-inverse, swing torque limit).
 
 Usage: python benchmarks/bench_actions.py [--rounds 6] [--steps-gait 4] [--steps-body 40]
 """
@@ -44,12 +45,15 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
         if terminated or truncated:
             break
     cpu = time.process_time() - start
-    solves = sum(n for s, n in walker.status_counts.items() if s != "held")
+    counts = walker.status_counts
+    solves = sum(n for s, n in counts.items() if s != "held")
+    fallbacks = sum(n for s, n in counts.items() if s.startswith("fallback"))
     warm = walker.controller.backend.warm_hits if hasattr(walker.controller, "backend") else 0
     env.close()
     return {
         "sim_per_cpu": (walker.time - start_sim) / cpu,
         "daqp_share": 1.0 - warm / solves if solves else 0.0,
+        "fallback_share": fallbacks / solves if solves else 0.0,
     }
 
 
@@ -89,12 +93,14 @@ def main(argv=None) -> None:
                 "random_cost_over_zero": ratio,
                 "zero_daqp_share": statistics.median(x["daqp_share"] for x in zero),
                 "random_daqp_share": statistics.median(x["daqp_share"] for x in rand),
+                "random_fallback_share": statistics.median(x["fallback_share"] for x in rand),
             }
             out.append(row)
             print(
                 f"{env_id} qp_every={qp_every}: zero {z:5.1f}x, random {q:5.1f}x real time "
                 f"per CPU, random costs {ratio:.2f}x; DAQP on {row['zero_daqp_share']:.1%} / "
-                f"{row['random_daqp_share']:.1%} of solves"
+                f"{row['random_daqp_share']:.1%} of solves; random: fallbacks on "
+                f"{row['random_fallback_share']:.1%}"
             )
     write_json(out, args.out, reference=True)
 
