@@ -102,8 +102,18 @@ MOUNT_CS = np.array(MOUNT_COS_SIN)
 
 @kernel
 def leg_targets_kernel(f0, df, h, mount, trunk, lift, progress, out) -> None:
-    """:func:`leg_targets` on arrays: feet (n, 3), (n, 3), (n,); mount cos/sin (n, 2);
-    trunk (4, 3); lift and progress triples; out (n, 9)."""
+    """Leg-frame foot position, velocity and acceleration (9 floats) of every leg into
+    ``out`` (n, 9), for a general trunk motion (the module docstring's formulas).
+
+    Args:
+        f0, df, h: Start positions (n, 3) and displacements (n, 3) of the feet [m] and their
+            lift heights (n,) [m] (0 for support legs).
+        mount: Cosine and sine of each leg's mounting angle (n, 2) (:data:`MOUNT_CS`).
+        trunk: ``(x, height, roll, pitch)`` rows of value, rate, acceleration (4, 3) [m, m/s,
+            m/s^2] and [rad, rad/s, rad/s^2].
+        lift, progress: ``(l, l', l'')`` of the swing lift and ``(p, p', p'')`` of the swing
+            progress [-, 1/s, 1/s^2].
+    """
     bx, vx, ax = trunk[0, 0], trunk[0, 1], trunk[0, 2]
     bz, vz, az = trunk[1, 0], trunk[1, 1], trunk[1, 2]
     roll = (trunk[2, 0], trunk[2, 1], trunk[2, 2])
@@ -134,29 +144,3 @@ def leg_targets_kernel(f0, df, h, mount, trunk, lift, progress, out) -> None:
         out[i, 6] = m0 * hx + m1 * hy + m2 * hz
         out[i, 7] = m3 * hx + m4 * hy + m5 * hz
         out[i, 8] = m6 * hx + m7 * hy + m8 * hz
-
-
-def leg_targets(feet, trunk, lift: Triple, progress: Triple) -> np.ndarray:
-    """Leg-frame foot position, velocity and acceleration (9 floats) of every leg, (6, 9).
-
-    Args:
-        feet: ``(f0, df, h)``: start positions (6, 3) and displacements (6, 3) of the feet
-            [m] and their lift heights (6,) [m] (0 for support legs).
-        trunk: ``(x, height, roll, pitch)`` triples of the trunk [m, m/s, m/s^2] and [rad,
-            rad/s, rad/s^2].
-        lift: ``(l, l', l'')`` of the swing lift [-, 1/s, 1/s^2].
-        progress: ``(p, p', p'')`` of the swing progress [-, 1/s, 1/s^2].
-    """
-    f0, df, h = feet
-    out = np.empty((f0.shape[0], 9))
-    leg_targets_kernel(
-        f0,
-        df,
-        h,
-        MOUNT_CS,
-        np.array(trunk, dtype=float),
-        np.array(lift, dtype=float),
-        np.array(progress, dtype=float),
-        out,
-    )
-    return out
