@@ -143,6 +143,24 @@ def test_modulated_plans_are_sampled_in_the_kernel_as_the_reference(monkeypatch,
     assert quick.last_plan.body_angular_velocity.any()  # the offsets' rates reached the plan
 
 
+def test_sign_changes_of_split_torques_stay_in_the_kernel():
+    """A roll offset oscillating at 2 Hz (±0.05 rad) flips joint torques' signs often: the
+    warm step's change for a sign change of τ = u − v makes its working set dependent, which
+    the drop rule of :func:`~hexapod_env.control.qp.solve_on_active_set` mends in the kernel.
+    The same walk as the reference, bit for bit, with 53 of 1,500 solves left to DAQP
+    (measured: 79 with the rule that gave up on a dependent set, 73 with the drop rule but
+    three changes per step, 79 with eight changes but no drop rule)."""
+    walks = [
+        _walk(f, "energy", 1, 1500, modulated=_Oscillating((0.0, 0.0, 0.05, 0.0)), speed=0.2)
+        for f in (True, False)
+    ]
+    _assert_same_walk(*walks)
+    quick = walks[0]
+    solves = sum(n for status, n in quick.status_counts.items() if status != "held")
+    assert solves == 1500 and quick.status_counts["solved"] > 1350
+    assert solves - quick.controller.backend.warm_hits <= 65
+
+
 def test_every_refused_fast_step_is_solved_by_the_reference(kernel_codes, monkeypatch):
     """With a residual tolerance nothing meets, the kernel refuses every step before it
     touches the actuators and the reference solves it: the same walk."""
