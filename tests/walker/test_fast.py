@@ -337,16 +337,25 @@ class PassThrough:
         return planner.sample(t)
     def stance_mask(self, planner, t):
         return planner.stance_mask(t)
+class Shaped(PassThrough):  # sampled in the fast step's kernel
+    OFFSET = BodyOffset((0.01, 0.02, 0.1), (0.02, 0.1, 0.5), (-0.01, 0.05, 0.3))
+    def modulation(self, t, out):
+        out[:] = (1.1, 0.5, *self.OFFSET.height, *self.OFFSET.roll, *self.OFFSET.pitch)
+        return 1.1 * t
+    def sample(self, planner, t):
+        return planner.sample(1.1 * t, self.OFFSET, (1.1, 0.5))
+    def stance_mask(self, planner, t):
+        return planner.stance_mask(1.1 * t)
 counts = []
 for fast in (True, False):
     for qp_every in (1, 3):
         for controller in ("energy", "torque", "pinv", "pd"):
-            for modulated in (False, True):
+            for modulator in (None, PassThrough, Shaped):
                 config = WalkerConfig(controller=controller, qp_every=qp_every, fast=fast,
-                                      record=modulated)
+                                      record=modulator is not None)
                 w = Walker(PlannerConfig(speed=0.3), config)
-                if modulated:
-                    w.modulator = PassThrough()
+                if modulator is not None:
+                    w.modulator = modulator()
                 assert w.advance(150), w.stop_reason
                 counts.append(sum(w.status_counts.values()))
 print(len(counts), min(counts), max(counts))
@@ -366,7 +375,7 @@ def test_every_path_walks_with_numba_bounds_checking(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-3000:]
     n, least, most = map(int, out.stdout.split())
-    assert n == 32 and least == most == 150
+    assert n == 48 and least == most == 150
 
 
 def test_the_walker_imports_and_walks_without_numba():
