@@ -7,7 +7,13 @@ second and the ratio of the zero action's speed to the random actions' (1.0: ran
 cost no more), with the share of solves that left the warm QP step for DAQP and, under random
 actions, the share that ended in a fallback (relaxed QP, pseudo-inverse, swing torque limit).
 
+``--fallbacks`` instead walks one seeded random-action body-env episode step by step and
+reports, per solver status, the planned trunk acceleration along the terrain normal and the
+planned angular acceleration: whether the fallbacks are infeasible QPs (a trunk pulled down
+faster than gravity) or a defect.
+
 Usage: python benchmarks/bench_actions.py [--rounds 6] [--steps-gait 4] [--steps-body 40]
+       python benchmarks/bench_actions.py --fallbacks [--steps-body 40]
 """
 
 from __future__ import annotations
@@ -22,6 +28,8 @@ from common import write_json
 from tqdm import tqdm
 
 import hexapod_env
+from hexapod_env.envs.body import ACTION_PERIOD, BODY_ACTIONS
+from hexapod_env.envs.ranges import map_action
 
 CASES = [
     (env_id, kind, qp_every)
@@ -57,13 +65,50 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
     }
 
 
+def fallback_accelerations(steps: int, seed: int = 1) -> None:
+    """Planned trunk accelerations on each solve step of a random-action body episode, by
+    status (the walker stepped one physics step at a time under the env's modulator)."""
+    env = gym.make(hexapod_env.BODY_ENV_ID, speed=0.1, qp_every=1, disable_env_checker=True)
+    env.reset(seed=seed)
+    body, rng = env.unwrapped, np.random.default_rng(seed)
+    walker = body.walker
+    rows: dict[str, list] = {}
+    for k in range(steps):
+        values = map_action(BODY_ACTIONS, rng.uniform(-1, 1, len(BODY_ACTIONS)))
+        body.modulator.set_target(walker.time, np.array([values[a.name] for a in BODY_ACTIONS]))
+        for _ in range(walker.steps_until((k + 1) * ACTION_PERIOD)):
+            before = dict(walker.status_counts)
+            if not walker.step():
+                break
+            status = next(s for s, n in walker.status_counts.items() if n != before.get(s, 0))
+            if status != "held":
+                plan = walker.last_plan
+                normal = float(plan.body_acceleration @ walker.normal)
+                angular = float(np.linalg.norm(plan.body_angular_acceleration))
+                rows.setdefault(status, []).append((normal, angular))
+    env.close()
+    g = 9.81
+    for status, values in sorted(rows.items()):
+        a = np.array(values)
+        print(
+            f"{status:22s} {len(a):5d} steps: trunk acceleration along the normal "
+            f"{a[:, 0].min():6.1f} / {np.median(a[:, 0]):6.1f} / {a[:, 0].max():6.1f} m/s^2 "
+            f"(min / median / max), below -g on {np.mean(a[:, 0] < -g):.0%}; angular "
+            f"{np.median(a[:, 1]):5.1f} / {a[:, 1].max():5.1f} rad/s^2 (median / max)"
+        )
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=6)
     parser.add_argument("--steps-gait", type=int, default=4, help="env steps, gait env")
     parser.add_argument("--steps-body", type=int, default=40, help="env steps, body env")
     parser.add_argument("--out", default="benchmarks/results/actions.json")
+    parser.add_argument("--fallbacks", action="store_true", help="see the module docstring")
     args = parser.parse_args(argv)
+    if args.fallbacks:
+        fallback_accelerations(args.steps_body)
+        return
 
     def steps(env_id):
         return args.steps_gait if env_id == hexapod_env.GAIT_V1_ENV_ID else args.steps_body
