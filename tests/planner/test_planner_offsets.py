@@ -14,6 +14,7 @@ from hexapod_env.planner import (
     PlannerConfig,
     attitude_matrix,
     feet_in_trunk,
+    offsets,
 )
 
 H = 1e-5
@@ -179,3 +180,39 @@ def test_reachable_offsets_cover_a_useful_box(planners):
                 for t in times:
                     sample = planner.sample(t, offset)
                     assert np.all((sample.q >= lo - 1e-9) & (sample.q <= hi + 1e-9))
+
+
+def test_a_blended_modulation_moves_smoothly_and_integrates_its_clock_rate():
+    """:func:`offsets.blend` (the body env's action blend): start and target values at the
+    ends of the period with zero rate and acceleration there, rows that are the value's
+    derivatives, a clock τ whose rate is the blended σ; :func:`offsets.blended_modulation`
+    lays out (σ, height, pitch, roll) as :func:`offsets.modulation` does."""
+    start, target = np.array([0.8, 0.01, -0.02, 0.03]), np.array([1.3, -0.05, 0.07, -0.1])
+    clock, period = np.array([2.0, 1.7]), 0.1  # the blend starts at t0 = 2 s, τ0 = 1.7 s
+    delta, values = target - start, np.empty((3, 4))
+
+    def at(t):
+        tau = offsets.blend(t, period, clock, start, delta, values)
+        return tau, values.copy()
+
+    for t, expected in ((1.9, start), (2.0, start), (2.1, target), (2.5, target)):
+        tau, v = at(t)
+        np.testing.assert_allclose(v[0], expected, rtol=0, atol=1e-15)
+        assert not v[1:].any()  # at rest at both ends and outside the period
+    for t in np.linspace(2.01, 2.09, 7):
+        (_, lo), (_, mid), (_, hi) = at(t - H), at(t), at(t + H)
+        np.testing.assert_allclose(mid[1], (hi[0] - lo[0]) / (2 * H), rtol=1e-6, atol=1e-8)
+        np.testing.assert_allclose(mid[2], (hi[1] - lo[1]) / (2 * H), rtol=1e-5, atol=1e-5)
+    times = np.linspace(2.0, 2.3, 30001)
+    sigma = np.array([at(t)[1][0, 0] for t in times])
+    integral = clock[1] + np.sum(0.5 * (sigma[1:] + sigma[:-1]) * np.diff(times))
+    assert at(2.3)[0] == pytest.approx(integral, abs=1e-9)
+    assert at(1.9)[0] == pytest.approx(clock[1] - 0.1 * start[0], abs=1e-15)
+    out = np.empty(offsets.MODULATION_SIZE)
+    tau = offsets.blended_modulation(2.04, period, clock, start, delta, values, out)
+    v = at(2.04)[1]
+    rate = (v[0, 0], v[1, 0])
+    offset = BodyOffset(tuple(v[:, 1]), tuple(v[:, 3]), tuple(v[:, 2]))
+    np.testing.assert_array_equal(out, offsets.modulation(offset, rate))
+    assert tau == at(2.04)[0]
+    assert offsets.from_modulation(out) == (offset, rate)
