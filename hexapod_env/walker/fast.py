@@ -3,7 +3,9 @@
 Most solve steps of a walk keep the previous step's optimal active set. For them the chain
 plan sample → eq. (41)'s target → J_c → the warm force distribution → eq. (41)'s output →
 the block's controls is a fixed sequence of the layers' own kernels
-(:func:`~hexapod_env.planner.sampling.plain_sample`,
+(:func:`~hexapod_env.planner.sampling.plain_sample` for a plain plan,
+:func:`~hexapod_env.planner.sampling.modulated_sample` for one under a modulator's trunk
+offsets and clock rate (the body env's),
 :func:`~hexapod_env.walker.plan_state._target_acceleration`,
 :func:`~hexapod_env.dynamics.foot_jacobians`,
 :func:`~hexapod_env.control.qp_controller.warm_distribution`,
