@@ -38,6 +38,13 @@ def _within(values, index, low, high) -> bool:
     return True
 
 
+@kernel
+def sample_within_limits(values) -> bool:
+    """Whether the 60 IK values of a sample (q, q̇, q̈, reach per leg, flat) are reachable
+    (finite) and within the joint limits: the test of :func:`check_sample`, compiled."""
+    return _within(values, _BOUND_INDEX, _BOUND_LOW, _BOUND_HIGH)
+
+
 def validation_times(kernel: PhaseKernel) -> np.ndarray:
     """Local times [s] at which :func:`check_phase` samples the phase of ``kernel``."""
     frac = kernel.phase.config.transition_fraction
@@ -53,12 +60,11 @@ def check_phase(kernel: PhaseKernel, gait_name: str) -> None:
     """
     phase = kernel.phase
     taus = validation_times(kernel)
-    targets = [kernel.targets(kernel.timing(tau)) for tau in taus.tolist()]
-    targets = np.array(targets)[..., :3].transpose(1, 0, 2)
-    zeros = np.zeros(targets.shape[1:])
+    grid, values = kernel.grid(taus)  # the targets and their IK, compiled
+    targets = grid[..., :3].transpose(1, 0, 2)
+    angles, reaches = values[..., :3].transpose(1, 0, 2), values[..., 9].T
     failures = []
-    for leg, leg_targets in zip(robot.LEG_NAMES, targets, strict=True):
-        q, _, _, reach = kinematics.ik_points(leg_targets, zeros, zeros)
+    for leg, leg_targets, q, reach in zip(robot.LEG_NAMES, targets, angles, reaches, strict=True):
         bad = kinematics.first_bad_target(leg, leg_targets, q, reach, kinematics.PLAN_MAX_REACH)
         if bad is not None:
             failures.append((bad[0], leg, bad[1]))
@@ -84,7 +90,7 @@ def check_sample(values: np.ndarray, targets, t: float, k: int) -> None:
     Raises:
         ValueError: naming the first leg whose target is out of reach or off a joint limit.
     """
-    if _within(values, _BOUND_INDEX, _BOUND_LOW, _BOUND_HIGH):  # NaN (unreachable) fails
+    if sample_within_limits(values):  # NaN (unreachable) fails
         return
     rows = np.array(values).reshape(robot.N_LEGS, 10)
     for i, leg in enumerate(robot.LEG_NAMES):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.model import robot
-from hexapod_env.planner import PlannerConfig
+from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig, fast
 
 
@@ -40,13 +40,47 @@ class _PassThrough:
         return planner.stance_mask(t)
 
 
+class _Oscillating:
+    """A modulator whose offsets (height, roll, pitch) and clock rate oscillate at 2 Hz, with
+    their derivatives: its samples are taken in the fast step's kernel (``modulation``) or
+    through the planner's Python API (``sample``), from the same floats."""
+
+    OMEGA = 4.0 * np.pi  # [rad/s]
+
+    def __init__(self, amplitudes=(0.2, 0.03, 0.06, 0.05)):
+        self.amplitudes = amplitudes  # clock rate [-], height [m], roll, pitch [rad]
+
+    def _values(self, t):
+        w = self.OMEGA
+        a_rate, *amps = self.amplitudes
+        tau = t + a_rate * (1.0 - np.cos(w * t)) / w
+        rate = (1.0 + a_rate * np.sin(w * t), a_rate * w * np.cos(w * t))
+        triples = []
+        for k, a in enumerate(amps):
+            phase = w * t + k
+            triples.append((a * np.sin(phase), a * w * np.cos(phase), -a * w * w * np.sin(phase)))
+        return float(tau), tuple(map(float, rate)), [tuple(map(float, v)) for v in triples]
+
+    def modulation(self, t, out):
+        tau, rate, (height, roll, pitch) = self._values(t)
+        out[:] = (*rate, *height, *roll, *pitch)
+        return tau
+
+    def sample(self, planner, t):
+        tau, rate, (height, roll, pitch) = self._values(t)
+        return planner.sample(tau, BodyOffset(height, roll, pitch), rate)
+
+    def stance_mask(self, planner, t):
+        return planner.stance_mask(self._values(t)[0])
+
+
 def _walk(
     fast_step: bool, controller: str, qp_every: int, n_steps=1200, modulated=False, **kw
 ) -> Walker:
     config = WalkerConfig(controller=controller, qp_every=qp_every, record=False, fast=fast_step)
     walker = Walker(PlannerConfig(speed=kw.pop("speed", 0.3), **kw), config)
     if modulated:
-        walker.modulator = _PassThrough()
+        walker.modulator = modulated if modulated is not True else _PassThrough()
     walker.advance(n_steps)
     return walker
 
@@ -84,6 +118,47 @@ def test_the_fast_step_walks_as_the_reference(kernel_codes, controller, qp_every
     _assert_same_walk(quick, reference)
     backends = quick.controller.backend, reference.controller.backend
     assert backends[0].warm_hits == backends[1].warm_hits > 0
+
+
+@pytest.mark.parametrize("qp_every", [1, 3])
+def test_modulated_plans_are_sampled_in_the_kernel_as_the_reference(monkeypatch, qp_every):
+    """Offsets with non-zero height, roll and pitch rates and accelerations and a time warp
+    (clock rate 0.8-1.2) are sampled inside the fast step (:data:`fast.MODULATED`): the same
+    walk, bit for bit, as the reference's samples through ``Planner.sample``."""
+    calls, inner = [], fast.solve_kernel
+
+    def counted(*args):
+        result = inner(*args)
+        calls.append((args[0], result[0]))
+        return result
+
+    monkeypatch.setattr(fast, "solve_kernel", counted)
+    quick = _walk(True, "energy", qp_every, 1500, modulated=_Oscillating(), speed=0.2)
+    n_calls = len(calls)
+    reference = _walk(False, "energy", qp_every, 1500, modulated=_Oscillating(), speed=0.2)
+    assert len(calls) == n_calls  # the reference never calls the kernel
+    accepted = [mode for mode, code in calls if code == fast.ACCEPTED]
+    assert len(accepted) > 1000 // qp_every and set(accepted) == {fast.MODULATED}
+    _assert_same_walk(quick, reference)
+    assert quick.last_plan.body_angular_velocity.any()  # the offsets' rates reached the plan
+
+
+def test_sign_changes_of_split_torques_stay_in_the_kernel():
+    """A roll offset oscillating at 2 Hz (±0.05 rad) flips joint torques' signs often: the
+    warm step's change for a sign change of τ = u − v makes its working set dependent, which
+    the drop rule of :func:`~hexapod_env.control.qp.solve_on_active_set` mends in the kernel.
+    The same walk as the reference, bit for bit, with 53 of 1,500 solves left to DAQP
+    (measured: 79 with the rule that gave up on a dependent set, 73 with the drop rule but
+    three changes per step, 79 with eight changes but no drop rule)."""
+    walks = [
+        _walk(f, "energy", 1, 1500, modulated=_Oscillating((0.0, 0.0, 0.05, 0.0)), speed=0.2)
+        for f in (True, False)
+    ]
+    _assert_same_walk(*walks)
+    quick = walks[0]
+    solves = sum(n for status, n in quick.status_counts.items() if status != "held")
+    assert solves == 1500 and quick.status_counts["solved"] > 1350
+    assert solves - quick.controller.backend.warm_hits <= 65
 
 
 def test_every_refused_fast_step_is_solved_by_the_reference(kernel_codes, monkeypatch):
@@ -255,23 +330,32 @@ def test_a_fatal_mujoco_error_in_an_env_surfaces_as_an_exception(monkeypatch):
 
 
 WALK_EVERY_PATH = """
-from hexapod_env.planner import PlannerConfig
+from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 class PassThrough:
     def sample(self, planner, t):
         return planner.sample(t)
     def stance_mask(self, planner, t):
         return planner.stance_mask(t)
+class Shaped(PassThrough):  # sampled in the fast step's kernel
+    OFFSET = BodyOffset((0.01, 0.02, 0.1), (0.02, 0.1, 0.5), (-0.01, 0.05, 0.3))
+    def modulation(self, t, out):
+        out[:] = (1.1, 0.5, *self.OFFSET.height, *self.OFFSET.roll, *self.OFFSET.pitch)
+        return 1.1 * t
+    def sample(self, planner, t):
+        return planner.sample(1.1 * t, self.OFFSET, (1.1, 0.5))
+    def stance_mask(self, planner, t):
+        return planner.stance_mask(1.1 * t)
 counts = []
 for fast in (True, False):
     for qp_every in (1, 3):
         for controller in ("energy", "torque", "pinv", "pd"):
-            for modulated in (False, True):
+            for modulator in (None, PassThrough, Shaped):
                 config = WalkerConfig(controller=controller, qp_every=qp_every, fast=fast,
-                                      record=modulated)
+                                      record=modulator is not None)
                 w = Walker(PlannerConfig(speed=0.3), config)
-                if modulated:
-                    w.modulator = PassThrough()
+                if modulator is not None:
+                    w.modulator = modulator()
                 assert w.advance(150), w.stop_reason
                 counts.append(sum(w.status_counts.values()))
 print(len(counts), min(counts), max(counts))
@@ -291,14 +375,14 @@ def test_every_path_walks_with_numba_bounds_checking(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-3000:]
     n, least, most = map(int, out.stdout.split())
-    assert n == 32 and least == most == 150
+    assert n == 48 and least == most == 150
 
 
 def test_the_walker_imports_and_walks_without_numba():
     """Without numba the kernels run as Python: the same walk, only slower."""
     code = (
         "import sys; sys.modules['numba'] = None\n"
-        "from hexapod_env.planner import PlannerConfig\n"
+        "from hexapod_env.planner import BodyOffset, PlannerConfig\n"
         "from hexapod_env.walker import Walker, WalkerConfig\n"
         "w = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=4))\n"
         "assert w.advance(20)\n"
