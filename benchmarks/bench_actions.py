@@ -31,9 +31,12 @@ import hexapod_env
 from hexapod_env.envs.body import ACTION_PERIOD, BODY_ACTIONS
 from hexapod_env.envs.ranges import map_action
 
+ENV_IDS = (hexapod_env.GAIT_V1_ENV_ID, hexapod_env.BODY_ENV_ID, hexapod_env.BODY_V1_ENV_ID)
+"""The envs timed: the gait env and both body envs."""
+
 CASES = [
     (env_id, kind, qp_every)
-    for env_id in (hexapod_env.GAIT_V1_ENV_ID, hexapod_env.BODY_ENV_ID)
+    for env_id in ENV_IDS
     for qp_every in (1, 4)
     for kind in ("zero", "random")
 ]
@@ -122,7 +125,7 @@ def main(argv=None) -> None:
             env_id, kind, qp_every = case
             rows[case].append(episode(env_id, kind, qp_every, steps(env_id), seed=r))
     out = []
-    for env_id in (hexapod_env.GAIT_V1_ENV_ID, hexapod_env.BODY_ENV_ID):
+    for env_id in ENV_IDS:
         for qp_every in (1, 4):
             zero, rand = rows[(env_id, "zero", qp_every)], rows[(env_id, "random", qp_every)]
             z = statistics.median(x["sim_per_cpu"] for x in zero)
