@@ -66,7 +66,8 @@ def paper(args: argparse.Namespace) -> int:
 
 def interrupted(kept: Path, what: str) -> int:
     """Report a Ctrl-C (SIGINT) on stderr, saying where ``what`` is kept; returns 130."""
-    where = f"{what} are in {kept}" if kept.exists() else "nothing had finished yet"
+    found = kept.is_dir() or (kept.is_file() and kept.stat().st_size > 0)
+    where = f"{what} are in {kept}" if found else "nothing had finished yet"
     print(f"interrupted: SIGINT; {where}", file=sys.stderr)
     return 130
 

@@ -35,3 +35,15 @@ def test_ctrl_c_keeps_the_finished_episodes_and_exits_cleanly(tmp_path):
     assert f"interrupted: SIGINT; the episodes that finished are in {log}" in err
     rows = [json.loads(line) for line in log.read_text().splitlines()]
     assert 3 <= len(rows) < 200 and all(r["agent"] == "baseline:energy" for r in rows)
+
+
+def test_an_interruption_before_any_episode_says_nothing_had_finished(tmp_path, capsys):
+    from hexapod_env.rl.evaluate_cli import interrupted
+
+    log = tmp_path / "episodes.jsonl"
+    log.write_text("")  # opened for appending, no episode written yet
+    assert interrupted(log, "the episodes that finished") == 130
+    assert capsys.readouterr().err == "interrupted: SIGINT; nothing had finished yet\n"
+    log.write_text('{"agent": "baseline:energy"}\n')
+    interrupted(log, "the episodes that finished")
+    assert f"the episodes that finished are in {log}" in capsys.readouterr().err
