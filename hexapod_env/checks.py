@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
+from dataclasses import fields
 
 import numpy as np
 
@@ -83,3 +85,30 @@ def check_choice(name: str, value, choices) -> str:
     if not isinstance(value, str) or value not in choices:
         raise ValueError(f"{name} must be one of {tuple(choices)}, got {value!r}")
     return value
+
+
+def dataclass_from(cls, name: str, value, accepted: str):
+    """``value`` as a ``cls`` (a dataclass): an instance as it is, a mapping of some of its
+    field names as ``cls(**value)``, which checks the values.
+
+    Args:
+        cls: The dataclass.
+        name: The argument's name, for the messages.
+        value: The argument.
+        accepted: What else the caller accepts, for the message (e.g. "None, a Cls").
+
+    Raises:
+        TypeError: naming the argument, for any other type or an unknown field name.
+    """
+    if isinstance(value, cls):
+        return value
+    names = tuple(f.name for f in fields(cls))
+    if not isinstance(value, Mapping):
+        raise TypeError(
+            f"{name} must be {accepted} or a dict with keys from {names}, got {value!r} of "
+            f"type {type(value).__name__}"
+        )
+    unknown = [k for k in value if k not in names]
+    if unknown:
+        raise TypeError(f"{name} has unknown keys {unknown}; allowed: {names}")
+    return cls(**value)

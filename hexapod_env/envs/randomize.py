@@ -22,11 +22,11 @@ The draws are in ``info["robot"]`` at reset (:meth:`RobotDraw.as_info`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
+from hexapod_env.checks import dataclass_from
 from hexapod_env.energy import EnergyMeter, PowerModel
 from hexapod_env.envs.ranges import real_range
 from hexapod_env.model import robot, variants
@@ -95,18 +95,7 @@ class RobotRandomization:
             return None
         if value is True:
             return cls()
-        if isinstance(value, cls):
-            return value
-        names = tuple(f.name for f in fields(cls))
-        if not isinstance(value, Mapping):
-            raise TypeError(
-                f"randomize must be None, False, True, a RobotRandomization or a dict with "
-                f"keys from {names}, got {value!r} of type {type(value).__name__}"
-            )
-        unknown = [k for k in value if k not in names]
-        if unknown:
-            raise TypeError(f"randomize has unknown keys {unknown}; allowed: {names}")
-        return cls(**value)
+        return dataclass_from(cls, "randomize", value, "None, False, True, a RobotRandomization")
 
     def draw(self, rng: np.random.Generator) -> RobotDraw:
         """One robot: every field drawn uniformly from its range, in the fields' order (one

@@ -6,12 +6,11 @@ actions and pass the results here).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from hexapod_env.checks import is_real
+from hexapod_env.checks import dataclass_from, is_real
 from hexapod_env.model import robot
 
 OBSERVATION_STRUCTURE = {
@@ -114,18 +113,7 @@ class RewardWeights:
         """
         if reward_weights is None:
             return cls()
-        if isinstance(reward_weights, cls):
-            return reward_weights
-        names = tuple(f.name for f in fields(cls))
-        if not isinstance(reward_weights, Mapping):
-            raise TypeError(
-                f"reward_weights must be None, a RewardWeights or a dict with keys from "
-                f"{names}, got {reward_weights!r} of type {type(reward_weights).__name__}"
-            )
-        unknown = [k for k in reward_weights if k not in names]
-        if unknown:
-            raise TypeError(f"reward_weights has unknown keys {unknown}; allowed: {names}")
-        return cls(**reward_weights)
+        return dataclass_from(cls, "reward_weights", reward_weights, "None, a RewardWeights")
 
     def speed_term(self, speed: float, commanded: float) -> float:
         """The speed term of the reward for an average speed ``speed`` against ``commanded``

@@ -382,10 +382,7 @@ class FastSolve:
             plan: The plan sample at ``t`` (a modulated plan's); None samples the planner's
                 own phase in the kernel, or refuses where that phase is not plain.
         """
-        entry = self._entry if stance is self._mask else self._find(stance)
-        if entry is None:
-            return False
-        side = self.walker.controller.backend.warm_side(entry.key)
+        entry, side = self._warm(stance)
         if side is None:
             return False
         if plan is None:
@@ -408,10 +405,7 @@ class FastSolve:
         """:meth:`solve` with the plan sampled in the kernel at planner time ``tau`` [s]
         under :attr:`modulation` (any phase, :func:`modulated_sample`); refused also where a
         target is out of reach or off a joint limit (the reference then raises)."""
-        entry = self._entry if stance is self._mask else self._find(stance)
-        if entry is None:
-            return False
-        side = self.walker.controller.backend.warm_side(entry.key)
+        entry, side = self._warm(stance)
         if side is None:
             return False
         phase = self._modulated
@@ -473,6 +467,14 @@ class FastSolve:
         joints, vectors = self.arena["joints"], self.arena["vectors"]
         joints[0], joints[1], joints[2] = plan.q, plan.qd, plan.qdd
         vectors[2], vectors[4] = plan.body_acceleration, plan.body_angular_acceleration
+
+    def _warm(self, stance: np.ndarray) -> tuple:
+        """The stance set's entry and the warm QP's side data, or (entry, None) where the
+        fast step cannot solve this step (a new stance set, or no warm start to step from)."""
+        entry = self._entry if stance is self._mask else self._find(stance)
+        if entry is None:
+            return None, None
+        return entry, self.walker.controller.backend.warm_side(entry.key)
 
     def _find(self, stance: np.ndarray) -> StanceEntry | None:
         """The entry of a stance mask, made once the controller's warm step has statics for
