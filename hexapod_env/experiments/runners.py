@@ -125,7 +125,10 @@ class LocalRunner(_Runner):
             yield from map(guarded, indexed)
             return
         context = mp.get_context("fork")
-        with ProcessPoolExecutor(self.workers, context, initializer=_quiet_on_ctrl_c) as pool:
+        # Where this process ignores SIGINT (a job started in the background), so do the
+        # workers, which inherit that; else Ctrl-C ends them quietly.
+        quiet = None if signal.getsignal(signal.SIGINT) is signal.SIG_IGN else _quiet_on_ctrl_c
+        with ProcessPoolExecutor(self.workers, context, initializer=quiet) as pool:
             try:
                 yield from _pool_stream({pool.submit(guarded, x): x[0] for x in indexed})
             except KeyboardInterrupt:  # the jobs not started yet are dropped, not run

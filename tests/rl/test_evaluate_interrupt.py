@@ -3,6 +3,7 @@ episodes that finished stay in episodes.jsonl, and it exits with 130 and one mes
 traceback from the main process or its pool workers. A real subprocess of a small grid."""
 
 import json
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,13 @@ from pathlib import Path
 from conftest import interrupt_when
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+def default_ctrl_c() -> None:
+    """In the child before it starts: SIGINT as a terminal's shell leaves it (a test run
+    started in the background has it ignored, and Python then never raises
+    KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def test_ctrl_c_keeps_the_finished_episodes_and_exits_cleanly(tmp_path):
@@ -21,6 +29,7 @@ def test_ctrl_c_keeps_the_finished_episodes_and_exits_cleanly(tmp_path):
     cmd += ["--out", str(out)]
     proc = subprocess.Popen(
         cmd,
+        preexec_fn=default_ctrl_c,
         cwd=ROOT,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
