@@ -295,7 +295,7 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
         against :meth:`episode_command`."""
         terms = super().reward_terms(cot, speed, ended, commanded)
         goal = self.episode_command()
-        v = min(max(self.episode_speed(), goal - task.MAX_SPEED_ERROR), goal + task.MAX_SPEED_ERROR)
+        v = task.bounded_speed(self.episode_speed(), goal)
         terms["reward_speed"] = self.weights.speed_term(v, goal)
         return terms
 
@@ -350,7 +350,7 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
             config = (("action", self.foothold_config(values)),)
         except ValueError:  # outside the planner's ranges
             config = ()
-        shortest = next(r.low for r in self.action_ranges if r.name == "step_length")
+        shortest = phasing.shortest_step(self.action_ranges)
         nominal = self.nominal_config(self.commanded_speed)
         sources = []
         k = self._next_phase

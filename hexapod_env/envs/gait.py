@@ -238,7 +238,7 @@ class ElSpiderGaitEnv(ElSpiderBase):
         """The fallbacks for phase ``k`` when the action's phase is unreachable, in order
         (:func:`~hexapod_env.envs.phasing.recovery_configs`, with the box's shortest step,
         the ``step_length`` row's value at −1)."""
-        shortest = next(r.low for r in self.action_ranges if r.name == "step_length")
+        shortest = phasing.shortest_step(self.action_ranges)
         nominal = self.nominal_config(self.commanded_speed)
         return phasing.recovery_configs(self.walker.planner, k, nominal, shortest)
 

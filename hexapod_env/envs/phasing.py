@@ -12,8 +12,10 @@ import dataclasses
 
 from hexapod_env.planner import Planner, PlannerConfig
 
-PHASE_SOURCES = ("action", "nominal", "recovery")
-"""Where a planned phase came from, in the order they are tried."""
+
+def shortest_step(ranges) -> float:
+    """The shortest step of an action box: its ``step_length`` row's value at −1 [m]."""
+    return next(r.low for r in ranges if r.name == "step_length")
 
 
 def recovery_configs(

@@ -188,6 +188,13 @@ def lost_ground(speed: float, commanded: float, max_slip: float) -> str:
     return ""
 
 
+def bounded_speed(speed: float, commanded: float) -> float:
+    """``speed`` [m/s] clipped to ``commanded`` ± :data:`MAX_SPEED_ERROR`, as the reward
+    charges it: the episode ends once a 0.1 s window leaves that band, so its last step is
+    charged at the bound."""
+    return min(max(speed, commanded - MAX_SPEED_ERROR), commanded + MAX_SPEED_ERROR)
+
+
 def reward_terms(
     weights: RewardWeights, cot: float, speed: float, commanded: float, ended: bool
 ) -> dict:
@@ -202,9 +209,7 @@ def reward_terms(
     """
     wt, v_cmd = weights, commanded
     cot = min(max(cot, -COT_BOUND), COT_BOUND)
-    # The episode ends once a 0.1 s window leaves v* ± MAX_SPEED_ERROR: its last step is
-    # charged at that bound.
-    v = min(max(speed, v_cmd - MAX_SPEED_ERROR), v_cmd + MAX_SPEED_ERROR)
+    v = bounded_speed(speed, v_cmd)
     return {
         "reward_cot": -wt.cot * cot,
         "reward_speed": wt.speed_term(v, v_cmd),
