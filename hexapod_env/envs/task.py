@@ -41,6 +41,24 @@ def observation_structure(preview: bool) -> dict[str, int]:
     return {**OBSERVATION_STRUCTURE, **(PREVIEW_STRUCTURE if preview else {})}
 
 
+def observed(obs, structure: dict[str, int], name: str) -> np.ndarray:
+    """The entry ``name`` of an observation laid out as ``structure`` (name → size, in
+    order; an env's ``observation_structure``), as a view of ``obs``.
+
+    Raises:
+        KeyError: ``name`` is not an entry of ``structure``.
+        ValueError: ``obs`` does not have the size ``structure`` adds up to.
+    """
+    obs = np.asarray(obs)
+    if obs.shape != (sum(structure.values()),):
+        raise ValueError(f"obs has shape {obs.shape}, its structure ({sum(structure.values())},)")
+    if name not in structure:
+        raise KeyError(f"no observation entry {name!r}; the entries are {list(structure)}")
+    names, sizes = list(structure), list(structure.values())
+    start = sum(sizes[: names.index(name)])
+    return obs[start : start + structure[name]]
+
+
 GROUND_WINDOW = 0.1
 """Window of simulated time over which the walk is checked for lost ground [s]."""
 MAX_SPEED_ERROR = 1.5

@@ -66,7 +66,21 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="with --init-from (PPO): reset the policy's log std to this value in [-5, 1], "
-        "so that fine-tuning explores again (default: keep the warm start's)",
+        "so that fine-tuning explores again (default: keep the warm start's); with "
+        "--clone-from: the cloned policy's (default -1.6)",
+    )
+    p.add_argument(
+        "--clone-from",
+        default="",
+        help="tuned_actions.json of this env id (from evaluate.py compare --tune): before PPO "
+        "trains, the fresh policy is cloned from its constants, interpolated over the commanded "
+        "speed and slope; saved in <run-dir>/cloned/ (PPO only; excludes --init-from, --resume)",
+    )
+    p.add_argument(
+        "--clone-episodes",
+        type=int,
+        default=32,
+        help="episodes walked for --clone-from (default 32)",
     )
     p.add_argument(
         "--resume",
@@ -207,6 +221,8 @@ def main(argv=None) -> int:
             resume=args.resume,
             init_from=args.init_from,
             init_log_std=args.init_log_std,
+            clone_from=args.clone_from,
+            clone_episodes=args.clone_episodes,
             progress=not args.no_progress,
         )
         from hexapod_env.experiments.provenance import program_name

@@ -46,8 +46,10 @@ from hexapod_env.rl.run_folder import (
     vecnormalize_for,
 )
 from hexapod_env.rl.training_config import (
+    CLONE_LOG_STD,
     EVAL_SEED_OFFSET,
     TrainConfig,
+    check_clone,
     check_counts,
     check_env_id,
     check_env_kwargs,
@@ -201,6 +203,60 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
     return model
 
 
+def clone_table(cfg: TrainConfig):
+    """The :class:`~hexapod_env.rl.scheduled.ConstantTable` of ``cfg.clone_from``, read
+    before anything of the run is made.
+
+    Raises:
+        ValueError: a tuned-constants file that does not fit the env (naming ``--clone-from``).
+    """
+    import gymnasium as gym
+
+    from hexapod_env.rl.scheduled import ConstantTable
+
+    env = gym.make(cfg.env_id)
+    try:
+        return ConstantTable.from_file(cfg.clone_from, cfg.env_id, env.action_space)
+    finally:
+        env.close()
+
+
+def clone_into(cfg: TrainConfig, table, model, env, run: Path) -> None:
+    """Clone ``table``'s scheduled constant into ``model`` on the training ``env``
+    (:func:`~hexapod_env.rl.imitation.clone_schedule`), and save the cloned policy, its
+    statistics and ``clone.json`` in ``<run>/cloned/``, where ``--init-from`` and the
+    evaluation take it as any model."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from hexapod_env.rl.imitation import clone_schedule
+    from hexapod_env.rl.scheduled import ScheduledAgent
+
+    structure = env.get_attr("observation_structure")[0]
+    log_std = CLONE_LOG_STD if cfg.init_log_std is None else cfg.init_log_std
+    bar = None
+    if cfg.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(desc="cloning", unit="step")
+    progress = None if bar is None else lambda steps: bar.update(steps - bar.n)
+    agent = ScheduledAgent(table, structure)
+    report = clone_schedule(model, env, agent, cfg.clone_episodes, log_std, cfg.seed, progress)
+    if bar is not None:
+        bar.close()
+    out = run / "cloned"
+    out.mkdir()
+    model.save(out / "model.zip")
+    if isinstance(env, VecNormalize):
+        env.save(str(out / "vecnormalize.pkl"))
+        save_npz_beside(env, out / "vecnormalize.pkl")
+    (out / "clone.json").write_text(json.dumps(report.as_dict(), indent=2))
+    print(
+        f"cloned {table.source}: {report.episodes} episodes, {report.env_steps} env steps, "
+        f"action RMSE {report.action_rmse:.3g}, {report.wall_s:.0f} s; saved {out}/",
+        file=sys.stderr,
+    )
+
+
 def check_start_model(flag: str, model_zip: Path) -> None:
     """Refuse a ``--resume`` / ``--init-from`` model before anything is made: missing, a
     folder, not a readable SB3 zip (truncated, random bytes), or failing its manifest.
@@ -316,6 +372,7 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
     run = Path(cfg.run_dir)
     if cfg.resume and cfg.init_from:
         raise ValueError("--resume and --init-from exclude each other")
+    check_clone(cfg)
     for flag, start in (("--resume", cfg.resume), ("--init-from", cfg.init_from)):
         if start:
             check_start_model(flag, Path(start))
@@ -326,6 +383,7 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
     elif run.exists():
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
     check_env_kwargs(cfg.env_id, cfg.env_kwargs)
+    table = clone_table(cfg) if cfg.clone_from else None
     created = not run.exists()
     try:
         run.mkdir(parents=True, exist_ok=True)
@@ -341,6 +399,8 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
             )
             env, eval_env = normalise(cfg, env, eval_env)
             model = build_model(cfg, env, run / "tb")
+            if table is not None:
+                clone_into(cfg, table, model, env, run)
     except Exception:  # bad files or a signal before training: no half-made run left behind
         for e in (env, eval_env):
             if e is not None:
@@ -350,7 +410,11 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         else:
             config.unlink()
         raise
-    starts = {"resume": cfg.resume or None, "init_from": cfg.init_from or None}
+    starts = {
+        "resume": cfg.resume or None,
+        "init_from": cfg.init_from or None,
+        "clone_from": cfg.clone_from or None,
+    }
     if cfg.resume:  # the statistics that were loaded with it
         starts["resume_vecnormalize"] = vecnormalize_for(Path(cfg.resume))
     if cfg.init_from:

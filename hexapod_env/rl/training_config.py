@@ -47,6 +47,9 @@ REQUIRED_KEYS = {
         "policy_kwargs",
     ),
 }
+CLONE_LOG_STD = -1.6
+"""Log std of a cloned policy unless ``init_log_std`` says otherwise: std 0.2 in action units,
+enough for PPO to move the mean, little enough to keep the cloned gait walking [-]."""
 EVAL_SEED_OFFSET = 10_000
 """Eval env seeds start here, away from the training seeds."""
 
@@ -71,6 +74,12 @@ class TrainConfig:
             this value [-] after loading the weights, so that fine-tuning explores again
             (a warm start otherwise keeps the source's, which PPO has shrunk; the
             ``log_std_init`` hyperparameter applies to fresh weights only). None keeps it.
+            With ``clone_from``: the cloned policy's log std (default
+            :data:`CLONE_LOG_STD`).
+        clone_from: A tuned-constants file (``tuned_actions.json``) of this env id whose
+            scheduled constant (:mod:`hexapod_env.rl.scheduled`) the fresh policy is cloned
+            from before PPO trains (:mod:`hexapod_env.rl.imitation`; "" for none).
+        clone_episodes: Episodes walked for the cloning [-].
         progress: Show a progress bar.
     """
 
@@ -88,6 +97,8 @@ class TrainConfig:
     resume: str = ""
     init_from: str = ""
     init_log_std: float | None = None
+    clone_from: str = ""
+    clone_episodes: int = 32
     progress: bool = True
 
 
@@ -163,11 +174,20 @@ COUNT_RANGES = {
     "checkpoint_freq": (1, 10**9),
     "total_steps": (1, 10**10),
     "num_samples": (1, 10_000),
+    "clone_episodes": (1, 100_000),
 }
 """Allowed range of each integer setting of a run or a sweep (the flag is ``--`` + the name
 with dashes); a run's ``n_envs`` may also be None (from the hyperparameters)."""
 
-RUN_COUNTS = ("seed", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "total_steps")
+RUN_COUNTS = (
+    "seed",
+    "n_envs",
+    "eval_freq",
+    "eval_episodes",
+    "checkpoint_freq",
+    "total_steps",
+    "clone_episodes",
+)
 """The :data:`COUNT_RANGES` settings a :class:`TrainConfig` has."""
 
 
@@ -197,11 +217,23 @@ def check_init_log_std(cfg: TrainConfig) -> None:
     value = cfg.init_log_std
     if value is None:
         return
-    if not cfg.init_from or cfg.algo != "ppo":
-        raise ValueError("--init-log-std needs --init-from and --algo ppo")
+    if not (cfg.init_from or cfg.clone_from) or cfg.algo != "ppo":
+        raise ValueError("--init-log-std needs --init-from or --clone-from, and --algo ppo")
     lo, hi = LOG_STD_RANGE
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ValueError(f"--init-log-std must be within [{lo}, {hi}], got {value!r}")
+
+
+def check_clone(cfg: TrainConfig) -> None:
+    """Raise ValueError for a ``clone_from`` with another start or another algorithm than PPO
+    (the file itself is read, and refused, by
+    :meth:`~hexapod_env.rl.scheduled.ConstantTable.from_file`)."""
+    if not cfg.clone_from:
+        return
+    if cfg.resume or cfg.init_from:
+        raise ValueError("--clone-from starts fresh weights: it excludes --resume and --init-from")
+    if cfg.algo != "ppo":
+        raise ValueError(f"--clone-from needs --algo ppo, got {cfg.algo!r}")
 
 
 def check_env_id(env_id: str) -> None:

@@ -260,37 +260,19 @@ def load_tuned(
     where = f"--tuned-from {folder}: {path}"
     if not path.is_file():
         raise ValueError(f"--tuned-from {folder}: no {TUNED_FILE} there")
-    try:
-        data = json.loads(path.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ValueError(f"{where} is not JSON: {e}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("env_id"), str):
-        raise ValueError(f'{where} is not a tuned-constants file (no "env_id")')
-    if data["env_id"] != env_id:
-        raise ValueError(f"--tuned-from {folder}: tuned on {data['env_id']}, not {env_id}")
-    if "env_kwargs" not in data:
+    tuned_kwargs, found = read_tuned(path, env_id, where)
+    if tuned_kwargs is None:
         raise ValueError(
             f"--tuned-from {folder}: {path} does not record the env kwargs it was tuned under "
             '(written before they were recorded); tune again, or add the "env_kwargs" it '
             "was tuned with to the file"
         )
     wanted = _canonical(env_kwargs or {})
-    if not isinstance(data["env_kwargs"], dict) or _canonical(data["env_kwargs"]) != wanted:
+    if not isinstance(tuned_kwargs, dict) or _canonical(tuned_kwargs) != wanted:
         raise ValueError(
-            f"--tuned-from {folder}: tuned under --env-kwargs {json.dumps(data['env_kwargs'])}, "
+            f"--tuned-from {folder}: tuned under --env-kwargs {json.dumps(tuned_kwargs)}, "
             f"not {json.dumps(wanted)}; constants tuned for other env settings do not carry over"
         )
-    found = {}
-    rows = data.get("settings")
-    for r in rows if isinstance(rows, list) else [None]:
-        try:
-            setting, action = Setting(r["speed"], r["slope"]), np.array(r["action"], float)
-        except (KeyError, TypeError, ValueError):
-            raise ValueError(
-                f'{where}: "settings" must be a list of {{"speed", "slope", "action"}} '
-                f"objects with numbers, got {r!r}"
-            ) from None
-        found[setting] = action
     missing = [s for s in settings if s not in found]
     if missing:
         raise ValueError(f"--tuned-from {folder}: no tuned constant for {missing}")
@@ -298,6 +280,39 @@ def load_tuned(
         for s in settings:
             check_constant(where, s, found[s], action_space)
     return {s: found[s] for s in settings}
+
+
+def read_tuned(path: Path, env_id: str, where: str) -> tuple[dict | None, dict]:
+    """The env kwargs (None where the file does not record them) and the ``{Setting:
+    action}`` rows of a tuned-constants file, which must be of ``env_id``.
+
+    Raises:
+        ValueError: a file that does not read or is not JSON, lacks its keys, or is of
+            another env id; the message starts with ``where``.
+    """
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ValueError(f"{where} is not JSON (or does not read): {e}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("env_id"), str):
+        raise ValueError(f'{where} is not a tuned-constants file (no "env_id")')
+    if data["env_id"] != env_id:
+        raise ValueError(f"{where}: tuned on {data['env_id']}, not {env_id}")
+    found = {}
+    rows = data.get("settings")
+    for r in rows if isinstance(rows, list) and rows else [None]:
+        try:
+            setting, action = (
+                Setting(float(r["speed"]), float(r["slope"])),
+                np.array(r["action"], float),
+            )
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(
+                f'{where}: "settings" must be a non-empty list of {{"speed", "slope", '
+                f'"action"}} objects with numbers, got {r!r}'
+            ) from None
+        found[setting] = action
+    return data.get("env_kwargs"), found
 
 
 def check_constant(where: str, setting: Setting, action: np.ndarray, action_space) -> None:

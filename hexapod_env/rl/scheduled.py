@@ -1,0 +1,115 @@
+"""The scheduled constant: tuned constants looked up from the commanded speed and the slope.
+
+A tuned-constants file (:mod:`hexapod_env.rl.tuning`) holds the best fixed action of each
+(speed, slope) setting of a grid. :class:`ConstantTable` interpolates it bilinearly between
+the grid's settings, so it gives an action for any command, and :class:`ScheduledAgent`
+acts with it from what the env observes (its ``commanded_speed`` and ``slope`` entries). It is
+the hand-made adaptive baseline, and what :mod:`hexapod_env.rl.imitation` clones into a
+policy as a warm start.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hexapod_env.envs.task import observed
+from hexapod_env.rl.tuning import check_constant, read_tuned
+
+
+@dataclass(frozen=True)
+class ConstantTable:
+    """Actions on a full grid of settings, interpolated bilinearly between them.
+
+    Attributes:
+        env_id: Env the actions are for.
+        speeds: Grid speeds, ascending [m/s].
+        slopes: Grid slopes, ascending [deg].
+        actions: ``actions[i, j]`` is the action at ``speeds[i]``, ``slopes[j]``, shape
+            (len(speeds), len(slopes), action size) [-1, 1].
+        source: The file it was read from ("" if built in code).
+    """
+
+    env_id: str
+    speeds: tuple[float, ...]
+    slopes: tuple[float, ...]
+    actions: np.ndarray
+    source: str = ""
+
+    @classmethod
+    def from_file(cls, path: str | Path, env_id: str, action_space) -> ConstantTable:
+        """Read a tuned-constants file (``tuned_actions.json``) of ``env_id``.
+
+        Its settings must form a full grid (every speed at every slope), and every action
+        must fit ``action_space`` (a Gymnasium ``Box``).
+
+        Raises:
+            ValueError: naming ``--clone-from`` and the file: not a tuned-constants file of
+                ``env_id``, a grid with holes, or an action that does not fit.
+        """
+        where = f"--clone-from {path}"
+        if not Path(path).is_file():
+            raise ValueError(f"{where}: no such file (a tuned_actions.json)")
+        _, rows = read_tuned(Path(path), env_id, where)
+        for setting, action in rows.items():
+            check_constant(where, setting, action, action_space)
+        speeds = tuple(sorted({s.speed for s in rows}))
+        slopes = tuple(sorted({s.slope for s in rows}))
+        by_pair = {(s.speed, s.slope): a for s, a in rows.items()}
+        holes = [(v, a) for v in speeds for a in slopes if (v, a) not in by_pair]
+        if holes:
+            raise ValueError(
+                f"{where}: its settings must form a full grid of speeds {list(speeds)} and "
+                f"slopes {list(slopes)}; missing (speed, slope) {holes}"
+            )
+        grid = np.array([[by_pair[(v, a)] for a in slopes] for v in speeds], float)
+        return cls(env_id, speeds, slopes, grid, str(path))
+
+    def action(self, speed: float, slope_deg: float) -> np.ndarray:
+        """The interpolated action at a command [m/s] and slope [deg]; outside the grid the
+        nearest edge's (no extrapolation).
+
+        Raises:
+            ValueError: a non-finite speed or slope.
+        """
+        if not (math.isfinite(speed) and math.isfinite(slope_deg)):
+            raise ValueError(f"speed and slope must be finite, got {speed!r}, {slope_deg!r}")
+        i, u = _cell(self.speeds, speed)
+        j, w = _cell(self.slopes, slope_deg)
+        a = self.actions
+        lo = (1 - w) * a[i, j] + w * a[i, j + 1] if a.shape[1] > 1 else a[i, 0]
+        if a.shape[0] == 1:
+            return lo.astype(np.float32)
+        hi = (1 - w) * a[i + 1, j] + w * a[i + 1, j + 1] if a.shape[1] > 1 else a[i + 1, 0]
+        return ((1 - u) * lo + u * hi).astype(np.float32)
+
+
+def _cell(grid: tuple[float, ...], x: float) -> tuple[int, float]:
+    """Lower index of the grid interval holding ``x`` (clamped to the grid) and the
+    fraction [0, 1] of the way to the next point; (0, 0) for a one-point grid."""
+    if len(grid) == 1:
+        return 0, 0.0
+    x = min(max(x, grid[0]), grid[-1])
+    i = min(int(np.searchsorted(grid, x, side="right")) - 1, len(grid) - 2)
+    return i, (x - grid[i]) / (grid[i + 1] - grid[i])
+
+
+class ScheduledAgent:
+    """Acts with a :class:`ConstantTable` at the observed command and slope.
+
+    Args:
+        table: The constants.
+        structure: The env's ``observation_structure`` (name → size), which says where the
+            ``commanded_speed`` [m/s] and ``slope`` [rad] entries lie in an observation.
+    """
+
+    def __init__(self, table: ConstantTable, structure: dict[str, int]):
+        self.table, self.structure = table, dict(structure)
+
+    def act(self, obs) -> np.ndarray:
+        speed = float(observed(obs, self.structure, "commanded_speed")[0])
+        slope = math.degrees(float(observed(obs, self.structure, "slope")[0]))
+        return self.table.action(speed, slope)

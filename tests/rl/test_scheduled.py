@@ -1,0 +1,187 @@
+"""The scheduled constant (tuned constants interpolated over speed and slope) and its cloning
+into a PPO policy before training (``train.py --clone-from``)."""
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+from hexapod_env.envs.task import observed
+from hexapod_env.rl import train_cli as train
+from hexapod_env.rl.episodes import PolicyAgent
+from hexapod_env.rl.scheduled import ConstantTable, ScheduledAgent
+
+BODY = "hexapod_env/ElSpiderBody-v1"
+GRID = {  # (speed, slope) -> action: each component a different plane over the grid
+    (0.1, 0.0): [0.0, 0.2, 0.0, 0.0, 0.5, -1.0, 1.0, 0.0],
+    (0.1, 10.0): [0.0, 0.0, 0.1, 0.0, 0.0, -1.0, 0.0, 0.0],
+    (0.3, 0.0): [0.2, 0.0, 0.0, 0.0, 1.0, -1.0, 0.5, 0.2],
+    (0.3, 10.0): [0.0, 0.4, 0.0, -0.2, 1.0, 0.0, 0.0, 0.0],
+}
+TINY = {
+    BODY: {
+        "n_envs": 1,
+        "normalize": True,
+        "policy": "MlpPolicy",
+        "n_steps": 16,
+        "batch_size": 8,
+        "n_epochs": 1,
+        "gamma": 0.95,
+        "gae_lambda": 0.95,
+        "learning_rate": 3e-4,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [16, 16]},
+    },
+}
+ENV_KWARGS = {"speed": [0.1, 0.3], "slope_deg": [0.0, 10.0], "qp_every": 4}
+
+
+def table_file(tmp_path, grid=GRID, env_id=BODY, name="tuned_actions.json"):
+    rows = [{"speed": v, "slope": a, "action": act} for (v, a), act in grid.items()]
+    path = tmp_path / name
+    path.write_text(json.dumps({"env_id": env_id, "env_kwargs": {}, "settings": rows}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def space():
+    env = gym.make(BODY)
+    yield env.action_space
+    env.close()
+
+
+def test_the_table_gives_its_constants_at_the_grid_and_interpolates_between(tmp_path, space):
+    table = ConstantTable.from_file(table_file(tmp_path), BODY, space)
+    assert table.speeds == (0.1, 0.3) and table.slopes == (0.0, 10.0)
+    for (v, a), action in GRID.items():
+        np.testing.assert_allclose(table.action(v, a), action, atol=1e-7)
+    centre = np.mean([np.array(a) for a in GRID.values()], axis=0)
+    np.testing.assert_allclose(table.action(0.2, 5.0), centre, atol=1e-7)
+    edge = 0.75 * np.array(GRID[(0.1, 0.0)]) + 0.25 * np.array(GRID[(0.3, 0.0)])
+    np.testing.assert_allclose(table.action(0.15, 0.0), edge, atol=1e-7)
+    # Outside the grid: the nearest edge's action, never extrapolated out of the box.
+    np.testing.assert_allclose(table.action(0.5, 20.0), GRID[(0.3, 10.0)], atol=1e-7)
+    np.testing.assert_allclose(table.action(0.05, -5.0), GRID[(0.1, 0.0)], atol=1e-7)
+    with pytest.raises(ValueError, match="finite"):
+        table.action(float("nan"), 0.0)
+
+
+def test_a_one_setting_table_is_a_constant(tmp_path, space):
+    one = {(0.2, 0.0): GRID[(0.1, 0.0)]}
+    table = ConstantTable.from_file(table_file(tmp_path, one), BODY, space)
+    for v, a in [(0.05, 0.0), (0.2, 0.0), (0.5, 30.0)]:
+        np.testing.assert_allclose(table.action(v, a), GRID[(0.1, 0.0)], atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("grid", "env_id", "says"),
+    [
+        ({k: v for k, v in GRID.items() if k != (0.3, 10.0)}, BODY, r"missing \(speed, slope\)"),
+        (GRID, "hexapod_env/ElSpiderGait-v1", "tuned on hexapod_env/ElSpiderGait-v1"),
+        ({(0.1, 0.0): [0.0] * 6}, BODY, r"has shape \(6,\)"),
+        ({(0.1, 0.0): [float("nan")] * 8}, BODY, "must be finite and within the action box"),
+        ({(0.1, 0.0): [2.0] * 8}, BODY, "must be finite and within the action box"),
+    ],
+)
+def test_a_bad_table_is_refused_naming_the_flag(tmp_path, space, grid, env_id, says):
+    path = table_file(tmp_path, grid, env_id)
+    with pytest.raises(ValueError, match=says) as err:
+        ConstantTable.from_file(path, BODY, space)
+    assert str(err.value).startswith(f"--clone-from {path}")
+
+
+def test_the_scheduled_agent_acts_at_the_observed_command_and_slope(tmp_path, space):
+    table = ConstantTable.from_file(table_file(tmp_path), BODY, space)
+    env = gym.make(BODY, speed=0.2, slope_deg=5.0, qp_every=4)
+    obs, _ = env.reset(seed=0)
+    structure = env.unwrapped.observation_structure
+    assert observed(obs, structure, "commanded_speed")[0] == pytest.approx(0.2)
+    agent = ScheduledAgent(table, structure)
+    np.testing.assert_allclose(agent.act(obs), table.action(0.2, 5.0), atol=1e-6)
+    env.close()
+    with pytest.raises(KeyError, match="no observation entry 'terrain'"):
+        observed(obs, structure, "terrain")
+    with pytest.raises(ValueError, match="obs has shape"):
+        observed(obs[:-1], structure, "slope")
+
+
+@pytest.fixture(scope="module")
+def cloned(tmp_path_factory):
+    """A run cloned from the table over 24 short episodes, then one PPO update."""
+    root = tmp_path_factory.mktemp("clone")
+    hp = root / "ppo.yml"
+    hp.write_text(yaml.safe_dump(TINY))
+    table = table_file(root)
+    run = root / "run"
+    kwargs = {**ENV_KWARGS, "max_episode_steps": 8}
+    cli = ["--env", BODY, "--run-dir", str(run), "--total-steps", "16", "--hyperparams", str(hp)]
+    cli += ["--eval-freq", "16", "--eval-episodes", "1", "--checkpoint-freq", "16"]
+    cli += ["--no-progress", "--env-kwargs", json.dumps(kwargs), "--clone-from", str(table)]
+    cli += ["--clone-episodes", "24", "--init-log-std", "-2.0"]
+    assert train.main(cli) == 0
+    return run, table
+
+
+def test_clone_from_starts_ppo_at_the_scheduled_constant(cloned, space):
+    run, table_path = cloned
+    report = json.loads((run / "cloned" / "clone.json").read_text())
+    assert report["episodes"] >= 24 and report["env_steps"] >= 24 * 8
+    assert report["log_std"] == -2.0 and report["noise_std"] == pytest.approx(math.exp(-2.0))
+    assert report["action_rmse"] < 0.05
+    recorded = json.loads((run / "run.json").read_text())["files"]["clone_from"]
+    assert recorded["path"] == str(table_path) and len(recorded["sha256"]) == 64
+    # The cloned policy, loaded as any model, acts as the table does where the env walks.
+    table = ConstantTable.from_file(table_path, BODY, space)
+    agent = PolicyAgent(run / "cloned" / "model.zip", run / "cloned" / "vecnormalize.npz")
+    errors = []
+    for seed, (v, a) in enumerate([(0.1, 0.0), (0.3, 10.0), (0.2, 5.0)]):
+        env = gym.make(BODY, speed=v, slope_deg=a, qp_every=4)
+        obs, _ = env.reset(seed=seed)
+        for _ in range(3):
+            errors.append(np.abs(agent.act(obs) - table.action(v, a)).max())
+            obs, *_ = env.step(table.action(v, a))
+        env.close()
+    # Within 0.3 everywhere, 0.1 on average: a fresh policy's mean is near 0, which is off
+    # by up to 1 (the table's corners).
+    assert max(errors) < 0.3 and np.mean(errors) < 0.1, errors
+    from hexapod_env.rl.model_files import load_model
+
+    log_std = load_model(run / "cloned" / "model.zip").policy.log_std.detach().numpy()
+    np.testing.assert_allclose(log_std, -2.0)
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (("--init-from", "{table}"), "excludes --resume and --init-from"),
+        (("--algo", "sac"), "needs --algo ppo"),
+        (("--clone-episodes", "0"), r"--clone-episodes must be an integer within \[1, 100000\]"),
+    ],
+)
+def test_clone_from_bad_combinations_are_refused(tmp_path, extra, says):
+    table = table_file(tmp_path)
+    run = tmp_path / "run"
+    extra = [e.replace("{table}", str(table)) for e in extra]
+    cli = ["--env", BODY, "--run-dir", str(run), "--clone-from", str(table), *extra]
+    with pytest.raises(SystemExit, match=says):
+        train.main(cli)
+    assert not run.exists()
+
+
+@pytest.mark.parametrize("bad", ["missing", "garbage", "hole"])
+def test_clone_from_a_bad_file_leaves_no_run_folder(tmp_path, bad):
+    path = tmp_path / "t.json"
+    if bad == "garbage":
+        path.write_text("not json {")
+    elif bad == "hole":
+        path = table_file(tmp_path, {k: v for k, v in GRID.items() if k != (0.1, 0.0)})
+    run = tmp_path / "run"
+    cli = ["--env", BODY, "--run-dir", str(run), "--clone-from", str(path), "--n-envs", "1"]
+    cli += ["--env-kwargs", json.dumps({"qp_every": 4}), "--no-progress"]
+    with pytest.raises(SystemExit, match=f"--clone-from {path}"):
+        train.main(cli)
+    assert not run.exists()
