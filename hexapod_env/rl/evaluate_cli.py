@@ -92,9 +92,10 @@ def compare(args: argparse.Namespace) -> int:
         raise SystemExit(f"error: {e}") from None
     import gymnasium as gym
 
-    probe = gym.make(args.env)
+    probe = gym.make(args.env, **env_kwargs)  # the observation depends on a speed schedule
     action_space, obs_shape = probe.action_space, probe.observation_space.shape
     shape = action_space.shape
+    probe_structure = probe.unwrapped.observation_structure
     probe.close()
     settings = [Setting(v, s) for v in args.speeds for s in args.slopes]
     agents = {f"baseline:{c}": ZeroAgent(shape) for c in args.controllers}
@@ -115,6 +116,16 @@ def compare(args: argparse.Namespace) -> int:
             raise SystemExit(f"error: {e}") from None
     elif args.model:
         raise SystemExit(f"--model {model} does not exist")
+    if args.scheduled_from:
+        from hexapod_env.rl.scheduled import ConstantTable, ScheduledAgent
+
+        try:
+            table = ConstantTable.from_file(
+                args.scheduled_from, args.env, action_space, "--scheduled-from"
+            )
+        except ValueError as e:
+            raise SystemExit(f"error: {e}") from None
+        agents["scheduled_constant"] = ScheduledAgent(table, probe_structure)
     tuned = None
     if args.tuned_from:
         from hexapod_env.rl.tuning import load_tuned
@@ -344,6 +355,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="reuse the tuned constants of an earlier results folder (its tuned_actions.json) "
         "instead of a new search; refused unless they were tuned on the same env id and "
         "--env-kwargs",
+    )
+    c.add_argument(
+        "--scheduled-from",
+        metavar="FILE",
+        help="scheduled-constant baseline: the tuned constants of a tuned_actions.json "
+        "(a full grid of speeds and slopes), interpolated at each step from the observed "
+        "command and slope",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(

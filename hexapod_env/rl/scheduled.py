@@ -40,17 +40,20 @@ class ConstantTable:
     source: str = ""
 
     @classmethod
-    def from_file(cls, path: str | Path, env_id: str, action_space) -> ConstantTable:
+    def from_file(
+        cls, path: str | Path, env_id: str, action_space, flag: str = "--clone-from"
+    ) -> ConstantTable:
         """Read a tuned-constants file (``tuned_actions.json``) of ``env_id``.
 
         Its settings must form a full grid (every speed at every slope), and every action
         must fit ``action_space`` (a Gymnasium ``Box``).
 
         Raises:
-            ValueError: naming ``--clone-from`` and the file: not a tuned-constants file of
-                ``env_id``, a grid with holes, or an action that does not fit.
+            ValueError: naming ``flag`` (the option that gave the file) and the file: not a
+                tuned-constants file of ``env_id``, a grid with holes, or an action that does
+                not fit.
         """
-        where = f"--clone-from {path}"
+        where = f"{flag} {path}"
         if not Path(path).is_file():
             raise ValueError(f"{where}: no such file (a tuned_actions.json)")
         _, rows = read_tuned(Path(path), env_id, where)

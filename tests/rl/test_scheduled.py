@@ -185,3 +185,27 @@ def test_clone_from_a_bad_file_leaves_no_run_folder(tmp_path, bad):
     with pytest.raises(SystemExit, match=f"--clone-from {path}"):
         train.main(cli)
     assert not run.exists()
+
+
+def test_evaluate_compares_the_scheduled_constant(tmp_path):
+    from conftest import TINY_COMPARE
+
+    from hexapod_env.rl import evaluate_cli as evaluate
+
+    out = tmp_path / "out"
+    cli = [*TINY_COMPARE, "--env", BODY, "--model", str(tmp_path / "none.zip")]
+    with pytest.raises(SystemExit, match="--model"):  # no policy file: refused as before
+        evaluate.main([*cli, "--out", str(out)])
+    cli = [*TINY_COMPARE, "--env", BODY, "--scheduled-from", str(table_file(tmp_path))]
+    assert evaluate.main([*cli, "--out", str(out)]) == 0
+    rows = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    scheduled = [r for r in rows if r["agent"] == "scheduled_constant"]
+    assert len(scheduled) == 1 and not scheduled[0]["fell"]
+    # At 0.1 m/s on flat ground it walks the table's (0.1, 0) constant.
+    np.testing.assert_allclose(scheduled[0]["mean_action"], GRID[(0.1, 0.0)], atol=1e-6)
+    hole = table_file(tmp_path, {(0.1, 0.0): GRID[(0.1, 0.0)], (0.3, 10.0): GRID[(0.3, 10.0)]})
+    bad = [*TINY_COMPARE, "--env", BODY, "--scheduled-from", str(hole)]
+    bad += ["--out", str(tmp_path / "b")]
+    with pytest.raises(SystemExit, match=f"--scheduled-from {hole}: its settings must form"):
+        evaluate.main(bad)
+    assert not (tmp_path / "b").exists()
