@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from hexapod_env.checks import check_real
+from hexapod_env.model.terrain import Course
 from hexapod_env.resources import ASSETS
 
 ASSET_DIR = ASSETS / "elspider"
@@ -157,16 +158,32 @@ def terrain_normal(slope_deg: float) -> np.ndarray:
     return terrain_rotation(slope_deg)[:, 2].copy()
 
 
-def scene_xml(slope_deg: float = 0.0, friction: float = 0.8) -> str:
-    """MJCF text of a scene: the robot over a plane tilted by ``slope_deg`` about y.
+def scene_xml(slope_deg: float = 0.0, friction: float = 0.8, course: Course | None = None) -> str:
+    """MJCF text of a scene: the robot over a plane tilted by ``slope_deg`` about y, or over a
+    terrain course.
 
     Args:
-        slope_deg: Terrain slope, uphill towards +x [deg], within [0, 30].
+        slope_deg: Terrain slope, uphill towards +x [deg], within [0, 30]; must be 0 with a
+            course.
         friction: Coulomb friction coefficient of the ground, within (0, 2].
+        course: A :class:`~hexapod_env.model.terrain.Course`; None or the flat course keeps
+            the plane (the same text as without it). Otherwise the plane is replaced by one
+            box per segment, a flat lead-in box before the course and a flat run-out after it
+            (:func:`course_geoms`), all with the plane's material, contact settings and
+            friction.
+
+    Raises:
+        ValueError: for a slope or friction out of range, or a slope with a course.
     """
     slope = check_slope(slope_deg)
     mu = check_friction(friction)
     template = SCENE_XML.read_text()
+    if course is not None and not course.is_plane:
+        if slope != 0.0:
+            raise ValueError(f"slope_deg must be 0 with a terrain course, got {slope_deg!r}")
+        start = template.index('<geom name="floor"')
+        end = template.index("/>", start) + 2
+        return template[:start] + course_geoms(course, mu) + template[end:]
     # The robot file sets compiler angle="radian", which applies to the whole scene.
     tilt = -np.deg2rad(slope)
     return template.replace('euler="0 0 0"', f'euler="0 {tilt:.17g} 0"', 1).replace(
@@ -174,18 +191,78 @@ def scene_xml(slope_deg: float = 0.0, friction: float = 0.8) -> str:
     )
 
 
-@functools.lru_cache(maxsize=32)
-def _compiled(slope_deg: float, friction: float) -> mujoco.MjModel:
-    assets = {"elspider.xml": ROBOT_XML.read_bytes()}
-    return mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction), assets)
+COURSE_RUN = 50.0
+"""Length of the flat boxes before and after a course's segments [m]."""
+COURSE_HALF_WIDTH = 5.0
+"""Half-width of the course boxes along y [m]."""
+COURSE_THICKNESS = 0.5
+"""Thickness of the course boxes below their top face [m]."""
 
 
-def load_model(slope_deg: float = 0.0, friction: float = 0.8) -> mujoco.MjModel:
-    """Compile the scene for a slope and friction into a fresh :class:`mujoco.MjModel`.
+def course_geoms(course: Course, friction: float) -> str:
+    """MJCF geoms of a course: one box per planar piece, its top face the piece.
 
-    Compilation is cached; each call returns an independent copy.
+    The pieces are the flat lead-in (``floor``, :data:`COURSE_RUN` long, ending at the
+    course's start), each segment (``floor_1``, ``floor_2``, ...) and the flat run-out. Boxes
+    of neighbouring pieces meet along the kink line, so the ground is continuous in height.
     """
-    return _compiled(check_slope(slope_deg), check_friction(friction)).__copy__()
+    xs = [course.breaks[0] - COURSE_RUN, *course.breaks.tolist(), course.end + COURSE_RUN]
+    zs = [0.0, *course.heights.tolist(), float(course.heights[-1])]
+    geoms = []
+    for i in range(len(xs) - 1):
+        dx, dz = xs[i + 1] - xs[i], zs[i + 1] - zs[i]
+        angle = np.arctan2(dz, dx)
+        length = np.hypot(dx, dz)
+        # Box centre: the top face's midpoint moved half the thickness along -normal.
+        normal = (-np.sin(angle), np.cos(angle))
+        cx = 0.5 * (xs[i] + xs[i + 1]) - 0.5 * COURSE_THICKNESS * normal[0]
+        cz = 0.5 * (zs[i] + zs[i + 1]) - 0.5 * COURSE_THICKNESS * normal[1]
+        name = "floor" if i == 0 else f"floor_{i}"
+        geoms.append(
+            f'<geom name="{name}" type="box" size="{0.5 * length:.17g} {COURSE_HALF_WIDTH:g} '
+            f'{0.5 * COURSE_THICKNESS:g}" pos="{cx:.17g} 0 {cz:.17g}" euler="0 {-angle:.17g} 0" '
+            f'material="groundplane" condim="3" priority="1" '
+            f'friction="{friction:.12g} 0.005 0.0001"/>'
+        )
+    return "\n    ".join(geoms)
+
+
+def ground_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Ids of the ground's geoms: ``floor`` and, over a course, ``floor_1``, ``floor_2``, ..."""
+    ids = []
+    while True:
+        name = "floor" if not ids else f"floor_{len(ids)}"
+        i = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name))
+        if i < 0:
+            break
+        ids.append(i)
+    if not ids:
+        raise ValueError("model has no ground geom named 'floor'")
+    return np.array(ids, dtype=int)
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled(slope_deg: float, friction: float, course: Course | None = None) -> mujoco.MjModel:
+    assets = {"elspider.xml": ROBOT_XML.read_bytes()}
+    if course is None:
+        return mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction), assets)
+    return mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction, course), assets)
+
+
+def load_model(
+    slope_deg: float = 0.0, friction: float = 0.8, course: Course | None = None
+) -> mujoco.MjModel:
+    """Compile the scene for a slope and friction (or a course) into a fresh
+    :class:`mujoco.MjModel`.
+
+    Compilation is cached; each call returns an independent copy. The flat course compiles
+    the plane scene itself.
+    """
+    if course is not None and not isinstance(course, Course):
+        raise TypeError(f"course must be a Course or None, got {type(course).__name__}")
+    if course is not None and course.is_plane:
+        course = None
+    return _compiled(check_slope(slope_deg), check_friction(friction), course).__copy__()
 
 
 def home_qpos(model: mujoco.MjModel, slope_deg: float = 0.0, x: float = 0.0) -> np.ndarray:

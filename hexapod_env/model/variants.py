@@ -79,12 +79,12 @@ def set_payload(model: mujoco.MjModel, mass: float, position) -> None:
 
 
 def set_ground_friction(model: mujoco.MjModel, friction: float) -> None:
-    """Set the floor's sliding friction coefficient μ [-] (the floor has contact priority, so
-    its μ is the contacts'; :func:`~hexapod_env.model.robot.scene_xml` writes the same).
+    """Set the ground's sliding friction coefficient μ [-] on every ground geom (the plane or
+    a course's boxes; the ground has contact priority, so its μ is the contacts';
+    :func:`~hexapod_env.model.robot.scene_xml` writes the same).
 
     Raises:
         TypeError, ValueError: from :func:`~hexapod_env.model.robot.check_friction`.
     """
     mu = robot.check_friction(friction)
-    floor = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor"))
-    model.geom_friction[floor, 0] = mu
+    model.geom_friction[robot.ground_geoms(model), 0] = mu
