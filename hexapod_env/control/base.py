@@ -90,7 +90,9 @@ class ControlTarget:
         qd: Desired joint velocities q̇_d, (18,) [rad/s].
         qdd: Desired generalised acceleration q̈_d, (24,) in MuJoCo's convention: trunk linear
             [m/s², world frame], trunk angular [rad/s², body frame], joints [rad/s²].
-        normal: Terrain unit normal in the world frame, (3,).
+        normal: Terrain unit normal in the world frame: one for every foot (3,), or each
+            foot's own (6, 3), one row per leg in LEG_NAMES order (the stance rows are used),
+            for the friction pyramid and unilateral constraint of eqs. (34)–(36) per foot.
     """
 
     stance: tuple[int, ...]
@@ -246,6 +248,8 @@ def check_inputs(target: ControlTarget, *state: np.ndarray) -> bool:
     normal = target.normal
     if not isinstance(normal, np.ndarray):
         normal = np.asarray(normal, dtype=float)
+    if normal.shape != (3,) and normal.shape != (N_LEGS, 3):
+        raise ValueError(f"target normal must have shape (3,) or (6, 3), got {normal.shape}")
     arrays = (target.q, target.qd, target.qdd, normal)
     state_ok = _all_finite(arrays + state)
     if not state_ok and not _all_finite(arrays):

@@ -5,9 +5,10 @@ the contact forces alone, and the 18 joint rows, which give the joint torque aff
 
     G_bᵀ λ = b_b,     τ = b_j − G_jᵀ λ,     b = M q̈_d + h                          (28)–(31)
 
-Forces λ are expressed per stance foot in the contact frame (t₁, t₂, n), n the terrain
-normal, so the unilateral constraint (34) bounds λ_n and the friction pyramid (35)–(36) is
-block sparse. Swing feet carry no force: their rows do not exist, and their joints' torque is
+Forces λ are expressed per stance foot in its contact frame (t₁, t₂, n), n the terrain
+normal under that foot (one normal for all feet on a plane, each foot's own on a course),
+so the unilateral constraint (34) bounds λ_n and the friction pyramid (35)–(36) is block
+sparse. Swing feet carry no force: their rows do not exist, and their joints' torque is
 the constant b_j of those rows (not an optimisation variable).
 
 The numbers themselves are computed once per step by the compiled kernels of
@@ -64,8 +65,18 @@ views = kernel(problem_views)
 
 
 @kernel
+def frame_of(rot, f):
+    """Foot ``f``'s contact frame (3, 3) of ``rot`` (m, 3, 3): one frame for all feet (m = 1)
+    or one per stance foot (m = k)."""
+    return rot[f] if rot.shape[0] > 1 else rot[0]
+
+
+@kernel
 def fill_problem(M, h, Jc, qdd, rot, sj, data) -> bool:
-    """Write b = M q̈_d + h, G = Jc per foot in the contact frame ``rot``, L and λ0.
+    """Write b = M q̈_d + h, G = Jc per foot in its contact frame, L and λ0.
+
+    ``rot`` (m, 3, 3) holds the contact frames: one for all feet (m = 1) or one per stance
+    foot (m = k, :func:`frame_of`).
 
     Lᵢ is the closed-form (cofactor) inverse of Bᵢ, where
     Bᵢ[a, c] = ∂τ_a/∂λ_c = G[3i + c, 6 + sj[3i + a]].
@@ -82,14 +93,15 @@ def fill_problem(M, h, Jc, qdd, rot, sj, data) -> bool:
         for j in range(nv):
             acc += M[i, j] * qdd[j]
         b[i] = acc + h[i]
-    rotate = rot[2, 2] != 1.0  # flat ground: the contact frame is the world frame
     for f in range(k):
         r = 3 * f
+        R = frame_of(rot, f)
+        rotate = R[2, 2] != 1.0  # flat ground: the contact frame is the world frame
         for a in range(3):
             for c in range(nv):
                 if rotate:
                     g[r + a, c] = (
-                        rot[0, a] * Jc[r, c] + rot[1, a] * Jc[r + 1, c] + rot[2, a] * Jc[r + 2, c]
+                        R[0, a] * Jc[r, c] + R[1, a] * Jc[r + 1, c] + R[2, a] * Jc[r + 2, c]
                     )
                 else:
                     g[r + a, c] = Jc[r + a, c]
@@ -149,11 +161,13 @@ def joint_torque(data, k, lam, tau) -> None:
 
 @kernel
 def to_world(rot, lam, world) -> None:
-    """Contact-frame forces (t₁, t₂, n) of each foot in the world frame, into ``world``."""
+    """Contact-frame forces (t₁, t₂, n) of each foot in the world frame, into ``world``
+    (``rot``: the frames of :func:`fill_problem`)."""
     for f in range(lam.shape[0] // 3):
         r = 3 * f
+        R = frame_of(rot, f)
         for a in range(3):
-            world[r + a] = rot[a, 0] * lam[r] + rot[a, 1] * lam[r + 1] + rot[a, 2] * lam[r + 2]
+            world[r + a] = R[a, 0] * lam[r] + R[a, 1] * lam[r + 1] + R[a, 2] * lam[r + 2]
 
 
 @kernel
@@ -212,6 +226,33 @@ def contact_frame(normal) -> np.ndarray:
     return _contact_frame(tuple(float(v) for v in normal))
 
 
+PER_FOOT_SHAPE = (6, 3)
+"""Shape of per-foot normals: one row per leg in LEG_NAMES order (swing rows unused)."""
+
+
+def contact_frames(normal, stance: tuple[int, ...]) -> np.ndarray:
+    """The contact frames of the stance feet as :func:`fill_problem` takes them, (m, 3, 3).
+
+    Args:
+        normal: One terrain normal for all feet (3,), or one per leg (6, 3) in LEG_NAMES
+            order (the rows of the stance legs are used).
+        stance: Stance legs (indices).
+
+    Returns:
+        (1, 3, 3) for one normal; (k, 3, 3), foot by foot in stance order, for per-leg ones.
+
+    Raises:
+        ValueError: for any other shape.
+    """
+    shape = np.shape(normal)
+    if shape == (3,):
+        return contact_frame(normal)[None]
+    if shape != PER_FOOT_SHAPE:
+        raise ValueError(f"normal must have shape (3,) or (6, 3), got {shape}")
+    normal = np.asarray(normal, dtype=float)
+    return np.stack([_contact_frame(tuple(normal[leg].tolist())) for leg in stance])
+
+
 @functools.lru_cache(maxsize=128)
 def stance_layout(stance: tuple[int, ...]) -> np.ndarray:
     """Indices of the stance legs' joints (3k,), leg by leg (read-only)."""
@@ -249,7 +290,7 @@ class ForceProblem:
     Args:
         dyn: Dynamics terms for the stance set.
         qdd: Desired generalised acceleration (24,) (MuJoCo convention).
-        normal: Terrain normal in the world (3,).
+        normal: Terrain normal in the world: one for all feet (3,) or one per leg (6, 3).
         tau_limit: Symmetric torque limits of the 18 joints [N·m] (eq. 33).
         limits: Friction and normal-force floor.
 
@@ -257,7 +298,8 @@ class ForceProblem:
         k: Number of stance feet. nf: Number of force variables, 3k.
         b: M q̈_d + h (24,). Gb_T: G_bᵀ (6, 3k). A: G_jᵀ (18, 3k), so τ = b_j − A λ.
         stance_joints: Indices of the stance legs' joints (3k,); the others have τ = b_j.
-        rot: Contact frame (t₁, t₂, n) as a (3, 3) rotation.
+        frames: Contact frames (t₁, t₂, n) of the stance feet, (1, 3, 3) for one normal or
+            (k, 3, 3) for per-leg normals (:func:`contact_frames`).
         data: Flat buffer of b, G, L, λ0 (:func:`~hexapod_env.control.problem.problem_views`).
     """
 
@@ -267,13 +309,28 @@ class ForceProblem:
         self.nf = 3 * k
         self.limits = limits
         self.tau_limit = tau_limit
-        self.rot = contact_frame(normal)
+        self.frames = contact_frames(normal, self.stance)
         self.stance_joints = stance_layout(self.stance)
         self.data = np.empty(problem_size(k, dyn.h.shape[0]))
         qdd = np.asarray(qdd, dtype=float)
         self._regular = fill_problem(
-            dyn.M, dyn.h, dyn.Jc, qdd, self.rot, self.stance_joints, self.data
+            dyn.M, dyn.h, dyn.Jc, qdd, self.frames, self.stance_joints, self.data
         )
+
+    @property
+    def rot(self) -> np.ndarray:
+        """The one contact frame (3, 3) of every foot.
+
+        Raises:
+            ValueError: where the feet have their own normals (see :attr:`frames`).
+        """
+        if self.frames.shape[0] != 1:
+            raise ValueError("the feet have their own contact frames: see ForceProblem.frames")
+        return self.frames[0]
+
+    def foot_frame(self, f: int) -> np.ndarray:
+        """Stance foot ``f``'s contact frame (3, 3) (columns t₁, t₂, n in the world)."""
+        return self.frames[f if self.frames.shape[0] > 1 else 0]
 
     @functools.cached_property
     def _views(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -318,7 +375,7 @@ class ForceProblem:
     def world_forces(self, lam: np.ndarray) -> np.ndarray:
         """Contact forces in the world frame, (3k,) [N]."""
         world = np.empty(self.nf)
-        to_world(self.rot, np.asarray(lam, dtype=float), world)
+        to_world(self.frames, np.asarray(lam, dtype=float), world)
         return world
 
     def recover(self, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -336,7 +393,7 @@ class ForceProblem:
         """
         self.check_legs()
         tau, world = np.empty(N_JOINTS), np.empty(self.nf)
-        residual = recover(self.data, self.k, self.rot, tau_s, tau, world)
+        residual = recover(self.data, self.k, self.frames, tau_s, tau, world)
         return tau, world, residual
 
     def friction_matrix(self) -> np.ndarray:

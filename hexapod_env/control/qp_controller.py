@@ -37,7 +37,7 @@ import numpy as np
 from hexapod_env.control import problem as fk
 from hexapod_env.control.base import Controller, ControlTarget, PDGains, SolveInfo
 from hexapod_env.control.pinv import VARIANTS, pinv_solution
-from hexapod_env.control.problem import ForceLimits, ForceProblem, contact_frame, stance_layout
+from hexapod_env.control.problem import ForceLimits, ForceProblem, contact_frames, stance_layout
 from hexapod_env.control.problem import views as problem_views
 from hexapod_env.control.qp import INF, QP, WARM_UPDATES, make_backend, solve_on_active_set
 from hexapod_env.dynamics import NV, ContactDynamics
@@ -147,7 +147,8 @@ def warm_distribution(dyn, qdd, rot, static, side, omega, out):
     :func:`solution`, back to back without returning to Python in between.
 
     Args:
-        dyn: (M, h, Jc). qdd: q̈_d (nv,). rot: Contact frame (3, 3).
+        dyn: (M, h, Jc). qdd: q̈_d (nv,). rot: Contact frames (m, 3, 3), one for all feet
+            or one per stance foot (:func:`~hexapod_env.control.problem.contact_frames`).
         static: What stays fixed for a stance set: (sj, problem buffer, friction block,
             normal_min, tau_limit, (H, f, C, lower, upper, n_eq) of the template with f
             already written, (primal_tol, dual_tol), (c, r, regen) of the power model,
@@ -421,7 +422,7 @@ class QPController(ForceController):
         code, residual, predicted = warm_distribution(
             (dyn.M, dyn.h, dyn.Jc),
             np.asarray(target.qdd, dtype=float),
-            contact_frame(target.normal),
+            contact_frames(target.normal, dyn.stance),
             call.static,
             call.side,
             omega,
@@ -497,7 +498,7 @@ class QPController(ForceController):
         residual, predicted = solution(
             problem.data,
             problem.k,
-            problem.rot,
+            problem.frames,
             x,
             power.c,
             power.r,

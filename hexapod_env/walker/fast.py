@@ -35,7 +35,7 @@ import numpy as np
 
 from hexapod_env.control.base import _finite, eq41_output
 from hexapod_env.control.energy_qp import _energy_objective
-from hexapod_env.control.problem import contact_frame, stance_layout
+from hexapod_env.control.problem import contact_frames, stance_layout
 from hexapod_env.control.qp_controller import (
     DYNAMICS_TOL,
     OBJECTIVE_ENERGY,
@@ -103,16 +103,16 @@ def matrix(buffer, layout, i):
     return buffer[start : start + rows * cols].reshape((rows, cols))
 
 
-WALK_ROWS = ("M", "qdd", "rot", "kp", "kd", "tau_limit", "controls", "q_refs")
+WALK_ROWS = ("M", "qdd", "frames", "kp", "kd", "tau_limit", "controls", "q_refs")
 WALK_ROWS += ("joints", "vectors", "tau", "forces", "scalars", "modulation", "targets", "ik")
 WALK_ROWS += ("body_rotation",)
 """The walk arena's arrays (:class:`FastSolve`), in the order of its table."""
 STANCE_ROWS = ("Jc", "problem", "friction", "H", "f", "C", "lower", "upper", "power_c")
-STANCE_ROWS += ("power_r", "power_regen", "scalars", "x", "tau_opt", "world")
+STANCE_ROWS += ("power_r", "power_regen", "scalars", "x", "tau_opt", "world", "rot")
 """A stance set's float arena (:class:`StanceEntry`), in the order of its table."""
 STANCE_INT_ROWS = ("sites", "legs", "flat_index", "sj", "starts", "chains", "roots", "counts")
 """A stance set's int arena, in the order of its table."""
-W_M, W_QDD, W_ROT, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = range(8)
+W_M, W_QDD, W_FRAMES, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = range(8)
 W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS, W_MODULATION, W_TARGETS, W_IK, W_BODY_ROT = range(
     8, len(WALK_ROWS)
 )
@@ -121,7 +121,9 @@ GIVEN, PLAIN, MODULATED = 0, 1, 2
 (:func:`plain_sample`) or a phase's under the walk arena's modulation
 (:func:`modulated_sample`)."""
 S_JC, S_PROBLEM, S_FRICTION, S_H, S_F, S_C, S_LOWER, S_UPPER = range(8)
-S_POWER_C, S_POWER_R, S_POWER_REGEN, S_SCALARS, S_X, S_TAU_OPT, S_WORLD = range(8, len(STANCE_ROWS))
+S_POWER_C, S_POWER_R, S_POWER_REGEN, S_SCALARS, S_X, S_TAU_OPT, S_WORLD, S_ROT = range(
+    8, len(STANCE_ROWS)
+)
 I_SITES, I_LEGS, I_FLAT, I_SJ, I_STARTS, I_CHAINS, I_ROOTS, I_COUNTS = range(len(STANCE_INT_ROWS))
 
 
@@ -195,8 +197,15 @@ def solve_kernel(sampling, tau, phase, state, walk, stance, warm):
     )
     tau_opt, world = vector(sb, sl, S_TAU_OPT), vector(sb, sl, S_WORLD)
     out = (vector(sb, sl, S_X), new_side, tau_opt, world, vector(si, sil, I_COUNTS))
+    # Each stance foot's contact frame, gathered from the legs' frames (one per leg).
+    k = legs.shape[0]
+    frames, rot = matrix(wb, wl, W_FRAMES), matrix(sb, sl, S_ROT)
+    for i in range(k):
+        for a in range(3):
+            for c in range(3):
+                rot[3 * i + a, c] = frames[3 * legs[i] + a, c]
     code, residual, predicted = warm_distribution(
-        (M, h, Jc), qdd, matrix(wb, wl, W_ROT), static, side, omega, out
+        (M, h, Jc), qdd, rot.reshape((k, 3, 3)), static, side, omega, out
     )
     if code != 0 or not residual <= scalars[1]:
         return REFUSED, 0.0
@@ -254,6 +263,7 @@ class StanceEntry:
                 "x": (qp[0].shape[0],),
                 "tau_opt": (robot.N_JOINTS,),
                 "world": (3 * len(legs),),
+                "rot": (3 * len(legs), 3),
             },
             STANCE_ROWS,
         )
@@ -307,7 +317,7 @@ class FastSolve:
             {
                 "M": (nv, nv),
                 "qdd": (nv,),
-                "rot": (3, 3),
+                "frames": (3 * robot.N_LEGS, 3),
                 "kp": (robot.N_JOINTS,),
                 "kd": (robot.N_JOINTS,),
                 "tau_limit": (robot.N_JOINTS,),
@@ -326,7 +336,7 @@ class FastSolve:
             WALK_ROWS,
         )
         a = self.arena
-        a["rot"][:] = contact_frame(walker.normal)
+        self.set_normals(walker.foot_normals)
         a["kp"][:], a["kd"][:] = ctrl.gains.kp, ctrl.gains.kd
         a["tau_limit"][:] = ctrl.tau_limit
         a["scalars"][:] = (walker.dt, DYNAMICS_TOL**2)
@@ -351,6 +361,12 @@ class FastSolve:
         self._objective = (ctrl.warm_objective, ctrl.velocity == "measured")
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
+
+    def set_normals(self, normals: np.ndarray) -> None:
+        """Write each leg's contact frame for the ground normals ``normals`` (6, 3) under the
+        feet, one row per leg (as :func:`~hexapod_env.control.problem.contact_frames`)."""
+        frames = self.arena["frames"].reshape(robot.N_LEGS, 3, 3)
+        frames[:] = contact_frames(normals, tuple(range(robot.N_LEGS)))
 
     @staticmethod
     def available(walker) -> bool:

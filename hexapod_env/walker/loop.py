@@ -72,6 +72,9 @@ class Walker:
         self.dt = float(self.model.opt.timestep)
         self.mass = float(self.model.body_mass.sum())
         self.normal = robot.terrain_normal(slope)
+        self.foot_normals = np.tile(self.normal, (robot.N_LEGS, 1))
+        """The ground normal under each foot (6, 3), one row per leg: the plane's normal on a
+        plane (the reference solve then passes :attr:`normal` itself, one for all feet)."""
         self.terrain_rotation = robot.terrain_rotation(slope)
         self.dynamics = make_dynamics(cfg.dynamics, self.model)
         kwargs = {"motors": cfg.motors, "kappa": cfg.kappa}
