@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from hexapod_env.checks import check_real
 from hexapod_env.model import robot
+from hexapod_env.model.terrain import Course
 from hexapod_env.planner import gaits, scurve
 
 SWING_PROFILES = ("polynomial", "cycloid")
@@ -15,7 +16,7 @@ STOP_AND_GO = "stop_and_go"
 CONTINUOUS = "continuous"
 BODY_MOTIONS = (STOP_AND_GO, CONTINUOUS)
 """Trunk timing modes: rest to rest in every phase (the paper) or without stops."""
-FIXED_FIELDS = ("gait", "slope_deg", "body_motion")
+FIXED_FIELDS = ("gait", "slope_deg", "body_motion", "terrain")
 """Fields that :meth:`hexapod_env.planner.Planner.set_config` may not change."""
 
 MAX_SPEED = 0.6
@@ -69,6 +70,11 @@ class PlannerConfig:
             to the trunk [m], in [-0.3, 0.3]; 0 (the default) centres the stance under the
             trunk along the terrain normal. On a slope, ``-body_height * tan(slope)`` centres it
             under the centre of mass projected along gravity instead.
+        terrain: A terrain :class:`~hexapod_env.model.terrain.Course` along world +x, or None
+            (the default: the plane of ``slope_deg``). With a course the terrain frame is the
+            world (``slope_deg`` must be 0), every foothold lies on the ground under it and the
+            trunk follows the ground (:func:`~hexapod_env.planner.phases.course_pose`); the
+            flat course is stored as None (the plane itself).
     """
 
     gait: str = gaits.TRIPOD
@@ -87,6 +93,7 @@ class PlannerConfig:
     slope_deg: float = 0.0
     body_motion: str = STOP_AND_GO
     stance_shift: float = 0.0
+    terrain: Course | None = None
 
     def __post_init__(self):
         gait = gaits.get_gait(self.gait)
@@ -110,6 +117,17 @@ class PlannerConfig:
                 f"swing_profile must be one of {SWING_PROFILES}, got {self.swing_profile!r}"
             )
         check_real("slope_deg", self.slope_deg, 0.0, robot.MAX_SLOPE_DEG, unit="deg")
+        if self.terrain is not None:
+            if not isinstance(self.terrain, Course):
+                raise TypeError(
+                    f"terrain must be a Course or None, got {type(self.terrain).__name__}"
+                )
+            if self.terrain.is_plane:
+                object.__setattr__(self, "terrain", None)
+            elif self.slope_deg != 0.0:
+                raise ValueError(
+                    f"slope_deg must be 0 with a terrain course, got {self.slope_deg!r}"
+                )
         if self.body_motion not in BODY_MOTIONS:
             raise ValueError(f"body_motion must be one of {BODY_MOTIONS}, got {self.body_motion!r}")
 

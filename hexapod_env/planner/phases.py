@@ -14,6 +14,13 @@ uses :class:`hexapod_env.planner.blend.RateBlend` with the end rates :attr:`Phas
 The attitude is ``R = R_y(pitch) R_x(roll)`` (no yaw), so its angular velocity in the terrain
 frame is ``w = roll' R_y(pitch) e_x + pitch' e_y``.
 
+On a terrain course (``PlannerConfig.terrain``) the terrain frame is the world: each
+foothold is dropped onto the ground under it (:func:`course_feet`), the swing lift clears the
+ground between lift-off and landing (:func:`swing_clearance`), and the trunk's end pose of
+each phase follows the ground averaged over the stance footprint (:func:`course_pose`): its
+height above that mean and its pitch with the mean's slope. Tilting phases (where that pitch
+changes) are sampled by the general path of eq. 40.
+
 Each phase is generated with the configuration current at the time (see
 :meth:`PhaseSequence.set_config`): its end pose takes the configured height and attitude, its
 swing legs land on the configured neutral positions, its duration is ``step_length / speed``.
@@ -49,6 +56,65 @@ def neutral_feet(body_x: float, stance_width: float, stance_shift: float = 0.0) 
         feet[:, 0] += stance_shift
     feet[:, 2] = _G.foot_radius
     return feet
+
+
+COURSE_WINDOW = 1.0
+"""Half-width of the ground average the trunk follows on a course [m]: about the stance
+footprint's half-length (0.95 m), so that the trunk's height and pitch follow the ground
+under the feet and a kink is smoothed over some 2 m of walking."""
+
+
+def course_pose(course, x: float, cfg: PlannerConfig, attitude: bool = True) -> BodyPose:
+    """The trunk pose over a course at ``x`` [m]: its centre ``body_height`` above the local
+    mean ground along that mean's normal, and pitched with the mean's slope.
+
+    The local mean ground is the course's average over x ± :data:`COURSE_WINDOW`
+    (:meth:`~hexapod_env.model.terrain.Course.mean_height`), a plane of slope ``a``
+    (:meth:`~hexapod_env.model.terrain.Course.mean_slope`); the trunk centre sits
+    ``body_height / cos(a)`` above it vertically and its pitch is ``body_pitch - a`` (nose up
+    uphill); ``attitude`` False leaves out the configured roll and pitch offsets (the home
+    pose).
+    """
+    a = float(course.mean_slope(x, COURSE_WINDOW))
+    z = float(course.mean_height(x, COURSE_WINDOW)) + cfg.body_height / math.cos(a)
+    roll, pitch = (cfg.body_roll, cfg.body_pitch) if attitude else (0.0, 0.0)
+    return BodyPose(x, z, roll, pitch - a)
+
+
+def course_feet(course, pose: BodyPose, cfg: PlannerConfig, ahead: float = 0.0) -> np.ndarray:
+    """Footholds (6, 3) [m] on a course for the trunk pose ``pose`` (:func:`course_pose`).
+
+    Each neutral foot (:func:`neutral_feet`) is placed relative to the local mean ground as on
+    a plane, moved ``ahead`` [m] along world x, and dropped vertically onto the real ground
+    under it: the sphere's centre one foot radius from the ground along its normal (on a
+    planar piece, the point above the ground at x by ``foot_radius / cos(slope)``).
+    """
+    feet = neutral_feet(0.0, cfg.stance_width, cfg.stance_shift)
+    a = float(course.mean_slope(pose.x, COURSE_WINDOW))
+    height = pose.height - float(course.mean_height(pose.x, COURSE_WINDOW))
+    c, s = math.cos(a), math.sin(a)
+    # Relative to the trunk in the mean ground's frame, then into the world (R_y(-a)).
+    rel_x, rel_z = feet[:, 0], feet[:, 2] - height * c
+    x = pose.x + c * rel_x - s * rel_z + ahead
+    slopes = np.radians(course.slope_at(x))
+    feet[:, 0] = x
+    feet[:, 2] = course.height(x) + _G.foot_radius / np.cos(slopes)
+    return feet
+
+
+def swing_clearance(course, start: np.ndarray, end: np.ndarray, samples: int = 41) -> float:
+    """How far the ground (plus a foot radius) rises above the straight line from ``start``
+    to ``end`` (foot centres, (3,) [m]) anywhere between them [m], 0 if nowhere: the lift a
+    swing needs beyond its step height to clear a crest between lift-off and landing."""
+    if start[0] == end[0]:
+        return 0.0
+    inner = course.breaks[
+        (course.breaks > min(start[0], end[0])) & (course.breaks < max(start[0], end[0]))
+    ]
+    x = np.union1d(np.linspace(start[0], end[0], samples), inner)
+    p = (x - start[0]) / (end[0] - start[0])
+    ground = course.height(x) + _G.foot_radius / np.cos(np.radians(course.slope_at(x)))
+    return float(max(0.0, np.max(ground - (start[2] + p * (end[2] - start[2])))))
 
 
 @dataclass(frozen=True)
@@ -91,7 +157,9 @@ class Phase:
         swing: Boolean (6,) mask of the legs swinging in this phase.
         feet_start: Foot centres at the start of the phase (6, 3) [m].
         feet_delta: Displacement of each foot over the phase (6, 3) [m]; zero for support legs.
-        lift: Lift height of each foot (6,) [m]: the step height for swing legs, else 0.
+        lift: Lift height of each foot (6,) [m]: the step height for swing legs (on a course
+            plus :func:`swing_clearance`, so that a crest between lift-off and landing is
+            cleared by the step height), else 0.
         duration: Phase duration ``step_length / speed`` [s].
         config: Configuration the phase was generated with.
         x_rates: Trunk rate along terrain x at the start and the end over the mean rate [-]
@@ -142,10 +210,15 @@ class PhaseSequence:
         self.n_phases = n_phases
         self._phases: list[Phase] = []
         self.starts: list[float] = []  # start times of the generated phases [s], read only
-        self._home = (
-            neutral_feet(0.0, config.stance_width, config.stance_shift),
-            BodyPose(0.0, config.body_height),
-        )
+        self.course = config.terrain
+        if self.course is None:
+            self._home = (
+                neutral_feet(0.0, config.stance_width, config.stance_shift),
+                BodyPose(0.0, config.body_height),
+            )
+        else:
+            pose = course_pose(self.course, 0.0, config, attitude=False)
+            self._home = (course_feet(self.course, pose, config), pose)
         self._feet, self._pose = self._home
         self._segment = (0, 0.0, 0.0)
 
@@ -212,7 +285,7 @@ class PhaseSequence:
         before it, and from phase ``n`` on every foot has left the home stance.
         """
         n = self.gait.n_phases
-        if k < 2 * n:
+        if k < 2 * n or self.course is not None:  # a course differs from phase to phase
             return False
         phases = self._phases
         cfg = phases[k].config
@@ -237,11 +310,19 @@ class PhaseSequence:
         m, t_m, x_m = self._segment
         start = self._pose
         x_end = x_m + (k + 1 - m) * cfg.step_length
-        end = BodyPose(x_end, cfg.body_height, cfg.body_roll, cfg.body_pitch)
         swing = self.gait.swing_mask(k)
-        target = neutral_feet(end.x, cfg.stance_width, cfg.stance_shift)
-        target[:, 0] += 0.5 * (self.gait.n_phases - 1) * cfg.step_length
+        ahead = 0.5 * (self.gait.n_phases - 1) * cfg.step_length
         feet_start = self._feet
+        lift = np.where(swing, cfg.step_height, 0.0)
+        if self.course is None:
+            end = BodyPose(x_end, cfg.body_height, cfg.body_roll, cfg.body_pitch)
+            target = neutral_feet(end.x, cfg.stance_width, cfg.stance_shift)
+            target[:, 0] += ahead
+        else:  # footholds on the ground under them; lift over any crest on the way
+            end = course_pose(self.course, x_end, cfg)
+            target = course_feet(self.course, end, cfg, ahead)
+            for leg in np.flatnonzero(swing):
+                lift[leg] += swing_clearance(self.course, feet_start[leg], target[leg])
         delta = np.where(swing[:, None], target - feet_start, 0.0)
         phase = Phase(
             index=k,
@@ -251,7 +332,7 @@ class PhaseSequence:
             swing=swing,
             feet_start=feet_start,
             feet_delta=delta,
-            lift=np.where(swing, cfg.step_height, 0.0),
+            lift=lift,
             duration=cfg.phase_duration,
             config=cfg,
             x_rates=self._x_rates(k, cfg),

@@ -35,14 +35,32 @@ at every stance change)."""
 
 
 @kernel
-def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings) -> int:
+def ground_height(ground, x) -> float:
+    """Height [m] at ``x`` [m] of the piecewise-linear ground through the rows (x, z) of
+    ``ground`` (n, 2), flat beyond its ends; 0 for no rows (the plane)."""
+    n = ground.shape[0]
+    if n == 0:
+        return 0.0
+    if x <= ground[0, 0]:
+        return ground[0, 1]
+    for i in range(1, n):
+        if x < ground[i, 0]:
+            x0, z0, x1, z1 = ground[i - 1, 0], ground[i - 1, 1], ground[i, 0], ground[i, 1]
+            return z0 + (z1 - z0) * (x - x0) / (x1 - x0)
+    return ground[n - 1, 1]
+
+
+@kernel
+def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings, ground) -> int:
     """0 for a sound state, :data:`WARNED` after a MuJoCo bad-state warning (counts in
     ``warnings``, MjData's ``warning.number``), :data:`DIVERGED` if not finite, :data:`FELL`
     if fallen.
 
     Fallen: the trunk centre lower than ``fall_height`` above the terrain plane through the
-    origin (along ``normal``), or the trunk's z axis (column 2 of the row-major
-    ``trunk_xmat``) tilted from the normal by more than arccos(``cos_tilt``).
+    origin (along ``normal``), or, over a course's ``ground`` profile (rows (x, z),
+    :func:`ground_height`; none on a plane), above the ground under it; or the trunk's z axis
+    (column 2 of the row-major ``trunk_xmat``) tilted from the normal by more than
+    arccos(``cos_tilt``).
     """
     for w in BAD_STATE_WARNINGS:
         if warnings[w]:
@@ -55,6 +73,8 @@ def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings)
     if bad:
         return DIVERGED
     height = qpos[0] * normal[0] + qpos[1] * normal[1] + qpos[2] * normal[2]
+    if ground.shape[0]:
+        height -= ground_height(ground, qpos[0])
     up = trunk_xmat[2] * normal[0] + trunk_xmat[5] * normal[1] + trunk_xmat[8] * normal[2]
     if height < fall_height or up < cos_tilt:
         return FELL
@@ -74,8 +94,8 @@ def meter_and_check(meter, qvel_before, applied, dt, checks) -> int:
     """
     acc, c, r, regen = meter
     meter_step(acc, c, r, regen, qvel_before, applied, dt)
-    qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings = checks
-    return state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings)
+    qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings, ground = checks
+    return state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings, ground)
 
 
 @kernel

@@ -45,12 +45,14 @@ from hexapod_env.control.qp_controller import (
 from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
 from hexapod_env.jit import kernel
 from hexapod_env.model import robot
-from hexapod_env.planner.offsets import MODULATION_SIZE
+from hexapod_env.planner.offsets import MODULATION_SIZE, modulation
 from hexapod_env.planner.sampling import modulated_sample, plain_sample
 from hexapod_env.planner.validation import sample_within_limits
 from hexapod_env.walker.actuation import reference_controls
 from hexapod_env.walker.plan_state import _target_acceleration, stance_indices
 
+IDENTITY = modulation()
+"""The modulation of a sample without trunk offset or time scaling."""
 ACCEPTED, REFUSED = 0, 1
 """Codes of :func:`solve_kernel`."""
 
@@ -356,7 +358,7 @@ class FastSolve:
         self._no_phase = _no_phase()
         self._entries: dict[tuple[int, ...], StanceEntry] = {}
         self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
-        self._phase = (None, 0.0, 0.0)  # the last plain phase met (:meth:`_plain_phase`)
+        self._phase = (None, 0.0, 0.0, False)  # the last phase met (:meth:`_plain_phase`)
         self._modulated = (None, 0.0, 0.0)  # the last phase sampled under a modulation
         self._objective = (ctrl.warm_objective, ctrl.velocity == "measured")
         self.last = None
@@ -407,6 +409,9 @@ class FastSolve:
                 phase = self._phase = self._plain_phase(t)
             if phase[0] is None:
                 return False
+            if phase[3]:  # a tilting phase or a separate height law: the general sample
+                self.arena["modulation"][:] = IDENTITY
+                return self._run(MODULATED, t - phase[1], phase[0], entry, side)
             return self._run(PLAIN, t - phase[1], phase[0], entry, side)
         self._write_plan(plan)
         return self._run(GIVEN, 0.0, self._no_phase, entry, side)
@@ -457,7 +462,7 @@ class FastSolve:
 
     def replan(self) -> None:
         """Forget the phases last met (the plan may have changed)."""
-        self._phase = self._modulated = (None, 0.0, 0.0)
+        self._phase, self._modulated = (None, 0.0, 0.0, False), (None, 0.0, 0.0)
 
     def output(self):
         """The :class:`~hexapod_env.control.base.ControlOutput` of the last accepted step
@@ -470,13 +475,19 @@ class FastSolve:
         return ctrl.commit(a["tau"].copy(), entry.floats["tau_opt"].copy(), forces, info)
 
     def _plain_phase(self, t: float) -> tuple:
-        """``(sampling arguments or None, start [s], end [s])`` of the planner's phase at
-        time ``t`` [s] (:meth:`~hexapod_env.planner.Planner.plain_phase`); arguments None
-        where it is not plain (the range then covers ``t`` only)."""
-        phase = self.walker.planner.plain_phase(t)
+        """``(sampling arguments or None, start [s], end [s], general)`` of the planner's
+        phase at time ``t`` [s] (:meth:`~hexapod_env.planner.Planner.plain_phase`, or where
+        that phase is not plain, :meth:`~hexapod_env.planner.Planner.phase_arrays`, sampled
+        under the identity modulation as the planner samples it: ``general`` True);
+        arguments None once the plan has ended (the range then covers ``t`` only)."""
+        planner = self.walker.planner
+        phase = planner.plain_phase(t)
+        if phase is not None:
+            return phase[0], phase[1], phase[2], False
+        phase = planner.phase_arrays(t)
         if phase is None:
-            return None, t, t
-        return phase[0], phase[1], phase[2]
+            return None, t, t, False
+        return phase[0], phase[1], phase[2], True
 
     def _write_plan(self, plan) -> None:
         """A plan sample's targets into the plan buffers (the kernel reads them there)."""

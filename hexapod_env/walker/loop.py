@@ -66,15 +66,24 @@ class Walker:
         self.config = config or WalkerConfig()
         cfg = self.config
         slope = self.planner_config.slope_deg
-        self.model = robot.load_model(slope, cfg.friction)
+        self.course = self.planner_config.terrain
+        """The terrain course (None: the plane of the slope)."""
+        self.model = robot.load_model(slope, cfg.friction, self.course)
         self.data = mujoco.MjData(self.model)
         self.index = robot.RobotIndex(self.model)
         self.dt = float(self.model.opt.timestep)
         self.mass = float(self.model.body_mass.sum())
         self.normal = robot.terrain_normal(slope)
         self.foot_normals = np.tile(self.normal, (robot.N_LEGS, 1))
-        """The ground normal under each foot (6, 3), one row per leg: the plane's normal on a
-        plane (the reference solve then passes :attr:`normal` itself, one for all feet)."""
+        """The ground normal under each foot (6, 3), one row per leg, as the controller gets
+        it: on a course, the normal under each foot's centre at the solve step; on a plane,
+        the plane's (the reference solve then passes :attr:`normal` itself, for all feet)."""
+        self._foot_pieces = np.zeros(robot.N_LEGS, dtype=np.int64)
+        self.ground = np.zeros((0, 2))
+        """The ground profile the fall check measures the trunk height from: breaks (x [m],
+        z [m]) of a course (flat beyond them), none on a plane (height along the normal)."""
+        if self.course is not None:
+            self.ground = np.column_stack([self.course.breaks, self.course.heights])
         self.terrain_rotation = robot.terrain_rotation(slope)
         self.dynamics = make_dynamics(cfg.dynamics, self.model)
         kwargs = {"motors": cfg.motors, "kappa": cfg.kappa}
@@ -108,8 +117,12 @@ class Walker:
         return self.data.time
 
     def trunk_height(self) -> float:
-        """Trunk-centre height above the terrain plane along its normal [m]."""
-        return float(self.data.qpos[:3] @ self.normal)
+        """Trunk-centre height above the terrain plane along its normal [m]; on a course,
+        above the ground under it (vertically)."""
+        height = float(self.data.qpos[:3] @ self.normal)
+        if self.course is not None:
+            height -= float(self.course.height(self.data.qpos[0]))
+        return height
 
     def trunk_advance(self) -> float:
         """Trunk-centre position along the terrain's uphill x axis [m]."""
@@ -136,6 +149,8 @@ class Walker:
         self.status_counts: dict[str, int] = {}
         self.stop_reason = ""
         self._anchor = self.foot_positions().copy()
+        if self.course is not None:
+            self._foot_pieces[:] = -2  # none known: the first solve step writes them
         self._was_stance = np.ones(robot.N_LEGS, dtype=bool)
         self.max_slip = 0.0
         self.max_tracking_error = 0.0
@@ -163,6 +178,7 @@ class Walker:
             self.config.fall_height,
             self._cos_tilt,
             self._warnings,
+            self.ground,
         )
         power = self.meter.model
         self._meter = (self.meter.accumulator, power.c, power.r, power.regen)
@@ -208,7 +224,8 @@ class Walker:
 
     def target(self, plan) -> ControlTarget:
         """Controller target from a plan sample at the current trunk attitude."""
-        return plan_target(plan, self._trunk_xmat, self.normal)
+        normal = self.normal if self.course is None else self.foot_normals
+        return plan_target(plan, self._trunk_xmat, normal)
 
     def stance_mask(self, t: float) -> np.ndarray:
         """The plan's stance mask at time ``t`` (the modulator's, if one is set)."""
@@ -313,6 +330,8 @@ class Walker:
         returns the status. The fast solve step (:mod:`hexapod_env.walker.fast`) answers
         where it can, else the readable reference path below."""
         fast, modulator = self._fast, self.modulator
+        if self.course is not None:
+            self._update_foot_normals()
         if fast is not None and hasattr(modulator, "modulation"):  # sampled in the kernel
             tau = modulator.modulation(t, fast.modulation)
             if fast.solve_modulated(tau, stance):
@@ -329,6 +348,18 @@ class Walker:
             self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
             return "solved"
         return self._reference_solve(t, stance, plan)
+
+    def _update_foot_normals(self) -> None:
+        """:attr:`foot_normals` for where the feet are now on the course (and the fast step's
+        contact frames, where a foot has moved onto another planar piece)."""
+        x = self.foot_positions()[:, 0]
+        pieces = self.course.segment_index(x)
+        if np.array_equal(pieces, self._foot_pieces):
+            return
+        self._foot_pieces[:] = pieces
+        self.foot_normals[:] = self.course.normal(x)
+        if self._fast is not None:
+            self._fast.set_normals(self.foot_normals)
 
     def _modulated_plan(self, t: float):
         """The modulator's plan sample at time ``t`` [s], or None after stopping the walk as

@@ -116,14 +116,20 @@ def test_state_check_codes():
     qpos, qvel = np.zeros(25), np.zeros(24)
     qpos[2], qpos[3] = 0.5, 1.0
     up, normal, warnings = np.eye(3).ravel(), np.array([0.0, 0.0, 1.0]), np.zeros(8, np.int32)
-    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings) == 0
-    assert state_check(qpos, qvel, up, normal, 0.6, 0.9, warnings) == FELL  # too low
+    plane = np.zeros((0, 2))
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, plane) == 0
+    assert state_check(qpos, qvel, up, normal, 0.6, 0.9, warnings, plane) == FELL  # too low
+    # Over a course's ground the height counts from the ground under the trunk.
+    downhill = np.array([[-1.0, 0.0], [1.0, -1.0]])  # z = -0.5 under the trunk at x = 0
+    assert state_check(qpos, qvel, up, normal, 0.6, 0.9, warnings, downhill) == 0
+    uphill = np.array([[-1.0, 0.0], [1.0, 0.6]])  # z = 0.3 under it: only 0.2 m above
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, uphill) == FELL
     tilted = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float).ravel()  # rolled 90°
-    assert state_check(qpos, qvel, tilted, normal, 0.3, 0.9, warnings) == FELL
+    assert state_check(qpos, qvel, tilted, normal, 0.3, 0.9, warnings, plane) == FELL
     qvel[10] = np.nan
-    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings) == DIVERGED
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, plane) == DIVERGED
     warnings[5] = 2  # mjWARN_BADQACC comes first
-    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings) == WARNED
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, plane) == WARNED
 
 
 def test_mujoco_bad_state_warning_stops_the_run():
