@@ -28,6 +28,7 @@ from hexapod_env.envs.ranges import real_range
 from hexapod_env.envs.render import FrameClock, SceneView, check_view, has_display
 from hexapod_env.model import robot
 from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
+from hexapod_env.model.terrain import Course, CourseRanges, as_course, random_course
 from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
@@ -51,6 +52,39 @@ def speed_range(speed) -> tuple[float, float]:
 def slope_range(slope_deg) -> tuple[float, float]:
     """Terrain slope as a (low, high) range [deg]; a number gives a fixed slope."""
     return real_range("slope_deg", slope_deg, 0.0, robot.MAX_SLOPE_DEG, "deg")
+
+
+PLANE, COURSE = "plane", "course"
+TERRAINS = (PLANE, COURSE)
+"""Named values of the ``terrain`` kwarg: today's plane, or a course drawn per episode."""
+
+
+def terrain_from_arg(terrain) -> Course | CourseRanges | None:
+    """The ``terrain`` kwarg as None (the plane of ``slope_deg``), a fixed :class:`Course`,
+    or the :class:`CourseRanges` a course is drawn from per episode.
+
+    Accepts "plane" (or None), "course" (the default ranges), a CourseRanges, a Course, or a
+    list of (length [m], slope [deg]) pairs.
+
+    Raises:
+        TypeError, ValueError: naming ``terrain`` (or the segment and its parameter).
+    """
+    if terrain is None or (isinstance(terrain, str) and terrain == PLANE):
+        return None
+    if isinstance(terrain, str):
+        if terrain != COURSE:
+            raise ValueError(
+                f"terrain must be one of {TERRAINS}, a Course or a list of "
+                f"(length [m], slope [deg]) pairs, got {terrain!r}"
+            )
+        return CourseRanges()
+    if isinstance(terrain, CourseRanges):
+        return terrain
+    try:
+        course = as_course(terrain)
+    except (TypeError, ValueError) as error:
+        raise type(error)(f"terrain: {error}") from None
+    return None if course.is_plane else course
 
 
 def default_controller_friction(friction: float) -> float:
@@ -88,6 +122,7 @@ class ElSpiderBase(gym.Env):
         body_motion: str = "stop_and_go",
         speed_schedule=None,
         randomize=None,
+        terrain=None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 320,
@@ -109,6 +144,15 @@ class ElSpiderBase(gym.Env):
             "reset_noise_scale", reset_noise_scale, 0.0, 0.05, unit="rad"
         )
         self.slope_range = slope_range(slope_deg)
+        self.terrain = terrain_from_arg(terrain)
+        """None (the plane), a fixed Course, or the CourseRanges drawn from per episode."""
+        if self.terrain is not None and self.slope_range != (0.0, 0.0):
+            raise ValueError(
+                f"slope_deg must be 0 with a terrain course (the course sets the slopes), "
+                f"got {slope_deg!r}"
+            )
+        self.course = self.terrain if isinstance(self.terrain, Course) else None
+        """This episode's course (None on the plane, and before the first reset when drawn)."""
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
         self.speed_schedule = schedule_from_arg(speed_schedule)
@@ -167,7 +211,11 @@ class ElSpiderBase(gym.Env):
     def nominal_config(self, speed: float) -> PlannerConfig:
         """The paper's nominal plan at a commanded speed (what the zero action reproduces)."""
         return PlannerConfig(
-            gait=self.gait, speed=speed, slope_deg=self.slope_deg, body_motion=self.body_motion
+            gait=self.gait,
+            speed=speed,
+            slope_deg=self.slope_deg,
+            body_motion=self.body_motion,
+            terrain=self.course,
         )
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -178,6 +226,10 @@ class ElSpiderBase(gym.Env):
         if hi > lo:  # a new terrain, so a new model: ~50 ms, once per episode
             self.slope_deg = float(self.np_random.uniform(lo, hi))
             self._view.close()  # the renderer is bound to the old model
+            self._make_walker()
+        elif isinstance(self.terrain, CourseRanges):  # a new course, so a new model
+            self.course = random_course(self.np_random, self.terrain)
+            self._view.close()
             self._make_walker()
         if self.randomization is not None:  # before the walker's reset, which binds anew
             cfg = self.walker_config
@@ -206,6 +258,9 @@ class ElSpiderBase(gym.Env):
             "slope_deg": self.slope_deg,
             **self._friction_info(),
         }
+        if self.course is not None:
+            info["course"] = self.course
+            info["ground_slope_deg"] = self.ground_slope()
         if self.robot_draw is not None:
             info["robot"] = self.robot_draw.as_info()
         return info
@@ -365,6 +420,8 @@ class ElSpiderBase(gym.Env):
             "episode_distance": self._totals["distance"],
             **(extra_info or {}),
         }
+        if self.course is not None:
+            info["ground_slope_deg"] = self.ground_slope()
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(reward), terminated, False, info
@@ -375,6 +432,13 @@ class ElSpiderBase(gym.Env):
         cfg = self.walker_config
         mu = cfg.friction if self.robot_draw is None else self.robot_draw.friction
         return {"friction": mu, "controller_friction": cfg.controller_friction}
+
+    def ground_slope(self) -> float:
+        """The slope of the ground under the trunk centre [deg]: the plane's ``slope_deg``,
+        or on a course the slope of its segment there (positive uphill along +x)."""
+        if self.course is None:
+            return self.slope_deg
+        return float(self.course.slope_at(self.walker.data.qpos[0]))
 
     # ------------------------------------------------------------------ observation
     def gait_position(self) -> float:
@@ -388,7 +452,7 @@ class ElSpiderBase(gym.Env):
         return task.observe(
             self.walker,
             self.commanded_speed,
-            self.slope_deg,
+            self.ground_slope(),
             self.gait_position(),
             self._last_power,
             preview,

@@ -180,6 +180,18 @@ class ElSpiderGaitEnv(ElSpiderBase):
     start, so the zero action walks the nominal plan at the new speed; the lost-ground check
     compares with the command in force at each window's end.
 
+    ``terrain`` (default None or "plane": the plane of ``slope_deg``, as before) walks a
+    course of planar segments along +x (:mod:`hexapod_env.model.terrain`), up and down within
+    ±20°, continuous in height, over a flat lead-in: "course" draws one per episode from the
+    env's ``np_random`` at reset (a new model each episode) within
+    :class:`~hexapod_env.model.terrain.CourseRanges`' defaults (3–5 segments of 2–4 m, slopes
+    within ±15°, kinks of at most 15°, starting 1.5 m ahead), or a CourseRanges for others; a
+    :class:`~hexapod_env.model.terrain.Course` or a list of (length [m], slope [deg]) pairs
+    is walked every episode. ``slope_deg`` must then be 0. The planner puts each foot on the
+    ground under it and the trunk follows the ground; the QPs use each stance foot's own
+    ground normal; the observation's slope is the slope under the trunk, also in
+    ``info["ground_slope_deg"]`` [deg] (and the course in ``info["course"]`` at reset).
+
     ``randomize`` (default None: off) draws a robot per episode: True for
     :class:`~hexapod_env.envs.randomize.RobotRandomization`'s default ranges, or a
     RobotRandomization / a dict of some of its fields: payload mass [kg] (0–40) and position
