@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.control.problem import contact_frame
-from hexapod_env.model.terrain import Course
+from hexapod_env.model.terrain import Course, CourseRanges, random_course
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
@@ -42,14 +42,22 @@ def test_each_stance_foot_gets_the_normal_of_the_ground_under_it():
         assert abs(local[0]) + abs(local[1]) <= mu * local[2] * (1 + 1e-6)
 
 
-def test_the_tripod_crosses_a_hill_without_falling():
-    walker = _walker()
-    result = walker.run(32.0)
+def test_the_tripod_covers_a_seeded_course_up_and_down_without_falling():
+    """A seeded course of three short segments (9.2° up, 4.9° up, 8.8° down: two kinks up,
+    one crest), walked at 0.1 m/s onto the flat beyond it (the full-length figures of a
+    default-range course: benchmarks/course_walk.py)."""
+    ranges = CourseRanges(n_segments=(3, 3), length=(1.0, 1.2), start=0.8)
+    course = random_course(np.random.default_rng(5), ranges)
+    slopes = [s.slope_deg for s in course.segments]
+    assert max(slopes) > 5.0 and min(slopes) < -5.0
+    walker = _walker(course=course)
+    result = walker.run(course.end / 0.1 + 4.0)
     assert result.stop_reason == ""
-    assert result.distance > HILL.end + 0.3  # on the flat beyond the hill
+    assert walker.data.qpos[0] > course.end + 0.2  # on the flat beyond the course
     assert result.average_speed == pytest.approx(0.1, rel=0.05)
     assert walker.trunk_height() == pytest.approx(0.525, abs=0.03)
-    assert result.max_slip < 0.02
+    assert result.max_slip < 0.03
+    assert set(result.solver_status) == {"solved"}  # no fallback anywhere on the course
 
 
 def test_the_flat_course_walks_the_plane_bit_for_bit():
