@@ -35,19 +35,19 @@ at every stance change)."""
 
 
 @kernel
-def ground_height(ground, x) -> float:
-    """Height [m] at ``x`` [m] of the piecewise-linear ground through the rows (x, z) of
-    ``ground`` (n, 2), flat beyond its ends; 0 for no rows (the plane)."""
+def ground_height(ground, x) -> tuple[float, float]:
+    """Height [m] and rise dz/dx [-] at ``x`` [m] of the piecewise-linear ground through the
+    rows (x, z) of ``ground`` (n, 2), flat beyond its ends (at a break, the piece beginning
+    there); (0, 0) for no rows (the plane)."""
     n = ground.shape[0]
-    if n == 0:
-        return 0.0
-    if x <= ground[0, 0]:
-        return ground[0, 1]
+    if n == 0 or x < ground[0, 0]:
+        return (ground[0, 1] if n else 0.0), 0.0
     for i in range(1, n):
         if x < ground[i, 0]:
             x0, z0, x1, z1 = ground[i - 1, 0], ground[i - 1, 1], ground[i, 0], ground[i, 1]
-            return z0 + (z1 - z0) * (x - x0) / (x1 - x0)
-    return ground[n - 1, 1]
+            rise = (z1 - z0) / (x1 - x0)
+            return z0 + rise * (x - x0), rise
+    return ground[n - 1, 1], 0.0
 
 
 @kernel
@@ -57,10 +57,10 @@ def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings,
     if fallen.
 
     Fallen: the trunk centre lower than ``fall_height`` above the terrain plane through the
-    origin (along ``normal``), or, over a course's ``ground`` profile (rows (x, z),
-    :func:`ground_height`; none on a plane), above the ground under it; or the trunk's z axis
-    (column 2 of the row-major ``trunk_xmat``) tilted from the normal by more than
-    arccos(``cos_tilt``).
+    origin (along ``normal``), or the trunk's z axis (column 2 of the row-major
+    ``trunk_xmat``) tilted from the normal by more than arccos(``cos_tilt``). Over a course's
+    ``ground`` profile (rows (x, z), :func:`ground_height`; none on a plane) the height is
+    the trunk's above the ground under it and the tilt is from that ground's normal.
     """
     for w in BAD_STATE_WARNINGS:
         if warnings[w]:
@@ -73,9 +73,11 @@ def state_check(qpos, qvel, trunk_xmat, normal, fall_height, cos_tilt, warnings,
     if bad:
         return DIVERGED
     height = qpos[0] * normal[0] + qpos[1] * normal[1] + qpos[2] * normal[2]
-    if ground.shape[0]:
-        height -= ground_height(ground, qpos[0])
     up = trunk_xmat[2] * normal[0] + trunk_xmat[5] * normal[1] + trunk_xmat[8] * normal[2]
+    if ground.shape[0]:  # over a course: the world's z is the plane's normal
+        z, rise = ground_height(ground, qpos[0])
+        height -= z
+        up = (trunk_xmat[8] - rise * trunk_xmat[2]) / math.sqrt(1.0 + rise * rise)
     if height < fall_height or up < cos_tilt:
         return FELL
     return 0

@@ -134,7 +134,17 @@ class Walker:
 
     # ----------------------------------------------------------------------- control
     def reset(self, rng: np.random.Generator | None = None, joint_noise: float = 0.0) -> None:
-        """Put the robot in the plan's initial pose (optionally with joint noise [rad])."""
+        """Put the robot in the plan's initial pose (optionally with joint noise [rad]).
+
+        Raises:
+            ValueError: if :attr:`planner_config` now names another terrain course than the
+                one the model was built for (a new course needs a new walker).
+        """
+        if self.planner_config.terrain != self.course:
+            raise ValueError(
+                "planner_config.terrain differs from the course this walker's model was built "
+                "for: make a new Walker for a new course"
+            )
         self.planner = Planner(self.planner_config)
         mujoco.mj_resetData(self.model, self.data)
         set_plan_state(self.model, self.data, self.planner.sample(0.0))

@@ -120,10 +120,17 @@ def test_state_check_codes():
     assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, plane) == 0
     assert state_check(qpos, qvel, up, normal, 0.6, 0.9, warnings, plane) == FELL  # too low
     # Over a course's ground the height counts from the ground under the trunk.
-    downhill = np.array([[-1.0, 0.0], [1.0, -1.0]])  # z = -0.5 under the trunk at x = 0
+    downhill = np.array([[-1.0, -0.3], [1.0, -0.7]])  # z = -0.5 under the trunk at x = 0
     assert state_check(qpos, qvel, up, normal, 0.6, 0.9, warnings, downhill) == 0
-    uphill = np.array([[-1.0, 0.0], [1.0, 0.6]])  # z = 0.3 under it: only 0.2 m above
+    uphill = np.array([[-1.0, 0.2], [1.0, 0.4]])  # z = 0.3 under it: only 0.2 m above
     assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, uphill) == FELL
+    # ... and the tilt from that ground's normal: upright over a 31° slope is tilted 31° ...
+    steep = np.array([[-1.0, -0.6], [1.0, 0.6]])  # rise 0.6: 31°, z = 0 under the trunk
+    assert state_check(qpos, qvel, up, normal, 0.3, 0.9, warnings, steep) == FELL
+    # ... while a trunk pitched nose-up with it (about y by 31°) stands.
+    a = np.arctan(0.6)
+    pitched = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])
+    assert state_check(qpos, qvel, pitched.ravel(), normal, 0.3, 0.9, warnings, steep) == 0
     tilted = np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float).ravel()  # rolled 90°
     assert state_check(qpos, qvel, tilted, normal, 0.3, 0.9, warnings, plane) == FELL
     qvel[10] = np.nan

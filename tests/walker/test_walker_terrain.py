@@ -65,3 +65,10 @@ def test_the_flat_course_walks_the_plane_bit_for_bit():
     plane.run(2.0), flat.run(2.0)
     assert np.array_equal(plane.data.qpos, flat.data.qpos)
     assert flat.course is None and flat.ground.shape == (0, 2)
+
+
+def test_a_new_course_needs_a_new_walker():
+    walker = _walker()
+    walker.planner_config = PlannerConfig(speed=0.1, terrain=Course.from_list([(2.0, 5.0)]))
+    with pytest.raises(ValueError, match="make a new Walker for a new course"):
+        walker.reset()
