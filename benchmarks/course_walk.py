@@ -10,8 +10,14 @@ share of the joints' mechanical work that is negative (ω τ < 0: what a regener
 take back). Each κ given walks the same course once (the energy QP plans with κ too), so the
 downhill pieces show what regeneration saves there.
 
+``--rough AMPLITUDE`` walks rough ground instead (:class:`~hexapod_env.model.terrain.
+RoughGround` of that RMS height [m], ``--wavelength`` [m], seeded by ``--seed``) for
+``--distance`` metres, as one piece.
+
 Usage: PYTHONPATH=$PWD python benchmarks/course_walk.py [--seed 5] [--speed 0.1]
        [--kappa 0 1] [--segments 3,10 3,-10] [--json out.json]
+       PYTHONPATH=$PWD python benchmarks/course_walk.py --rough 0.02 [--wavelength 0.6]
+       [--distance 8] [--seed 5] [--kappa 0 1]
 """
 
 from __future__ import annotations
@@ -23,26 +29,28 @@ import numpy as np
 from common import write_json
 
 from hexapod_env.energy import STANDARD_GRAVITY
-from hexapod_env.model.terrain import Course, random_course
+from hexapod_env.model.terrain import Course, RoughGround, random_course
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
 
-def walk(course: Course, speed: float, kappa: float, controller: str) -> dict:
-    """One walk over ``course``; totals and per-piece figures."""
+def walk(course, speed: float, kappa: float, controller: str, end: float) -> dict:
+    """One walk over ``course`` (a Course or RoughGround) until the trunk passes x = ``end``
+    [m]; totals and per-piece figures (a rough ground is one piece)."""
     walker = Walker(
         PlannerConfig(speed=speed, terrain=course),
         WalkerConfig(controller=controller, kappa=kappa, record=False),
     )
     d, mass = walker.data, walker.mass
-    n_pieces = len(course.segments) + 2
+    segments = course.segments if isinstance(course, Course) else ()
+    n_pieces = len(segments) + 2 if segments else 1
     energy, work_pos, work_neg = (np.zeros(n_pieces) for _ in range(3))
     x_in, x_out = np.full(n_pieces, np.nan), np.full(n_pieces, np.nan)
-    limit = walker.steps_until((course.end + 1.0) / speed * 1.5)
+    limit = walker.steps_until(end / speed * 1.5)
     start, begin = walker.trunk_advance(), time.perf_counter()
     for _ in range(limit):
         x = float(d.qpos[0])
-        piece = int(course.segment_index(x)) + 1
+        piece = int(course.segment_index(x)) + 1 if segments else 0
         omega = d.qvel[6:].copy()
         e0 = walker.meter.energy
         if not walker.step():
@@ -53,10 +61,10 @@ def walk(course: Course, speed: float, kappa: float, controller: str) -> dict:
         work_neg[piece] -= power[power < 0].sum() * walker.dt
         x_in[piece] = x if np.isnan(x_in[piece]) else x_in[piece]
         x_out[piece] = float(d.qpos[0])
-        if x > course.end + 1.0:
+        if x > end:
             break
     result = walker.result()
-    slopes = [0.0, *(s.slope_deg for s in course.segments), 0.0]
+    slopes = [0.0, *(s.slope_deg for s in segments), 0.0] if segments else [0.0]
     pieces = []
     for i in range(n_pieces):
         dist = x_out[i] - x_in[i] if not np.isnan(x_in[i]) else 0.0
@@ -72,7 +80,7 @@ def walk(course: Course, speed: float, kappa: float, controller: str) -> dict:
     return {
         "kappa": kappa,
         "distance": result.distance,
-        "covered": float(d.qpos[0]) > course.end,
+        "covered": float(d.qpos[0]) > end,
         "duration": result.duration,
         "average_speed": result.average_speed,
         "energy": result.energy,
@@ -97,19 +105,28 @@ def main() -> None:
     parser.add_argument(
         "--segments", nargs="*", help="length,slope pairs [m,deg] instead of a random course"
     )
+    parser.add_argument("--rough", type=float, default=None, help="RMS height [m]")
+    parser.add_argument("--wavelength", type=float, default=0.6)
+    parser.add_argument("--distance", type=float, default=8.0)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
-    if args.segments:
+    if args.rough is not None:
+        course = RoughGround(args.rough, args.wavelength, args.seed)
+        end = course.start + args.distance
+        print(f"rough ground: {course}")
+    elif args.segments:
         pairs = [tuple(float(v) for v in s.split(",")) for s in args.segments]
         course = Course.from_list(pairs, start=1.5)
     else:
         course = random_course(np.random.default_rng(args.seed))
-    print(f"course (seed {args.seed}): start {course.start} m, end {course.end:.2f} m")
-    for i, s in enumerate(course.segments, 1):
-        print(f"  segment {i}: {s.length:.2f} m at {s.slope_deg:+.2f} deg")
+    if isinstance(course, Course):
+        end = course.end + 1.0
+        print(f"course (seed {args.seed}): start {course.start} m, end {course.end:.2f} m")
+        for i, s in enumerate(course.segments, 1):
+            print(f"  segment {i}: {s.length:.2f} m at {s.slope_deg:+.2f} deg")
     runs = []
     for kappa in args.kappa:
-        run = walk(course, args.speed, kappa, args.controller)
+        run = walk(course, args.speed, kappa, args.controller, end)
         runs.append(run)
         print(
             f"kappa {kappa:g}: distance {run['distance']:.3f} m (course covered: "
@@ -120,9 +137,9 @@ def main() -> None:
             f"solver {run['solver_status']}, wall {run['wall_s']:.0f} s"
         )
         for i, p in enumerate(run["pieces"]):
-            name = (
-                "lead-in" if i == 0 else ("run-out" if i == len(run["pieces"]) - 1 else f"seg {i}")
-            )
+            last = len(run["pieces"]) - 1
+            name = "lead-in" if i == 0 else ("run-out" if i == last else f"seg {i}")
+            name = "all" if last == 0 else name
             print(
                 f"  {name:8s} {p['slope_deg']:+6.2f} deg: {p['distance']:.2f} m, "
                 f"E {p['energy']:.0f} J, CoT {p['cot']:.4f}, negative work "
@@ -136,9 +153,7 @@ def main() -> None:
                 change = 100 * (q["cot"] / p["cot"] - 1) if p["cot"] > 0 else float("nan")
                 print(f"  piece {i} ({p['slope_deg']:+.2f} deg): {change:+.1f} %")
     if args.json:
-        write_json(
-            {"course": [(s.length, s.slope_deg) for s in course.segments], "runs": runs}, args.json
-        )
+        write_json({"course": repr(course), "runs": runs}, args.json)
 
 
 if __name__ == "__main__":

@@ -28,7 +28,14 @@ from hexapod_env.envs.ranges import real_range
 from hexapod_env.envs.render import FrameClock, SceneView, check_view, has_display
 from hexapod_env.model import robot
 from hexapod_env.model.motors import DEFAULT_MOTORS, RobotMotors
-from hexapod_env.model.terrain import Course, CourseRanges, as_course, random_course
+from hexapod_env.model.terrain import (
+    Course,
+    CourseRanges,
+    RoughGround,
+    as_course,
+    random_course,
+    random_rough,
+)
 from hexapod_env.planner import BODY_MOTIONS, GAITS, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
@@ -54,17 +61,20 @@ def slope_range(slope_deg) -> tuple[float, float]:
     return real_range("slope_deg", slope_deg, 0.0, robot.MAX_SLOPE_DEG, "deg")
 
 
-PLANE, COURSE = "plane", "course"
-TERRAINS = (PLANE, COURSE)
-"""Named values of the ``terrain`` kwarg: today's plane, or a course drawn per episode."""
+PLANE, COURSE, ROUGH = "plane", "course", "rough"
+TERRAINS = (PLANE, COURSE, ROUGH)
+"""Named values of the ``terrain`` kwarg: today's plane, a course drawn per episode, or rough
+ground drawn per episode."""
 
 
-def terrain_from_arg(terrain) -> Course | CourseRanges | None:
-    """The ``terrain`` kwarg as None (the plane of ``slope_deg``), a fixed :class:`Course`,
-    or the :class:`CourseRanges` a course is drawn from per episode.
+def terrain_from_arg(terrain):
+    """The ``terrain`` kwarg as None (the plane of ``slope_deg``), a fixed :class:`Course` or
+    :class:`RoughGround`, the :class:`CourseRanges` a course is drawn from per episode, or
+    ``"rough"`` (rough ground of the default amplitude and wavelength, its seed drawn per
+    episode).
 
-    Accepts "plane" (or None), "course" (the default ranges), a CourseRanges, a Course, or a
-    list of (length [m], slope [deg]) pairs.
+    Accepts "plane" (or None), "course" (the default ranges), a CourseRanges, a Course, a
+    list of (length [m], slope [deg]) pairs, "rough", or a RoughGround.
 
     Raises:
         TypeError, ValueError: naming ``terrain`` (or the segment and its parameter).
@@ -72,14 +82,16 @@ def terrain_from_arg(terrain) -> Course | CourseRanges | None:
     if terrain is None or (isinstance(terrain, str) and terrain == PLANE):
         return None
     if isinstance(terrain, str):
-        if terrain != COURSE:
+        if terrain not in TERRAINS:
             raise ValueError(
                 f"terrain must be one of {TERRAINS}, a Course or a list of "
                 f"(length [m], slope [deg]) pairs, got {terrain!r}"
             )
-        return CourseRanges()
+        return CourseRanges() if terrain == COURSE else ROUGH
     if isinstance(terrain, CourseRanges):
         return terrain
+    if isinstance(terrain, RoughGround):
+        return None if terrain.is_plane else terrain
     try:
         course = as_course(terrain)
     except (TypeError, ValueError) as error:
@@ -145,14 +157,16 @@ class ElSpiderBase(gym.Env):
         )
         self.slope_range = slope_range(slope_deg)
         self.terrain = terrain_from_arg(terrain)
-        """None (the plane), a fixed Course, or the CourseRanges drawn from per episode."""
+        """None (the plane), a fixed Course or RoughGround, the CourseRanges a course is drawn
+        from per episode, or "rough" (rough ground drawn per episode)."""
         if self.terrain is not None and self.slope_range != (0.0, 0.0):
             raise ValueError(
                 f"slope_deg must be 0 with a terrain course (the course sets the slopes), "
                 f"got {slope_deg!r}"
             )
-        self.course = self.terrain if isinstance(self.terrain, Course) else None
-        """This episode's course (None on the plane, and before the first reset when drawn)."""
+        self.course = self.terrain if isinstance(self.terrain, Course | RoughGround) else None
+        """This episode's course or rough ground (None on the plane, and before the first
+        reset when drawn)."""
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
         self.speed_schedule = schedule_from_arg(speed_schedule)
@@ -227,8 +241,11 @@ class ElSpiderBase(gym.Env):
             self.slope_deg = float(self.np_random.uniform(lo, hi))
             self._view.close()  # the renderer is bound to the old model
             self._make_walker()
-        elif isinstance(self.terrain, CourseRanges):  # a new course, so a new model
-            self.course = random_course(self.np_random, self.terrain)
+        elif isinstance(self.terrain, CourseRanges) or self.terrain == ROUGH:  # a new model
+            if self.terrain == ROUGH:
+                self.course = random_rough(self.np_random)
+            else:
+                self.course = random_course(self.np_random, self.terrain)
             self._view.close()
             self._make_walker()
         if self.randomization is not None:  # before the walker's reset, which binds anew
@@ -435,7 +452,8 @@ class ElSpiderBase(gym.Env):
 
     def ground_slope(self) -> float:
         """The slope of the ground under the trunk centre [deg]: the plane's ``slope_deg``,
-        or on a course the slope of its segment there (positive uphill along +x)."""
+        or on a course the slope of its segment there, on rough ground the slope along x
+        under the trunk's x on the centre line (positive uphill along +x)."""
         if self.course is None:
             return self.slope_deg
         return float(self.course.slope_at(self.walker.data.qpos[0]))

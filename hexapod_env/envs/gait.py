@@ -187,7 +187,12 @@ class ElSpiderGaitEnv(ElSpiderBase):
     :class:`~hexapod_env.model.terrain.CourseRanges`' defaults (3–5 segments of 2–4 m, slopes
     within ±15°, kinks of at most 15°, starting 1.5 m ahead), or a CourseRanges for others; a
     :class:`~hexapod_env.model.terrain.Course` or a list of (length [m], slope [deg]) pairs
-    is walked every episode. ``slope_deg`` must then be 0. The planner puts each foot on the
+    is walked every episode. "rough" walks rough ground
+    (:class:`~hexapod_env.model.terrain.RoughGround`: a smooth random heightfield of 2 cm RMS
+    height and 0.6 m wavelength, faded in from 0.5 m to 1.5 m ahead of the start, its seed
+    drawn per episode), or a
+    RoughGround of other amplitude (≤ 5 cm) and wavelength (0.3–3 m). ``slope_deg`` must then
+    be 0. The planner puts each foot on the
     ground under it and the trunk follows the ground; the QPs use each stance foot's own
     ground normal; the observation's slope is the slope under the trunk, also in
     ``info["ground_slope_deg"]`` [deg] (and the course in ``info["course"]`` at reset).

@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from hexapod_env.checks import check_real
-from hexapod_env.model.terrain import Course
+from hexapod_env.model.terrain import Course, RoughGround, Terrain
 from hexapod_env.resources import ASSETS
 
 ASSET_DIR = ASSETS / "elspider"
@@ -158,7 +158,7 @@ def terrain_normal(slope_deg: float) -> np.ndarray:
     return terrain_rotation(slope_deg)[:, 2].copy()
 
 
-def scene_xml(slope_deg: float = 0.0, friction: float = 0.8, course: Course | None = None) -> str:
+def scene_xml(slope_deg: float = 0.0, friction: float = 0.8, course: Terrain | None = None) -> str:
     """MJCF text of a scene: the robot over a plane tilted by ``slope_deg`` about y, or over a
     terrain course.
 
@@ -166,11 +166,13 @@ def scene_xml(slope_deg: float = 0.0, friction: float = 0.8, course: Course | No
         slope_deg: Terrain slope, uphill towards +x [deg], within [0, 30]; must be 0 with a
             course.
         friction: Coulomb friction coefficient of the ground, within (0, 2].
-        course: A :class:`~hexapod_env.model.terrain.Course`; None or the flat course keeps
-            the plane (the same text as without it). Otherwise the plane is replaced by one
-            box per segment, a flat lead-in box before the course and a flat run-out after it
-            (:func:`course_geoms`), all with the plane's material, contact settings and
-            friction.
+        course: A :class:`~hexapod_env.model.terrain.Course` or
+            :class:`~hexapod_env.model.terrain.RoughGround`; None or a flat one keeps the
+            plane (the same text as without it). Otherwise the plane is replaced by one box
+            per segment, a flat lead-in box before the course and a flat run-out after it
+            (:func:`course_geoms`), or for rough ground by a heightfield over the plane
+            (:func:`rough_geoms`; its heights are written by :func:`load_model`), all with the
+            plane's material, contact settings and friction.
 
     Raises:
         ValueError: for a slope or friction out of range, or a slope with a course.
@@ -183,6 +185,12 @@ def scene_xml(slope_deg: float = 0.0, friction: float = 0.8, course: Course | No
             raise ValueError(f"slope_deg must be 0 with a terrain course, got {slope_deg!r}")
         start = template.index('<geom name="floor"')
         end = template.index("/>", start) + 2
+        if isinstance(course, RoughGround):
+            asset, geoms = rough_geoms(course, mu)
+            template = template.replace("</asset>", f"  {asset}\n  </asset>", 1)
+            start = template.index('<geom name="floor"')
+            end = template.index("/>", start) + 2
+            return template[:start] + geoms + template[end:]
         return template[:start] + course_geoms(course, mu) + template[end:]
     # The robot file sets compiler angle="radian", which applies to the whole scene.
     tilt = -np.deg2rad(slope)
@@ -227,6 +235,40 @@ def course_geoms(course: Course, friction: float) -> str:
     return "\n    ".join(geoms)
 
 
+ROUGH_BASE = 0.2
+"""Depth of the rough ground's heightfield below its lowest point [m]."""
+
+
+def rough_geoms(ground: RoughGround, friction: float) -> tuple[str, str]:
+    """MJCF ``(asset, geoms)`` of rough ground: the heightfield ``rough`` (heights written
+    after compiling, :func:`write_rough_heights`) as the geom ``floor``, covering
+    :meth:`~hexapod_env.model.terrain.RoughGround.grid`'s extent (no ground beyond it)."""
+    x, y, z = ground.grid()
+    lo, hi = float(z.min()), float(z.max())
+    rx, ry = 0.5 * (x[-1] - x[0]), 0.5 * (y[-1] - y[0])
+    top = max(hi - lo, 1e-6)
+    asset = (
+        f'<hfield name="rough" nrow="{len(y)}" ncol="{len(x)}" '
+        f'size="{rx:.17g} {ry:.17g} {top:.17g} {ROUGH_BASE:g}"/>'
+    )
+    contact = f'condim="3" priority="1" friction="{friction:.12g} 0.005 0.0001"'
+    geoms = (
+        f'<geom name="floor" type="hfield" hfield="rough" pos="{0.5 * (x[0] + x[-1]):.17g} 0 '
+        f'{lo:.17g}" material="groundplane" {contact}/>'
+    )
+    return asset, geoms
+
+
+def write_rough_heights(model: mujoco.MjModel, ground: RoughGround) -> None:
+    """Write rough ground's heights into the compiled heightfield ``rough`` (rows along y,
+    columns along x, as a fraction of its elevation range)."""
+    _, _, z = ground.grid()
+    lo, hi = z.min(), z.max()
+    i = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_HFIELD, "rough"))
+    start, n = model.hfield_adr[i], model.hfield_nrow[i] * model.hfield_ncol[i]
+    model.hfield_data[start : start + n] = ((z - lo) / max(hi - lo, 1e-6)).ravel()
+
+
 def ground_geoms(model: mujoco.MjModel) -> np.ndarray:
     """Ids of the ground's geoms: ``floor`` and, over a course, ``floor_1``, ``floor_2``, ..."""
     ids = []
@@ -242,15 +284,18 @@ def ground_geoms(model: mujoco.MjModel) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=32)
-def _compiled(slope_deg: float, friction: float, course: Course | None = None) -> mujoco.MjModel:
+def _compiled(slope_deg: float, friction: float, course: Terrain | None = None) -> mujoco.MjModel:
     assets = {"elspider.xml": ROBOT_XML.read_bytes()}
     if course is None:
         return mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction), assets)
-    return mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction, course), assets)
+    model = mujoco.MjModel.from_xml_string(scene_xml(slope_deg, friction, course), assets)
+    if isinstance(course, RoughGround):
+        write_rough_heights(model, course)
+    return model
 
 
 def load_model(
-    slope_deg: float = 0.0, friction: float = 0.8, course: Course | None = None
+    slope_deg: float = 0.0, friction: float = 0.8, course: Terrain | None = None
 ) -> mujoco.MjModel:
     """Compile the scene for a slope and friction (or a course) into a fresh
     :class:`mujoco.MjModel`.
@@ -258,8 +303,10 @@ def load_model(
     Compilation is cached; each call returns an independent copy. The flat course compiles
     the plane scene itself.
     """
-    if course is not None and not isinstance(course, Course):
-        raise TypeError(f"course must be a Course or None, got {type(course).__name__}")
+    if course is not None and not isinstance(course, Course | RoughGround):
+        raise TypeError(
+            f"course must be a Course, a RoughGround or None, got {type(course).__name__}"
+        )
     if course is not None and course.is_plane:
         course = None
     return _compiled(check_slope(slope_deg), check_friction(friction), course).__copy__()

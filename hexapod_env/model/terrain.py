@@ -17,6 +17,7 @@ Ranges (:data:`MAX_COURSE_SLOPE_DEG`, :data:`MIN_SEGMENT_LENGTH` to
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from collections.abc import Sequence
@@ -147,10 +148,6 @@ class Course:
         break the segment that begins there."""
         return np.searchsorted(self.breaks, x, side="right") - 1
 
-    def _slopes(self) -> np.ndarray:
-        """tan(slope) of the flat lead-in, every segment and the flat run-out, (n + 2,)."""
-        return np.array([0.0, *(math.tan(math.radians(s.slope_deg)) for s in self.segments), 0.0])
-
     def height(self, x):
         """Ground height z at ``x`` [m] (scalar or array)."""
         return np.interp(x, self.breaks, self.heights)
@@ -166,6 +163,30 @@ class Course:
         """Unit ground normal in the world at ``x`` [m]: (3,) for a scalar, (..., 3) else."""
         a = np.radians(self.slope_at(x))
         return np.stack([-np.sin(a), np.zeros_like(a), np.cos(a)], axis=-1)
+
+    # The ground interface the planner and the walker use (shared with RoughGround).
+    def height_at(self, x, y):
+        """Ground height z at (``x``, ``y``) [m] (the course does not vary with y)."""
+        return self.height(x) + np.zeros_like(y, dtype=float)
+
+    def normal_at(self, x, y) -> np.ndarray:
+        """Unit ground normal at (``x``, ``y``) [m], (..., 3)."""
+        return self.normal(np.broadcast_to(x, np.broadcast(x, y).shape))
+
+    def foot_height(self, x, y, radius: float):
+        """Centre height [m] of a sphere of ``radius`` [m] resting on the ground above
+        (``x``, ``y``): ``radius / cos(slope)`` above the ground at x, exact on a segment."""
+        return self.height_at(x, y) + radius / np.cos(np.radians(self.slope_at(x)))
+
+    def kinks(self, x0: float, x1: float) -> np.ndarray:
+        """The breaks strictly between ``x0`` and ``x1`` [m] (where the ground kinks)."""
+        lo, hi = min(x0, x1), max(x0, x1)
+        return self.breaks[(self.breaks > lo) & (self.breaks < hi)]
+
+    def profile(self) -> np.ndarray:
+        """The ground as rows (x [m], z [m]) of a piecewise-linear profile along x, flat
+        beyond its ends (the walker's fall check measures heights from it), (n + 1, 2)."""
+        return np.column_stack([self.breaks, self.heights])
 
     def mean_height(self, x, half_width: float):
         """Mean ground height over [x − w, x + w] [m], ``w = half_width`` [m] > 0."""
@@ -247,6 +268,160 @@ def random_course(rng: np.random.Generator, ranges: CourseRanges = DEFAULT_RANGE
         segments.append(Segment(length, slope))
         previous = slope
     return Course(tuple(segments), ranges.start)
+
+
+MAX_ROUGH_AMPLITUDE = 0.05
+"""Largest RMS height of rough ground [m]."""
+ROUGH_WAVELENGTH_RANGE = (0.3, 3.0)
+"""Shortest and longest wavelength of rough ground [m]."""
+
+
+@dataclass(frozen=True)
+class RoughGround:
+    """Rough ground: a smooth random heightfield z(x, y) of zero mean about the plane z = 0.
+
+    z is a sum of ``n_waves`` plane waves of one wavelength in random directions with random
+    phases (from ``seed``), scaled to an RMS height of ``amplitude``, and faded in over the
+    metre after ``start`` (flat before it: the robot starts on the plane)::
+
+        z(x, y) = w(x) · amplitude · √(2 / N) · Σᵢ sin(k (cos θᵢ x + sin θᵢ y) + φᵢ),
+        k = 2π / wavelength,   w: 0 before start, a smoothstep to 1 over [start, start + 1]
+
+    The MuJoCo scene holds it as a heightfield sampled every :attr:`resolution` metres
+    (:func:`~hexapod_env.model.robot.scene_xml`); the triangles between samples depart from
+    z by at most about amplitude · √(2N) · (k · resolution)² / 8 (1.8 mm at the defaults;
+    measured: 1.7 mm at most, 0.25 mm on average, tests/model/test_terrain.py). The trunk
+    follows the mean plane z = 0; each foothold lies on z.
+
+    Attributes:
+        amplitude: RMS height [m], within [0, 0.05]; 0 is the plane.
+        wavelength: Wavelength of every wave [m], within [0.3, 3].
+        seed: Seed of the directions and phases (an integer >= 0).
+        n_waves: Number of waves N [-], within [1, 32].
+        start: Where the roughness begins to fade in along x [m], within [0, 20].
+        length: Extent of the heightfield along x from ``start`` − 5 m [m], within [5, 100].
+        half_width: Half-extent along y [m], within [2, 10].
+        resolution: Heightfield grid step [m], within [0.01, 0.1].
+    """
+
+    amplitude: float = 0.02
+    wavelength: float = 0.6
+    seed: int = 0
+    n_waves: int = 8
+    start: float = 1.5
+    length: float = 30.0
+    half_width: float = 3.0
+    resolution: float = 0.04
+
+    def __post_init__(self):
+        check_real("amplitude", self.amplitude, 0.0, MAX_ROUGH_AMPLITUDE, unit="m")
+        check_real("wavelength", self.wavelength, *ROUGH_WAVELENGTH_RANGE, unit="m")
+        check_integer("seed", self.seed, 0, 2**63 - 1)
+        check_integer("n_waves", self.n_waves, 1, 32)
+        check_real("start", self.start, 0.0, MAX_START, unit="m")
+        check_real("length", self.length, 5.0, 100.0, unit="m")
+        check_real("half_width", self.half_width, 2.0, 10.0, unit="m")
+        check_real("resolution", self.resolution, 0.01, 0.1, unit="m")
+
+    @property
+    def is_plane(self) -> bool:
+        """Whether the ground is flat (zero amplitude)."""
+        return self.amplitude == 0.0
+
+    @property
+    def end(self) -> float:
+        """x where the heightfield ends [m] (the plane z = 0 beyond it)."""
+        return self.start - 5.0 + self.length
+
+    @functools.cached_property
+    def _waves(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(cos θ, sin θ, φ) of the waves, drawn from ``seed`` once."""
+        rng = np.random.default_rng(self.seed)
+        theta = rng.uniform(0.0, 2.0 * np.pi, self.n_waves)
+        phase = rng.uniform(0.0, 2.0 * np.pi, self.n_waves)
+        return np.cos(theta), np.sin(theta), phase
+
+    def _fade(self, x):
+        """w(x) and dw/dx: the smoothstep fade-in over [start, start + 1]."""
+        u = np.clip(np.asarray(x, dtype=float) - self.start, 0.0, 1.0)
+        inside = (u > 0.0) & (u < 1.0)
+        return u * u * (3.0 - 2.0 * u), np.where(inside, 6.0 * u * (1.0 - u), 0.0)
+
+    def _field(self, x, y):
+        """(z, dz/dx, dz/dy) of the unfaded waves."""
+        c, s, phase = self._waves
+        k = 2.0 * np.pi / self.wavelength
+        scale = self.amplitude * math.sqrt(2.0 / self.n_waves)
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        arg = k * (x[..., None] * c + y[..., None] * s) + phase
+        z = scale * np.sin(arg).sum(-1)
+        cos = np.cos(arg)
+        return z, scale * k * (cos * c).sum(-1), scale * k * (cos * s).sum(-1)
+
+    def height_at(self, x, y):
+        """Ground height z at (``x``, ``y``) [m]."""
+        w, _ = self._fade(x)
+        return w * self._field(x, y)[0]
+
+    def normal_at(self, x, y) -> np.ndarray:
+        """Unit ground normal at (``x``, ``y``) [m], (..., 3)."""
+        w, dw = self._fade(x)
+        z, zx, zy = self._field(x, y)
+        gx, gy = w * zx + dw * z, w * zy
+        n = np.stack([-gx, -gy, np.ones_like(gx)], axis=-1)
+        return n / np.linalg.norm(n, axis=-1, keepdims=True)
+
+    def foot_height(self, x, y, radius: float):
+        """Centre height [m] of a sphere of ``radius`` [m] resting on the ground above
+        (``x``, ``y``): ``radius / n_z`` above it (exact on a plane; the ground's curvature
+        radius, ≥ wavelength² / (4π² · amplitude · √(2N)), is far larger than a foot)."""
+        return self.height_at(x, y) + radius / self.normal_at(x, y)[..., 2]
+
+    def kinks(self, x0: float, x1: float) -> np.ndarray:
+        """No kinks: the ground is smooth."""
+        return np.zeros(0)
+
+    def profile(self) -> np.ndarray:
+        """No profile: the walker's fall check measures from the mean plane z = 0."""
+        return np.zeros((0, 2))
+
+    def mean_height(self, x, half_width: float):
+        """The mean ground the trunk follows: the plane z = 0 [m]."""
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+    def mean_slope(self, x, half_width: float):
+        """Its slope: 0 [rad]."""
+        return np.zeros_like(np.asarray(x, dtype=float))
+
+    def slope_at(self, x):
+        """Slope along x of the ground at (x, 0) [deg] (positive uphill towards +x)."""
+        n = self.normal_at(x, np.zeros_like(np.asarray(x, dtype=float)))
+        values = np.degrees(np.arctan2(-n[..., 0], n[..., 2]))
+        return float(values) if np.ndim(values) == 0 else values
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The heightfield's sample points and heights: x (ncol,), y (nrow,), z (nrow, ncol)
+        [m], rows along y from −half_width, columns along x from ``start`` − 5 m."""
+        ncol = int(round(self.length / self.resolution)) + 1
+        nrow = int(round(2.0 * self.half_width / self.resolution)) + 1
+        x = np.linspace(self.start - 5.0, self.end, ncol)
+        y = np.linspace(-self.half_width, self.half_width, nrow)
+        return x, y, self.height_at(x[None, :], y[:, None])
+
+
+def random_rough(
+    rng: np.random.Generator, amplitude: float = 0.02, wavelength: float = 0.6, start: float = 0.5
+) -> RoughGround:
+    """:class:`RoughGround` of the given amplitude [m], wavelength [m] and start [m] with a
+    seed drawn from ``rng`` (the default start fades the roughness in under the front feet
+    of the home stance, fully rough from 1.5 m)."""
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    return RoughGround(amplitude, wavelength, int(rng.integers(0, 2**31)), start=start)
+
+
+Terrain = Course | RoughGround
+"""A ground other than the plane of a slope: a course of segments or rough ground."""
 
 
 def as_course(value) -> Course:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from hexapod_env.checks import check_real
 from hexapod_env.model import robot
-from hexapod_env.model.terrain import Course
+from hexapod_env.model.terrain import Course, RoughGround, Terrain
 from hexapod_env.planner import gaits, scurve
 
 SWING_PROFILES = ("polynomial", "cycloid")
@@ -70,11 +70,12 @@ class PlannerConfig:
             to the trunk [m], in [-0.3, 0.3]; 0 (the default) centres the stance under the
             trunk along the terrain normal. On a slope, ``-body_height * tan(slope)`` centres it
             under the centre of mass projected along gravity instead.
-        terrain: A terrain :class:`~hexapod_env.model.terrain.Course` along world +x, or None
-            (the default: the plane of ``slope_deg``). With a course the terrain frame is the
+        terrain: A terrain :class:`~hexapod_env.model.terrain.Course` along world +x, or
+            :class:`~hexapod_env.model.terrain.RoughGround`, or None (the default: the plane
+            of ``slope_deg``). With a course the terrain frame is the
             world (``slope_deg`` must be 0), every foothold lies on the ground under it and the
             trunk follows the ground (:func:`~hexapod_env.planner.phases.course_pose`); the
-            flat course is stored as None (the plane itself).
+            flat course (and rough ground of zero amplitude) is stored as None (the plane).
     """
 
     gait: str = gaits.TRIPOD
@@ -93,7 +94,7 @@ class PlannerConfig:
     slope_deg: float = 0.0
     body_motion: str = STOP_AND_GO
     stance_shift: float = 0.0
-    terrain: Course | None = None
+    terrain: Terrain | None = None
 
     def __post_init__(self):
         gait = gaits.get_gait(self.gait)
@@ -118,9 +119,10 @@ class PlannerConfig:
             )
         check_real("slope_deg", self.slope_deg, 0.0, robot.MAX_SLOPE_DEG, unit="deg")
         if self.terrain is not None:
-            if not isinstance(self.terrain, Course):
+            if not isinstance(self.terrain, Course | RoughGround):
                 raise TypeError(
-                    f"terrain must be a Course or None, got {type(self.terrain).__name__}"
+                    "terrain must be a Course, a RoughGround or None, got "
+                    f"{type(self.terrain).__name__}"
                 )
             if self.terrain.is_plane:
                 object.__setattr__(self, "terrain", None)

@@ -96,9 +96,8 @@ def course_feet(course, pose: BodyPose, cfg: PlannerConfig, ahead: float = 0.0) 
     # Relative to the trunk in the mean ground's frame, then into the world (R_y(-a)).
     rel_x, rel_z = feet[:, 0], feet[:, 2] - height * c
     x = pose.x + c * rel_x - s * rel_z + ahead
-    slopes = np.radians(course.slope_at(x))
     feet[:, 0] = x
-    feet[:, 2] = course.height(x) + _G.foot_radius / np.cos(slopes)
+    feet[:, 2] = course.foot_height(x, feet[:, 1], _G.foot_radius)
     return feet
 
 
@@ -106,14 +105,13 @@ def swing_clearance(course, start: np.ndarray, end: np.ndarray, samples: int = 4
     """How far the ground (plus a foot radius) rises above the straight line from ``start``
     to ``end`` (foot centres, (3,) [m]) anywhere between them [m], 0 if nowhere: the lift a
     swing needs beyond its step height to clear a crest between lift-off and landing."""
-    if start[0] == end[0]:
+    if start[0] == end[0] and start[1] == end[1]:
         return 0.0
-    inner = course.breaks[
-        (course.breaks > min(start[0], end[0])) & (course.breaks < max(start[0], end[0]))
-    ]
-    x = np.union1d(np.linspace(start[0], end[0], samples), inner)
-    p = (x - start[0]) / (end[0] - start[0])
-    ground = course.height(x) + _G.foot_radius / np.cos(np.radians(course.slope_at(x)))
+    p = np.linspace(0.0, 1.0, samples)
+    if start[0] != end[0]:  # add the kinks on the way
+        p = np.union1d(p, (course.kinks(start[0], end[0]) - start[0]) / (end[0] - start[0]))
+    x, y = start[0] + p * (end[0] - start[0]), start[1] + p * (end[1] - start[1])
+    ground = course.foot_height(x, y, _G.foot_radius)
     return float(max(0.0, np.max(ground - (start[2] + p * (end[2] - start[2])))))
 
 

@@ -76,14 +76,14 @@ class Walker:
         self.normal = robot.terrain_normal(slope)
         self.foot_normals = np.tile(self.normal, (robot.N_LEGS, 1))
         """The ground normal under each foot (6, 3), one row per leg, as the controller gets
-        it: on a course, the normal under each foot's centre at the solve step; on a plane,
+        it: on a course, the normal under each foot's centre when the stance set last
+        changed (feet had just landed); on a plane,
         the plane's (the reference solve then passes :attr:`normal` itself, for all feet)."""
-        self._foot_pieces = np.zeros(robot.N_LEGS, dtype=np.int64)
         self.ground = np.zeros((0, 2))
         """The ground profile the fall check measures the trunk height from: breaks (x [m],
         z [m]) of a course (flat beyond them), none on a plane (height along the normal)."""
         if self.course is not None:
-            self.ground = np.column_stack([self.course.breaks, self.course.heights])
+            self.ground = self.course.profile()
         self.terrain_rotation = robot.terrain_rotation(slope)
         self.dynamics = make_dynamics(cfg.dynamics, self.model)
         kwargs = {"motors": cfg.motors, "kappa": cfg.kappa}
@@ -121,7 +121,7 @@ class Walker:
         above the ground under it (vertically)."""
         height = float(self.data.qpos[:3] @ self.normal)
         if self.course is not None:
-            height -= float(self.course.height(self.data.qpos[0]))
+            height -= float(self.course.height_at(self.data.qpos[0], self.data.qpos[1]))
         return height
 
     def trunk_advance(self) -> float:
@@ -159,8 +159,7 @@ class Walker:
         self.status_counts: dict[str, int] = {}
         self.stop_reason = ""
         self._anchor = self.foot_positions().copy()
-        if self.course is not None:
-            self._foot_pieces[:] = -2  # none known: the first solve step writes them
+        self._normals_stance = None  # the stance set the foot normals were taken for
         self._was_stance = np.ones(robot.N_LEGS, dtype=bool)
         self.max_slip = 0.0
         self.max_tracking_error = 0.0
@@ -340,8 +339,9 @@ class Walker:
         returns the status. The fast solve step (:mod:`hexapod_env.walker.fast`) answers
         where it can, else the readable reference path below."""
         fast, modulator = self._fast, self.modulator
-        if self.course is not None:
+        if self.course is not None and stance is not self._normals_stance:
             self._update_foot_normals()
+            self._normals_stance = stance
         if fast is not None and hasattr(modulator, "modulation"):  # sampled in the kernel
             tau = modulator.modulation(t, fast.modulation)
             if fast.solve_modulated(tau, stance):
@@ -360,14 +360,11 @@ class Walker:
         return self._reference_solve(t, stance, plan)
 
     def _update_foot_normals(self) -> None:
-        """:attr:`foot_normals` for where the feet are now on the course (and the fast step's
-        contact frames, where a foot has moved onto another planar piece)."""
-        x = self.foot_positions()[:, 0]
-        pieces = self.course.segment_index(x)
-        if np.array_equal(pieces, self._foot_pieces):
-            return
-        self._foot_pieces[:] = pieces
-        self.foot_normals[:] = self.course.normal(x)
+        """:attr:`foot_normals` (and the fast step's contact frames) for where the feet are
+        now on the ground. The solve steps take them at every change of the stance set, when
+        feet have just landed: a planted foot keeps its normal."""
+        feet = self.foot_positions()
+        self.foot_normals[:] = self.course.normal_at(feet[:, 0], feet[:, 1])
         if self._fast is not None:
             self._fast.set_normals(self.foot_normals)
 

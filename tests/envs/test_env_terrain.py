@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.model import robot
-from hexapod_env.model.terrain import Course, CourseRanges
+from hexapod_env.model.terrain import Course, CourseRanges, RoughGround
 
 IDS = (
     "hexapod_env/ElSpiderGait-v0",
@@ -83,7 +83,11 @@ def test_a_given_course_is_walked_and_its_slope_observed():
 @pytest.mark.parametrize(
     "kwargs, error, match",
     [
-        ({"terrain": "hills"}, ValueError, r"terrain must be one of \('plane', 'course'\)"),
+        (
+            {"terrain": "hills"},
+            ValueError,
+            r"terrain must be one of \('plane', 'course', 'rough'\)",
+        ),
         ({"terrain": [(float("nan"), 5.0)]}, ValueError, r"terrain: segments\[0\]: segment length"),
         ({"terrain": [(2.0, 30.0)]}, ValueError, r"segment slope_deg must be within \[-20, 20\]"),
         ({"terrain": [(2.0, -21.0)]}, ValueError, "segment slope_deg"),
@@ -101,3 +105,31 @@ def test_a_given_course_is_walked_and_its_slope_observed():
 def test_bad_terrain_is_refused_when_made(kwargs, error, match):
     with pytest.raises(error, match=match):
         gym.make("hexapod_env/ElSpiderGait-v1", **kwargs)
+
+
+@pytest.mark.parametrize("env_id", ["hexapod_env/ElSpiderGait-v1", "hexapod_env/ElSpiderBody-v1"])
+def test_rough_ground_is_drawn_per_episode_and_walked(env_id):
+    env = gym.make(env_id, terrain="rough")
+    _, info = env.reset(seed=4)
+    ground = info["course"]
+    assert isinstance(ground, RoughGround) and ground.amplitude == 0.02
+    assert ground.wavelength == 0.6 and ground.start == 0.5
+    model = env.unwrapped.walker.model
+    assert model.nhfield == 1 and model.geom_type[robot.ground_geoms(model)[0]] == 1  # hfield
+    assert env.reset(seed=4)[1]["course"] == ground
+    assert env.reset(seed=5)[1]["course"] != ground
+    env.reset(seed=4)
+    zero = np.zeros(env.action_space.shape)
+    for _ in range(4 if "Gait" in env_id else 20):
+        _, _, terminated, _, info = env.step(zero)
+        assert not terminated, info["termination_reason"]
+    assert "ground_slope_deg" in info
+    fixed = gym.make(env_id, terrain=RoughGround(amplitude=0.01, seed=7))
+    assert fixed.reset(seed=0)[1]["course"] == RoughGround(amplitude=0.01, seed=7)
+
+
+def test_bad_rough_ground_is_refused_when_made():
+    with pytest.raises(ValueError, match="terrain must be one of"):
+        gym.make("hexapod_env/ElSpiderGait-v1", terrain="bumpy")
+    with pytest.raises(ValueError, match="slope_deg must be 0"):
+        gym.make("hexapod_env/ElSpiderGait-v1", terrain="rough", slope_deg=5.0)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.model import robot, terrain, variants
-from hexapod_env.model.terrain import Course, CourseRanges, Segment, random_course
+from hexapod_env.model.terrain import Course, CourseRanges, RoughGround, Segment, random_course
 
 UP_DOWN = ((2.0, 10.0), (3.0, -15.0), (2.0, 5.0))
 
@@ -128,3 +128,61 @@ def test_segment_is_frozen():
     with pytest.raises(AttributeError):
         seg.length = 3.0
     assert terrain.as_course([(2.0, 5.0)]) == Course((seg,))
+
+
+def test_rough_ground_height_normal_and_statistics():
+    ground = RoughGround(amplitude=0.02, wavelength=0.6, seed=3)
+    x, y = np.meshgrid(np.linspace(3.0, 20.0, 400), np.linspace(-2.5, 2.5, 120))
+    z = ground.height_at(x, y)
+    assert np.sqrt(np.mean(z**2)) == pytest.approx(0.02, rel=0.2)  # RMS height
+    assert abs(z.mean()) < 0.004
+    assert np.all(ground.height_at(np.array([-3.0, 0.0, 1.5]), 0.7) == 0.0)  # flat start
+    e = 1e-6
+    for px, py in ((4.3, 0.7), (1.8, -1.2), (12.0, 2.0)):  # in the fade-in too
+        zx = (ground.height_at(px + e, py) - ground.height_at(px - e, py)) / (2 * e)
+        zy = (ground.height_at(px, py + e) - ground.height_at(px, py - e)) / (2 * e)
+        n = np.array([-zx, -zy, 1.0]) / np.sqrt(1 + zx * zx + zy * zy)
+        np.testing.assert_allclose(ground.normal_at(px, py), n, atol=1e-7)
+    assert ground == RoughGround(amplitude=0.02, wavelength=0.6, seed=3)
+    assert not np.array_equal(z, RoughGround(seed=4).height_at(x, y))
+    assert RoughGround(amplitude=0.0).is_plane
+
+
+def test_the_rough_scene_heightfield_is_the_ground_to_2_mm():
+    ground = RoughGround(amplitude=0.02, wavelength=0.6, seed=3)
+    model = robot.load_model(0.0, 0.8, ground)
+    assert model.nhfield == 1 and list(robot.ground_geoms(model)) == [0]
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(200):
+        x, y = rng.uniform(2.0, 24.0), rng.uniform(-2.9, 2.9)
+        geom = np.array([-1], dtype=np.int32)
+        dist = mujoco.mj_ray(
+            model, data, np.array([x, y, 3.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom
+        )
+        assert geom[0] == 0
+        errors.append(3.0 - dist - ground.height_at(x, y))
+    assert np.abs(errors).max() < 0.002 and np.abs(errors).mean() < 0.0005
+    plane = robot.load_model(0.0, 0.8, RoughGround(amplitude=0.0))
+    assert plane.nhfield == 0 and plane.ngeom == robot.load_model().ngeom
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"amplitude": 0.1}, ValueError, r"amplitude must be within \[0, 0.05\] m"),
+        ({"amplitude": float("nan")}, ValueError, "amplitude"),
+        ({"wavelength": 0.1}, ValueError, r"wavelength must be within \[0.3, 3\] m"),
+        ({"seed": -1}, ValueError, "seed"),
+        ({"seed": True}, TypeError, "seed"),
+        ({"seed": 1.5}, TypeError, "seed"),
+        ({"n_waves": 0}, ValueError, "n_waves"),
+        ({"resolution": 0.5}, ValueError, "resolution"),
+        ({"wavelength": "long"}, TypeError, "wavelength"),
+    ],
+)
+def test_bad_rough_ground_is_refused(kwargs, error, match):
+    with pytest.raises(error, match=match):
+        RoughGround(**kwargs)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.model import robot
-from hexapod_env.model.terrain import Course
+from hexapod_env.model.terrain import Course, RoughGround
 from hexapod_env.planner import Planner, PlannerConfig
 from hexapod_env.planner.phases import COURSE_WINDOW
 from hexapod_env.planner.validation import validation_times
@@ -105,7 +105,7 @@ def test_no_course_and_the_flat_course_plan_the_plane():
 
 
 def test_bad_terrain_arguments():
-    with pytest.raises(TypeError, match="terrain must be a Course or None"):
+    with pytest.raises(TypeError, match="terrain must be a Course, a RoughGround or None"):
         PlannerConfig(terrain=[(2.0, 5.0)])
     with pytest.raises(ValueError, match="slope_deg must be 0 with a terrain course"):
         PlannerConfig(slope_deg=10.0, terrain=COURSE)
@@ -125,3 +125,25 @@ def test_a_course_the_legs_cannot_walk_is_refused_naming_the_leg():
         ValueError, match=r"planner target unreachable: leg \w\w at t = .* out of reach"
     ):
         planner.ensure_phase(60)
+
+
+def test_on_rough_ground_footholds_lie_on_it_swings_clear_it_and_the_trunk_keeps_level():
+    ground = RoughGround(amplitude=0.03, wavelength=0.6, seed=2, start=0.0)
+    planner = Planner(PlannerConfig(speed=0.1, terrain=ground))
+    cfg = planner.config
+    for k in range(40):
+        kernel = planner._kernel(k)
+        phase = kernel.phase
+        for feet in (phase.feet_start, phase.feet_end):
+            on = feet[:, 2] - ground.foot_height(feet[:, 0], feet[:, 1], R)
+            np.testing.assert_allclose(on, 0.0, atol=1e-12)
+        frac = phase.config.transition_fraction
+        taus = validation_times(kernel)
+        swing = kernel.swing_duration
+        for tau in taus[(taus >= frac * swing) & (taus <= (1 - frac) * swing)]:
+            feet = planner.sample(phase.start_time + tau).foot_positions
+            above = feet[:, 2] - ground.foot_height(feet[:, 0], feet[:, 1], R)
+            # The lift clears the ground sampled every 5 mm along the swing: 10 µm between.
+            assert np.all(above[phase.swing] >= cfg.step_height - 1e-5)
+        assert phase.end.height == cfg.body_height and phase.end.pitch == 0.0
+    assert abs(planner.phase(20).feet_start[:, 2] - R).max() > 0.02  # it is rough

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hexapod_env.control.problem import contact_frame
-from hexapod_env.model.terrain import Course, CourseRanges, random_course
+from hexapod_env.model.terrain import Course, CourseRanges, RoughGround, random_course
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig
 
@@ -72,3 +72,19 @@ def test_a_new_course_needs_a_new_walker():
     walker.planner_config = PlannerConfig(speed=0.1, terrain=Course.from_list([(2.0, 5.0)]))
     with pytest.raises(ValueError, match="make a new Walker for a new course"):
         walker.reset()
+
+
+def test_rough_ground_fast_and_reference_agree_and_feet_get_their_normals():
+    """On rough ground (3 cm RMS from the start) the fast step and the reference walk bit
+    for bit; every solve hands each foot the normal under it; no fall, no fallback."""
+    ground = RoughGround(amplitude=0.03, wavelength=0.6, seed=1, start=0.0)
+    fast, reference = _walker(True, ground), _walker(False, ground)
+    fast.run(6.0), reference.run(6.0)
+    assert np.array_equal(fast.data.qpos, reference.data.qpos)
+    assert fast.meter.energy == reference.meter.energy
+    assert fast.status_counts == reference.status_counts == {"solved": 6000}
+    assert fast.ground.shape == (0, 2)  # falls measured from the mean plane z = 0
+    feet = fast.foot_positions()
+    fast._update_foot_normals()
+    np.testing.assert_allclose(fast.foot_normals, ground.normal_at(feet[:, 0], feet[:, 1]))
+    assert np.abs(fast.foot_normals[:, :2]).max() > 0.02  # tilted normals
