@@ -276,7 +276,7 @@ class ElSpiderBase(gym.Env):
             **self._friction_info(),
         }
         if self.course is not None:
-            info["course"] = self.course
+            info["terrain"] = self.course
             info["ground_slope_deg"] = self.ground_slope()
         if self.robot_draw is not None:
             info["robot"] = self.robot_draw.as_info()

@@ -195,7 +195,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     be 0. The planner puts each foot on the
     ground under it and the trunk follows the ground; the QPs use each stance foot's own
     ground normal; the observation's slope is the slope under the trunk, also in
-    ``info["ground_slope_deg"]`` [deg] (and the course in ``info["course"]`` at reset).
+    ``info["ground_slope_deg"]`` [deg] (and the course or rough ground in ``info["terrain"]``
+    at reset).
 
     ``randomize`` (default None: off) draws a robot per episode: True for
     :class:`~hexapod_env.envs.randomize.RobotRandomization`'s default ranges, or a

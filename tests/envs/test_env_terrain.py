@@ -44,15 +44,15 @@ def test_the_plane_is_the_default_and_unchanged(env_id):
 def test_every_env_id_draws_a_seeded_course_per_episode(env_id):
     env = gym.make(env_id, terrain="course")
     _, info = env.reset(seed=11)
-    course = info["course"]
+    course = info["terrain"]
     assert isinstance(course, Course) and not course.is_plane
     ranges = CourseRanges()
     assert ranges.n_segments[0] <= len(course.segments) <= ranges.n_segments[1]
     assert all(abs(s.slope_deg) <= ranges.slope_deg for s in course.segments)
     model = env.unwrapped.walker.model
     assert len(robot.ground_geoms(model)) == len(course.segments) + 2
-    assert env.reset(seed=11)[1]["course"] == course
-    assert env.reset(seed=12)[1]["course"] != course
+    assert env.reset(seed=11)[1]["terrain"] == course
+    assert env.reset(seed=12)[1]["terrain"] != course
     assert info["ground_slope_deg"] == 0.0  # the robot starts on the flat lead-in
     env.close()
 
@@ -63,7 +63,7 @@ def test_a_given_course_is_walked_and_its_slope_observed():
     env = gym.make("hexapod_env/ElSpiderGait-v1", terrain=UPHILL)
     obs, info = env.reset(seed=0)
     u = env.unwrapped
-    assert info["course"] == Course.from_list(UPHILL)
+    assert info["terrain"] == Course.from_list(UPHILL)
     assert obs.shape == gym.make("hexapod_env/ElSpiderGait-v1").observation_space.shape
     zero = np.zeros(env.action_space.shape)
     for _ in range(15):
@@ -111,13 +111,13 @@ def test_bad_terrain_is_refused_when_made(kwargs, error, match):
 def test_rough_ground_is_drawn_per_episode_and_walked(env_id):
     env = gym.make(env_id, terrain="rough")
     _, info = env.reset(seed=4)
-    ground = info["course"]
+    ground = info["terrain"]
     assert isinstance(ground, RoughGround) and ground.amplitude == 0.02
     assert ground.wavelength == 0.6 and ground.start == 0.5
     model = env.unwrapped.walker.model
     assert model.nhfield == 1 and model.geom_type[robot.ground_geoms(model)[0]] == 1  # hfield
-    assert env.reset(seed=4)[1]["course"] == ground
-    assert env.reset(seed=5)[1]["course"] != ground
+    assert env.reset(seed=4)[1]["terrain"] == ground
+    assert env.reset(seed=5)[1]["terrain"] != ground
     env.reset(seed=4)
     zero = np.zeros(env.action_space.shape)
     for _ in range(4 if "Gait" in env_id else 20):
@@ -125,7 +125,7 @@ def test_rough_ground_is_drawn_per_episode_and_walked(env_id):
         assert not terminated, info["termination_reason"]
     assert "ground_slope_deg" in info
     fixed = gym.make(env_id, terrain=RoughGround(amplitude=0.01, seed=7))
-    assert fixed.reset(seed=0)[1]["course"] == RoughGround(amplitude=0.01, seed=7)
+    assert fixed.reset(seed=0)[1]["terrain"] == RoughGround(amplitude=0.01, seed=7)
 
 
 def test_bad_rough_ground_is_refused_when_made():
