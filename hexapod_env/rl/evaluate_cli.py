@@ -108,6 +108,10 @@ def compare(args: argparse.Namespace) -> int:
         raise SystemExit(
             f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
         )
+    if not 1 <= args.tune_seeds <= MAX_TUNE_SEEDS:
+        raise SystemExit(
+            f"--tune-seeds must be within [1, {MAX_TUNE_SEEDS}], got {args.tune_seeds}"
+        )
     if model.exists():
         agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
         try:  # before any episode: a bad file must not cost a grid of baselines
@@ -173,6 +177,7 @@ def compare(args: argparse.Namespace) -> int:
                 max_steps=args.max_steps,
                 video_agents=filmed,
                 tune_steps=args.tune_steps,
+                tune_seeds=args.tune_seeds,
                 tuned=tuned,
                 env_kwargs=env_kwargs,
                 record=record,
@@ -286,6 +291,8 @@ MAX_EPISODES = 1000
 """Upper bound of ``compare --episodes`` (held-out episodes per setting and agent): the
 documented comparisons use 20, and a number beyond 1000 is taken for a typo rather than a
 run that would go on for days."""
+MAX_TUNE_SEEDS = 100
+"""Upper bound of ``compare --tune-seeds`` (training episodes per tuned-constant candidate)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -348,6 +355,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="env steps of each tuned-constant candidate episode, on a training seed "
         "(default: the env's episode length, as the held-out episodes)",
+    )
+    c.add_argument(
+        "--tune-seeds",
+        type=int,
+        default=1,
+        help="training seeds each tuned-constant candidate is scored on, by its mean CoT "
+        f"(default 1; within [1, {MAX_TUNE_SEEDS}]): several give the best single constant of "
+        "a setting whose episodes differ (a course, a speed schedule, a randomised robot)",
     )
     c.add_argument(
         "--tuned-from",

@@ -83,6 +83,7 @@ def evaluate(
     max_steps: int | None = None,
     video_agents: tuple[str, ...] = (),
     tune_steps: int | None = None,
+    tune_seeds: int = 1,
     tuned: dict | None = None,
     record: dict | None = None,
 ) -> list[dict]:
@@ -97,6 +98,8 @@ def evaluate(
             must be open.
         tune_candidates: Episodes of the tuned-constant search per setting (0: none; see
             :func:`hexapod_env.rl.tuning.tune_constant`).
+        tune_seeds: Training seeds each tuned-constant candidate is scored on (their mean
+            CoT: the best single constant of a setting whose episodes differ).
         tune_steps: Env steps of each of those episodes (None: the env's episode length;
             capped by ``max_steps``).
         tuned: Tuned constants found earlier (``{Setting: action}``, see
@@ -124,7 +127,8 @@ def evaluate(
         from hexapod_env.rl.tuning import TuneJob, run_tune_jobs
 
         tjobs = [
-            TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps, tune_steps) for s in settings
+            TuneJob(env_id, s, env_kwargs, tune_candidates, max_steps, tune_steps, tune_seeds)
+            for s in settings
         ]
         actions, failed = run_tune_jobs(runner, tjobs, progress)
         failures += failed
@@ -132,7 +136,7 @@ def evaluate(
     if tuned:
         from hexapod_env.rl.tuning import save_tuned
 
-        save_tuned(out_dir, env_id, tuned, env_kwargs)
+        save_tuned(out_dir, env_id, tuned, env_kwargs, tune_seeds)
         agents["tuned_constant"] = {s: ConstantAgent(a) for s, a in tuned.items()}
     videos = (out_dir / "videos").resolve()
     jobs = grid_jobs(

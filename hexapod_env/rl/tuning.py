@@ -45,13 +45,17 @@ def tune_constant(
     steps: int | None = None,
     sigma: float = TUNE_SIGMA,
     on_candidate=None,
+    seeds: int = 1,
 ) -> np.ndarray:
-    """Best fixed action on a training seed: minimum CoT with no fall and the achieved speed
+    """Best fixed action on training seeds: minimum CoT with no fall and the achieved speed
     within 5 % of the command.
 
-    The search spends ``candidates`` episodes of ``steps`` env steps (None: the env's own
-    episode length, so a candidate pays for its posture change over as many steps as a
-    held-out episode does), all on one seed:
+    The search spends ``candidates`` candidates, each scored on ``seeds`` episodes of
+    ``steps`` env steps (None: the env's own episode length, so a candidate pays for its
+    posture change over as many steps as a held-out episode does), on the training seeds
+    ``seed`` … ``seed + seeds - 1``. One seed tunes to one episode of a setting; several
+    make it the best single constant of a setting whose episodes differ (a terrain course,
+    a speed schedule or a robot drawn per episode), scored by the mean CoT over them:
 
     1. the zero action (the nominal plan), so the result is never worse than it there;
     2. where the budget allows (``candidates`` >= :func:`scan_budget` = 4 n + 2 for n action
@@ -59,20 +63,24 @@ def tune_constant(
        others at zero, then the combination of every component's best level;
     3. CMA-ES from the best point so far with step size ``sigma``, for the rest.
 
-    A candidate that falls or misses the speed scores :data:`INFEASIBLE` plus its violation
-    (1 for a fall, plus the relative speed error beyond 5 %): where no candidate is feasible,
+    A candidate that falls or misses the speed in any of its episodes scores
+    :data:`INFEASIBLE` plus its mean violation (1 for a fall, plus the relative speed error
+    beyond 5 %): where no candidate is feasible,
     the least infeasible one is returned. ``on_candidate`` (no arguments) is called after
     each scored candidate, e.g. to move a progress bar.
 
     Raises:
-        ValueError: ``candidates`` or ``steps`` below 1, or ``sigma`` outside (0, 1].
+        ValueError: ``candidates``, ``steps`` or ``seeds`` below 1, or ``sigma`` outside
+            (0, 1].
     """
     steps = episode_steps(env_id, steps)
-    if candidates < 1 or steps < 1:
-        raise ValueError(f"candidates and steps must be >= 1, got {candidates}, {steps}")
+    if candidates < 1 or steps < 1 or seeds < 1:
+        raise ValueError(
+            f"candidates, steps and seeds must be >= 1, got {candidates}, {steps}, {seeds}"
+        )
     if not 0.0 < sigma <= 1.0:
         raise ValueError(f"sigma must be in (0, 1] (the action box is [-1, 1]), got {sigma}")
-    search = _Search(env_id, setting, env_kwargs, seed, steps, candidates, on_candidate)
+    search = _Search(env_id, setting, env_kwargs, seed, steps, candidates, on_candidate, seeds)
     n = search.n
     zero = search.score(np.zeros(n))
     if candidates >= scan_budget(n):
@@ -101,9 +109,11 @@ def scan_note(n: int, candidates: int) -> str | None:
 class _Search:
     """Scores candidates within a budget and keeps the best one."""
 
-    def __init__(self, env_id, setting, env_kwargs, seed, steps, candidates, on_candidate=None):
+    def __init__(
+        self, env_id, setting, env_kwargs, seed, steps, candidates, on_candidate=None, seeds=1
+    ):
         self.env_id, self.setting, self.env_kwargs = env_id, setting, env_kwargs
-        self.seed, self.steps, self.left = seed, steps, candidates
+        self.seed, self.steps, self.left, self.seeds = seed, steps, candidates, seeds
         self.on_candidate = on_candidate
         env = gym.make(env_id)
         self.n = env.action_space.shape[0]
@@ -111,19 +121,28 @@ class _Search:
         self.best, self.best_score = np.zeros(self.n), math.inf
 
     def score(self, a: np.ndarray) -> float:
-        """CoT of a feasible candidate, else INFEASIBLE + violation (one episode of budget)."""
-        res = run_episode(
-            self.env_id, ConstantAgent(a), self.setting, self.seed, self.env_kwargs, self.steps
-        )
+        """Mean CoT of a feasible candidate over the seeds, else INFEASIBLE + its mean
+        violation (one candidate of budget)."""
+        cots, violations = [], []
+        for k in range(self.seeds):
+            res = run_episode(
+                self.env_id,
+                ConstantAgent(a),
+                self.setting,
+                self.seed + k,
+                self.env_kwargs,
+                self.steps,
+            )
+            miss = abs(res["achieved_speed"] - self.setting.speed) / self.setting.speed
+            violations.append(float(res["fell"]) + max(miss - SPEED_TOLERANCE, 0.0))
+            cots.append(float(res["cot"]))
         self.left -= 1
         if self.on_candidate is not None:
             self.on_candidate()
-        miss = abs(res["achieved_speed"] - self.setting.speed) / self.setting.speed
-        violation = float(res["fell"]) + max(miss - SPEED_TOLERANCE, 0.0)
-        if violation == 0.0 and math.isfinite(res["cot"]):
-            f = float(res["cot"])
+        if max(violations) == 0.0 and all(math.isfinite(c) for c in cots):
+            f = float(np.mean(cots))
         else:
-            f = INFEASIBLE + violation
+            f = INFEASIBLE + float(np.mean(violations))
         if f < self.best_score:
             self.best, self.best_score = np.array(a, dtype=float), f
         return f
@@ -172,6 +191,7 @@ class TuneJob:
     candidates: int
     max_steps: int | None = None
     steps: int | None = None
+    seeds: int = 1
 
 
 def run_tune_job(job: TuneJob, on_candidate=None) -> list[float]:
@@ -183,6 +203,7 @@ def run_tune_job(job: TuneJob, on_candidate=None) -> list[float]:
         job.candidates,
         steps=steps,
         on_candidate=on_candidate,
+        seeds=job.seeds,
     )
     return best.tolist()
 
@@ -219,15 +240,23 @@ def _canonical(kwargs: dict) -> dict:
     return json.loads(json.dumps(kwargs, sort_keys=True))
 
 
-def save_tuned(out_dir: Path, env_id: str, actions: dict, env_kwargs: dict | None = None) -> Path:
+def save_tuned(
+    out_dir: Path, env_id: str, actions: dict, env_kwargs: dict | None = None, seeds: int = 1
+) -> Path:
     """Write the tuned constant of every setting (``{Setting: action}``) to ``out_dir``, with
-    the env id and env kwargs they were tuned under."""
+    the env id and env kwargs they were tuned under and the training seeds each candidate was
+    scored on."""
     rows = [
         {"speed": s.speed, "slope": s.slope, "action": np.asarray(a, float).tolist()}
         for s, a in actions.items()
     ]
     path = Path(out_dir) / TUNED_FILE
-    record = {"env_id": env_id, "env_kwargs": _canonical(env_kwargs or {}), "settings": rows}
+    record = {
+        "env_id": env_id,
+        "env_kwargs": _canonical(env_kwargs or {}),
+        "tune_seeds": seeds,
+        "settings": rows,
+    }
     path.write_text(json.dumps(record, indent=2))
     return path
 

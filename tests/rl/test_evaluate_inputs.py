@@ -121,3 +121,9 @@ def test_run_json_names_the_program_the_user_ran(tmp_path):
     )
     assert done.returncode == 0, done.stderr[-2000:]
     assert json.loads((out / "run.json").read_text())["command"] == ["hexapod-evaluate", *argv]
+
+
+@pytest.mark.parametrize("n", ["0", str(evaluate.MAX_TUNE_SEEDS + 1)])
+def test_tune_seeds_outside_its_bound_are_refused(tmp_path, n):
+    msg = refused(tmp_path, "--tune", "3", "--tune-seeds", n)
+    assert f"--tune-seeds must be within [1, {evaluate.MAX_TUNE_SEEDS}]" in msg

@@ -347,12 +347,38 @@ def test_tuned_constant_search_checks_its_arguments():
     from hexapod_env.rl.tuning import tune_constant
 
     setting = Setting(0.1, 0.0)
-    with pytest.raises(ValueError, match="candidates and steps"):
+    with pytest.raises(ValueError, match="candidates, steps and seeds"):
         tune_constant(ENV, setting, {}, candidates=0)
+    with pytest.raises(ValueError, match="seeds must be >= 1"):
+        tune_constant(ENV, setting, {}, candidates=3, seeds=0)
     with pytest.raises(ValueError, match="steps"):
         tune_constant(ENV, setting, {}, candidates=3, steps=0)
     with pytest.raises(ValueError, match=r"sigma must be in \(0, 1\]"):
         tune_constant(ENV, setting, {}, candidates=3, sigma=1.5)
+
+
+def test_a_search_over_several_seeds_scores_the_mean_cot_and_needs_every_episode(monkeypatch):
+    import hexapod_env.rl.tuning as tu
+
+    seen = []
+
+    def fake(env_id, agent, setting, seed, env_kwargs, steps):
+        """Seed 1 falls unless the first component is below -0.5; CoT 1 + |a| + seed."""
+        a = np.asarray(agent.action, float)
+        seen.append(seed)
+        fell = seed == 1 and a[0] >= -0.5
+        cot = 1.0 + float(np.abs(a).sum()) + seed
+        return {"fell": fell, "achieved_speed": setting.speed, "cot": cot}
+
+    monkeypatch.setattr(tu, "run_episode", fake)
+    one = tu.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=18, seed=0, steps=1)
+    assert np.array_equal(one, np.zeros(4)) and set(seen) == {0}  # seed 0 alone: zero is best
+    seen.clear()
+    both = tu.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=18, seed=0, steps=1, seeds=2)
+    assert set(seen[0::2]) == {0} and set(seen[1::2]) == {1}  # each candidate on both seeds
+    # The zero action falls on seed 1; of the scan's candidates only a[0] = -1 stays up on
+    # both seeds, so it wins though its mean CoT is above the zero action's.
+    assert both[0] == -1.0 and np.array_equal(both[1:], np.zeros(3))
 
 
 def test_tune_job_episode_length_is_the_envs_capped_by_max_steps(monkeypatch):
