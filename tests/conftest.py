@@ -29,6 +29,26 @@ TINY_COMPARE = [
 baseline at 0.1 m/s on flat ground), before ``--env`` and ``--out``; the CLI tests share it."""
 
 
+def tiny_ppo(**overrides) -> dict:
+    """PPO hyperparameters of the smallest training runs the tests make (one env, 16-step
+    rollouts, an 8-unit network), with ``overrides``: every key the YAML needs."""
+    params = {
+        "n_envs": 1,
+        "normalize": True,
+        "policy": "MlpPolicy",
+        "n_steps": 16,
+        "batch_size": 8,
+        "n_epochs": 1,
+        "gamma": 0.95,
+        "gae_lambda": 0.95,
+        "learning_rate": 3e-4,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+        "policy_kwargs": {"net_arch": [8, 8]},
+    }
+    return {**params, **overrides}
+
+
 @pytest.fixture(scope="session")
 def flat_model():
     return robot.load_model(0.0)

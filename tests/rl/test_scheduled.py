@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import yaml
+from conftest import tiny_ppo
 
 from hexapod_env.envs.task import observed
 from hexapod_env.rl import train_cli as train
@@ -21,22 +22,7 @@ GRID = {  # (speed, slope) -> action: each component a different plane over the 
     (0.3, 0.0): [0.2, 0.0, 0.0, 0.0, 1.0, -1.0, 0.5, 0.2],
     (0.3, 10.0): [0.0, 0.4, 0.0, -0.2, 1.0, 0.0, 0.0, 0.0],
 }
-TINY = {
-    BODY: {
-        "n_envs": 1,
-        "normalize": True,
-        "policy": "MlpPolicy",
-        "n_steps": 16,
-        "batch_size": 8,
-        "n_epochs": 1,
-        "gamma": 0.95,
-        "gae_lambda": 0.95,
-        "learning_rate": 3e-4,
-        "clip_range": 0.2,
-        "ent_coef": 0.0,
-        "policy_kwargs": {"net_arch": [16, 16]},
-    },
-}
+TINY = {BODY: tiny_ppo(policy_kwargs={"net_arch": [16, 16]})}
 ENV_KWARGS = {"speed": [0.1, 0.3], "slope_deg": [0.0, 10.0], "qp_every": 4}
 
 

@@ -6,28 +6,14 @@ import json
 import numpy as np
 import pytest
 import yaml
+from conftest import tiny_ppo
 
 from hexapod_env.resources import AGENTS
 from hexapod_env.rl import train_cli as train
 from hexapod_env.rl.episodes import ConstantAgent, PolicyAgent, Setting, run_episode
 
 ENV = "hexapod_env/ElSpiderBody-v0"
-TINY = {
-    ENV: {
-        "n_envs": 1,
-        "normalize": True,
-        "policy": "MlpPolicy",
-        "n_steps": 16,
-        "batch_size": 8,
-        "n_epochs": 1,
-        "gamma": 0.95,
-        "gae_lambda": 0.95,
-        "learning_rate": 3e-4,
-        "clip_range": 0.2,
-        "ent_coef": 0.0,
-        "policy_kwargs": {"net_arch": [8, 8]},
-    },
-}
+TINY = {ENV: tiny_ppo()}
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import interrupt_when
+from conftest import interrupt_when, tiny_ppo
 
 from hexapod_env.rl import train_cli as train
 from hexapod_env.rl.run_folder import checkpoint_steps, saved_steps
@@ -19,20 +19,7 @@ from hexapod_env.rl.run_folder import checkpoint_steps, saved_steps
 ROOT = Path(__file__).resolve().parents[2]
 """The repository root (the shims train.py and evaluate.py, README.md, agents/)."""
 ENV = "hexapod_env/ElSpiderBody-v0"
-TINY = {
-    "n_envs": 2,
-    "normalize": True,
-    "policy": "MlpPolicy",
-    "n_steps": 8,
-    "batch_size": 8,
-    "n_epochs": 1,
-    "gamma": 0.95,
-    "gae_lambda": 0.95,
-    "learning_rate": 3e-4,
-    "clip_range": 0.2,
-    "ent_coef": 0.0,
-    "policy_kwargs": {"net_arch": [8]},
-}
+TINY = tiny_ppo(n_envs=2, n_steps=8, policy_kwargs={"net_arch": [8]})
 
 
 def start(tmp_path: Path, run: Path, n_envs: int) -> subprocess.Popen:
