@@ -105,6 +105,29 @@ def control_case(model, rng, slope_deg, stance):
     return qpos, qvel, target
 
 
+def replay_states(n_steps, gait="tripod", speed=0.1):
+    """(dyn, qpos, qvel, target) along a kinematic replay of the plan (1 ms apart), for
+    controller tests."""
+    from hexapod_env.dynamics import MujocoDynamics
+    from hexapod_env.planner import Planner, PlannerConfig
+    from hexapod_env.walker.plan_state import plan_target, set_plan_state
+
+    model = robot.load_model(0.0)
+    data = mujoco.MjData(model)
+    backend = MujocoDynamics(model)
+    index = robot.RobotIndex(model)
+    planner = Planner(PlannerConfig(gait=gait, speed=speed))
+    states = []
+    for i in range(n_steps):
+        plan = planner.sample(i * 1e-3)
+        set_plan_state(model, data, plan)
+        mujoco.mj_forward(model, data)
+        target = plan_target(plan, data.xmat[index.trunk_body], robot.terrain_normal(0.0))
+        dyn = backend.compute(data, target.stance, with_jdot=False)
+        states.append((dyn, data.qpos.copy(), data.qvel.copy(), target))
+    return states
+
+
 @pytest.fixture(scope="session")
 def slope_models():
     return {0.0: robot.load_model(0.0), 20.0: robot.load_model(20.0)}

@@ -350,18 +350,19 @@ class Controller(ABC):
             info.status = "fallback_hold"
             return self._hold(np.zeros((N_LEGS, 3)), info, start)
         info.solve_time = time.perf_counter() - start
-        return self.commit(tau, tau_opt, forces, info)
+        return self._commit(tau, tau_opt, forces, info)
 
-    def commit(self, tau, tau_opt, forces, info: SolveInfo) -> ControlOutput:
+    def _commit(self, tau, tau_opt, forces, info: SolveInfo) -> ControlOutput:
         """The output of a finished step, keeping ``tau`` as the torque to hold should a later
-        step fail (:meth:`keep`)."""
-        self._last_tau = tau
+        step fail (:meth:`_keep`)."""
+        self._keep(tau)
         return ControlOutput(tau, tau_opt, forces, info)
 
-    def keep(self, tau: np.ndarray) -> None:
-        """Keep ``tau`` (18,) [N·m], the applied torque of a step finished outside
-        :meth:`compute` (a compiled caller's), as the torque to hold should a later step
-        fail; the caller must not write to it afterwards."""
+    def _keep(self, tau: np.ndarray) -> None:
+        """Keep ``tau`` (18,) [N·m], the applied torque of a finished step, as the torque to
+        hold should a later step fail; the caller must not write to it afterwards. (A step
+        finished outside :meth:`compute` reaches it through
+        :class:`~hexapod_env.control.fast.WarmStart`.)"""
         self._last_tau = tau
 
     def hold(

@@ -85,7 +85,7 @@ class EnergyQP(QPController):
     """
 
     name = "energy"
-    warm_objective = OBJECTIVE_ENERGY  # set_objective: _energy_objective, then H once
+    _warm_objective = OBJECTIVE_ENERGY  # set_objective: _energy_objective, then H once
 
     def __init__(self, *args, min_joule: float = MIN_JOULE, **kw):
         if not isinstance(min_joule, (int, float)) or not 0.0 < min_joule < 1.0:

@@ -485,20 +485,22 @@ class DaqpBackend:
                 return result
         return self._daqp_solve(qp, key, self._h_pending.pop(key), start)
 
-    def warm_side(self, key) -> np.ndarray | None:
-        """The last optimal active set of ``key`` if the warm step may use it, else None."""
+    def _warm_side(self, key) -> np.ndarray | None:
+        """The last optimal active set of ``key`` if the warm step may use it, else None
+        (also read by the controller's own warm step and, through
+        :class:`~hexapod_env.control.fast.WarmStart`, by the walker's fast step)."""
         if not (self.warm_active_set and self._diagonal.get(key, False)):
             return None
         return self._sides.get(key)
 
-    def accept_warm(self, key, side: np.ndarray) -> None:
-        """Record a solution that a caller obtained with the warm step on ``warm_side(key)``,
-        whose optimal active set is ``side`` (the caller must not write to it afterwards)."""
+    def _accept_warm(self, key, side: np.ndarray) -> None:
+        """Record a solution obtained with the warm step on ``_warm_side(key)``, whose optimal
+        active set is ``side`` (the caller must not write to it afterwards)."""
         self._sides[key] = side
         self.warm_hits += 1
 
     def _warm(self, qp: QP, key, start: float) -> QPResult | None:
-        side = self.warm_side(key)
+        side = self._warm_side(key)
         if side is None or side.shape[0] != qp.n + qp.m:
             return None
         x, new_side = np.empty(qp.n), np.empty_like(side)
@@ -518,7 +520,7 @@ class DaqpBackend:
         )
         if code != ACCEPTED:
             return None
-        self.accept_warm(key, new_side)
+        self._accept_warm(key, new_side)
         active = new_side[qp.n :] != 0
         return QPResult(x, SOLVED, 0, active, time.perf_counter() - start)
 

@@ -39,7 +39,14 @@ from hexapod_env.control.base import Controller, ControlTarget, PDGains, SolveIn
 from hexapod_env.control.pinv import VARIANTS, pinv_solution
 from hexapod_env.control.problem import ForceLimits, ForceProblem, contact_frames, stance_layout
 from hexapod_env.control.problem import views as problem_views
-from hexapod_env.control.qp import INF, QP, WARM_UPDATES, make_backend, solve_on_active_set
+from hexapod_env.control.qp import (
+    INF,
+    QP,
+    WARM_UPDATES,
+    DaqpBackend,
+    make_backend,
+    solve_on_active_set,
+)
 from hexapod_env.dynamics import NV, ContactDynamics
 from hexapod_env.energy import total_power
 from hexapod_env.jit import kernel
@@ -189,7 +196,7 @@ def warm_distribution(dyn, qdd, rot, static, side, omega, out):
 
 VELOCITY_SOURCES = ("planned", "measured")
 OBJECTIVE_CONSTANT, OBJECTIVE_ENERGY = 0, 1
-"""Values of :attr:`QPController.warm_objective`: the linear cost is constant once written,
+"""Values of :attr:`QPController._warm_objective`: the linear cost is constant once written,
 or eq. (13)'s energy terms of ω (:func:`~hexapod_env.control.energy_qp._energy_objective`)."""
 SWING_STATUS, SWING_FAILURE = "fallback_swing_limit", "swing_torque_limit"
 """Status and failure name of a step whose swing-joint torque exceeds its limit (eq. 33), so
@@ -232,7 +239,8 @@ class ForceController(Controller):
 
 
 class WarmCall(NamedTuple):
-    """One warm step's arguments (:meth:`QPController.warm_call`).
+    """One warm step's arguments (:meth:`QPController._warm_call`; the walker's fast step gets
+    them through :meth:`hexapod_env.control.fast.WarmStart.call`).
 
     ``static``, ``side``, ``out`` are those of :func:`qp_kernels.warm_distribution`.
     """
@@ -337,10 +345,11 @@ class QPController(ForceController):
         Other arguments: see :class:`ForceController`.
     """
 
-    warm_objective: int | None = None
+    _warm_objective: int | None = None
     """How :meth:`set_objective` changes f from step to step, for compiled callers that
     write it themselves (:data:`OBJECTIVE_CONSTANT`, :data:`OBJECTIVE_ENERGY`); None: not
-    known, so the caller must call :meth:`set_objective`."""
+    known, so the caller must call :meth:`set_objective`. A subclass sets it; the fast path
+    reads it as :attr:`hexapod_env.control.fast.WarmStart.objective`."""
 
     def __init__(self, *args, solver: str = "daqp", solver_settings: dict | None = None, **kw):
         self.backend = make_backend(solver, **(solver_settings or {}))
@@ -416,7 +425,7 @@ class QPController(ForceController):
         Returns:
             ((τ, world forces, info) or None, whether the warm step was tried).
         """
-        call = self.warm_call(dyn.stance, omega)
+        call = self._warm_call(dyn.stance, omega)
         if call is None:
             return None, False
         code, residual, predicted = warm_distribution(
@@ -430,18 +439,18 @@ class QPController(ForceController):
         )
         if code != 0 or not residual <= DYNAMICS_TOL**2:
             return None, code != 3
-        info = self.accept_warm(call, predicted)
+        info = self._accept_warm(call, predicted)
         return (call.tau_opt, call.world, info), True
 
-    def warm_call(self, stance: tuple[int, ...], omega: np.ndarray | None) -> WarmCall | None:
+    def _warm_call(self, stance: tuple[int, ...], omega: np.ndarray | None) -> WarmCall | None:
         """The arguments of :func:`warm_distribution` for ``stance``, with this step's
         objective written for the joint velocities ``omega`` (None: the caller writes it, as
-        :attr:`warm_objective` says), or None where the warm step is not available (a new
-        stance set or a backend without it). Pass the result to :meth:`accept_warm` if the
-        caller's warm step is accepted."""
+        :attr:`_warm_objective` says), or None where the warm step is not available (a new
+        stance set or a backend without it). Pass the result to :meth:`_accept_warm` if the
+        warm step is accepted."""
         backend = self.backend
         key = (stance, False)
-        side = backend.warm_side(key) if hasattr(backend, "warm_side") else None
+        side = backend._warm_side(key) if isinstance(backend, DaqpBackend) else None
         template = self._templates.get(key)
         if side is None or template is None:
             return None
@@ -458,17 +467,11 @@ class QPController(ForceController):
         out = (np.empty(qp.n), new_side, np.empty(N_JOINTS), np.empty(template.nf), counts)
         return WarmCall(key, qp, static, side, out)
 
-    def accept_warm(self, call: WarmCall, predicted: float) -> SolveInfo:
+    def _accept_warm(self, call: WarmCall, predicted: float) -> SolveInfo:
         """Keep an accepted warm step's active set as the next guess; returns its info."""
-        self.backend.accept_warm(call.key, call.out[1])
+        self.backend._accept_warm(call.key, call.out[1])
         self._buffers[call.key] = (call.static, call.side)  # the old guess: next output buffer
-        return self.warm_info(call.qp, predicted, call.out[4])
-
-    @staticmethod
-    def warm_info(qp: QP, predicted: float, counts: np.ndarray) -> SolveInfo:
-        """The info of an accepted warm step of ``qp`` with eq. (13)'s ``predicted`` power [W]
-        and its active rows per kind ``counts``."""
-        return SolveInfo("solved", 0, 0.0, predicted, active_counts(qp, counts))
+        return warm_info(call.qp, predicted, call.out[4])
 
     def _warm_buffers(self, key, template: ConstraintQP, nv: int, side: np.ndarray):
         """The per-stance-set arguments of :func:`qp_kernels.warm_distribution`, built once."""
@@ -515,6 +518,13 @@ class QPController(ForceController):
         return tau, world, predicted, active_counts(qp, counts) if active_rows.size else {}
 
 
+def warm_info(qp: QP, predicted: float, counts: np.ndarray) -> SolveInfo:
+    """The info of an accepted warm step of ``qp`` with eq. (13)'s ``predicted`` power [W]
+    and its active rows per kind ``counts`` (the controller's own warm step and the walker's
+    fast step, through :meth:`hexapod_env.control.fast.WarmStart.output`, report the same)."""
+    return SolveInfo("solved", 0, 0.0, predicted, active_counts(qp, counts))
+
+
 def count_active(qp: QP, active_rows: np.ndarray) -> dict[str, int]:
     """Active rows per kind (equalities excluded)."""
     if not active_rows.size:
@@ -548,7 +558,7 @@ class TorqueQP(QPController):
     """
 
     name = "torque"
-    warm_objective = OBJECTIVE_CONSTANT  # set_objective writes H once and never f
+    _warm_objective = OBJECTIVE_CONSTANT  # set_objective writes H once and never f
 
     def __init__(self, *args, weights: str = "uniform", **kw):
         if weights not in WEIGHTS:

@@ -273,3 +273,39 @@ class PhaseKernel:
         out = np.empty((targets.shape[0], 10))
         ik_targets(targets, out)
         return out.reshape(-1)
+
+
+def plain_phase(planner, t: float) -> tuple | None:
+    """The compiled sampling arrays of the ``planner``'s phase holding planner time ``t`` [s],
+    for a caller that samples it itself (the walker's fast step, :mod:`hexapod_env.walker.fast`):
+    ``(arrays of :attr:`PhaseKernel.arrays`, phase start [s], next phase's start [s], swing
+    duration [s])``, the times as :meth:`~hexapod_env.planner.Planner.sample` and
+    :meth:`~hexapod_env.planner.Planner.stance_mask` compare them; None where the phase is not
+    plain (:attr:`PhaseKernel.plain`) or the plan has ended.
+
+    Args:
+        planner: The :class:`~hexapod_env.planner.Planner` (the phase is built if new).
+        t: Planner time [s].
+    """
+    found = planner._phase_at(t)
+    if found is None or not found[0].plain:
+        return None
+    kernel, start, end = found
+    return kernel.arrays, start, end, kernel.swing_duration
+
+
+def phase_arrays(planner, t: float) -> tuple | None:
+    """The ``planner``'s phase holding planner time ``t`` [s] as its kernel arrays, for a
+    caller that samples it itself under a modulation
+    (:func:`~hexapod_env.planner.sampling.modulated_sample`): the tuple of :func:`plain_phase`
+    for any phase, plain or not; None once a finite plan has ended.
+
+    Args:
+        planner: The :class:`~hexapod_env.planner.Planner` (the phase is built if new).
+        t: Planner time [s].
+    """
+    found = planner._phase_at(t)
+    if found is None:
+        return None
+    kernel, start, end = found
+    return kernel.arrays, start, end, kernel.swing_duration

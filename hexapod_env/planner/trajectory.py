@@ -158,31 +158,17 @@ class Planner(PhaseSchedule):
         self._span = span
         return span[3] if t - start < span[2] else _ALL_STANCE
 
-    def plain_phase(self, t: float) -> tuple | None:
-        """The compiled sampling arrays of the phase holding planner time ``t`` [s], for
-        a caller that samples it itself (:mod:`hexapod_env.walker.fast`): ``(arrays of
-        :attr:`~hexapod_env.planner.kernel.PhaseKernel.arrays`, phase start [s], next
-        phase's start [s], swing duration [s])``, the times as :meth:`sample` and
-        :meth:`stance_mask` compare them; None where the phase is not plain or the plan has
-        ended."""
-        k = self._built_phase(t)
-        kernel = None if k is None else self._kernel(k)
-        if kernel is None or not kernel.plain:
-            return None
-        phases = self._phases
-        return kernel.arrays, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
-
-    def phase_arrays(self, t: float) -> tuple | None:
-        """The phase holding planner time ``t`` [s] as its kernel arrays, for a caller that
-        samples it itself under a modulation (:mod:`hexapod_env.walker.fast`): ``(arrays of
-        :func:`~hexapod_env.planner.sampling.modulated_sample`, phase start [s], next phase's
-        start [s], swing duration [s])``, as :meth:`plain_phase` gives a plain phase's; None
-        once a finite plan has ended."""
+    def _phase_at(self, t: float) -> tuple | None:
+        """``(kernel, phase start [s], next phase's start [s])`` of the phase holding planner
+        time ``t`` [s], built if new, the times as :meth:`sample` and :meth:`stance_mask`
+        compare them; None once a finite plan has ended. (A caller that samples the phase
+        itself reads it through :func:`hexapod_env.planner.kernel.plain_phase` and
+        :func:`hexapod_env.planner.kernel.phase_arrays`.)"""
         k = self._built_phase(t)
         if k is None:
             return None
-        kernel, phases = self._kernel(k), self._phases
-        return kernel.arrays, phases.starts[k], phases.start_time(k + 1), kernel.swing_duration
+        phases = self._phases
+        return self._kernel(k), phases.starts[k], phases.start_time(k + 1)
 
     def _built_phase(self, t: float) -> int | None:
         """The phase holding planner time ``t`` [s], built if new; None after a finite plan.

@@ -35,16 +35,13 @@ import numpy as np
 
 from hexapod_env.control.base import _finite, eq41_output
 from hexapod_env.control.energy_qp import _energy_objective
+from hexapod_env.control.fast import WarmStart
 from hexapod_env.control.problem import contact_frames, stance_layout
-from hexapod_env.control.qp_controller import (
-    DYNAMICS_TOL,
-    OBJECTIVE_ENERGY,
-    QPController,
-    warm_distribution,
-)
+from hexapod_env.control.qp_controller import DYNAMICS_TOL, OBJECTIVE_ENERGY, warm_distribution
 from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
 from hexapod_env.jit import kernel
 from hexapod_env.model import robot
+from hexapod_env.planner.kernel import phase_arrays, plain_phase
 from hexapod_env.planner.offsets import MODULATION_SIZE, modulation
 from hexapod_env.planner.sampling import modulated_sample, plain_sample
 from hexapod_env.planner.validation import sample_within_limits
@@ -235,8 +232,8 @@ def _no_phase() -> tuple:
 
 class StanceEntry:
     """The fast step's arrays for one stance set: copies of the controller's warm-step
-    statics (:meth:`QPController.warm_call`) and the step's outputs, in two arenas, and the
-    pair of buffers the new active set alternates between.
+    statics (:meth:`~hexapod_env.control.fast.WarmStart.call`) and the step's outputs, in two
+    arenas, and the pair of buffers the new active set alternates between.
 
     Args:
         legs: Stance legs (indices). call: The controller's warm call for them.
@@ -305,7 +302,9 @@ class FastSolve:
     entry per stance set (:class:`StanceEntry`).
 
     Available (:meth:`available`) for the QP controllers on the DAQP backend with MuJoCo's
-    dynamics and an objective the kernel can write (``warm_objective``).
+    dynamics and an objective the kernel can write
+    (:meth:`~hexapod_env.control.fast.WarmStart.available`); the controller is reached only
+    through its :class:`~hexapod_env.control.fast.WarmStart`.
 
     Args:
         walker: The walker (its model, data, controller, dynamics, planner).
@@ -314,6 +313,7 @@ class FastSolve:
     def __init__(self, walker):
         self.walker = walker
         ctrl, model = walker.controller, walker.model
+        self.warm = WarmStart(ctrl)
         n, nv = walker.config.qp_every, model.nv
         self.arena = Arena(
             {
@@ -360,7 +360,7 @@ class FastSolve:
         self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
         self._phase = (None, 0.0, 0.0, False)  # the last phase met (:meth:`_plain_phase`)
         self._modulated = (None, 0.0, 0.0)  # the last phase sampled under a modulation
-        self._objective = (ctrl.warm_objective, ctrl.velocity == "measured")
+        self._objective = (self.warm.objective, self.warm.measured)
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
 
@@ -373,12 +373,8 @@ class FastSolve:
     @staticmethod
     def available(walker) -> bool:
         """Whether the walker's controller and dynamics have the fast solve step."""
-        ctrl = walker.controller
-        return (
-            isinstance(ctrl, QPController)
-            and hasattr(ctrl.backend, "warm_side")
-            and ctrl.warm_objective is not None
-            and isinstance(walker.dynamics, MujocoDynamics)
+        return WarmStart.available(walker.controller) and isinstance(
+            walker.dynamics, MujocoDynamics
         )
 
     @property
@@ -431,7 +427,7 @@ class FastSolve:
             return False
         phase = self._modulated
         if not phase[1] <= tau < phase[2]:
-            arrays = self.walker.planner.phase_arrays(tau)
+            arrays = phase_arrays(self.walker.planner, tau)
             phase = self._modulated = (None, tau, tau) if arrays is None else arrays[:3]
         if phase[0] is None:
             return False
@@ -439,7 +435,6 @@ class FastSolve:
 
     def _run(self, sampling: int, tau: float, phase: tuple, entry, side) -> bool:
         """:func:`solve_kernel` after MuJoCo's mass matrix; whether it was accepted."""
-        ctrl = self.walker.controller
         new_side = entry.new_side(side)
         begin = time.perf_counter()
         walker = self.walker
@@ -455,8 +450,7 @@ class FastSolve:
         )
         if code != ACCEPTED:
             return False
-        ctrl.backend.accept_warm(entry.key, new_side)
-        ctrl.keep(self._tau.copy())
+        self.warm.accept(entry.key, new_side, self._tau.copy())
         self.last = (entry, predicted, time.perf_counter() - begin)
         return True
 
@@ -468,23 +462,28 @@ class FastSolve:
         """The :class:`~hexapod_env.control.base.ControlOutput` of the last accepted step
         (copies), with its info."""
         entry, predicted, solve_time = self.last
-        ctrl, a = self.walker.controller, self.arena
-        info = ctrl.warm_info(entry.qp, predicted, entry.ints["counts"])
-        info.solve_time = solve_time
-        forces = a["forces"].copy()
-        return ctrl.commit(a["tau"].copy(), entry.floats["tau_opt"].copy(), forces, info)
+        a = self.arena
+        return self.warm.output(
+            entry.qp,
+            predicted,
+            entry.ints["counts"],
+            a["tau"].copy(),
+            entry.floats["tau_opt"].copy(),
+            a["forces"].copy(),
+            solve_time,
+        )
 
     def _plain_phase(self, t: float) -> tuple:
         """``(sampling arguments or None, start [s], end [s], general)`` of the planner's
-        phase at time ``t`` [s] (:meth:`~hexapod_env.planner.Planner.plain_phase`, or where
-        that phase is not plain, :meth:`~hexapod_env.planner.Planner.phase_arrays`, sampled
+        phase at time ``t`` [s] (:func:`~hexapod_env.planner.kernel.plain_phase`, or where
+        that phase is not plain, :func:`~hexapod_env.planner.kernel.phase_arrays`, sampled
         under the identity modulation as the planner samples it: ``general`` True);
         arguments None once the plan has ended (the range then covers ``t`` only)."""
         planner = self.walker.planner
-        phase = planner.plain_phase(t)
+        phase = plain_phase(planner, t)
         if phase is not None:
             return phase[0], phase[1], phase[2], False
-        phase = planner.phase_arrays(t)
+        phase = phase_arrays(planner, t)
         if phase is None:
             return None, t, t, False
         return phase[0], phase[1], phase[2], True
@@ -501,16 +500,16 @@ class FastSolve:
         entry = self._entry if stance is self._mask else self._find(stance)
         if entry is None:
             return None, None
-        return entry, self.walker.controller.backend.warm_side(entry.key)
+        return entry, self.warm.guess(entry.key)
 
     def _find(self, stance: np.ndarray) -> StanceEntry | None:
         """The entry of a stance mask, made once the controller's warm step has statics for
-        it (its H is constant by then: :meth:`QPController.warm_call` answers only after a
-        solve of the set); None before."""
+        it (its H is constant by then: :meth:`~hexapod_env.control.fast.WarmStart.call`
+        answers only after a solve of the set); None before."""
         legs = stance_indices(stance)
         entry = self._entries.get(legs)
         if entry is None:
-            call = self.walker.controller.warm_call(legs, None)
+            call = self.warm.call(legs)
             if call is None:
                 return None
             entry = self._entries[legs] = StanceEntry(legs, call, self.walker.dynamics)

@@ -1,19 +1,15 @@
 """The warm active-set step: exact on a correct guess, refused on a wrong one, same as DAQP."""
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 import pytest
+from conftest import replay_states
 
 import hexapod_env
 from hexapod_env.control import EnergyQP, TorqueQP
 from hexapod_env.control import qp as aset
 from hexapod_env.control.energy_qp import U_REGULARISATION, split_terms
 from hexapod_env.control.qp import INF, QP, DaqpBackend
-from hexapod_env.dynamics import MujocoDynamics
-from hexapod_env.model import robot
-from hexapod_env.planner import Planner, PlannerConfig
-from hexapod_env.walker.plan_state import plan_target, set_plan_state
 
 
 def small_qp():
@@ -144,24 +140,6 @@ def test_daqp_multiplier_signs_match_the_convention():
     assert np.allclose(res.x, 0.0)
     bounds = backend._sides["k"][:2]
     assert -1 in bounds and 1 not in bounds  # degenerate: one bound and the equality suffice
-
-
-def replay_states(n_steps, gait="tripod", speed=0.1):
-    """(dyn, qpos, qvel, target) along a kinematic replay of the plan (1 ms apart)."""
-    model = robot.load_model(0.0)
-    data = mujoco.MjData(model)
-    backend = MujocoDynamics(model)
-    index = robot.RobotIndex(model)
-    planner = Planner(PlannerConfig(gait=gait, speed=speed))
-    states = []
-    for i in range(n_steps):
-        plan = planner.sample(i * 1e-3)
-        set_plan_state(model, data, plan)
-        mujoco.mj_forward(model, data)
-        target = plan_target(plan, data.xmat[index.trunk_body], robot.terrain_normal(0.0))
-        dyn = backend.compute(data, target.stance, with_jdot=False)
-        states.append((dyn, data.qpos.copy(), data.qvel.copy(), target))
-    return states
 
 
 @pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
