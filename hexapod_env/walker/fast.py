@@ -314,6 +314,8 @@ class FastSolve:
         self.walker = walker
         ctrl, model = walker.controller, walker.model
         self.warm = WarmStart(ctrl)
+        """The controller's door for this step (:class:`~hexapod_env.control.fast.WarmStart`)."""
+        self._guess, self._accept = self.warm.guess, self.warm.accept  # once per solve step
         n, nv = walker.config.qp_every, model.nv
         self.arena = Arena(
             {
@@ -450,7 +452,7 @@ class FastSolve:
         )
         if code != ACCEPTED:
             return False
-        self.warm.accept(entry.key, new_side, self._tau.copy())
+        self._accept(entry.key, new_side, self._tau.copy())
         self.last = (entry, predicted, time.perf_counter() - begin)
         return True
 
@@ -500,7 +502,7 @@ class FastSolve:
         entry = self._entry if stance is self._mask else self._find(stance)
         if entry is None:
             return None, None
-        return entry, self.warm.guess(entry.key)
+        return entry, self._guess(entry.key)
 
     def _find(self, stance: np.ndarray) -> StanceEntry | None:
         """The entry of a stance mask, made once the controller's warm step has statics for
