@@ -80,6 +80,16 @@ def check_integer(name: str, value, low: int, high: int, unit: str = "") -> int:
     return int(value)
 
 
+def check_bool(name: str, value) -> bool:
+    """``value`` if it is a bool (Python or NumPy), else ``TypeError`` naming ``name``: a
+    number or string is never read as a flag."""
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(
+            f"{name} must be True or False, got {value!r} of type {type(value).__name__}"
+        )
+    return bool(value)
+
+
 def check_choice(name: str, value, choices) -> str:
     """``value`` if it is one of ``choices`` (strings), else ``ValueError`` listing them."""
     if not isinstance(value, str) or value not in choices:

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from hexapod_env.checks import check_choice, check_real
+from hexapod_env.checks import check_bool, check_choice, check_real
 from hexapod_env.energy import STANDARD_GRAVITY, check_kappa
 from hexapod_env.envs import task
 from hexapod_env.envs.commands import (
@@ -135,6 +135,7 @@ class ElSpiderBase(gym.Env):
         speed_schedule=None,
         randomize=None,
         terrain=None,
+        observe_terrain: bool = False,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 320,
@@ -203,7 +204,12 @@ class ElSpiderBase(gym.Env):
         self._view = SceneView(*check_view(self.walker.model, width, height, camera))
         fps = self.metadata["render_fps"]
         self._clock = FrameClock(fps) if render_mode == "rgb_array_list" else None
-        self.observation_structure = task.observation_structure(self.speed_schedule is not None)
+        self.observe_terrain = check_bool("observe_terrain", observe_terrain)
+        """Whether the observation ends with the terrain entries (:data:`~hexapod_env.envs.
+        task.TERRAIN_STRUCTURE`)."""
+        self.observation_structure = task.observation_structure(
+            self.speed_schedule is not None, self.observe_terrain
+        )
         n_obs = sum(self.observation_structure.values())
         self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)
         self.commanded_speed = self.speed_range[0]
@@ -463,10 +469,25 @@ class ElSpiderBase(gym.Env):
         """Position within the gait period in [0, 1) [-]."""
         return task.gait_position(self.walker)
 
+    def terrain_ahead(self) -> np.ndarray:
+        """Ground heights at :data:`~hexapod_env.envs.task.TERRAIN_AHEAD_X` ahead ×
+        :data:`~hexapod_env.envs.task.TERRAIN_SIDE_Y` beside the trunk centre relative to the
+        ground under it, row by row along x (15,) [m]; all 0 on a plane
+        (:func:`~hexapod_env.envs.task.terrain_ahead`)."""
+        return task.terrain_ahead(self.walker, self.course)
+
+    def foothold_heights(self) -> np.ndarray:
+        """Ground height under each foot's next planned foothold relative to the ground under
+        the trunk centre (6,) [m]; all 0 on a plane
+        (:func:`~hexapod_env.envs.task.foothold_heights`)."""
+        return task.foothold_heights(self.walker, self.course)
+
     def _observation(self) -> np.ndarray:
-        preview = None
+        preview = terrain = None
         if self.speed_schedule is not None:
             preview = self.command.preview(self.walker.time)
+        if self.observe_terrain:
+            terrain = np.concatenate([self.terrain_ahead(), self.foothold_heights()])
         return task.observe(
             self.walker,
             self.commanded_speed,
@@ -474,6 +495,7 @@ class ElSpiderBase(gym.Env):
             self.gait_position(),
             self._last_power,
             preview,
+            terrain,
         )
 
     # ------------------------------------------------------------------ rendering

@@ -234,7 +234,8 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
     :class:`ElSpiderBodyEnv`'s, then ``episode_speed``: the trunk's average speed along the
     slope since reset [m/s] (0 at reset); ``Box(-inf, inf, (57,), float32)``. With a
     ``speed_schedule``, 60 entries: the two preview entries, ``episode_speed``, then
-    ``episode_command``, the time-weighted mean commanded speed since reset [m/s].
+    ``episode_command``, the time-weighted mean commanded speed since reset [m/s]. With
+    ``observe_terrain``, the terrain entries come before ``episode_speed``.
 
     ## Rewards
     :class:`ElSpiderBodyEnv`'s terms, except that ``reward_speed`` charges the error of the

@@ -198,6 +198,15 @@ class ElSpiderGaitEnv(ElSpiderBase):
     ``info["ground_slope_deg"]`` [deg] (and the course or rough ground in ``info["terrain"]``
     at reset).
 
+    ``observe_terrain`` (default False: the observation above) appends the terrain ahead,
+    after the speed schedule's entries where there are any
+    (:data:`~hexapod_env.envs.task.TERRAIN_STRUCTURE`): ``terrain_ahead`` (15), the ground
+    height [m] at 0, 0.3, 0.6, 1.0 and 1.5 m ahead of the trunk centre along +x ×
+    −0.8, 0 and 0.8 m beside it, row by row, and ``foothold_heights`` (6), the ground height
+    [m] under each foot's next foothold of the plan (:func:`~hexapod_env.envs.task.
+    next_footholds`), both relative to the ground under the trunk centre; all 0 on a plane
+    (its slope is the ``slope`` entry). The walk itself is the same with or without them.
+
     ``randomize`` (default None: off) draws a robot per episode: True for
     :class:`~hexapod_env.envs.randomize.RobotRandomization`'s default ranges, or a
     RobotRandomization / a dict of some of its fields: payload mass [kg] (0–40) and position

@@ -35,10 +35,97 @@ PREVIEW_STRUCTURE = {
 (:meth:`~hexapod_env.envs.commands.SpeedCommand.preview`)."""
 
 
-def observation_structure(preview: bool) -> dict[str, int]:
+TERRAIN_AHEAD_X = (0.0, 0.3, 0.6, 1.0, 1.5)
+"""Distances ahead of the trunk centre along the walking direction (terrain +x) at which the
+ground is sampled for the ``terrain_ahead`` entry [m]."""
+TERRAIN_SIDE_Y = (-0.8, 0.0, 0.8)
+"""Offsets beside the trunk centre (terrain y, left positive) at which the ground is sampled
+for the ``terrain_ahead`` entry [m]: the centre line and about the feet's lateral reach on
+either side (the middle legs' neutral feet stand 0.85 m out)."""
+TERRAIN_STRUCTURE = {
+    "terrain_ahead": len(TERRAIN_AHEAD_X) * len(TERRAIN_SIDE_Y),  # [m]
+    "foothold_heights": robot.N_LEGS,  # [m]
+}
+"""Entries appended (after :data:`PREVIEW_STRUCTURE`'s, where present) when the env observes
+the terrain (``observe_terrain=True``), each a ground height [m] relative to the ground under
+the trunk centre, in the terrain frame (along world z on a course or rough ground; on a plane
+every entry is 0, its slope being the ``slope`` entry):
+
+- ``terrain_ahead``: at the points :data:`TERRAIN_AHEAD_X` ahead × :data:`TERRAIN_SIDE_Y`
+  beside the trunk centre, row by row (the first row at x 0 ahead, y −0.8, 0, 0.8 m), see
+  :func:`terrain_ahead`;
+- ``foothold_heights``: per leg (:data:`~hexapod_env.model.robot.LEG_NAMES` order), under
+  the foot's next foothold of the plan, see :func:`foothold_heights`.
+"""
+
+
+def observation_structure(preview: bool, terrain: bool = False) -> dict[str, int]:
     """The observation layout, name → size in order: :data:`OBSERVATION_STRUCTURE`, then
-    :data:`PREVIEW_STRUCTURE` if ``preview`` (an env with a speed schedule)."""
-    return {**OBSERVATION_STRUCTURE, **(PREVIEW_STRUCTURE if preview else {})}
+    :data:`PREVIEW_STRUCTURE` if ``preview`` (an env with a speed schedule), then
+    :data:`TERRAIN_STRUCTURE` if ``terrain`` (an env that observes the terrain)."""
+    return {
+        **OBSERVATION_STRUCTURE,
+        **(PREVIEW_STRUCTURE if preview else {}),
+        **(TERRAIN_STRUCTURE if terrain else {}),
+    }
+
+
+def ground_point(walker) -> tuple[float, float]:
+    """The trunk centre's (x, y) in the terrain frame [m] (the world's on a course)."""
+    return float(walker.data.qpos[0]), float(walker.data.qpos[1])
+
+
+def terrain_ahead(walker, ground) -> np.ndarray:
+    """Ground heights ahead of and beside the trunk relative to the ground under its centre,
+    (len(TERRAIN_AHEAD_X) × len(TERRAIN_SIDE_Y),) [m], row by row along x.
+
+    Args:
+        walker: The walk observed.
+        ground: The episode's :class:`~hexapod_env.model.terrain.Course` or
+            :class:`~hexapod_env.model.terrain.RoughGround` (its ``height_at``), or None for
+            the plane (all 0).
+    """
+    n = len(TERRAIN_AHEAD_X) * len(TERRAIN_SIDE_Y)
+    if ground is None:
+        return np.zeros(n)
+    x, y = ground_point(walker)
+    gx, gy = np.meshgrid(np.add(x, TERRAIN_AHEAD_X), np.add(y, TERRAIN_SIDE_Y), indexing="ij")
+    heights = ground.height_at(gx.ravel(), gy.ravel()) - ground.height_at(x, y)
+    return np.asarray(heights, dtype=float)
+
+
+def next_footholds(walker) -> np.ndarray:
+    """Each foot's next foothold of the plan (6, 3) [m] in the terrain frame.
+
+    A foot in the swing of the walker's current phase lands where that phase puts it; every
+    other foot (standing, or landed for the rest of the phase) next lands one stride of the
+    plan in force ahead of where it stands: ``n × step_length`` along x (``n`` the gait's
+    phases per period; the nominal plan's stride, each foot swinging once a period). In the
+    gait envs an observation falls at a phase boundary, before the action plans the next
+    phase, so every foot reads the stride ahead. The stride is the plan's own in steady
+    walking on a plane; on a course the planner's landing point also moves with the change of
+    the ground's mean slope over the stride (a few mm of height on the 12° / −8° test hill),
+    and a foot's first swing from the home stance lands half a step further.
+    """
+    plan, planner = walker.last_plan, walker.planner
+    k, fraction = (0, 0.0) if plan is None else (plan.phase_index, plan.phase_fraction)
+    if planner.n_phases is not None and k >= planner.n_phases:  # a finite plan has ended
+        k, fraction = planner.n_phases - 1, 1.0
+    phase = planner.phase(k)  # handed out already (phase 0 by every env's reset)
+    feet = np.array(phase.feet_end)
+    swinging = phase.swing & (fraction < phase.config.swing_fraction)
+    feet[~swinging, 0] += planner.period_phases * planner.config.step_length
+    return feet
+
+
+def foothold_heights(walker, ground) -> np.ndarray:
+    """Ground height under each foot's :func:`next_footholds` relative to the ground under
+    the trunk centre, (6,) [m]; all 0 on the plane (``ground`` None)."""
+    if ground is None:
+        return np.zeros(robot.N_LEGS)
+    feet = next_footholds(walker)
+    x, y = ground_point(walker)
+    return np.asarray(ground.height_at(feet[:, 0], feet[:, 1]) - ground.height_at(x, y), float)
 
 
 def observed(obs, structure: dict[str, int], name: str) -> np.ndarray:
@@ -147,6 +234,7 @@ def observe(
     position: float,
     last_power: float,
     preview: tuple[float, float] | None = None,
+    terrain: np.ndarray | None = None,
 ) -> np.ndarray:
     """The observation (:func:`observation_structure`) of a walker's state.
 
@@ -157,6 +245,8 @@ def observe(
         last_power: Average electrical power over the last env step [W].
         preview: (next commanded speed [m/s], time until it [s]) where the env has a speed
             schedule (:data:`PREVIEW_STRUCTURE`); None leaves them out.
+        terrain: The :data:`TERRAIN_STRUCTURE` entries, concatenated in its order [m], where
+            the env observes the terrain; None leaves them out.
     """
     w = walker
     d = w.data
@@ -179,6 +269,7 @@ def observe(
             [math.sin(phase), math.cos(phase)],
             [last_power / 1000.0],
             () if preview is None else preview,
+            () if terrain is None else terrain,
         ]
     )
     # A diverged state never reaches the policy as NaN: the episode ends with a reason.
