@@ -8,6 +8,9 @@ Importing the package registers the Gymnasium environments:
 - ``hexapod_env/ElSpiderBody-v0``: trunk speed scaling, height, pitch and roll at 10 Hz.
 - ``hexapod_env/ElSpiderBody-v1``: those and the footholds of the upcoming steps (step
   length, step height, stance width) at 10 Hz.
+- ``hexapod_env/ElSpiderCourse-v0``: Gait-v1's actions over terrain courses drawn per
+  episode, a commanded speed that steps at random times and a randomised robot, with the
+  terrain ahead in the observation.
 
 On a machine with no display (no ``DISPLAY`` or ``WAYLAND_DISPLAY``) and no ``MUJOCO_GL``
 set, importing the package sets ``MUJOCO_GL=egl``, so offscreen rendering works without a
@@ -28,6 +31,10 @@ GAIT_ENV_ID = "hexapod_env/ElSpiderGait-v0"
 GAIT_V1_ENV_ID = "hexapod_env/ElSpiderGait-v1"
 BODY_ENV_ID = "hexapod_env/ElSpiderBody-v0"
 BODY_V1_ENV_ID = "hexapod_env/ElSpiderBody-v1"
+COURSE_ENV_ID = "hexapod_env/ElSpiderCourse-v0"
+PLANE_TASKS = {COURSE_ENV_ID: GAIT_V1_ENV_ID}
+"""Env ids whose scheduled-constant baseline looks up another id's tuned constants: the plane
+task with the same action box, tuned per (speed, slope)."""
 
 register(
     id=GAIT_ENV_ID,
@@ -49,5 +56,18 @@ register(
     entry_point="hexapod_env.envs.body:ElSpiderBodyV1Env",
     max_episode_steps=300,
 )
+register(
+    id=COURSE_ENV_ID,
+    entry_point="hexapod_env.envs.course:ElSpiderCourseEnv",
+    max_episode_steps=48,
+)
 
-__all__ = ["BODY_ENV_ID", "BODY_V1_ENV_ID", "GAIT_ENV_ID", "GAIT_V1_ENV_ID", "__version__"]
+__all__ = [
+    "BODY_ENV_ID",
+    "BODY_V1_ENV_ID",
+    "COURSE_ENV_ID",
+    "GAIT_ENV_ID",
+    "GAIT_V1_ENV_ID",
+    "PLANE_TASKS",
+    "__version__",
+]

@@ -171,13 +171,14 @@ class ElSpiderBase(gym.Env):
         check_kappa(kappa)
         self.speed_range = speed_range(speed)
         self.speed_schedule = schedule_from_arg(speed_schedule)
-        if isinstance(self.speed_schedule, RandomSpeedSteps) and not (
+        steps = self.speed_schedule if isinstance(self.speed_schedule, RandomSpeedSteps) else None
+        if steps is not None and steps.speeds is None and not (
             self.speed_range[1] > self.speed_range[0]
         ):
             raise ValueError(
                 "speed_schedule with random steps draws each new command from the speed "
                 "range: speed must be a (low, high) range with low < high within [0.05, 0.5] "
-                f"m/s, got {speed!r}"
+                f"m/s (or the schedule its own, RandomSpeedSteps(speeds=...)), got {speed!r}"
             )
         self.randomization = RobotRandomization.from_arg(randomize)
         self.weights = task.RewardWeights.from_arg(reward_weights)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hexapod_env.checks import check_real, is_real
+from hexapod_env.envs.ranges import real_range
 
 MIN_SPEED, MAX_SPEED = 0.05, 0.5
 """Range of every commanded speed [m/s] (the ``speed`` argument's)."""
@@ -31,23 +32,37 @@ class RandomSpeedSteps:
 
     Each command is held for ``min_hold + X`` seconds, X exponential with mean
     ``mean_hold − min_hold`` (so the mean hold is ``mean_hold``); the next command is drawn
-    uniformly from the env's ``speed`` range, which must therefore be a (low, high) range with
-    low < high. The hold times and speeds come from the env's ``np_random`` (drawn as the
-    episode reaches them, one change ahead of the present, which the observation reports).
+    uniformly from ``speeds``, or, where that is None, from the env's ``speed`` range, which
+    must then be a (low, high) range with low < high. The hold times and speeds come from the
+    env's ``np_random`` (drawn as the episode reaches them, one change ahead of the present,
+    which the observation reports).
 
     Attributes:
         mean_hold: Mean time a command is held [s], within [``min_hold``, 60].
         min_hold: Shortest time a command is held [s], within (0, 60].
+        speeds: (low, high) range the new commands are drawn from [m/s], within [0.05, 0.5]
+            with low < high; None (the default): the env's ``speed`` range. With it, the
+            env's ``speed`` sets only the initial command, so an evaluation can start every
+            episode at one command and still step it over the whole range.
     """
 
     mean_hold: float = 4.0
     min_hold: float = 1.0
+    speeds: tuple[float, float] | None = None
 
     def __post_init__(self):
         check_real(
             "RandomSpeedSteps.min_hold", self.min_hold, 0.0, MAX_HOLD, low_open=True, unit="s"
         )
         check_real("RandomSpeedSteps.mean_hold", self.mean_hold, self.min_hold, MAX_HOLD, unit="s")
+        if self.speeds is not None:
+            lo, hi = real_range("RandomSpeedSteps.speeds", self.speeds, MIN_SPEED, MAX_SPEED, "m/s")
+            if not hi > lo:
+                raise ValueError(
+                    f"RandomSpeedSteps.speeds must be a (low, high) range with low < high "
+                    f"within [{MIN_SPEED:g}, {MAX_SPEED:g}] m/s, got {self.speeds!r}"
+                )
+            object.__setattr__(self, "speeds", (lo, hi))
 
 
 @dataclass(frozen=True)
@@ -191,12 +206,14 @@ def episode_command(
     rng: np.random.Generator,
 ) -> SpeedCommand:
     """The :class:`SpeedCommand` of an episode starting at ``initial`` [m/s] under
-    ``schedule``; random steps draw from ``rng`` within ``speed_range`` [m/s]."""
+    ``schedule``; random steps draw from ``rng`` within the schedule's own ``speeds`` or,
+    where it has none, ``speed_range`` [m/s]."""
     if schedule is None:
         return SpeedCommand(initial)
     if isinstance(schedule, SpeedProfile):
         return SpeedCommand(initial, schedule.changes)
-    return SpeedCommand(initial, (), RandomChanges(schedule, speed_range, rng))
+    draws = schedule.speeds or speed_range
+    return SpeedCommand(initial, (), RandomChanges(schedule, draws, rng))
 
 
 class RandomChanges:

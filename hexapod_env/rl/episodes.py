@@ -115,7 +115,8 @@ def run_episode(
     max_steps: int | None = None,
     video: str | Path | None = None,
 ) -> dict:
-    """One episode: CoT, average power, achieved speed, fall and its reason, the ground's
+    """One episode: CoT, average power, achieved and (time-weighted mean) commanded speed,
+    fall and its reason, the ground's
     and the controller's friction coefficients, solver failures, the mean action and its
     physical values (``param_<name>``), and the per-step power trace.
 
@@ -128,7 +129,7 @@ def run_episode(
     ranges = env.unwrapped.action_ranges
     obs, _ = env.reset(seed=seed)
     frames = env.render() if video else []
-    energy = distance = duration = 0.0
+    energy = distance = duration = commanded = 0.0
     failures, fell, steps, actions = 0, False, 0, []
     trace = {"time": [], "power": []}
     while True:
@@ -138,6 +139,7 @@ def run_episode(
         energy += info["energy"]
         distance += info["distance"]
         duration += info["duration"]
+        commanded += info["commanded_speed"] * info["duration"]
         failures += info["solver_failures"]
         trace["time"].append(duration)
         trace["power"].append(info["average_power"])
@@ -155,6 +157,8 @@ def run_episode(
         "cot": cost_of_transport(energy, MASS, distance),  # inf without forward progress
         "average_power_W": energy / duration if duration > 0 else 0.0,
         "achieved_speed": distance / duration if duration > 0 else 0.0,
+        # the time-weighted mean command: the setting's speed unless a schedule steps it
+        "commanded_speed": commanded / duration if duration > 0 else setting.speed,
         "fell": fell,
         "termination_reason": info["termination_reason"],  # "" unless it fell or lost ground
         "friction": info["friction"],  # the ground's μ

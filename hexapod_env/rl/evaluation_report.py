@@ -27,6 +27,9 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "cot": float(np.mean(cots)),
                 "average_power_W": float(np.mean([r["average_power_W"] for r in rs])),
                 "achieved_speed": float(np.mean([r["achieved_speed"] for r in rs])),
+                "commanded_speed": float(
+                    np.mean([r.get("commanded_speed", speed) for r in rs])
+                ),
                 "falls": int(sum(r["fell"] for r in rs)),
                 "solver_failures": int(sum(r["solver_failures"] for r in rs)),
                 "mean_action": np.mean([r["mean_action"] for r in rs], axis=0).round(3).tolist(),
@@ -141,8 +144,10 @@ def target_rows(
 
 
 def _speed_error(row: dict) -> float:
-    """Achieved against commanded speed of a summary row [%]."""
-    return 100.0 * (row["achieved_speed"] - row["speed"]) / row["speed"]
+    """Achieved against commanded speed of a summary row [%]: against the episodes' mean
+    command, which is the setting's speed unless a schedule steps it."""
+    commanded = row.get("commanded_speed", row["speed"])
+    return 100.0 * (row["achieved_speed"] - commanded) / commanded
 
 
 def _change(value: float, reference: float) -> float | None:
@@ -232,6 +237,7 @@ def write_outputs(
         "cot",
         "average_power_W",
         "achieved_speed",
+        "commanded_speed",
         "falls",
         "solver_failures",
     ]

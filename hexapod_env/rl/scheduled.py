@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexapod_env import PLANE_TASKS
 from hexapod_env.envs.task import observed
 from hexapod_env.rl.tuning import check_constant, read_tuned
 
@@ -43,7 +44,9 @@ class ConstantTable:
     def from_file(
         cls, path: str | Path, env_id: str, action_space, flag: str = "--clone-from"
     ) -> ConstantTable:
-        """Read a tuned-constants file (``tuned_actions.json``) of ``env_id``.
+        """Read a tuned-constants file (``tuned_actions.json``) of ``env_id``, or of its plane
+        task where it has one (:data:`hexapod_env.PLANE_TASKS`: Gait-v1's for the course
+        task, whose episodes vary too much to tune per setting).
 
         Its settings must form a full grid (every speed at every slope), and every action
         must fit ``action_space`` (a Gymnasium ``Box``).
@@ -56,7 +59,8 @@ class ConstantTable:
         where = f"{flag} {path}"
         if not Path(path).is_file():
             raise ValueError(f"{where}: no such file (a tuned_actions.json)")
-        _, rows = read_tuned(Path(path), env_id, where)
+        plane = (PLANE_TASKS[env_id],) if env_id in PLANE_TASKS else ()
+        _, rows = read_tuned(Path(path), env_id, where, also=plane)
         for setting, action in rows.items():
             check_constant(where, setting, action, action_space)
         speeds = tuple(sorted({s.speed for s in rows}))

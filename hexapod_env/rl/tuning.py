@@ -133,7 +133,8 @@ class _Search:
                 self.env_kwargs,
                 self.steps,
             )
-            miss = abs(res["achieved_speed"] - self.setting.speed) / self.setting.speed
+            commanded = res["commanded_speed"]  # the setting's, unless a schedule steps it
+            miss = abs(res["achieved_speed"] - commanded) / commanded
             violations.append(float(res["fell"]) + max(miss - SPEED_TOLERANCE, 0.0))
             cots.append(float(res["cot"]))
         self.left -= 1
@@ -311,9 +312,11 @@ def load_tuned(
     return {s: found[s] for s in settings}
 
 
-def read_tuned(path: Path, env_id: str, where: str) -> tuple[dict | None, dict]:
+def read_tuned(
+    path: Path, env_id: str, where: str, also: tuple[str, ...] = ()
+) -> tuple[dict | None, dict]:
     """The env kwargs (None where the file does not record them) and the ``{Setting:
-    action}`` rows of a tuned-constants file, which must be of ``env_id``.
+    action}`` rows of a tuned-constants file, which must be of ``env_id`` or one of ``also``.
 
     Raises:
         ValueError: a file that does not read or is not JSON, lacks its keys, or is of
@@ -325,8 +328,9 @@ def read_tuned(path: Path, env_id: str, where: str) -> tuple[dict | None, dict]:
         raise ValueError(f"{where} is not JSON (or does not read): {e}") from None
     if not isinstance(data, dict) or not isinstance(data.get("env_id"), str):
         raise ValueError(f'{where} is not a tuned-constants file (no "env_id")')
-    if data["env_id"] != env_id:
-        raise ValueError(f"{where}: tuned on {data['env_id']}, not {env_id}")
+    if data["env_id"] != env_id and data["env_id"] not in also:
+        wanted = " or ".join((env_id, *also))
+        raise ValueError(f"{where}: tuned on {data['env_id']}, not {wanted}")
     found = {}
     rows = data.get("settings")
     for r in rows if isinstance(rows, list) and rows else [None]:

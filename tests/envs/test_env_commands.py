@@ -221,6 +221,12 @@ def test_bad_schedules_are_refused_naming_them(value, error, match):
         ({"min_hold": 0.0}, ValueError, r"min_hold must be within \(0, 60\] s"),
         ({"mean_hold": "4"}, TypeError, "mean_hold must be a real number"),
         ({"mean_hold": math.inf}, ValueError, "mean_hold must be within"),
+        ({"speeds": (0.2, 0.1)}, ValueError, "RandomSpeedSteps.speeds must be .* low <= high"),
+        ({"speeds": (0.2, 0.2)}, ValueError, "RandomSpeedSteps.speeds must be .* low < high"),
+        ({"speeds": (0.01, 0.2)}, ValueError, r"speeds must be within \[0.05, 0.5\] m/s"),
+        ({"speeds": (0.1, math.nan)}, ValueError, "RandomSpeedSteps.speeds must be within"),
+        ({"speeds": 0.2}, ValueError, "RandomSpeedSteps.speeds must be .* low < high"),
+        ({"speeds": "fast"}, TypeError, "RandomSpeedSteps.speeds must be a number"),
     ],
 )
 def test_bad_random_steps_are_refused_naming_the_field(kwargs, error, match):
@@ -231,3 +237,16 @@ def test_bad_random_steps_are_refused_naming_the_field(kwargs, error, match):
 def test_random_steps_need_a_speed_range():
     with pytest.raises(ValueError, match=r"speed must be a \(low, high\) range with low < high"):
         gym.make(GAIT, speed=0.1, speed_schedule=True)
+
+
+def test_random_steps_with_their_own_speeds_start_at_a_fixed_command():
+    """An evaluation setting fixes the initial command; the schedule's ``speeds`` still step
+    it over their whole range."""
+    steps = RandomSpeedSteps(mean_hold=3.0, min_hold=2.5, speeds=(0.12, 0.22))
+    env = gym.make(GAIT, speed=0.1, speed_schedule=steps)
+    _, info = env.reset(seed=2)
+    assert info["commanded_speed"] == 0.1
+    commands = {float(obs[0]) for obs, _, _ in _walk(env, 16)}
+    later = commands - {np.float32(0.1)}
+    assert len(later) >= 2
+    assert all(0.12 - 1e-6 <= v <= 0.22 + 1e-6 for v in later)

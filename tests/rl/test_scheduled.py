@@ -195,3 +195,23 @@ def test_evaluate_compares_the_scheduled_constant(tmp_path):
     with pytest.raises(SystemExit, match=f"--scheduled-from {hole}: its settings must form"):
         evaluate.main(bad)
     assert not (tmp_path / "b").exists()
+
+
+def test_the_course_task_takes_the_plane_tasks_constants(tmp_path):
+    """ElSpiderCourse-v0's scheduled constant is Gait-v1's tuned table (the plane task with
+    its action box); a table of another id is still refused."""
+    course = gym.make("hexapod_env/ElSpiderCourse-v0")
+    six = {k: v[:6] for k, v in GRID.items()}
+    gait = table_file(tmp_path, six, "hexapod_env/ElSpiderGait-v1")
+    table = ConstantTable.from_file(gait, "hexapod_env/ElSpiderCourse-v0", course.action_space)
+    obs, _ = course.reset(seed=0)
+    structure = course.unwrapped.observation_structure
+    speed = float(observed(obs, structure, "commanded_speed")[0])
+    slope = float(observed(obs, structure, "slope")[0])
+    np.testing.assert_allclose(
+        ScheduledAgent(table, structure).act(obs), table.action(speed, slope), atol=1e-6
+    )
+    other = table_file(tmp_path, six, "hexapod_env/ElSpiderGait-v0", name="v0.json")
+    with pytest.raises(ValueError, match="not hexapod_env/ElSpiderCourse-v0 or .*Gait-v1"):
+        ConstantTable.from_file(other, "hexapod_env/ElSpiderCourse-v0", course.action_space)
+    course.close()
