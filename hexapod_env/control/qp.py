@@ -106,6 +106,22 @@ gives the step to the full solver (:func:`solve_on_active_set`'s ``updates``).""
 
 
 @kernel
+def _row_patterns(C):
+    """(cols, counts): the nonzero columns of each row of C, ascending, ``cols[r, :counts[r]]``."""
+    m, n = C.shape
+    cols = np.empty((m, n), dtype=np.int64)
+    counts = np.zeros(m, dtype=np.int64)
+    for r in range(m):
+        c = 0
+        for i in range(n):
+            if C[r, i] != 0.0:
+                cols[r, c] = i
+                c += 1
+        counts[r] = c
+    return cols, counts
+
+
+@kernel
 def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_side):
     """:func:`solve_on_active_set`'s solve and KKT check, with the change of the active
     set that the check suggests.
@@ -123,6 +139,10 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         fix τ = 0 as τ changes sign), that row leaves. An equality row suggests nothing.
     """
     n, m = C.shape[1], C.shape[0]
+    # C's rows are sparse (2–3 entries of 36 but for the equalities); every sum below runs
+    # over a row's nonzero entries only, in ascending order. The terms left out are exact
+    # zeros, so each sum is the dense one's (up to the sign of a zero result).
+    cols, counts = _row_patterns(C)
     fixed = np.zeros(n, dtype=np.bool_)
     for i in range(n):
         if side[i] > 0:
@@ -140,7 +160,8 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
     for a in range(na):
         r = rows[a]
         s = upper[n + r] if (r < n_eq or side[n + r] > 0) else lower[n + r]
-        for i in range(n):
+        for p in range(counts[r]):
+            i = cols[r, p]
             if fixed[i]:
                 s -= C[r, i] * x[i]
         beta[a] = s
@@ -154,14 +175,17 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
     for a in range(na):
         ra = rows[a]
         acc = 0.0
-        for i in range(n):
+        for p in range(counts[ra]):
+            i = cols[ra, p]
             acc += C[ra, i] * dinv[i] * f[i]
         mu[a] = -(beta[a] + acc)
         for b in range(a + 1):
             rb = rows[b]
             s = 0.0
-            for i in range(n):
-                s += C[ra, i] * dinv[i] * C[rb, i]
+            for p in range(counts[ra]):
+                i = cols[ra, p]
+                if C[rb, i] != 0.0:
+                    s += C[ra, i] * dinv[i] * C[rb, i]
             S[a, b] = s
             S[b, a] = s
     pivot = cholesky_pivot(S, na)
@@ -180,7 +204,8 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         grad[i] = f[i]
     for a in range(na):
         r = rows[a]
-        for i in range(n):
+        for p in range(counts[r]):
+            i = cols[r, p]
             grad[i] += C[r, i] * mu[a]
     for i in range(n):
         if not fixed[i]:
@@ -190,7 +215,8 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         for a in range(na):
             r = rows[a]
             v = -beta[a]
-            for i in range(n):
+            for p in range(counts[r]):
+                i = cols[r, p]
                 if not fixed[i]:
                     v += C[r, i] * x[i]
             resid[a] = v
@@ -199,7 +225,8 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         for a in range(na):
             mu[a] += resid[a]
             r = rows[a]
-            for i in range(n):
+            for p in range(counts[r]):
+                i = cols[r, p]
                 step[i] += C[r, i] * resid[a]
         for i in range(n):
             grad[i] += step[i]
@@ -230,7 +257,8 @@ def _attempt(H, f, C, lower, upper, n_eq, side, primal_tol, dual_tol, x, new_sid
         # Every row is checked, the active ones too: round-off in the solve would show here.
         new_side[n + r] = 1 if r < n_eq else side[n + r]
         v = 0.0
-        for i in range(n):
+        for p in range(counts[r]):
+            i = cols[r, p]
             v += C[r, i] * x[i]
         low, high = lower[n + r], upper[n + r]
         below, above = v < low - primal_tol, v > high + primal_tol
