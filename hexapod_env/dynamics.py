@@ -62,10 +62,8 @@ class MujocoDynamics:
         self._Jdot = np.zeros((3, model.nv))
         self._foot_body = model.site_bodyid[self.index.foot_site].copy()
         self._sites = tuple(int(s) for s in self.index.foot_site)
-        self.chains = foot_chains(model, self._foot_body)
-        """Which dofs move each foot (6, nv) (:func:`foot_chains`)."""
-        self.roots = model.body_rootid[self._foot_body].astype(np.int64)
-        """The root body of each foot's tree (6,)."""
+        self._chains = foot_chains(model, self._foot_body)  # dofs moving each foot (6, nv)
+        self._roots = model.body_rootid[self._foot_body].astype(np.int64)  # each foot's tree
         # Per checked stance tuple: itself (ints), its leg and foot-site indices as arrays.
         self._stances: dict[tuple, tuple[tuple[int, ...], np.ndarray, np.ndarray]] = {}
         self._no_jdot: dict[int, np.ndarray] = {}
@@ -82,13 +80,12 @@ class MujocoDynamics:
         mujoco.mj_fullM(m, data, M)
         jc = np.empty((3 * len(stance), m.nv))
         cdof, com, xpos = data.cdof, data.subtree_com, data.site_xpos
-        foot_jacobians(cdof, com, xpos, sites, legs, self.chains, self.roots, jc)
+        foot_jacobians(cdof, com, xpos, sites, legs, self._chains, self._roots, jc)
         jdv = self._jdot_v(data, stance) if with_jdot else self._zeros(3 * len(stance))
         return ContactDynamics(M, data.qfrc_bias.copy(), jc, jdv, stance)
 
-    def stance_arrays(self, stance: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """``(foot sites, legs)`` of the stance legs (indices) as the int64 arrays that
-        :func:`foot_jacobians` takes."""
+    def _stance_arrays(self, stance: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """``(foot sites, legs)`` of the stance legs (indices) as int64 arrays."""
         known = self._stances.get(stance) if type(stance) is tuple else None
         _, legs, sites = known if known is not None else self._check_stance(stance)
         return sites, legs
@@ -236,3 +233,15 @@ def make_dynamics(backend: str, model: mujoco.MjModel):
     if backend == "pinocchio":
         return PinocchioDynamics()
     raise ValueError(f"dynamics backend must be one of {BACKENDS}, got {backend!r}")
+
+
+def jacobian_inputs(dynamics: MujocoDynamics, stance: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """The index arrays :func:`foot_jacobians` takes for the stance legs (indices) of
+    ``dynamics``' model: ``(foot sites, legs, chains, roots)``, int64 (for a compiled caller
+    that evaluates J_c itself, as :meth:`MujocoDynamics.compute` does).
+
+    Raises:
+        ValueError: a stance index outside [0, 6).
+    """
+    sites, legs = dynamics._stance_arrays(stance)
+    return sites, legs, dynamics._chains, dynamics._roots

@@ -38,7 +38,7 @@ from hexapod_env.control.energy_qp import _energy_objective
 from hexapod_env.control.fast import WarmStart
 from hexapod_env.control.problem import contact_frames, stance_layout
 from hexapod_env.control.qp_controller import DYNAMICS_TOL, OBJECTIVE_ENERGY, warm_distribution
-from hexapod_env.dynamics import MujocoDynamics, foot_jacobians
+from hexapod_env.dynamics import MujocoDynamics, foot_jacobians, jacobian_inputs
 from hexapod_env.jit import kernel
 from hexapod_env.model import robot
 from hexapod_env.planner.kernel import phase_arrays, plain_phase
@@ -272,15 +272,15 @@ class StanceEntry:
         for name, value in zip(("power_c", "power_r", "power_regen"), power, strict=True):
             floats[name][:] = value
         floats["scalars"][:] = (n_eq, normal_min, *tols)
-        sites, leg_array = dynamics.stance_arrays(legs)
+        sites, leg_array, chains, roots = jacobian_inputs(dynamics, legs)
         columns = (
             ("sites", sites),
             ("legs", leg_array),
             ("flat_index", stance_layout(legs)),
             ("sj", sj),
             ("starts", starts),
-            ("chains", dynamics.chains),
-            ("roots", dynamics.roots),
+            ("chains", chains),
+            ("roots", roots),
             ("counts", np.zeros(len(call.qp.row_kinds), dtype=np.int64)),
         )
         shapes = {name: value.shape for name, value in columns}

@@ -90,3 +90,25 @@ def test_warm_start_reads_and_records_the_controllers_warm_state(cls):
     np.testing.assert_array_equal(out.forces, np.ones((6, 3)))
     held = controller.compute(later[0], np.full_like(qpos, np.nan), later[2], later[3])
     np.testing.assert_array_equal(held.tau, 2.0 * tau)
+
+
+def test_mujoco_dynamics_keeps_the_kernel_inputs_private(flat_model):
+    """:class:`MujocoDynamics` shows M, h and J_c (``compute``); the index arrays a compiled
+    caller needs come from :func:`jacobian_inputs`, and give ``compute``'s J_c."""
+    import mujoco
+
+    from hexapod_env.dynamics import MujocoDynamics, foot_jacobians, jacobian_inputs
+
+    dynamics = MujocoDynamics(flat_model)
+    instance_names = [n for n in vars(dynamics) if not n.startswith("_")]
+    assert not [n for n in ("stance_arrays", "chains", "roots") if hasattr(dynamics, n)]
+    assert sorted(instance_names) == ["index", "model"]
+    data = mujoco.MjData(flat_model)
+    mujoco.mj_forward(flat_model, data)
+    stance = (0, 2, 4)
+    jc = np.empty((9, flat_model.nv))
+    sites, legs, chains, roots = jacobian_inputs(dynamics, stance)
+    foot_jacobians(data.cdof, data.subtree_com, data.site_xpos, sites, legs, chains, roots, jc)
+    np.testing.assert_array_equal(jc, dynamics.compute(data, stance).Jc)
+    with pytest.raises(ValueError, match="stance must hold leg indices"):
+        jacobian_inputs(dynamics, (0, 7))
