@@ -98,7 +98,8 @@ def target_rows(
     Each row: agent, speed, slope, CoT, the reference's CoT, the CoT change [%], the speed
     error against the command [%], the reference's own speed error [%], falls, the CoT change
     against the tuned constant [%] (None without one) with, given the episode ``rows``, its
-    paired :data:`CI_LEVEL` interval (:func:`paired_change_ci`; None otherwise), and
+    paired :data:`CI_LEVEL` interval (:func:`paired_change_ci`; None otherwise), the same
+    against the scheduled constant (``vs_scheduled_pct``, ``vs_scheduled_ci_pct``), and
     ``meets_target``: CoT at least :data:`COT_CUT` below the reference, both this agent's and
     the reference's speed within :data:`SPEED_TOLERANCE` of the command, no falls.
     """
@@ -108,7 +109,6 @@ def target_rows(
         ref = by_key.get((reference, r["speed"], r["slope"]))
         if r["agent"] == reference or ref is None:
             continue
-        tuned = by_key.get(("tuned_constant", r["speed"], r["slope"]))
         change = _change(r["cot"], ref["cot"])
         speed_error = _speed_error(r)
         reference_error = _speed_error(ref)
@@ -119,10 +119,6 @@ def target_rows(
             and abs(reference_error) <= 100.0 * SPEED_TOLERANCE
             and r["falls"] == 0
         )
-        vs_tuned = tuned is not None and r["agent"] != "tuned_constant"
-        ci = None
-        if vs_tuned and rows is not None:
-            ci = paired_change_ci(rows, r["agent"], "tuned_constant", r["speed"], r["slope"])
         out.append(
             {
                 "agent": r["agent"],
@@ -135,12 +131,25 @@ def target_rows(
                 "reference_speed_error_pct": reference_error,
                 "reference_on_speed": abs(reference_error) <= 100.0 * SPEED_TOLERANCE,
                 "falls": r["falls"],
-                "vs_tuned_pct": _change(r["cot"], tuned["cot"]) if vs_tuned else None,
-                "vs_tuned_ci_pct": ci,
+                **_against(r, "tuned_constant", "vs_tuned", by_key, rows),
+                **_against(r, "scheduled_constant", "vs_scheduled", by_key, rows),
                 "meets_target": bool(meets),
             }
         )
     return out
+
+
+def _against(r: dict, other: str, prefix: str, by_key: dict, rows) -> dict:
+    """``<prefix>_pct``: summary row ``r``'s CoT change against agent ``other``'s in its
+    setting, and ``<prefix>_ci_pct``: its paired interval given the episode ``rows``; both
+    None where ``other`` did not run there (or is ``r``'s agent)."""
+    base = by_key.get((other, r["speed"], r["slope"]))
+    if base is None or r["agent"] == other:
+        return {f"{prefix}_pct": None, f"{prefix}_ci_pct": None}
+    ci = None
+    if rows is not None:
+        ci = paired_change_ci(rows, r["agent"], other, r["speed"], r["slope"])
+    return {f"{prefix}_pct": _change(r["cot"], base["cot"]), f"{prefix}_ci_pct": ci}
 
 
 def _speed_error(row: dict) -> float:
@@ -164,6 +173,7 @@ def _target_lines(rows: list[dict], reference: str) -> list[str]:
     def with_ci(v, ci):
         return pct(v) if ci is None else f"{pct(v)} [{ci[0]:+.1f}, {ci[1]:+.1f}]"
 
+    scheduled = any(r.get("vs_scheduled_pct") is not None for r in rows)
     lines = [
         "",
         f"## Against `{reference}`",
@@ -172,19 +182,24 @@ def _target_lines(rows: list[dict], reference: str) -> list[str]:
         "the command, no falls; the reference itself within the same speed tolerance (a "
         "comparison against a reference that missed its speed meets no target: *reference "
         f"off speed*). In brackets: the {CI_LEVEL:.0%} confidence interval of the "
-        "change against the tuned constant, episodes paired by held-out seed.",
+        "change against the tuned (and the scheduled) constant, episodes paired by held-out "
+        "seed.",
         "",
         "| agent | speed | slope | cot | reference cot | cot change | speed error "
-        "| reference speed error | falls | vs tuned constant | meets target |",
-        "|" + "---|" * 11,
+        "| reference speed error | falls | vs tuned constant "
+        + ("| vs scheduled constant " if scheduled else "")
+        + "| meets target |",
+        "|" + "---|" * (12 if scheduled else 11),
     ]
     for r in rows:
+        against = with_ci(r["vs_tuned_pct"], r.get("vs_tuned_ci_pct"))
+        if scheduled:
+            against += f" | {with_ci(r.get('vs_scheduled_pct'), r.get('vs_scheduled_ci_pct'))}"
         lines.append(
             f"| {r['agent']} | {r['speed']:g} | {r['slope']:g} | {r['cot']:.4g} "
             f"| {r['reference_cot']:.4g} | {pct(r['cot_change_pct'])} "
             f"| {pct(r['speed_error_pct'])} | {pct(r['reference_speed_error_pct'])} "
-            f"| {r['falls']} | {with_ci(r['vs_tuned_pct'], r.get('vs_tuned_ci_pct'))} "
-            f"| {_verdict(r)} |"
+            f"| {r['falls']} | {against} | {_verdict(r)} |"
         )
     return lines
 

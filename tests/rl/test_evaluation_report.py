@@ -119,3 +119,41 @@ def test_a_reference_that_missed_its_speed_meets_no_target(tmp_path):
     assert "| -44.0 % |" in row and row.endswith("| no (reference off speed) |")
     (ok,) = [line for line in lines if line.startswith("| policy | 0.1 | 0 | 0.5 |")]
     assert ok.endswith("| yes |")
+
+
+def test_the_scheduled_constant_gets_its_own_column_where_it_ran(tmp_path):
+    from hexapod_env.rl.evaluation_report import summarise, write_outputs
+
+    def episode(agent, e, cot, commanded=0.1):
+        return {
+            "agent": agent, "speed": 0.1, "slope": 0.0, "episode": e, "cot": cot,
+            "achieved_speed": 0.1, "commanded_speed": commanded, "fell": False,
+            "solver_failures": 0, "average_power_W": 1.0, "mean_action": [0.0],
+            "power_trace": {"time": [1.0], "power": [1.0]},
+        }  # fmt: skip
+
+    rows = [episode("baseline:energy", e, 1.0) for e in range(3)]
+    rows += [episode("scheduled_constant", e, c) for e, c in enumerate([0.8, 0.9, 0.7])]
+    rows += [episode("policy", e, c) for e, c in enumerate([0.7, 0.8, 0.6])]
+    summary = summarise(rows)
+    targets = {r["agent"]: r for r in target_rows(summary, rows=rows)}
+    assert targets["policy"]["vs_scheduled_pct"] == pytest.approx(-12.5)
+    lo, hi = targets["policy"]["vs_scheduled_ci_pct"]
+    assert lo == pytest.approx(-12.5) and hi == pytest.approx(-12.5)  # every pair differs by 0.1
+    assert targets["scheduled_constant"]["vs_scheduled_pct"] is None
+    assert targets["policy"]["vs_tuned_pct"] is None  # no tuned constant ran
+    write_outputs(tmp_path, "env", rows, summary)
+    md = (tmp_path / "summary.md").read_text()
+    assert "| vs scheduled constant |" in md and "-12.5 % [-12.5, -12.5]" in md
+    write_outputs(tmp_path, "env", rows, summary[::2])
+    assert "vs scheduled constant" not in (tmp_path / "summary.md").read_text()
+
+
+def test_the_speed_error_is_against_the_mean_command_of_a_schedule():
+    """With a schedule the setting's speed is only the initial command: the rows compare
+    with the episodes' time-weighted mean command."""
+    base, stepped = row("baseline:energy", 1.0, 0.15), row("policy", 0.7, 0.1425)
+    base["commanded_speed"] = stepped["commanded_speed"] = 0.15
+    (policy,) = target_rows([base, stepped])
+    assert policy["speed_error_pct"] == pytest.approx(-5.0)
+    assert policy["reference_speed_error_pct"] == pytest.approx(0.0)
