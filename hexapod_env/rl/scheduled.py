@@ -86,11 +86,11 @@ class ConstantTable:
             raise ValueError(f"speed and slope must be finite, got {speed!r}, {slope_deg!r}")
         i, u = _cell(self.speeds, speed)
         j, w = _cell(self.slopes, slope_deg)
-        a = self.actions
-        lo = (1 - w) * a[i, j] + w * a[i, j + 1] if a.shape[1] > 1 else a[i, 0]
-        if a.shape[0] == 1:
-            return lo.astype(np.float32)
-        hi = (1 - w) * a[i + 1, j] + w * a[i + 1, j + 1] if a.shape[1] > 1 else a[i + 1, 0]
+        # The grid with its last row and column repeated, so that a one-point axis (weight 0
+        # on the copy) interpolates as any other.
+        a = np.pad(self.actions, ((0, 1), (0, 1), (0, 0)), mode="edge")
+        lo = (1 - w) * a[i, j] + w * a[i, j + 1]
+        hi = (1 - w) * a[i + 1, j] + w * a[i + 1, j + 1]
         return ((1 - u) * lo + u * hi).astype(np.float32)
 
 
