@@ -3,6 +3,7 @@
 and it exits cleanly with a message (issue 21, point 10). A real subprocess of a tiny run."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -95,3 +96,34 @@ def test_ctrl_c_while_the_env_workers_start_stops_cleanly(tmp_path):
     assert proc.returncode == 130, err
     assert "interrupted: SIGINT before training started: nothing to save" in err
     assert not run.exists()  # no half-made run folder is left behind
+
+
+def test_ctrl_c_during_the_clone_walk_stops_cleanly(tmp_path):
+    """Ctrl-C while ``--clone-from`` walks the scheduled constant (before PPO has trained)
+    stops at once: exit 130, one message, no traceback, no half-made run folder."""
+    env = "hexapod_env/ElSpiderBody-v1"
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({env: TINY}))
+    table = tmp_path / "tuned_actions.json"
+    rows = [{"speed": v, "slope": 0.0, "action": [0.0] * 8} for v in (0.1, 0.3)]
+    table.write_text(json.dumps({"env_id": env, "env_kwargs": {}, "settings": rows}))
+    run, log = tmp_path / "run", tmp_path / "stderr.txt"
+    cmd = [sys.executable, str(ROOT / "train.py"), "--env", env, "--run-dir", str(run)]
+    cmd += ["--total-steps", "1000", "--hyperparams", str(hp), "--n-envs", "2"]
+    cmd += ["--clone-from", str(table), "--clone-episodes", "100000"]  # a walk that lasts
+    cmd += ["--env-kwargs", json.dumps({"qp_every": 4, "max_episode_steps": 4})]
+    with log.open("w") as stderr:
+        proc = subprocess.Popen(
+            cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=stderr, text=True,
+            start_new_session=True,
+        )  # fmt: skip
+
+        def walking() -> bool:  # the clone's progress bar has counted env steps
+            return re.search(r"cloning: [1-9]\d*step", log.read_text()) is not None
+
+        interrupt_when(proc, walking, "clone walk")
+    err = log.read_text()
+    assert "Traceback" not in err, err
+    assert proc.returncode == 130, err
+    assert "interrupted: SIGINT before training started: nothing to save" in err
+    assert not run.exists()
