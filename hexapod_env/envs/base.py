@@ -172,8 +172,10 @@ class ElSpiderBase(gym.Env):
         self.speed_range = speed_range(speed)
         self.speed_schedule = schedule_from_arg(speed_schedule)
         steps = self.speed_schedule if isinstance(self.speed_schedule, RandomSpeedSteps) else None
-        if steps is not None and steps.speeds is None and not (
-            self.speed_range[1] > self.speed_range[0]
+        if (
+            steps is not None
+            and steps.speeds is None
+            and not (self.speed_range[1] > self.speed_range[0])
         ):
             raise ValueError(
                 "speed_schedule with random steps draws each new command from the speed "

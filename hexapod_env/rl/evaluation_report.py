@@ -27,9 +27,7 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "cot": float(np.mean(cots)),
                 "average_power_W": float(np.mean([r["average_power_W"] for r in rs])),
                 "achieved_speed": float(np.mean([r["achieved_speed"] for r in rs])),
-                "commanded_speed": float(
-                    np.mean([r.get("commanded_speed", speed) for r in rs])
-                ),
+                "commanded_speed": float(np.mean([r.get("commanded_speed", speed) for r in rs])),
                 "falls": int(sum(r["fell"] for r in rs)),
                 "solver_failures": int(sum(r["solver_failures"] for r in rs)),
                 "mean_action": np.mean([r["mean_action"] for r in rs], axis=0).round(3).tolist(),
