@@ -13,6 +13,7 @@ hexapod_env/ElSpiderGait-v0: &gait
   gradient_steps: 1
   policy_kwargs: {net_arch: [64, 64]}
 hexapod_env/ElSpiderGait-v1: *gait  # same observation and reward; only the action box differs
+hexapod_env/ElSpiderCourse-v0: *gait  # Gait-v1 over courses, schedules and randomised robots
 hexapod_env/ElSpiderBody-v0: &body
   n_envs: 2
   normalize: true

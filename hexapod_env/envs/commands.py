@@ -56,12 +56,20 @@ class RandomSpeedSteps:
         )
         check_real("RandomSpeedSteps.mean_hold", self.mean_hold, self.min_hold, MAX_HOLD, unit="s")
         if self.speeds is not None:
-            lo, hi = real_range("RandomSpeedSteps.speeds", self.speeds, MIN_SPEED, MAX_SPEED, "m/s")
-            if not hi > lo:
-                raise ValueError(
-                    f"RandomSpeedSteps.speeds must be a (low, high) range with low < high "
-                    f"within [{MIN_SPEED:g}, {MAX_SPEED:g}] m/s, got {self.speeds!r}"
+            where = (
+                f"RandomSpeedSteps.speeds must be a (low, high) range with low < high within "
+                f"[{MIN_SPEED:g}, {MAX_SPEED:g}] m/s, got {self.speeds!r}"
+            )
+            if is_real(self.speeds):
+                raise ValueError(where)
+            try:
+                lo, hi = real_range(
+                    "RandomSpeedSteps.speeds", self.speeds, MIN_SPEED, MAX_SPEED, "m/s"
                 )
+            except TypeError:
+                raise TypeError(where) from None
+            if not hi > lo:
+                raise ValueError(where)
             object.__setattr__(self, "speeds", (lo, hi))
 
 

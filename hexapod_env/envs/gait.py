@@ -172,7 +172,8 @@ class ElSpiderGaitEnv(ElSpiderBase):
     ``speed_schedule`` (default None: the command is held all episode) makes the commanded
     speed change within an episode, from the command drawn from ``speed``:
     True or a :class:`~hexapod_env.envs.commands.RandomSpeedSteps` (steps to a speed drawn
-    uniformly from the ``speed`` range, which must then be a range, after holds of
+    uniformly from its ``speeds`` or, where it has none, from the ``speed`` range, which must
+    then be a range, after holds of
     ``min_hold`` + an exponential of mean ``mean_hold − min_hold`` [s]; defaults 4 s mean,
     1 s least), or a list of (time [s], speed [m/s]) pairs /
     :class:`~hexapod_env.envs.commands.SpeedProfile` (times > 0 and strictly increasing,

@@ -130,6 +130,7 @@ def run_episode(
     obs, _ = env.reset(seed=seed)
     frames = env.render() if video else []
     energy = distance = duration = commanded = 0.0
+    commands = set()
     failures, fell, steps, actions = 0, False, 0, []
     trace = {"time": [], "power": []}
     while True:
@@ -140,6 +141,7 @@ def run_episode(
         distance += info["distance"]
         duration += info["duration"]
         commanded += info["commanded_speed"] * info["duration"]
+        commands.add(info["commanded_speed"])
         failures += info["solver_failures"]
         trace["time"].append(duration)
         trace["power"].append(info["average_power"])
@@ -157,8 +159,8 @@ def run_episode(
         "cot": cost_of_transport(energy, MASS, distance),  # inf without forward progress
         "average_power_W": energy / duration if duration > 0 else 0.0,
         "achieved_speed": distance / duration if duration > 0 else 0.0,
-        # the time-weighted mean command: the setting's speed unless a schedule steps it
-        "commanded_speed": commanded / duration if duration > 0 else setting.speed,
+        # the time-weighted mean command; a command held all episode exactly as it was
+        "commanded_speed": mean_command(commands, commanded, duration, setting.speed),
         "fell": fell,
         "termination_reason": info["termination_reason"],  # "" unless it fell or lost ground
         "friction": info["friction"],  # the ground's μ
@@ -168,6 +170,15 @@ def run_episode(
         **{f"param_{r.name}": float(v) for r, v in zip(ranges, params, strict=True)},
         "power_trace": trace,
     }
+
+
+def mean_command(commands: set, weighted: float, duration: float, default: float) -> float:
+    """An episode's time-weighted mean command [m/s]: ``weighted`` (Σ v* Δt) over
+    ``duration`` [s], or exactly the one command where every step had the same (a sum of
+    products would round it by an ulp), or ``default`` for an episode without duration."""
+    if len(commands) == 1:
+        return next(iter(commands))
+    return weighted / duration if duration > 0 else default
 
 
 def write_video(frames: list, path: Path, fps: float) -> None:

@@ -72,6 +72,27 @@ def interrupted(kept: Path, what: str) -> int:
     return 130
 
 
+def check_settings(env_id: str, env_kwargs: dict, speeds, slopes) -> None:
+    """Make the env once at each (speed, slope) of the grid (with ``env_kwargs``), so that a
+    setting the env refuses (a slope on a terrain course, a fixed speed under random command
+    steps drawn from the ``speed`` range) is reported before any job runs.
+
+    Raises:
+        ValueError: naming the setting (``--speeds`` and ``--slopes`` values) and the env's
+            message.
+    """
+    import gymnasium as gym
+
+    for speed in dict.fromkeys(speeds):
+        for slope in dict.fromkeys(slopes):
+            try:
+                gym.make(env_id, speed=speed, slope_deg=slope, **env_kwargs).close()
+            except (TypeError, ValueError) as e:
+                raise ValueError(
+                    f"the setting --speeds {speed:g} --slopes {slope:g}: {env_id} refuses it: {e}"
+                ) from None
+
+
 def compare(args: argparse.Namespace) -> int:
     from hexapod_env.experiments.provenance import program_name, run_record
     from hexapod_env.experiments.runners import make_runner
@@ -88,6 +109,7 @@ def compare(args: argparse.Namespace) -> int:
             )
         check_grid(args.speeds, args.slopes)
         check_env_kwargs(args.env, env_kwargs)
+        check_settings(args.env, env_kwargs, args.speeds, args.slopes)
     except (TypeError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
     import gymnasium as gym
@@ -375,8 +397,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--scheduled-from",
         metavar="FILE",
         help="scheduled-constant baseline: the tuned constants of a tuned_actions.json "
-        "(a full grid of speeds and slopes), interpolated at each step from the observed "
-        "command and slope",
+        "(a full grid of speeds and slopes; for ElSpiderCourse-v0, Gait-v1's), interpolated "
+        "at each step from the observed command and slope",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
     c.add_argument(

@@ -52,7 +52,8 @@ that walked at another speed compares two different tasks, and counts as no targ
 
 
 CI_LEVEL = 0.95
-"""Confidence level of the paired interval on the change against the tuned constant."""
+"""Confidence level of the paired intervals on the change against the tuned and the
+scheduled constant."""
 
 
 def paired_change_ci(

@@ -25,6 +25,7 @@ RLLIB_NAMES = {
     "ElSpiderGait-v1": "hexapod_env/ElSpiderGait-v1",
     "ElSpiderBody-v0": "hexapod_env/ElSpiderBody-v0",
     "ElSpiderBody-v1": "hexapod_env/ElSpiderBody-v1",
+    "ElSpiderCourse-v0": "hexapod_env/ElSpiderCourse-v0",
 }
 """RLlib env name -> Gymnasium id."""
 

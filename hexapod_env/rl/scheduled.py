@@ -20,6 +20,11 @@ from hexapod_env import PLANE_TASKS
 from hexapod_env.envs.task import observed
 from hexapod_env.rl.tuning import check_constant, read_tuned
 
+PLANE_TASK_KWARGS = frozenset({"qp_every"})
+"""The env kwargs a plane task's tuned constants may have been tuned with for another id's
+scheduled constant (:data:`hexapod_env.PLANE_TASKS`): how often the QP is solved changes the
+walk's energy by about 0.03 %; any other (friction, terrain, gait, motors) changes the task."""
+
 
 @dataclass(frozen=True)
 class ConstantTable:
@@ -60,7 +65,14 @@ class ConstantTable:
         if not Path(path).is_file():
             raise ValueError(f"{where}: no such file (a tuned_actions.json)")
         plane = (PLANE_TASKS[env_id],) if env_id in PLANE_TASKS else ()
-        _, rows = read_tuned(Path(path), env_id, where, also=plane)
+        tuned_on, kwargs, rows = read_tuned(Path(path), env_id, where, also=plane)
+        other = sorted(set(kwargs or {}) - PLANE_TASK_KWARGS)
+        if tuned_on != env_id and other:
+            raise ValueError(
+                f"{where}: tuned on {tuned_on} with env kwargs {other}, which change the plane "
+                f"task itself; {env_id}'s scheduled constant takes the plane task's constants "
+                f"tuned with at most {sorted(PLANE_TASK_KWARGS)} set"
+            )
         for setting, action in rows.items():
             check_constant(where, setting, action, action_space)
         speeds = tuple(sorted({s.speed for s in rows}))

@@ -72,7 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--clone-from",
         default="",
-        help="tuned_actions.json of this env id (from evaluate.py compare --tune): before PPO "
+        help="tuned_actions.json of this env id, or of Gait-v1 for ElSpiderCourse-v0 (from "
+        "evaluate.py compare --tune): before PPO "
         "trains, the fresh policy is cloned from its constants, interpolated over the commanded "
         "speed and slope; saved in <run-dir>/cloned/ (PPO only; excludes --init-from, --resume)",
     )

@@ -76,7 +76,8 @@ class TrainConfig:
             ``log_std_init`` hyperparameter applies to fresh weights only). None keeps it.
             With ``clone_from``: the cloned policy's log std (default
             :data:`CLONE_LOG_STD`).
-        clone_from: A tuned-constants file (``tuned_actions.json``) of this env id whose
+        clone_from: A tuned-constants file (``tuned_actions.json``) of this env id (or of
+            its plane task, :data:`hexapod_env.PLANE_TASKS`) whose
             scheduled constant (:mod:`hexapod_env.rl.scheduled`) the fresh policy is cloned
             from before PPO trains (:mod:`hexapod_env.rl.imitation`; "" for none).
         clone_episodes: Episodes walked for the cloning [-].

@@ -290,7 +290,7 @@ def load_tuned(
     where = f"--tuned-from {folder}: {path}"
     if not path.is_file():
         raise ValueError(f"--tuned-from {folder}: no {TUNED_FILE} there")
-    tuned_kwargs, found = read_tuned(path, env_id, where)
+    _, tuned_kwargs, found = read_tuned(path, env_id, where)
     if tuned_kwargs is None:
         raise ValueError(
             f"--tuned-from {folder}: {path} does not record the env kwargs it was tuned under "
@@ -314,9 +314,10 @@ def load_tuned(
 
 def read_tuned(
     path: Path, env_id: str, where: str, also: tuple[str, ...] = ()
-) -> tuple[dict | None, dict]:
-    """The env kwargs (None where the file does not record them) and the ``{Setting:
-    action}`` rows of a tuned-constants file, which must be of ``env_id`` or one of ``also``.
+) -> tuple[str, dict | None, dict]:
+    """The env id it was tuned on, the env kwargs (None where the file does not record them)
+    and the ``{Setting: action}`` rows of a tuned-constants file, which must be of ``env_id``
+    or one of ``also``.
 
     Raises:
         ValueError: a file that does not read or is not JSON, lacks its keys, or is of
@@ -345,7 +346,7 @@ def read_tuned(
                 f'"action"}} objects with numbers, got {r!r}'
             ) from None
         found[setting] = action
-    return data.get("env_kwargs"), found
+    return data["env_id"], data.get("env_kwargs"), found
 
 
 def check_constant(where: str, setting: Setting, action: np.ndarray, action_space) -> None:

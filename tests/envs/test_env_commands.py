@@ -222,11 +222,12 @@ def test_bad_schedules_are_refused_naming_them(value, error, match):
         ({"mean_hold": "4"}, TypeError, "mean_hold must be a real number"),
         ({"mean_hold": math.inf}, ValueError, "mean_hold must be within"),
         ({"speeds": (0.2, 0.1)}, ValueError, "RandomSpeedSteps.speeds must be .* low <= high"),
+        ({"speeds": (0.1, 0.2, 0.3)}, TypeError, "RandomSpeedSteps.speeds must be a .* range"),
         ({"speeds": (0.2, 0.2)}, ValueError, "RandomSpeedSteps.speeds must be .* low < high"),
         ({"speeds": (0.01, 0.2)}, ValueError, r"speeds must be within \[0.05, 0.5\] m/s"),
         ({"speeds": (0.1, math.nan)}, ValueError, "RandomSpeedSteps.speeds must be within"),
         ({"speeds": 0.2}, ValueError, "RandomSpeedSteps.speeds must be .* low < high"),
-        ({"speeds": "fast"}, TypeError, "RandomSpeedSteps.speeds must be a number"),
+        ({"speeds": "fast"}, TypeError, r"RandomSpeedSteps.speeds must be a \(low, high\) range"),
     ],
 )
 def test_bad_random_steps_are_refused_naming_the_field(kwargs, error, match):

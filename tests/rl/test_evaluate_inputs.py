@@ -127,3 +127,25 @@ def test_run_json_names_the_program_the_user_ran(tmp_path):
 def test_tune_seeds_outside_its_bound_are_refused(tmp_path, n):
     msg = refused(tmp_path, "--tune", "3", "--tune-seeds", n)
     assert f"--tune-seeds must be within [1, {evaluate.MAX_TUNE_SEEDS}]" in msg
+
+
+@pytest.mark.parametrize(
+    ("extra", "says"),
+    [
+        (
+            ["--env", "hexapod_env/ElSpiderCourse-v0", "--speeds", "0.175", "--slopes", "0", "10"],
+            "the setting --speeds 0.175 --slopes 10: hexapod_env/ElSpiderCourse-v0 refuses "
+            "it: slope_deg must be 0",
+        ),
+        (
+            ["--env", "hexapod_env/ElSpiderCourse-v0", "--speeds", "0.2"]
+            + ["--env-kwargs", '{"speed_schedule": true}'],  # draws from `speed`: a range
+            "the setting --speeds 0.2 --slopes 0: hexapod_env/ElSpiderCourse-v0 refuses it: "
+            "speed_schedule with",
+        ),
+    ],
+)
+def test_a_grid_the_env_refuses_is_refused_before_any_job(tmp_path, extra, says):
+    """A grid value that every job of it would fail on is refused up front, naming it."""
+    msg = refused(tmp_path, *extra)
+    assert msg.startswith(f"error: {says}"), msg

@@ -157,3 +157,22 @@ def test_the_speed_error_is_against_the_mean_command_of_a_schedule():
     (policy,) = target_rows([base, stepped])
     assert policy["speed_error_pct"] == pytest.approx(-5.0)
     assert policy["reference_speed_error_pct"] == pytest.approx(0.0)
+
+
+def test_episodes_report_their_mean_command():
+    """A held command comes back exactly (not rounded by the time weighting); a stepped one
+    as the time-weighted mean of the steps' commands."""
+    import numpy as np
+
+    from hexapod_env.envs.commands import RandomSpeedSteps
+    from hexapod_env.rl.episodes import Setting, ZeroAgent, run_episode
+
+    held = run_episode("hexapod_env/ElSpiderGait-v1", ZeroAgent((6,)), Setting(0.13, 0.0), 0, {}, 3)
+    assert held["commanded_speed"] == 0.13
+    steps = RandomSpeedSteps(mean_hold=0.8, min_hold=0.5, speeds=(0.1, 0.3))
+    kwargs = {"speed_schedule": steps}
+    stepped = run_episode(
+        "hexapod_env/ElSpiderGait-v1", ZeroAgent((6,)), Setting(0.1, 0.0), 1, kwargs, 6
+    )
+    assert 0.1 < stepped["commanded_speed"] < 0.3 and stepped["commanded_speed"] != 0.1
+    assert np.isfinite(stepped["cot"])

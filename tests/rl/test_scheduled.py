@@ -199,19 +199,29 @@ def test_evaluate_compares_the_scheduled_constant(tmp_path):
 
 def test_the_course_task_takes_the_plane_tasks_constants(tmp_path):
     """ElSpiderCourse-v0's scheduled constant is Gait-v1's tuned table (the plane task with
-    its action box); a table of another id is still refused."""
-    course = gym.make("hexapod_env/ElSpiderCourse-v0")
+    its action box), looked up at the observed command and slope; a table of another id, or
+    one tuned on another plane task, is refused."""
+    course_id, gait_id = "hexapod_env/ElSpiderCourse-v0", "hexapod_env/ElSpiderGait-v1"
+    course = gym.make(course_id)
     six = {k: v[:6] for k, v in GRID.items()}
-    gait = table_file(tmp_path, six, "hexapod_env/ElSpiderGait-v1")
-    table = ConstantTable.from_file(gait, "hexapod_env/ElSpiderCourse-v0", course.action_space)
+    gait = table_file(tmp_path, six, gait_id)
+    table = ConstantTable.from_file(gait, course_id, course.action_space)
     obs, _ = course.reset(seed=0)
     structure = course.unwrapped.observation_structure
-    speed = float(observed(obs, structure, "commanded_speed")[0])
-    slope = float(observed(obs, structure, "slope")[0])
-    np.testing.assert_allclose(
-        ScheduledAgent(table, structure).act(obs), table.action(speed, slope), atol=1e-6
-    )
+    observed(obs, structure, "commanded_speed")[0] = 0.2
+    observed(obs, structure, "slope")[0] = math.radians(10.0)  # the observation holds rad
+    expected = 0.5 * (np.array(six[(0.1, 10.0)]) + np.array(six[(0.3, 10.0)]))
+    np.testing.assert_allclose(ScheduledAgent(table, structure).act(obs), expected, atol=1e-6)
     other = table_file(tmp_path, six, "hexapod_env/ElSpiderGait-v0", name="v0.json")
     with pytest.raises(ValueError, match="not hexapod_env/ElSpiderCourse-v0 or .*Gait-v1"):
-        ConstantTable.from_file(other, "hexapod_env/ElSpiderCourse-v0", course.action_space)
+        ConstantTable.from_file(other, course_id, course.action_space)
+    rows = [{"speed": v, "slope": a, "action": act} for (v, a), act in six.items()]
+    for kwargs, ok in (({"qp_every": 4}, True), ({"friction": 0.5, "qp_every": 4}, False)):
+        path = tmp_path / "kw.json"
+        path.write_text(json.dumps({"env_id": gait_id, "env_kwargs": kwargs, "settings": rows}))
+        if ok:
+            ConstantTable.from_file(path, course_id, course.action_space)
+        else:
+            with pytest.raises(ValueError, match=r"with env kwargs \['friction'\], which change"):
+                ConstantTable.from_file(path, course_id, course.action_space)
     course.close()
