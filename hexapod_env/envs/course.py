@@ -45,23 +45,15 @@ class ElSpiderCourseEnv(ElSpiderGaitV1Env):
     - v0: first version.
     """
 
-    def __init__(
-        self,
-        *,
-        terrain="course",
-        speed=COURSE_SPEEDS,
-        speed_schedule=COURSE_SCHEDULE,
-        randomize=True,
-        observe_terrain: bool = True,
-        qp_every: int = 4,
-        **kwargs,
-    ):
-        super().__init__(
-            terrain=terrain,
-            speed=speed,
-            speed_schedule=speed_schedule,
-            randomize=randomize,
-            observe_terrain=observe_terrain,
-            qp_every=qp_every,
-            **kwargs,
-        )
+    DEFAULTS = {
+        "terrain": "course",
+        "speed": COURSE_SPEEDS,
+        "speed_schedule": COURSE_SCHEDULE,
+        "randomize": True,
+        "observe_terrain": True,
+        "qp_every": 4,
+    }
+    """The arguments whose defaults differ from Gait-v1's (the table above)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(**{**self.DEFAULTS, **kwargs})
