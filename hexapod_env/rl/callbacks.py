@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback, EvalCallback
 
 from hexapod_env.energy import cost_of_transport
 from hexapod_env.model.robot import GEOMETRY
@@ -61,6 +61,22 @@ class EnergyMetricsCallback(BaseCallback):
         for key, value in metrics.items():
             log.record_mean(f"episode/{key}", float(value))  # averaged until the next dump
         log.record("episode/count", log.name_to_count["episode/energy_J"])
+
+
+class SameEpisodesEvalCallback(EvalCallback):
+    """SB3's EvalCallback, with the eval env re-seeded with ``seed`` before each evaluation,
+    so that every evaluation walks the same episodes (the same courses, robots and command
+    steps of a randomised task) and ``best/`` is chosen by the policy, not by its luck of the
+    draw. Keyword arguments are EvalCallback's."""
+
+    def __init__(self, eval_env, seed: int, **kwargs):
+        super().__init__(eval_env, **kwargs)
+        self.seed = int(seed)
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self.eval_env.seed(self.seed)  # taken at the evaluation's first reset
+        return super()._on_step()
 
 
 class SaveBestStateCallback(BaseCallback):

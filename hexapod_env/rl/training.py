@@ -350,12 +350,13 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
 
 def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Path:
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
     from hexapod_env.rl.callbacks import (
         CheckpointWithNpzCallback,
         EnergyMetricsCallback,
+        SameEpisodesEvalCallback,
         SaveBestStateCallback,
         StopOnSignalCallback,
     )
@@ -430,8 +431,9 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         save_vecnormalize=True,
         save_replay_buffer=cfg.algo == "sac",
     )
-    best = EvalCallback(
+    best = SameEpisodesEvalCallback(
         eval_env,
+        cfg.seed + EVAL_SEED_OFFSET,
         best_model_save_path=str(run / "best"),
         log_path=str(run / "eval"),
         eval_freq=per_env(cfg.eval_freq),

@@ -598,3 +598,20 @@ def test_resume_from_a_model_into_a_new_run_folder(trained, tiny_yaml, tmp_path)
     other[other.index("--resume") + 1] = str(run / "final" / "model.zip")
     with pytest.raises(SystemExit, match="trained on hexapod_env/ElSpiderBody-v0"):
         train.main(other)
+
+
+def test_every_evaluation_walks_the_same_episodes(tmp_path):
+    """The eval env is re-seeded before each evaluation: a policy that does not change (a
+    zero learning rate, no normalisation to drift) scores the same at every evaluation, on
+    a task whose episodes differ (speed, slope and robot drawn per episode)."""
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(yaml.safe_dump({ENV: tiny_ppo(learning_rate=0.0, normalize=False)}))
+    kwargs = {"speed": [0.1, 0.3], "slope_deg": [0.0, 10.0], "randomize": True}
+    cli = args(tmp_path / "run", hp, steps=64, extra=("--eval-episodes", "2"))
+    cli[cli.index("--env-kwargs") + 1] = json.dumps(
+        {**kwargs, "qp_every": 4, "max_episode_steps": 4}
+    )
+    assert train.main(cli) == 0
+    results = np.load(tmp_path / "run" / "eval" / "evaluations.npz")["results"]
+    assert results.shape[0] >= 3 and results[0, 0] != results[0, 1]  # the episodes differ
+    np.testing.assert_array_equal(results, np.repeat(results[:1], len(results), axis=0))
