@@ -130,6 +130,10 @@ def compare(args: argparse.Namespace) -> int:
         raise SystemExit(
             f"--tune must be >= 0 and --tune-steps >= 1, got {args.tune}, {args.tune_steps}"
         )
+    if not 0 <= args.seed_offset <= MAX_SEED_OFFSET:
+        raise SystemExit(
+            f"--seed-offset must be within [0, {MAX_SEED_OFFSET}], got {args.seed_offset}"
+        )
     if not 1 <= args.tune_seeds <= MAX_TUNE_SEEDS:
         raise SystemExit(
             f"--tune-seeds must be within [1, {MAX_TUNE_SEEDS}], got {args.tune_seeds}"
@@ -203,6 +207,7 @@ def compare(args: argparse.Namespace) -> int:
                 tuned=tuned,
                 env_kwargs=env_kwargs,
                 record=record,
+                seed_offset=args.seed_offset,
             )
     except KeyboardInterrupt:
         return interrupted(out / "episodes.jsonl", "the episodes that finished")
@@ -315,6 +320,8 @@ documented comparisons use 20, and a number beyond 1000 is taken for a typo rath
 run that would go on for days."""
 MAX_TUNE_SEEDS = 100
 """Upper bound of ``compare --tune-seeds`` (training episodes per tuned-constant candidate)."""
+MAX_SEED_OFFSET = 10**8
+"""Largest ``--seed-offset`` (held-out seeds stay below 2^31 with a thousand episodes)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -401,6 +408,14 @@ def build_parser() -> argparse.ArgumentParser:
         "at each step from the observed command and slope",
     )
     c.add_argument("--max-steps", type=int, help="cap on env steps per episode (default: none)")
+    c.add_argument(
+        "--seed-offset",
+        type=int,
+        default=0,
+        help="held-out episode e walks seed 1000000 + OFFSET + e (default 0), within [0, 10^8]: "
+        "another offset gives other held-out episodes, e.g. to choose among policies on "
+        "episodes the final comparison does not use",
+    )
     c.add_argument(
         "--video",
         nargs="*",

@@ -9,6 +9,7 @@ held-out episodes per setting; results go to CSV, a Markdown table and PNG plots
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -29,6 +30,7 @@ class EpisodeJob:
     env_kwargs: dict
     max_steps: int | None = None
     video: str | None = None
+    seed_offset: int = 0
 
 
 def run_job(job: EpisodeJob) -> dict:
@@ -37,18 +39,34 @@ def run_job(job: EpisodeJob) -> dict:
         job.env_id,
         job.agent,
         job.setting,
-        HELD_OUT_SEED + job.episode,
+        HELD_OUT_SEED + job.seed_offset + job.episode,
         job.env_kwargs,
         job.max_steps,
         job.video,
     )
-    return {"agent": job.agent_name, **asdict(job.setting), "episode": job.episode, **res}
+    seed = HELD_OUT_SEED + job.seed_offset + job.episode
+    return {
+        "agent": job.agent_name,
+        **asdict(job.setting),
+        "episode": job.episode,
+        "seed": seed,
+        **res,
+    }
 
 
 def grid_jobs(
-    env_id, agents, settings, episodes, env_kwargs, max_steps, video_dir=None, video_agents=()
+    env_id,
+    agents,
+    settings,
+    episodes,
+    env_kwargs,
+    max_steps,
+    video_dir=None,
+    video_agents=(),
+    seed_offset=0,
 ) -> list[EpisodeJob]:
-    """Every (agent, setting, episode); ``baseline:<c>`` agents run under controller ``c``.
+    """Every (agent, setting, episode); ``baseline:<c>`` agents run under controller ``c``;
+    episode e walks held-out seed :data:`HELD_OUT_SEED` + ``seed_offset`` + e.
 
     An agent is either one object for every setting or a dict from Setting to object.
     Episode 0 of each agent in ``video_agents`` is filmed into ``video_dir`` in every setting.
@@ -66,7 +84,8 @@ def grid_jobs(
                 film = video_dir is not None and e == 0 and name in video_agents
                 tag = f"{name.replace(':', '-')}_v{s.speed:g}_slope{s.slope:g}.mp4"
                 video = str(Path(video_dir) / tag) if film else None
-                jobs.append(EpisodeJob(env_id, name, per_setting, s, e, kwargs, max_steps, video))
+                job = EpisodeJob(env_id, name, per_setting, s, e, kwargs, max_steps, video)
+                jobs.append(dataclasses.replace(job, seed_offset=seed_offset))
     return jobs
 
 
@@ -86,6 +105,7 @@ def evaluate(
     tune_seeds: int = 1,
     tuned: dict | None = None,
     record: dict | None = None,
+    seed_offset: int = 0,
 ) -> list[dict]:
     """Run every agent on every setting; write CSV, Markdown and plots into ``out_dir``.
 
@@ -100,6 +120,9 @@ def evaluate(
             :func:`hexapod_env.rl.tuning.tune_constant`).
         tune_seeds: Training seeds each tuned-constant candidate is scored on (their mean
             CoT: the best single constant of a setting whose episodes differ).
+        seed_offset: Added to every held-out seed: another offset walks another set of
+            held-out episodes (for example to choose among policies on episodes that the
+            final comparison does not use).
         tune_steps: Env steps of each of those episodes (None: the env's episode length;
             capped by ``max_steps``).
         tuned: Tuned constants found earlier (``{Setting: action}``, see
@@ -140,7 +163,15 @@ def evaluate(
         agents["tuned_constant"] = {s: ConstantAgent(a) for s, a in tuned.items()}
     videos = (out_dir / "videos").resolve()
     jobs = grid_jobs(
-        env_id, agents, settings, episodes, env_kwargs, max_steps, videos, tuple(video_agents)
+        env_id,
+        agents,
+        settings,
+        episodes,
+        env_kwargs,
+        max_steps,
+        videos,
+        tuple(video_agents),
+        seed_offset,
     )
     log = (out_dir / "episodes.jsonl").open("a")
 

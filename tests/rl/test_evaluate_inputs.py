@@ -149,3 +149,23 @@ def test_a_grid_the_env_refuses_is_refused_before_any_job(tmp_path, extra, says)
     """A grid value that every job of it would fail on is refused up front, naming it."""
     msg = refused(tmp_path, *extra)
     assert msg.startswith(f"error: {says}"), msg
+
+
+@pytest.mark.parametrize("offset", ["-1", str(10**8 + 1)])
+def test_a_seed_offset_outside_its_bound_is_refused(tmp_path, offset):
+    assert refused(tmp_path, "--seed-offset", offset).startswith("--seed-offset must be within")
+
+
+def test_a_seed_offset_walks_other_held_out_episodes(tmp_path):
+    """Episode e walks seed 1,000,000 + offset + e, recorded in each row."""
+    rows = {}
+    for offset in (0, 7):
+        out = tmp_path / f"o{offset}"
+        cli = [*CLI, "--episodes", "2", "--seed-offset", str(offset), "--out", str(out)]
+        assert evaluate.main(cli) == 0
+        lines = (out / "episodes.jsonl").read_text().splitlines()
+        baseline = [r for r in map(json.loads, lines) if r["agent"] == "baseline:energy"]
+        rows[offset] = sorted((r["episode"], r["seed"], r["cot"]) for r in baseline)
+    assert [s for _, s, _ in rows[0]] == [1_000_000, 1_000_001]
+    assert [s for _, s, _ in rows[7]] == [1_000_007, 1_000_008]
+    assert rows[0][0][2] != rows[7][0][2]  # another reset: another first step
