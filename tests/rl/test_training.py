@@ -354,7 +354,12 @@ def test_a_search_over_several_seeds_scores_the_mean_cot_and_needs_every_episode
         seen.append(seed)
         fell = seed == 1 and a[0] >= -0.5
         cot = 1.0 + float(np.abs(a).sum()) + seed
-        return {"fell": fell, "achieved_speed": setting.speed, "cot": cot}
+        return {
+            "fell": fell,
+            "achieved_speed": setting.speed,
+            "commanded_speed": setting.speed,
+            "cot": cot,
+        }
 
     monkeypatch.setattr(tu, "run_episode", fake)
     one = tu.tune_constant(ENV, Setting(0.1, 0.0), {}, candidates=18, seed=0, steps=1)
@@ -389,7 +394,12 @@ def test_tuned_constant_search_ranks_infeasible_candidates_by_violation(monkeypa
     def episode(env_id, agent, setting, seed, kw, steps):
         a = float(agent.act(None)[0])
         speed = setting.speed * (1.0 - 0.5 * max(0.5 - a, 0.0))
-        return {"fell": False, "achieved_speed": speed, "cot": 1.0 - 0.1 * a}
+        return {
+            "fell": False,
+            "achieved_speed": speed,
+            "commanded_speed": setting.speed,
+            "cot": 1.0 - 0.1 * a,
+        }
 
     monkeypatch.setattr(ev, "run_episode", episode)
     monkeypatch.setattr(ev, "SCAN_LEVELS", ())  # CMA-ES alone
@@ -409,7 +419,12 @@ def test_coordinate_scan_combines_the_best_level_of_each_component(monkeypatch):
         a = agent.act(None).astype(float)
         calls.append(a)
         cot = 1.0 - 0.1 * a[0] + 0.05 * a[1] - 0.02 * a[2]
-        return {"fell": a[1] <= -1.0, "achieved_speed": setting.speed, "cot": cot}
+        return {
+            "fell": a[1] <= -1.0,
+            "achieved_speed": setting.speed,
+            "commanded_speed": setting.speed,
+            "cot": cot,
+        }
 
     monkeypatch.setattr(tu, "run_episode", episode)
     n = 4  # the body env's action size
