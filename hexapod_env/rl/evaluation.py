@@ -162,17 +162,8 @@ def evaluate(
         save_tuned(out_dir, env_id, tuned, env_kwargs, tune_seeds)
         agents["tuned_constant"] = {s: ConstantAgent(a) for s, a in tuned.items()}
     videos = (out_dir / "videos").resolve()
-    jobs = grid_jobs(
-        env_id,
-        agents,
-        settings,
-        episodes,
-        env_kwargs,
-        max_steps,
-        videos,
-        tuple(video_agents),
-        seed_offset,
-    )
+    extra = {"video_dir": videos, "video_agents": tuple(video_agents), "seed_offset": seed_offset}
+    jobs = grid_jobs(env_id, agents, settings, episodes, env_kwargs, max_steps, **extra)
     log = (out_dir / "episodes.jsonl").open("a")
 
     def keep(i: int, row: dict) -> None:
