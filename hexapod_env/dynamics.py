@@ -237,11 +237,11 @@ def make_dynamics(backend: str, model: mujoco.MjModel):
 
 def jacobian_inputs(dynamics: MujocoDynamics, stance: tuple[int, ...]) -> tuple[np.ndarray, ...]:
     """The index arrays :func:`foot_jacobians` takes for the stance legs (indices) of
-    ``dynamics``' model: ``(foot sites, legs, chains, roots)``, int64 (for a compiled caller
-    that evaluates J_c itself, as :meth:`MujocoDynamics.compute` does).
+    ``dynamics``' model: ``(foot sites, legs, chains, roots)``, int64 copies (for a compiled
+    caller that evaluates J_c itself, as :meth:`MujocoDynamics.compute` does).
 
     Raises:
         ValueError: a stance index outside [0, 6).
     """
     sites, legs = dynamics._stance_arrays(stance)
-    return sites, legs, dynamics._chains, dynamics._roots
+    return sites.copy(), legs.copy(), dynamics._chains.copy(), dynamics._roots.copy()

@@ -110,5 +110,7 @@ def test_mujoco_dynamics_keeps_the_kernel_inputs_private(flat_model):
     sites, legs, chains, roots = jacobian_inputs(dynamics, stance)
     foot_jacobians(data.cdof, data.subtree_com, data.site_xpos, sites, legs, chains, roots, jc)
     np.testing.assert_array_equal(jc, dynamics.compute(data, stance).Jc)
+    chains[:] = 0  # copies: the caller cannot change the dynamics through them
+    np.testing.assert_array_equal(jc, dynamics.compute(data, stance).Jc)
     with pytest.raises(ValueError, match="stance must hold leg indices"):
         jacobian_inputs(dynamics, (0, 7))
