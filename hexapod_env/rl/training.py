@@ -221,11 +221,17 @@ def clone_table(cfg: TrainConfig):
         env.close()
 
 
-def clone_into(cfg: TrainConfig, table, model, env, run: Path) -> None:
+def clone_into(cfg: TrainConfig, table, model, env, run: Path, received: list[int]) -> None:
     """Clone ``table``'s scheduled constant into ``model`` on the training ``env``
     (:func:`~hexapod_env.rl.imitation.clone_schedule`), and save the cloned policy, its
     statistics and ``clone.json`` in ``<run>/cloned/``, where ``--init-from`` and the
-    evaluation take it as any model."""
+    evaluation take it as any model.
+
+    A signal flagged in ``received`` (:func:`stop_on_signals`) during the walk stops it after
+    the vector step under way, with the workers idle (a step's results half read would
+    leave them unable to close), by :class:`InterruptedRunError`; one during the fit lets the
+    fit end, and the run then stops as training begins, with the clone saved.
+    """
     from stable_baselines3.common.vec_env import VecNormalize
 
     from hexapod_env.rl.imitation import clone_schedule
@@ -238,7 +244,16 @@ def clone_into(cfg: TrainConfig, table, model, env, run: Path) -> None:
         from tqdm import tqdm
 
         bar = tqdm(desc="cloning", unit="step")
-    progress = None if bar is None else lambda steps: bar.update(steps - bar.n)
+
+    def progress(steps: int) -> None:
+        if received:
+            name = signal.Signals(received[0]).name
+            raise InterruptedRunError(
+                received[0], f"{name} before training started: nothing to save"
+            )
+        if bar is not None:
+            bar.update(steps - bar.n)
+
     agent = ScheduledAgent(table, structure)
     report = clone_schedule(model, env, agent, cfg.clone_episodes, log_std, cfg.seed, progress)
     if bar is not None:
@@ -400,8 +415,8 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
             )
             env, eval_env = normalise(cfg, env, eval_env)
             model = build_model(cfg, env, run / "tb")
-            if table is not None:
-                clone_into(cfg, table, model, env, run)
+        if table is not None:  # a signal stops the walk between vector steps
+            clone_into(cfg, table, model, env, run, received)
     except Exception:  # bad files or a signal before training: no half-made run left behind
         for e in (env, eval_env):
             if e is not None:
