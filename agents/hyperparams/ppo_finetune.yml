@@ -17,3 +17,16 @@ hexapod_env/ElSpiderCourse-v0:
   clip_range: 0.1
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
+hexapod_env/ElSpiderBody-v1:  # the same gentle steps for the cloned Body-v1 policy (ppo.yml's network)
+  n_envs: 2
+  normalize: true
+  policy: MlpPolicy
+  n_steps: 1024           # per env; one env step = 0.1 s
+  batch_size: 256
+  n_epochs: 5
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 3.0e-5
+  clip_range: 0.1
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.0}
