@@ -60,9 +60,7 @@ class RandomSpeedSteps:
                 f"RandomSpeedSteps.speeds must be a (low, high) range with low < high within "
                 f"[{MIN_SPEED:g}, {MAX_SPEED:g}] m/s, got {self.speeds!r}"
             )
-            if is_real(self.speeds):
-                raise ValueError(where)
-            try:
+            try:  # a number reads as (v, v), refused below as no range
                 lo, hi = real_range(
                     "RandomSpeedSteps.speeds", self.speeds, MIN_SPEED, MAX_SPEED, "m/s"
                 )

@@ -9,7 +9,6 @@ held-out episodes per setting; results go to CSV, a Markdown table and PNG plots
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -35,16 +34,10 @@ class EpisodeJob:
 
 def run_job(job: EpisodeJob) -> dict:
     """The row of one episode job (with its ``power_trace``)."""
-    res = run_episode(
-        job.env_id,
-        job.agent,
-        job.setting,
-        HELD_OUT_SEED + job.seed_offset + job.episode,
-        job.env_kwargs,
-        job.max_steps,
-        job.video,
-    )
     seed = HELD_OUT_SEED + job.seed_offset + job.episode
+    res = run_episode(
+        job.env_id, job.agent, job.setting, seed, job.env_kwargs, job.max_steps, job.video
+    )
     return {
         "agent": job.agent_name,
         **asdict(job.setting),
@@ -84,8 +77,8 @@ def grid_jobs(
                 film = video_dir is not None and e == 0 and name in video_agents
                 tag = f"{name.replace(':', '-')}_v{s.speed:g}_slope{s.slope:g}.mp4"
                 video = str(Path(video_dir) / tag) if film else None
-                job = EpisodeJob(env_id, name, per_setting, s, e, kwargs, max_steps, video)
-                jobs.append(dataclasses.replace(job, seed_offset=seed_offset))
+                job = (env_id, name, per_setting, s, e, kwargs, max_steps, video, seed_offset)
+                jobs.append(EpisodeJob(*job))
     return jobs
 
 

@@ -10,6 +10,7 @@ policy as a warm start.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -87,6 +88,12 @@ class ConstantTable:
         grid = np.array([[by_pair[(v, a)] for a in slopes] for v in speeds], float)
         return cls(env_id, speeds, slopes, grid, str(path))
 
+    @functools.cached_property
+    def _padded(self) -> np.ndarray:
+        """:attr:`actions` with its last row and column repeated, so that a one-point axis
+        (weight 0 on the copy) interpolates as any other."""
+        return np.pad(self.actions, ((0, 1), (0, 1), (0, 0)), mode="edge")
+
     def action(self, speed: float, slope_deg: float) -> np.ndarray:
         """The interpolated action at a command [m/s] and slope [deg]; outside the grid the
         nearest edge's (no extrapolation).
@@ -98,9 +105,7 @@ class ConstantTable:
             raise ValueError(f"speed and slope must be finite, got {speed!r}, {slope_deg!r}")
         i, u = _cell(self.speeds, speed)
         j, w = _cell(self.slopes, slope_deg)
-        # The grid with its last row and column repeated, so that a one-point axis (weight 0
-        # on the copy) interpolates as any other.
-        a = np.pad(self.actions, ((0, 1), (0, 1), (0, 0)), mode="edge")
+        a = self._padded
         lo = (1 - w) * a[i, j] + w * a[i, j + 1]
         hi = (1 - w) * a[i + 1, j] + w * a[i + 1, j + 1]
         return ((1 - u) * lo + u * hi).astype(np.float32)

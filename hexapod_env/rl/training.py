@@ -147,6 +147,13 @@ def stop_on_signals():
             signal.signal(sig, old)
 
 
+def stopped_before_training(signum: int) -> InterruptedRunError:
+    """The error of a run stopped by signal ``signum`` before PPO's first step (nothing to
+    save)."""
+    name = signal.Signals(signum).name
+    return InterruptedRunError(signum, f"{name} before training started: nothing to save")
+
+
 @contextmanager
 def abort_on_signals(received: list[int]):
     """While inside (in the main thread, within :func:`stop_on_signals`): SIGINT / SIGTERM
@@ -156,8 +163,7 @@ def abort_on_signals(received: list[int]):
     import threading
 
     def abort(signum):
-        name = signal.Signals(signum).name
-        raise InterruptedRunError(signum, f"{name} before training started: nothing to save")
+        raise stopped_before_training(signum)
 
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -247,10 +253,7 @@ def clone_into(cfg: TrainConfig, table, model, env, run: Path, received: list[in
 
     def progress(steps: int) -> None:
         if received:
-            name = signal.Signals(received[0]).name
-            raise InterruptedRunError(
-                received[0], f"{name} before training started: nothing to save"
-            )
+            raise stopped_before_training(received[0])
         if bar is not None:
             bar.update(steps - bar.n)
 
