@@ -66,44 +66,55 @@ class PolicyAgent:
             raise ValueError(f"model_path {self.model_path} does not exist")
         if self.vecnormalize_path is not None and not self.vecnormalize_path.is_file():
             raise ValueError(f"vecnormalize_path {self.vecnormalize_path} does not exist")
-        self.model = self.norm = None
+        self.model = self.norm = self.residual = None
 
     def __getstate__(self) -> dict:
-        return {**self.__dict__, "model": None, "norm": None}
+        return {**self.__dict__, "model": None, "norm": None, "residual": None}
 
     def __repr__(self) -> str:
         return f"PolicyAgent({str(self.model_path)!r})"
 
-    def check(self, obs_shape=None, action_shape=None) -> None:
+    def check(self, obs_shape=None, action_shape=None, env_id=None, structure=None) -> None:
         """Load the model and statistics once (then drop them); ValueError naming a bad file,
-        or a model whose observations or actions do not have the env's shapes."""
+        a model whose observations or actions do not have the env's shapes, or a residual
+        policy (:mod:`hexapod_env.rl.residual`) of another env id or observation layout
+        (checked where ``env_id`` and ``structure``, the env's
+        ``observation_structure``, are given)."""
         from hexapod_env.rl.model_files import check_policy_files, load_model
+        from hexapod_env.rl.residual import residual_of
 
         check_policy_files(self.model_path, self.vecnormalize_path, obs_shape)
+        model = load_model(self.model_path)
         if action_shape is not None:
-            got = tuple(load_model(self.model_path).action_space.shape)
+            got = tuple(model.action_space.shape)
             if got != tuple(action_shape):
                 raise ValueError(
                     f"model {self.model_path} acts with shape {got}, the env {tuple(action_shape)}"
                 )
+        residual = residual_of(model, f"model {self.model_path}")
+        if residual is not None and env_id is not None and structure is not None:
+            residual.check_env(env_id, structure, f"model {self.model_path}")
 
     def _load(self) -> None:
         import torch
 
         from hexapod_env.rl.model_files import load_model, load_statistics
+        from hexapod_env.rl.residual import residual_of
 
         torch.set_num_threads(1)
         self.model = load_model(self.model_path)
+        self.residual = residual_of(self.model, f"model {self.model_path}")
         if self.vecnormalize_path is not None:
             self.norm = load_statistics(self.vecnormalize_path)
 
     def act(self, obs):
+        """The policy's deterministic action for an observation as the env gives it (a
+        residual policy's correction added to its scheduled constant)."""
         if self.model is None:
             self._load()
-        if self.norm is not None:
-            obs = self.norm.normalize_obs(obs)
-        action, _ = self.model.predict(obs, deterministic=True)
-        return action
+        seen = self.norm.normalize_obs(obs) if self.norm is not None else obs
+        action, _ = self.model.predict(seen, deterministic=True)
+        return action if self.residual is None else self.residual.action(obs, action)
 
 
 def run_episode(

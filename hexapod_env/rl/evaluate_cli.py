@@ -141,7 +141,7 @@ def compare(args: argparse.Namespace) -> int:
     if model.exists():
         agents["policy"] = policy_agent(model, args.vecnormalize, args.no_vecnormalize)
         try:  # before any episode: a bad file must not cost a grid of baselines
-            agents["policy"].check(obs_shape, shape)
+            agents["policy"].check(obs_shape, shape, args.env, probe_structure)
         except ValueError as e:
             raise SystemExit(f"error: {e}") from None
     elif args.model:

@@ -11,6 +11,7 @@ policy as a warm start.
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ import numpy as np
 
 from hexapod_env import PLANE_TASKS
 from hexapod_env.envs.task import observed
-from hexapod_env.rl.tuning import check_constant, read_tuned
+from hexapod_env.rl.tuning import check_constant, parse_tuned
 
 PLANE_TASK_KWARGS = frozenset({"qp_every"})
 """The env kwargs a plane task's tuned constants may have been tuned with for another id's
@@ -65,8 +66,20 @@ class ConstantTable:
         where = f"{flag} {path}"
         if not Path(path).is_file():
             raise ValueError(f"{where}: no such file (a tuned_actions.json)")
+        try:
+            data = json.loads(Path(path).read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise ValueError(f"{where} is not JSON (or does not read): {e}") from None
+        return cls.from_record(data, env_id, action_space, where, str(path))
+
+    @classmethod
+    def from_record(
+        cls, data, env_id: str, action_space, where: str, source: str = ""
+    ) -> ConstantTable:
+        """:meth:`from_file` of a tuned-constants record already read (a dict as the file
+        holds it, or :meth:`as_record`'s); ``where`` starts every error message."""
         plane = (PLANE_TASKS[env_id],) if env_id in PLANE_TASKS else ()
-        tuned_on, kwargs, rows = read_tuned(Path(path), env_id, where, also=plane)
+        tuned_on, kwargs, rows = parse_tuned(data, env_id, where, also=plane)
         other = sorted(set(kwargs or {}) - PLANE_TASK_KWARGS)
         if tuned_on != env_id and other:
             raise ValueError(
@@ -86,7 +99,23 @@ class ConstantTable:
                 f"slopes {list(slopes)}; missing (speed, slope) {holes}"
             )
         grid = np.array([[by_pair[(v, a)] for a in slopes] for v in speeds], float)
-        return cls(env_id, speeds, slopes, grid, str(path))
+        return cls(env_id, speeds, slopes, grid, source)
+
+    def as_record(self) -> dict:
+        """The table as a tuned-constants record of :attr:`env_id` (plain JSON types), which
+        :meth:`from_record` reads back to the same table."""
+        rows = [
+            {"speed": v, "slope": a, "action": self.actions[i, j].tolist()}
+            for i, v in enumerate(self.speeds)
+            for j, a in enumerate(self.slopes)
+        ]
+        return {"env_id": self.env_id, "settings": rows}
+
+    def zeroed(self) -> ConstantTable:
+        """The same grid with every action zero (a residual's own scheduled correction)."""
+        return ConstantTable(
+            self.env_id, self.speeds, self.slopes, np.zeros_like(self.actions), self.source
+        )
 
     @functools.cached_property
     def _padded(self) -> np.ndarray:

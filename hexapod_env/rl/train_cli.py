@@ -67,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="with --init-from (PPO): reset the policy's log std to this value in [-5, 1], "
         "so that fine-tuning explores again (default: keep the warm start's); with "
-        "--clone-from: the cloned policy's (default -1.6)",
+        "--clone-from: the cloned policy's, with --residual-of the correction's (default -1.6)",
     )
     p.add_argument(
         "--clone-from",
@@ -81,7 +81,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--clone-episodes",
         type=int,
         default=32,
-        help="episodes walked for --clone-from (default 32)",
+        help="episodes walked for --clone-from, or for --residual-of's value warm-up (default 32)",
+    )
+    p.add_argument(
+        "--residual-of",
+        default="",
+        help="tuned_actions.json (as --clone-from): train a residual policy, whose action is "
+        "that scheduled constant plus a learned correction of at most --residual-scale per "
+        "entry; it starts with zero correction, after a value warm-up over --clone-episodes "
+        "episodes saved in <run-dir>/cloned/ (PPO only; excludes --clone-from, --init-from, "
+        "--resume)",
+    )
+    p.add_argument(
+        "--residual-scale",
+        type=float,
+        default=0.25,
+        help="with --residual-of: the largest correction of each action entry, in (0, 2] "
+        "(default 0.25)",
     )
     p.add_argument(
         "--resume",
@@ -224,6 +240,8 @@ def main(argv=None) -> int:
             init_log_std=args.init_log_std,
             clone_from=args.clone_from,
             clone_episodes=args.clone_episodes,
+            residual_of=args.residual_of,
+            residual_scale=args.residual_scale,
             progress=not args.no_progress,
         )
         from hexapod_env.experiments.provenance import program_name

@@ -19,6 +19,7 @@ and :class:`InterruptedRunError` says so; a second signal during the saving is i
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 import signal
@@ -37,6 +38,7 @@ from hexapod_env.rl.model_files import (
     save_npz_beside,
     verify_manifest,
 )
+from hexapod_env.rl.residual import RESIDUAL_ATTRIBUTE
 from hexapod_env.rl.run_folder import (
     check_resume,
     keep_final,
@@ -54,6 +56,7 @@ from hexapod_env.rl.training_config import (
     check_env_id,
     check_env_kwargs,
     check_init_log_std,
+    check_residual,
     load_hyperparams,
 )
 
@@ -102,8 +105,21 @@ def start_worker_server() -> None:
         signal.signal(signal.SIGINT, previous)
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool):
-    """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1)."""
+def _wrapped(env, residual, in_worker: bool):
+    """Each env of a training VecEnv: in a worker, deaf to the stop signals
+    (:func:`ignore_stop_signals`); for a residual policy, in its
+    :class:`~hexapod_env.rl.residual.ResidualAction`."""
+    from hexapod_env.rl.residual import wrap_residual
+
+    return wrap_residual(ignore_stop_signals(env) if in_worker else env, residual)
+
+
+def make_vec_env(
+    env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc: bool, residual=None
+):
+    """A Monitor-wrapped VecEnv (SubprocVecEnv when ``subproc`` and n_envs > 1), of a
+    residual policy's actions where ``residual`` (a :class:`~hexapod_env.rl.residual.Residual`)
+    is given."""
     from stable_baselines3.common.env_util import make_vec_env as sb3_make
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -119,7 +135,7 @@ def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict, subproc:
         env_kwargs=env_kwargs,
         vec_env_cls=SubprocVecEnv if sub else DummyVecEnv,
         vec_env_kwargs={"start_method": WORKER_START_METHOD} if sub else None,
-        wrapper_class=ignore_stop_signals if sub else None,
+        wrapper_class=functools.partial(_wrapped, residual=residual, in_worker=sub),
     )
 
 
@@ -227,11 +243,15 @@ def clone_table(cfg: TrainConfig):
         env.close()
 
 
-def clone_into(cfg: TrainConfig, table, model, env, run: Path, received: list[int]) -> None:
+def clone_into(
+    cfg: TrainConfig, table, model, env, run: Path, received: list[int], residual: bool = False
+) -> None:
     """Clone ``table``'s scheduled constant into ``model`` on the training ``env``
     (:func:`~hexapod_env.rl.imitation.clone_schedule`), and save the cloned policy, its
     statistics and ``clone.json`` in ``<run>/cloned/``, where ``--init-from`` and the
-    evaluation take it as any model.
+    evaluation take it as any model. For a ``residual`` policy (``table`` all zeros, ``env``
+    of the residual's actions) this is the value warm-up, and the correction is then set to
+    zero exactly (:func:`~hexapod_env.rl.residual.zero_correction`).
 
     A signal flagged in ``received`` (:func:`stop_on_signals`) during the walk stops it after
     the vector step under way, with the workers idle (a step's results half read would
@@ -259,6 +279,10 @@ def clone_into(cfg: TrainConfig, table, model, env, run: Path, received: list[in
 
     agent = ScheduledAgent(table, structure)
     report = clone_schedule(model, env, agent, cfg.clone_episodes, log_std, cfg.seed, progress)
+    if residual:
+        from hexapod_env.rl.residual import zero_correction
+
+        zero_correction(model.policy)
     if bar is not None:
         bar.close()
     out = run / "cloned"
@@ -268,11 +292,53 @@ def clone_into(cfg: TrainConfig, table, model, env, run: Path, received: list[in
         env.save(str(out / "vecnormalize.pkl"))
         save_npz_beside(env, out / "vecnormalize.pkl")
     (out / "clone.json").write_text(json.dumps(report.as_dict(), indent=2))
+    what = "warmed up the value of the residual on" if residual else "cloned"
     print(
-        f"cloned {table.source}: {report.episodes} episodes, {report.env_steps} env steps, "
+        f"{what} {table.source}: {report.episodes} episodes, {report.env_steps} env steps, "
         f"action RMSE {report.action_rmse:.3g}, {report.wall_s:.0f} s; saved {out}/",
         file=sys.stderr,
     )
+
+
+def start_residual(cfg: TrainConfig):
+    """The :class:`~hexapod_env.rl.residual.Residual` a run trains on, read before anything
+    of the run is made: ``--residual-of``'s, else the one recorded in the ``--resume`` or
+    ``--init-from`` model, else None (a plain policy).
+
+    Raises:
+        ValueError: naming the flag and the file: a table that does not fit the env, or a
+            model's residual of another env.
+    """
+    import gymnasium as gym
+
+    from hexapod_env.rl.residual import RESIDUAL_ATTRIBUTE, Residual
+    from hexapod_env.rl.scheduled import ConstantTable
+
+    env = gym.make(cfg.env_id, **cfg.env_kwargs)
+    try:
+        space, structure = env.action_space, env.unwrapped.observation_structure
+    finally:
+        env.close()
+    if cfg.residual_of:
+        table = ConstantTable.from_file(cfg.residual_of, cfg.env_id, space, "--residual-of")
+        return Residual(cfg.env_id, table, cfg.residual_scale, structure)
+    flag, start = ("--resume", cfg.resume) if cfg.resume else ("--init-from", cfg.init_from)
+    if not start:
+        return None
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    where = f"{flag} {start}"
+    try:
+        data, _, _ = load_from_zip_file(start, load_data=True, device="cpu")
+    except Exception as e:  # noqa: BLE001 - an edited data entry fails in many ways
+        msg = f"{where}: its data entry does not load: {type(e).__name__}: {e}"
+        raise ValueError(msg) from None
+    record = (data or {}).get(RESIDUAL_ATTRIBUTE)
+    if record is None:
+        return None
+    residual = Residual.from_record(record, space, where)
+    residual.check_env(cfg.env_id, structure, where)
+    return residual
 
 
 def check_start_model(flag: str, model_zip: Path) -> None:
@@ -392,6 +458,7 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
     if cfg.resume and cfg.init_from:
         raise ValueError("--resume and --init-from exclude each other")
     check_clone(cfg)
+    check_residual(cfg)
     for flag, start in (("--resume", cfg.resume), ("--init-from", cfg.init_from)):
         if start:
             check_start_model(flag, Path(start))
@@ -403,6 +470,7 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         raise ValueError(f"run folder {run} exists; pick a new --run-dir (or --resume)")
     check_env_kwargs(cfg.env_id, cfg.env_kwargs)
     table = clone_table(cfg) if cfg.clone_from else None
+    residual = start_residual(cfg)
     created = not run.exists()
     try:
         run.mkdir(parents=True, exist_ok=True)
@@ -412,14 +480,20 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
     env = eval_env = None
     try:
         with abort_on_signals(received):  # nothing trained yet: a signal ends it at once
-            env = make_vec_env(cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True)
+            env = make_vec_env(
+                cfg.env_id, n_envs, cfg.seed, cfg.env_kwargs, subproc=True, residual=residual
+            )
             eval_env = make_vec_env(
-                cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False
+                cfg.env_id, 1, cfg.seed + EVAL_SEED_OFFSET, cfg.env_kwargs, False, residual
             )
             env, eval_env = normalise(cfg, env, eval_env)
             model = build_model(cfg, env, run / "tb")
+            if residual is not None:  # saved with every model, read back by residual_of
+                setattr(model, RESIDUAL_ATTRIBUTE, residual.as_record())
         if table is not None:  # a signal stops the walk between vector steps
             clone_into(cfg, table, model, env, run, received)
+        elif cfg.residual_of:  # the value warm-up, then zero correction exactly
+            clone_into(cfg, residual.table.zeroed(), model, env, run, received, residual=True)
     except Exception:  # bad files or a signal before training: no half-made run left behind
         for e in (env, eval_env):
             if e is not None:
@@ -433,6 +507,7 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         "resume": cfg.resume or None,
         "init_from": cfg.init_from or None,
         "clone_from": cfg.clone_from or None,
+        "residual_of": cfg.residual_of or None,
     }
     if cfg.resume:  # the statistics that were loaded with it
         starts["resume_vecnormalize"] = vecnormalize_for(Path(cfg.resume))

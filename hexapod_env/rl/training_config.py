@@ -75,12 +75,19 @@ class TrainConfig:
             (a warm start otherwise keeps the source's, which PPO has shrunk; the
             ``log_std_init`` hyperparameter applies to fresh weights only). None keeps it.
             With ``clone_from``: the cloned policy's log std (default
-            :data:`CLONE_LOG_STD`).
+            :data:`CLONE_LOG_STD`); with ``residual_of``, the correction's (its noise in
+            action units is ``residual_scale`` times its std).
         clone_from: A tuned-constants file (``tuned_actions.json``) of this env id (or of
             its plane task, :data:`hexapod_env.PLANE_TASKS`) whose
             scheduled constant (:mod:`hexapod_env.rl.scheduled`) the fresh policy is cloned
             from before PPO trains (:mod:`hexapod_env.rl.imitation`; "" for none).
-        clone_episodes: Episodes walked for the cloning [-].
+        clone_episodes: Episodes walked for the cloning [-], or for a residual policy's
+            value warm-up.
+        residual_of: A tuned-constants file (as ``clone_from``) whose scheduled constant the
+            policy learns a correction of (:mod:`hexapod_env.rl.residual`; "" for a plain
+            policy). The fresh policy starts with zero correction, after its value function
+            was fitted on ``clone_episodes`` episodes of the scheduled constant.
+        residual_scale: Largest correction of each action entry [action units], in (0, 2].
         progress: Show a progress bar.
     """
 
@@ -100,6 +107,8 @@ class TrainConfig:
     init_log_std: float | None = None
     clone_from: str = ""
     clone_episodes: int = 32
+    residual_of: str = ""
+    residual_scale: float = 0.25
     progress: bool = True
 
 
@@ -218,8 +227,10 @@ def check_init_log_std(cfg: TrainConfig) -> None:
     value = cfg.init_log_std
     if value is None:
         return
-    if not (cfg.init_from or cfg.clone_from) or cfg.algo != "ppo":
-        raise ValueError("--init-log-std needs --init-from or --clone-from, and --algo ppo")
+    if not (cfg.init_from or cfg.clone_from or cfg.residual_of) or cfg.algo != "ppo":
+        raise ValueError(
+            "--init-log-std needs --init-from, --clone-from or --residual-of, and --algo ppo"
+        )
     lo, hi = LOG_STD_RANGE
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ValueError(f"--init-log-std must be within [{lo}, {hi}], got {value!r}")
@@ -235,6 +246,27 @@ def check_clone(cfg: TrainConfig) -> None:
         raise ValueError("--clone-from starts fresh weights: it excludes --resume and --init-from")
     if cfg.algo != "ppo":
         raise ValueError(f"--clone-from needs --algo ppo, got {cfg.algo!r}")
+
+
+def check_residual(cfg: TrainConfig) -> None:
+    """Raise ValueError for a ``residual_of`` with another start, with ``clone_from`` or with
+    another algorithm than PPO, or for a residual scale outside (0, 2] (the file itself is
+    read, and refused, by :meth:`~hexapod_env.rl.scheduled.ConstantTable.from_file`)."""
+    from hexapod_env.rl.residual import check_scale
+
+    if not cfg.residual_of:
+        return
+    if cfg.resume or cfg.init_from or cfg.clone_from:
+        raise ValueError(
+            "--residual-of starts a fresh residual policy: it excludes --resume, --init-from "
+            "and --clone-from (a residual model resumed or warm-started keeps its own residual)"
+        )
+    if cfg.algo != "ppo":
+        raise ValueError(f"--residual-of needs --algo ppo, got {cfg.algo!r}")
+    try:
+        check_scale(cfg.residual_scale)
+    except ValueError as e:
+        raise ValueError(f"--residual-scale: {e}") from None
 
 
 def check_env_id(env_id: str) -> None:

@@ -327,6 +327,19 @@ def read_tuned(
         data = json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ValueError(f"{where} is not JSON (or does not read): {e}") from None
+    return parse_tuned(data, env_id, where, also)
+
+
+def parse_tuned(
+    data, env_id: str, where: str, also: tuple[str, ...] = ()
+) -> tuple[str, dict | None, dict]:
+    """:func:`read_tuned` of a tuned-constants record already read (a dict, as the file holds
+    it).
+
+    Raises:
+        ValueError: not such a record, or one of another env id; the message starts with
+            ``where``.
+    """
     if not isinstance(data, dict) or not isinstance(data.get("env_id"), str):
         raise ValueError(f'{where} is not a tuned-constants file (no "env_id")')
     if data["env_id"] != env_id and data["env_id"] not in also:
