@@ -181,3 +181,19 @@ def test_a_resume_into_a_new_folder_has_config_json(tmp_path, tiny):
     assert train.main([*common, "--run-dir", str(first), "--resume", str(latest)]) == 0
     assert (first / "config.json").read_text() == before
     assert (first / "config-resume-1.json").is_file()
+
+
+@pytest.mark.parametrize("name", ["ppo.yml", "sac.yml", "ppo_finetune.yml", "ppo_residual.yml"])
+def test_every_shipped_hyperparameter_file_loads_for_each_id_it_names(name):
+    import gymnasium as gym
+    import yaml
+
+    from hexapod_env.rl.training_config import HYPERPARAM_DIR, load_hyperparams
+
+    path = HYPERPARAM_DIR / name
+    ids = list(yaml.safe_load(path.read_text()))
+    assert ids, f"{name} names no env id"
+    algo = "sac" if name.startswith("sac") else "ppo"
+    for env_id in ids:
+        assert env_id in gym.registry, f"{name}: {env_id} is not registered"
+        assert load_hyperparams(env_id, algo, str(path))["n_envs"] >= 1
