@@ -219,3 +219,21 @@ def test_residual_of_a_bad_file_leaves_no_run_folder(tmp_path):
     with pytest.raises(SystemExit, match=f"--residual-of {path}: its settings must form"):
         train.main(cli)
     assert not run.exists()
+
+
+def test_the_shipped_body_policy_acts_as_its_scheduled_constant(body):
+    """What its README says: a residual policy of its folder's tuned_actions.json whose
+    correction is zero, so it acts as that scheduled constant exactly."""
+    from hexapod_env.resources import AGENTS
+
+    folder = AGENTS / "pretrained" / "ElSpiderBody-v1"
+    agent = _agent(folder)
+    table = ConstantTable.from_file(folder / "tuned_actions.json", BODY, body.action_space)
+    scheduled = ScheduledAgent(table, body.unwrapped.observation_structure)
+    obs, _ = body.reset(seed=2)
+    for _ in range(3):
+        action = agent.act(obs)
+        np.testing.assert_array_equal(action, scheduled.act(obs))
+        obs, *_ = body.step(action)
+    np.testing.assert_array_equal(agent.residual.table.actions, table.actions)
+    assert agent.residual.scale == 0.25
