@@ -64,7 +64,12 @@ def test_run_folder_contents(trained):
     run = json.loads((trained / "run.json").read_text())  # issue 21 point 8
     assert run["env_id"] == ENV and run["env_kwargs"] == {"qp_every": 4, "max_episode_steps": 8}
     assert run["command"] == cfg["argv"] and run["algo"] == "ppo"
-    assert run["files"] == {"resume": None, "init_from": None, "clone_from": None}
+    assert run["files"] == {
+        "resume": None,
+        "init_from": None,
+        "clone_from": None,
+        "residual_of": None,
+    }
     assert run["package_version"] and "git_commit" in run
     for folder in ("final", "best"):  # statistics without pickle beside each pickle
         assert (trained / folder / "vecnormalize.npz").is_file()
