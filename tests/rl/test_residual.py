@@ -6,17 +6,12 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
-import yaml
-from conftest import tiny_ppo
-from test_scheduled import BODY, ENV_KWARGS, GRID, table_file
+from test_scheduled import BODY, short_run, table_file
 
-from hexapod_env.rl import train_cli as train
 from hexapod_env.rl.episodes import PolicyAgent
 from hexapod_env.rl.model_files import load_model
 from hexapod_env.rl.residual import Residual, ResidualAction, residual_of
 from hexapod_env.rl.scheduled import ConstantTable, ScheduledAgent
-
-TINY = {BODY: tiny_ppo(policy_kwargs={"net_arch": [16, 16]})}
 
 
 @pytest.fixture(scope="module")
@@ -112,16 +107,9 @@ def test_a_residual_of_another_env_is_refused(residual):
 def trained(tmp_path_factory):
     """A residual run: value warm-up over 4 short episodes, then one PPO update."""
     root = tmp_path_factory.mktemp("residual")
-    hp = root / "ppo.yml"
-    hp.write_text(yaml.safe_dump(TINY))
     table = table_file(root)
-    run = root / "run"
-    kwargs = {**ENV_KWARGS, "max_episode_steps": 8}
-    cli = ["--env", BODY, "--run-dir", str(run), "--total-steps", "16", "--hyperparams", str(hp)]
-    cli += ["--eval-freq", "16", "--eval-episodes", "1", "--checkpoint-freq", "16"]
-    cli += ["--no-progress", "--env-kwargs", json.dumps(kwargs), "--residual-of", str(table)]
-    cli += ["--clone-episodes", "4", "--residual-scale", "0.3"]
-    assert train.main(cli) == 0
+    residual = ("--residual-of", str(table), "--clone-episodes", "4", "--residual-scale", "0.3")
+    run, hp = short_run(root, "run", *residual)
     return run, table, hp
 
 
@@ -169,14 +157,9 @@ def test_every_saved_model_carries_its_residual(trained, body):
 
 
 def test_a_resumed_residual_run_keeps_its_residual(trained, tmp_path):
-    run, _, hp = trained
+    run, _, _ = trained
     last = sorted((run / "checkpoints").glob("model_*_steps.zip"))[-1]
-    new = tmp_path / "resumed"
-    cli = ["--env", BODY, "--run-dir", str(new), "--total-steps", "16", "--hyperparams", str(hp)]
-    cli += ["--eval-freq", "16", "--eval-episodes", "1", "--checkpoint-freq", "16"]
-    kwargs = {**ENV_KWARGS, "max_episode_steps": 8}
-    cli += ["--no-progress", "--env-kwargs", json.dumps(kwargs), "--resume", str(last)]
-    assert train.main(cli) == 0
+    new, _ = short_run(tmp_path, "resumed", "--resume", str(last))
     found = residual_of(load_model(new / "final" / "model.zip"), "resumed")
     assert found is not None and found.scale == 0.3
 
@@ -189,36 +172,6 @@ def test_a_crafted_residual_in_a_model_is_refused_before_any_episode(trained, tm
     agent = PolicyAgent(tmp_path / "model.zip", run / "final" / "vecnormalize.npz")
     with pytest.raises(ValueError, match=r"^model .*scale must be within"):
         agent.check()
-
-
-@pytest.mark.parametrize(
-    ("extra", "says"),
-    [
-        (("--clone-from", "{table}"), "excludes --resume, --init-from and --clone-from"),
-        (("--resume", "{table}"), "excludes --resume, --init-from and --clone-from"),
-        (("--algo", "sac"), "needs --algo ppo"),
-        (("--residual-scale", "0"), r"--residual-scale: residual scale must be within \(0, 2\]"),
-        (("--residual-scale", "nan"), r"--residual-scale: residual scale must be within"),
-    ],
-)
-def test_residual_bad_combinations_are_refused(tmp_path, extra, says):
-    table = table_file(tmp_path)
-    run = tmp_path / "run"
-    extra = [e.replace("{table}", str(table)) for e in extra]
-    cli = ["--env", BODY, "--run-dir", str(run), "--residual-of", str(table), *extra]
-    with pytest.raises(SystemExit, match=says):
-        train.main(cli)
-    assert not run.exists()
-
-
-def test_residual_of_a_bad_file_leaves_no_run_folder(tmp_path):
-    path = table_file(tmp_path, {k: v for k, v in GRID.items() if k != (0.1, 0.0)})
-    run = tmp_path / "run"
-    cli = ["--env", BODY, "--run-dir", str(run), "--residual-of", str(path), "--n-envs", "1"]
-    cli += ["--env-kwargs", json.dumps({"qp_every": 4}), "--no-progress"]
-    with pytest.raises(SystemExit, match=f"--residual-of {path}: its settings must form"):
-        train.main(cli)
-    assert not run.exists()
 
 
 def test_the_shipped_body_policy_acts_as_its_scheduled_constant(body):

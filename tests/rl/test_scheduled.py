@@ -95,20 +95,27 @@ def test_the_scheduled_agent_acts_at_the_observed_command_and_slope(tmp_path, sp
         observed(obs[:-1], structure, "slope")
 
 
+def short_run(root, run, *start: str):
+    """Train a tiny PPO on Body-v1 for 16 steps of 8-step episodes into ``root / run``,
+    started as ``start`` (flags) says; returns the run folder and the hyperparameter file."""
+    hp = root / "ppo.yml"
+    hp.write_text(yaml.safe_dump(TINY))
+    folder = root / run
+    kwargs = {**ENV_KWARGS, "max_episode_steps": 8}
+    cli = ["--env", BODY, "--run-dir", str(folder), "--total-steps", "16", "--hyperparams", str(hp)]
+    cli += ["--eval-freq", "16", "--eval-episodes", "1", "--checkpoint-freq", "16"]
+    cli += ["--no-progress", "--env-kwargs", json.dumps(kwargs), *start]
+    assert train.main(cli) == 0
+    return folder, hp
+
+
 @pytest.fixture(scope="module")
 def cloned(tmp_path_factory):
     """A run cloned from the table over 24 short episodes, then one PPO update."""
     root = tmp_path_factory.mktemp("clone")
-    hp = root / "ppo.yml"
-    hp.write_text(yaml.safe_dump(TINY))
     table = table_file(root)
-    run = root / "run"
-    kwargs = {**ENV_KWARGS, "max_episode_steps": 8}
-    cli = ["--env", BODY, "--run-dir", str(run), "--total-steps", "16", "--hyperparams", str(hp)]
-    cli += ["--eval-freq", "16", "--eval-episodes", "1", "--checkpoint-freq", "16"]
-    cli += ["--no-progress", "--env-kwargs", json.dumps(kwargs), "--clone-from", str(table)]
-    cli += ["--clone-episodes", "24", "--init-log-std", "-2.0"]
-    assert train.main(cli) == 0
+    clone = ("--clone-from", str(table), "--clone-episodes", "24", "--init-log-std", "-2.0")
+    run, _ = short_run(root, "run", *clone)
     return run, table
 
 
@@ -140,35 +147,48 @@ def test_clone_from_starts_ppo_at_the_scheduled_constant(cloned, space):
     np.testing.assert_allclose(log_std, -2.0)
 
 
+RESIDUAL_EXCLUDES = "excludes --resume, --init-from and --clone-from"
+
+
 @pytest.mark.parametrize(
-    ("extra", "says"),
+    ("flag", "extra", "says"),
     [
-        (("--init-from", "{table}"), "excludes --resume and --init-from"),
-        (("--algo", "sac"), "needs --algo ppo"),
-        (("--clone-episodes", "0"), r"--clone-episodes must be an integer within \[1, 100000\]"),
+        ("--clone-from", ("--init-from", "{table}"), "excludes --resume and --init-from"),
+        ("--clone-from", ("--algo", "sac"), "needs --algo ppo"),
+        (
+            "--clone-from",
+            ("--clone-episodes", "0"),
+            r"--clone-episodes must be an integer within \[1, 100000\]",
+        ),
+        ("--residual-of", ("--clone-from", "{table}"), RESIDUAL_EXCLUDES),
+        ("--residual-of", ("--resume", "{table}"), RESIDUAL_EXCLUDES),
+        ("--residual-of", ("--algo", "sac"), "needs --algo ppo"),
+        ("--residual-of", ("--residual-scale", "0"), r"--residual-scale: .* within \(0, 2\]"),
+        ("--residual-of", ("--residual-scale", "nan"), r"--residual-scale: .* within \(0, 2\]"),
     ],
 )
-def test_clone_from_bad_combinations_are_refused(tmp_path, extra, says):
+def test_bad_combinations_with_a_table_start_are_refused(tmp_path, flag, extra, says):
     table = table_file(tmp_path)
     run = tmp_path / "run"
     extra = [e.replace("{table}", str(table)) for e in extra]
-    cli = ["--env", BODY, "--run-dir", str(run), "--clone-from", str(table), *extra]
+    cli = ["--env", BODY, "--run-dir", str(run), flag, str(table), *extra]
     with pytest.raises(SystemExit, match=says):
         train.main(cli)
     assert not run.exists()
 
 
+@pytest.mark.parametrize("flag", ["--clone-from", "--residual-of"])
 @pytest.mark.parametrize("bad", ["missing", "garbage", "hole"])
-def test_clone_from_a_bad_file_leaves_no_run_folder(tmp_path, bad):
+def test_a_bad_table_file_leaves_no_run_folder(tmp_path, flag, bad):
     path = tmp_path / "t.json"
     if bad == "garbage":
         path.write_text("not json {")
     elif bad == "hole":
         path = table_file(tmp_path, {k: v for k, v in GRID.items() if k != (0.1, 0.0)})
     run = tmp_path / "run"
-    cli = ["--env", BODY, "--run-dir", str(run), "--clone-from", str(path), "--n-envs", "1"]
+    cli = ["--env", BODY, "--run-dir", str(run), flag, str(path), "--n-envs", "1"]
     cli += ["--env-kwargs", json.dumps({"qp_every": 4}), "--no-progress"]
-    with pytest.raises(SystemExit, match=f"--clone-from {path}"):
+    with pytest.raises(SystemExit, match=f"{flag} {path}"):
         train.main(cli)
     assert not run.exists()
 
