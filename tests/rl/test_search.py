@@ -1,0 +1,84 @@
+"""Random search over a residual policy's last layer (``python -m hexapod_env.rl.search``),
+through its command line: results, resume, refusals."""
+
+import json
+
+import numpy as np
+import pytest
+from test_scheduled import short_run, table_file
+
+from hexapod_env.rl.model_files import load_model
+from hexapod_env.rl.residual import residual_of
+from hexapod_env.rl.search import STATE_FILE, last_layer, main
+
+
+@pytest.fixture(scope="module")
+def start(tmp_path_factory):
+    """A residual policy at zero correction (its value warm-up only)."""
+    root = tmp_path_factory.mktemp("search")
+    table = table_file(root)
+    run, _ = short_run(root, "run", "--residual-of", str(table), "--clone-episodes", "2")
+    return run / "cloned" / "model.zip"
+
+
+def cli(model, out, *extra):
+    args = ["--model", str(model), "--out", str(out), "--speeds", "0.1", "--slopes", "0"]
+    args += ["--directions", "2", "--top", "1", "--max-steps", "5", "--no-progress"]
+    return [*args, "--env-kwargs", json.dumps({"qp_every": 4}), *extra]
+
+
+def state(out):
+    with np.load(out / STATE_FILE) as z:
+        return z["theta"], z["best_theta"], json.loads(str(z["meta"]))
+
+
+def test_a_search_logs_each_iteration_and_saves_its_best_model(start, tmp_path):
+    out = tmp_path / "s"
+    assert main(cli(start, out, "--iterations", "2")) == 0
+    log = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in log] == [1, 2] and log[0]["change_pct"] == 0.0
+    theta, best, meta = state(out)
+    assert meta["iteration"] == 2 and meta["best"]["score"] >= log[0]["score"]
+    assert not np.array_equal(theta, last_layer(load_model(start)))  # it moved
+    model = load_model(out / "model.zip")
+    np.testing.assert_allclose(last_layer(model), best, atol=1e-6)  # float32 in the model
+    assert residual_of(model, "searched") is not None  # still a residual policy
+    assert (out / "vecnormalize.npz").is_file()
+
+
+def test_a_resumed_search_walks_as_an_uninterrupted_one(start, tmp_path):
+    whole, halves = tmp_path / "whole", tmp_path / "halves"
+    assert main(cli(start, whole, "--iterations", "2")) == 0
+    assert main(cli(start, halves, "--iterations", "1")) == 0
+    with open(halves / "log.jsonl", "a") as f:  # as if stopped after a log line, before its state
+        f.write('{"iteration": 2, "half": true}\n')
+    assert main(cli(start, halves, "--iterations", "2", "--resume")) == 0
+    assert (halves / "log.jsonl").read_text() == (whole / "log.jsonl").read_text()
+    for a, b in zip(state(whole)[:2], state(halves)[:2], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_bad_searches_are_refused(start, tmp_path):
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    plain = tmp_path / "plain.zip"
+    env = gym.make("hexapod_env/ElSpiderBody-v1")
+    PPO("MlpPolicy", env, n_steps=8, batch_size=8).save(plain)
+    env.close()
+    with pytest.raises(SystemExit, match="not a residual policy"):
+        main(cli(plain, tmp_path / "a"))
+    with pytest.raises(SystemExit, match=r"top must be within \[1, directions=2\]"):
+        main(cli(start, tmp_path / "b", "--top", "3"))
+    with pytest.raises(SystemExit, match=r"noise must be finite and > 0"):
+        main(cli(start, tmp_path / "c", "--noise", "nan"))
+    with pytest.raises(SystemExit, match="--speeds"):
+        main([*cli(start, tmp_path / "d"), "--speeds", "9"])
+    out = tmp_path / "e"
+    assert main(cli(start, out, "--iterations", "1")) == 0
+    with pytest.raises(SystemExit, match="exists; pass --resume"):
+        main(cli(start, out, "--iterations", "1"))
+    with pytest.raises(SystemExit, match="only --iterations may change"):
+        main(cli(start, out, "--iterations", "2", "--resume", "--noise", "0.5"))
+    with pytest.raises(SystemExit, match="no search state"):
+        main(cli(start, tmp_path / "f", "--resume"))
