@@ -14,10 +14,14 @@ draws ``directions`` Gaussian directions δ of the last layer's weights and bias
 their standard deviation. The best θ walked so far is saved as a model after each
 iteration.
 
-A search folder holds ``search.json`` (the settings), ``log.jsonl`` (one line per
-iteration: the score of θ as the iteration found it, after ``updates`` steps), ``state.npz`` (θ, the best θ and score, the iteration and the direction
-generator's state: ``--resume`` goes on from it, and gives what an uninterrupted search
-gives) and ``model.zip`` with its statistics (the best model, for ``evaluate.py --model``).
+A search folder holds:
+
+- ``search.json``, the settings;
+- ``log.jsonl``, one line per iteration: the score of θ as the iteration found it (after
+  ``updates`` steps), its CoT change per setting and its speed errors;
+- ``state.npz``: θ, the best θ and its score, the iteration and the direction generator's
+  state. ``--resume`` goes on from it and gives what an uninterrupted search gives;
+- ``model.zip`` with its statistics: the best model, for ``evaluate.py --model``.
 
 Run as ``python -m hexapod_env.rl.search --model <residual model.zip> --out <folder>``.
 """
@@ -279,6 +283,9 @@ def _iterate(cfg: SearchConfig, state: dict, rng, runner, progress: bool, it: in
         "updates": it,
         "score": center,
         "change_pct": change,
+        "changes_pct": [
+            100.0 * (c / b - 1.0) for (c, _, _), b in zip(walked[0], state["base"], strict=True)
+        ],
         "speed_errors": [e for _, e, _ in walked[0]],
         "best_side_scores": better,
         "new_best": bool(new_best),
