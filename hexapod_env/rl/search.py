@@ -45,6 +45,8 @@ SPEED_CHARGE = 100.0
 """Score charged per unit of relative speed error beyond the margin [%]."""
 FALL_CHARGE = 10.0
 """Score charged per fallen episode [%]."""
+OBJECTIVES = ("mean", "worst")
+"""How a candidate's CoT changes over the settings make its score."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,9 @@ class SearchConfig:
         speed_margin: Relative speed error a setting may have free [-], in [0, 0.5).
         env_kwargs: The env's keyword arguments for every episode.
         max_steps: Steps per episode (None: the env's episode length).
+        objective: "mean": the score takes the mean CoT change over the settings; "worst":
+            the largest, so that no setting may lose what another gains.
+        reference: The model whose episodes the CoT changes are against ("": ``model``).
     """
 
     model: str
@@ -79,6 +84,8 @@ class SearchConfig:
     speed_margin: float = 0.045
     env_kwargs: dict = field(default_factory=lambda: {"qp_every": 4})
     max_steps: int | None = None
+    objective: str = "mean"
+    reference: str = ""
 
     def __post_init__(self):
         positive_int = {"directions": self.directions, "iterations": self.iterations}
@@ -97,6 +104,8 @@ class SearchConfig:
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         if not (math.isfinite(self.speed_margin) and 0 <= self.speed_margin < 0.5):
             raise ValueError(f"speed_margin must be within [0, 0.5), got {self.speed_margin!r}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
         if not self.speeds or not self.slopes:
             raise ValueError("speeds and slopes must each hold at least one value")
 
@@ -159,6 +168,7 @@ class _Candidate:
 @dataclass(frozen=True)
 class _Job:
     cfg: SearchConfig
+    model: str
     theta: np.ndarray
     speed: float
     slope: float
@@ -168,9 +178,9 @@ def walk(job: _Job) -> tuple[float, float, bool]:
     """One candidate's episode in one setting: its CoT, relative speed error and fall."""
     from hexapod_env.rl.episodes import Setting, run_episode
 
-    agent = _Candidate(job.cfg.model, job.theta)
+    agent = _Candidate(job.model, job.theta)
     row = run_episode(
-        _env_id(job.cfg.model),
+        _env_id(job.model),
         agent,
         Setting(job.speed, job.slope),
         job.cfg.seed,
@@ -185,12 +195,13 @@ def _env_id(path: str) -> str:
     return _policy(path)[2].env_id
 
 
-def score(walked: list[tuple[float, float, bool]], base: list[float], margin: float):
-    """A candidate's score and its mean CoT change against ``base`` [%] over its settings'
-    episodes (:func:`walk`'s results, in the order of ``base``)."""
-    change = float(
-        np.mean([100.0 * (c / b - 1.0) for (c, _, _), b in zip(walked, base, strict=True)])
-    )
+def score(walked: list[tuple[float, float, bool]], base: list[float], cfg: SearchConfig):
+    """A candidate's score and its CoT change against ``base`` [%] over its settings'
+    episodes (:func:`walk`'s results, in the order of ``base``): the mean change, or the
+    largest for the "worst" objective."""
+    changes = [100.0 * (c / b - 1.0) for (c, _, _), b in zip(walked, base, strict=True)]
+    change = float(np.mean(changes) if cfg.objective == "mean" else np.max(changes))
+    margin = cfg.speed_margin
     if not math.isfinite(change):
         change = math.inf
     slow = sum(SPEED_CHARGE * max(abs(e) - margin, 0.0) for _, e, _ in walked)
@@ -202,8 +213,12 @@ class SearchError(RuntimeError):
     """An episode of the search raised (its traceback in the message)."""
 
 
-def _walk_all(cfg: SearchConfig, thetas: list, runner, progress: bool, desc: str) -> list:
-    jobs = [_Job(cfg, t, v, a) for t in thetas for v, a in cfg.settings]
+def _walk_all(
+    cfg: SearchConfig, thetas: list, runner, progress: bool, desc: str, model: str = ""
+) -> list:
+    """Each θ's episodes at every setting, as the policy of ``model`` (default
+    ``cfg.model``) with that last layer."""
+    jobs = [_Job(cfg, model or cfg.model, t, v, a) for t in thetas for v, a in cfg.settings]
     results, failures = runner.map(walk, jobs, desc=desc, progress=progress)
     if failures:
         raise SearchError(f"{len(failures)} episodes raised; the first: {failures[0].error}")
@@ -224,16 +239,22 @@ def run_search(cfg: SearchConfig, out: Path, runner, progress: bool = True) -> d
 
     out = Path(out)
     start = load_model(cfg.model)
-    _check_residual(cfg, start)
+    _check_residual("--model", cfg.model, start)
+    if cfg.reference:
+        _check_residual("--reference", cfg.reference, load_model(cfg.reference))
     state = _read_state(out, cfg)
     if state is None:
         out.mkdir(parents=True, exist_ok=True)
         (out / SEARCH_FILE).write_text(json.dumps(asdict(cfg), indent=2))
         theta = last_layer(start)
         rng = np.random.default_rng(cfg.seed)
-        base_walk = _walk_all(cfg, [theta], runner, progress, "start")[0]
+        start_walk = _walk_all(cfg, [theta], runner, progress, "start")[0]
+        base_walk = start_walk
+        if cfg.reference:
+            own = last_layer(load_model(cfg.reference))
+            base_walk = _walk_all(cfg, [own], runner, progress, "reference", cfg.reference)[0]
         base = [c for c, _, _ in base_walk]
-        best_score, best_change = score(base_walk, base, cfg.speed_margin)
+        best_score, best_change = score(start_walk, base, cfg)
         state = {
             "theta": theta,
             "best_theta": theta.copy(),
@@ -265,8 +286,8 @@ def _iterate(cfg: SearchConfig, state: dict, rng, runner, progress: bool, it: in
     thetas = [theta, *(theta + cfg.noise * d for d in deltas)]
     thetas += [theta - cfg.noise * d for d in deltas]
     walked = _walk_all(cfg, thetas, runner, progress, f"iteration {it + 1}")
-    scores = [score(w, state["base"], cfg.speed_margin)[0] for w in walked]
-    center, change = score(walked[0], state["base"], cfg.speed_margin)
+    scores = [score(w, state["base"], cfg)[0] for w in walked]
+    center, change = score(walked[0], state["base"], cfg)
     plus, minus = scores[1 : 1 + n], scores[1 + n :]
     new_best = center > state["best"]["score"]
     if new_best:
@@ -292,15 +313,15 @@ def _iterate(cfg: SearchConfig, state: dict, rng, runner, progress: bool, it: in
     }
 
 
-def _check_residual(cfg: SearchConfig, model) -> None:
+def _check_residual(flag: str, path: str, model) -> None:
     from hexapod_env.rl.residual import residual_of
 
-    if residual_of(model, f"--model {cfg.model}") is None:
+    if residual_of(model, f"{flag} {path}") is None:
         raise ValueError(
-            f"--model {cfg.model}: not a residual policy (train one with train.py --residual-of)"
+            f"{flag} {path}: not a residual policy (train one with train.py --residual-of)"
         )
     if not hasattr(model.policy, "action_net"):
-        raise ValueError(f"--model {cfg.model}: not a PPO policy with an action_net layer")
+        raise ValueError(f"{flag} {path}: not a PPO policy with an action_net layer")
 
 
 def _read_state(out: Path, cfg: SearchConfig) -> dict | None:
@@ -362,6 +383,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step-size", type=float, default=0.003)
     p.add_argument("--speed-margin", type=float, default=0.045)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--objective", choices=OBJECTIVES, default="mean")
+    p.add_argument(
+        "--reference", default="", help="model the CoT changes are against (default --model)"
+    )
     p.add_argument("--env-kwargs", type=env_kwargs, default={"qp_every": 4})
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--workers", type=int, default=1)
@@ -372,8 +397,9 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: --out {out} exists; pass --resume to go on with its search")
     if args.resume and not (out / STATE_FILE).is_file():
         raise SystemExit(f"error: --resume: no search state in {out}")
-    if not Path(args.model).is_file():
-        raise SystemExit(f"error: --model {args.model}: no such file")
+    for flag, path in (("--model", args.model), ("--reference", args.reference)):
+        if path and not Path(path).is_file():
+            raise SystemExit(f"error: {flag} {path}: no such file")
     from hexapod_env.rl.evaluate_cli import check_grid
 
     try:
@@ -391,6 +417,8 @@ def main(argv: list[str] | None = None) -> int:
             speed_margin=args.speed_margin,
             env_kwargs=args.env_kwargs,
             max_steps=args.max_steps,
+            objective=args.objective,
+            reference=args.reference,
         )
         best = run_search(cfg, out, LocalRunner(args.workers), not args.no_progress)
     except ValueError as e:

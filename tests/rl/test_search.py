@@ -21,6 +21,19 @@ def start(tmp_path_factory):
     return run / "cloned" / "model.zip"
 
 
+@pytest.fixture(scope="module")
+def plain(tmp_path_factory):
+    """A fresh PPO model of Body-v1 that is no residual policy."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    path = tmp_path_factory.mktemp("plain") / "plain.zip"
+    env = gym.make("hexapod_env/ElSpiderBody-v1")
+    PPO("MlpPolicy", env, n_steps=8, batch_size=8).save(path)
+    env.close()
+    return path
+
+
 def cli(model, out, *extra):
     args = ["--model", str(model), "--out", str(out), "--speeds", "0.1", "--slopes", "0"]
     args += ["--directions", "2", "--top", "1", "--max-steps", "5", "--no-progress"]
@@ -58,14 +71,7 @@ def test_a_resumed_search_walks_as_an_uninterrupted_one(start, tmp_path):
         np.testing.assert_array_equal(a, b)
 
 
-def test_bad_searches_are_refused(start, tmp_path):
-    import gymnasium as gym
-    from stable_baselines3 import PPO
-
-    plain = tmp_path / "plain.zip"
-    env = gym.make("hexapod_env/ElSpiderBody-v1")
-    PPO("MlpPolicy", env, n_steps=8, batch_size=8).save(plain)
-    env.close()
+def test_bad_searches_are_refused(start, plain, tmp_path):
     with pytest.raises(SystemExit, match="not a residual policy"):
         main(cli(plain, tmp_path / "a"))
     with pytest.raises(SystemExit, match=r"top must be within \[1, directions=2\]"):
@@ -82,3 +88,27 @@ def test_bad_searches_are_refused(start, tmp_path):
         main(cli(start, out, "--iterations", "2", "--resume", "--noise", "0.5"))
     with pytest.raises(SystemExit, match="no search state"):
         main(cli(start, tmp_path / "f", "--resume"))
+
+
+def test_the_score_takes_the_mean_or_the_worst_change_and_charges_speed_and_falls():
+    from hexapod_env.rl.search import SearchConfig, score
+
+    walked = [(0.99, 0.0, False), (1.02, 0.01, False), (0.97, 0.06, False)]
+    base = [1.0, 1.0, 1.0]
+    mean = SearchConfig(model="m", speed_margin=0.05)
+    worst = SearchConfig(model="m", speed_margin=0.05, objective="worst")
+    s_mean, c_mean = score(walked, base, mean)
+    s_worst, c_worst = score(walked, base, worst)
+    assert c_mean == pytest.approx(-2 / 3) and c_worst == pytest.approx(2.0)
+    assert s_mean == pytest.approx(2 / 3 - 1.0) and s_worst == pytest.approx(-2.0 - 1.0)
+    fell = score([(0.5, 0.0, True)], [1.0], mean)[0]
+    assert fell == pytest.approx(50.0 - 10.0)
+    with pytest.raises(ValueError, match=r"objective must be one of \('mean', 'worst'\)"):
+        SearchConfig(model="m", objective="median")
+
+
+def test_a_reference_that_is_no_residual_policy_is_refused(start, plain, tmp_path):
+    with pytest.raises(SystemExit, match="--reference .*not a residual policy"):
+        main(cli(start, tmp_path / "a", "--reference", str(plain)))
+    with pytest.raises(SystemExit, match="--reference nowhere.zip: no such file"):
+        main(cli(start, tmp_path / "b", "--reference", "nowhere.zip"))
