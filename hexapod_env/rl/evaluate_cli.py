@@ -230,8 +230,8 @@ def policy_agent(model: Path, vecnormalize: str | None, without: bool):
     the model, never a pickle found there; an error where none are found, unless
     ``--no-vecnormalize`` says the model was trained without them (a normalised policy fed
     raw observations walks badly, and silently)."""
-    from hexapod_env.rl.episodes import PolicyAgent
     from hexapod_env.rl.model_files import beside, find_statistics
+    from hexapod_env.rl.policy_agent import PolicyAgent
 
     if without and vecnormalize:
         raise SystemExit("--vecnormalize and --no-vecnormalize exclude each other")

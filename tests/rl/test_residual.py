@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from test_scheduled import BODY, short_run, table_file
 
-from hexapod_env.rl.episodes import PolicyAgent
 from hexapod_env.rl.model_files import load_model
+from hexapod_env.rl.policy_agent import PolicyAgent
 from hexapod_env.rl.residual import Residual, ResidualAction, residual_of
 from hexapod_env.rl.scheduled import ConstantTable, ScheduledAgent
 
@@ -174,9 +174,9 @@ def test_a_crafted_residual_in_a_model_is_refused_before_any_episode(trained, tm
         agent.check()
 
 
-def test_the_shipped_body_policy_acts_as_its_scheduled_constant(body):
-    """What its README says: a residual policy of its folder's tuned_actions.json whose
-    correction is zero, so it acts as that scheduled constant exactly."""
+def test_the_shipped_body_policy_corrects_its_scheduled_constant_within_its_scale(body):
+    """What its README says: a residual policy of its folder's tuned_actions.json with scale
+    0.25, whose (searched) correction moves the scheduled action, by at most 0.25."""
     from hexapod_env.resources import AGENTS
 
     folder = AGENTS / "pretrained" / "ElSpiderBody-v1"
@@ -184,9 +184,13 @@ def test_the_shipped_body_policy_acts_as_its_scheduled_constant(body):
     table = ConstantTable.from_file(folder / "tuned_actions.json", BODY, body.action_space)
     scheduled = ScheduledAgent(table, body.unwrapped.observation_structure)
     obs, _ = body.reset(seed=2)
+    moved = 0.0
     for _ in range(3):
         action = agent.act(obs)
-        np.testing.assert_array_equal(action, scheduled.act(obs))
+        gap = np.abs(action - scheduled.act(obs)).max()
+        assert gap <= 0.25 + 1e-6
+        moved = max(moved, gap)
         obs, *_ = body.step(action)
+    assert moved > 1e-4  # the correction is not zero
     np.testing.assert_array_equal(agent.residual.table.actions, table.actions)
     assert agent.residual.scale == 0.25

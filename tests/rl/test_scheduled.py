@@ -12,7 +12,7 @@ from conftest import tiny_ppo
 
 from hexapod_env.envs.task import observed
 from hexapod_env.rl import train_cli as train
-from hexapod_env.rl.episodes import PolicyAgent
+from hexapod_env.rl.policy_agent import PolicyAgent
 from hexapod_env.rl.scheduled import ConstantTable, ScheduledAgent
 
 BODY = "hexapod_env/ElSpiderBody-v1"

@@ -10,7 +10,8 @@ from conftest import tiny_ppo
 
 from hexapod_env.resources import AGENTS
 from hexapod_env.rl import train_cli as train
-from hexapod_env.rl.episodes import ConstantAgent, PolicyAgent, Setting, run_episode
+from hexapod_env.rl.episodes import ConstantAgent, Setting, run_episode
+from hexapod_env.rl.policy_agent import PolicyAgent
 
 ENV = "hexapod_env/ElSpiderBody-v0"
 TINY = {ENV: tiny_ppo()}
