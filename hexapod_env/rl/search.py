@@ -239,13 +239,13 @@ def run_search(cfg: SearchConfig, out: Path, runner, progress: bool = True) -> d
 
     out = Path(out)
     start = load_model(cfg.model)
-    _check_residual("--model", cfg.model, start)
+    residual = _check_residual("--model", cfg.model, start)
+    _check_env(cfg, residual)
     if cfg.reference:
-        _check_residual("--reference", cfg.reference, load_model(cfg.reference))
+        other = _check_residual("--reference", cfg.reference, load_model(cfg.reference))
+        other.check_env(residual.env_id, residual.structure, f"--reference {cfg.reference}")
     state = _read_state(out, cfg)
-    if state is None:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / SEARCH_FILE).write_text(json.dumps(asdict(cfg), indent=2))
+    if state is None:  # nothing is written before the start has walked
         theta = last_layer(start)
         rng = np.random.default_rng(cfg.seed)
         start_walk = _walk_all(cfg, [theta], runner, progress, "start")[0]
@@ -253,6 +253,7 @@ def run_search(cfg: SearchConfig, out: Path, runner, progress: bool = True) -> d
         if cfg.reference:
             own = last_layer(load_model(cfg.reference))
             base_walk = _walk_all(cfg, [own], runner, progress, "reference", cfg.reference)[0]
+        _check_base(cfg, base_walk)
         base = [c for c, _, _ in base_walk]
         best_score, best_change = score(start_walk, base, cfg)
         state = {
@@ -263,8 +264,10 @@ def run_search(cfg: SearchConfig, out: Path, runner, progress: bool = True) -> d
             "iteration": 0,
             "rng": rng.bit_generator.state,
         }
-        _write_state(out, state)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / SEARCH_FILE).write_text(json.dumps(asdict(cfg), indent=2))
         _save_model(start, state["best_theta"], cfg, out)
+        _write_state(out, state)
     rng = np.random.default_rng()
     rng.bit_generator.state = state["rng"]
     for it in range(state["iteration"], cfg.iterations):
@@ -313,15 +316,49 @@ def _iterate(cfg: SearchConfig, state: dict, rng, runner, progress: bool, it: in
     }
 
 
-def _check_residual(flag: str, path: str, model) -> None:
+def _check_residual(flag: str, path: str, model):
+    """The model's residual; ValueError naming ``flag`` for a model that is none."""
     from hexapod_env.rl.residual import residual_of
 
-    if residual_of(model, f"{flag} {path}") is None:
+    residual = residual_of(model, f"{flag} {path}")
+    if residual is None:
         raise ValueError(
             f"{flag} {path}: not a residual policy (train one with train.py --residual-of)"
         )
     if not hasattr(model.policy, "action_net"):
         raise ValueError(f"{flag} {path}: not a PPO policy with an action_net layer")
+    return residual
+
+
+def _check_env(cfg: SearchConfig, residual) -> None:
+    """Make the env once with ``cfg.env_kwargs`` and check the residual against it: a bad
+    keyword or value, or kwargs that change the observation's layout, are refused here,
+    naming ``--env-kwargs``, not deep inside a worker."""
+    import gymnasium as gym
+
+    reserved = sorted({"speed", "slope_deg", "render_mode"} & set(cfg.env_kwargs))
+    if reserved:
+        raise ValueError(f"--env-kwargs: {reserved} are set by the search itself")
+    try:
+        env = gym.make(residual.env_id, **cfg.env_kwargs)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"--env-kwargs {cfg.env_kwargs}: {e}") from None
+    try:
+        structure = env.unwrapped.observation_structure
+    finally:
+        env.close()
+    residual.check_env(residual.env_id, structure, f"--env-kwargs {cfg.env_kwargs}")
+
+
+def _check_base(cfg: SearchConfig, walked: list) -> None:
+    """Refuse a reference that fell or walked no distance at a setting: no change against
+    it would mean anything."""
+    for (v, a), (cot, _, fell) in zip(cfg.settings, walked, strict=True):
+        if fell or not (math.isfinite(cot) and cot > 0):
+            raise ValueError(
+                f"the reference model's episode at {v:g} m/s, {a:g}° fell or walked no "
+                f"distance (CoT {cot!r}); choose settings where it walks"
+            )
 
 
 def _read_state(out: Path, cfg: SearchConfig) -> dict | None:
@@ -354,12 +391,15 @@ def _write_state(out: Path, state: dict) -> None:
 def _save_model(start, theta: np.ndarray, cfg: SearchConfig, out: Path) -> None:
     """The start model with last layer ``theta`` as ``out/model.zip``, with the start's
     statistics files beside it."""
+    from hexapod_env.rl.model_files import find_statistics
+    from hexapod_env.rl.run_folder import vecnormalize_for
+
     set_last_layer(start, theta)
     start.save(out / "model.zip")
-    for suffix in (".npz", ".pkl"):
-        stats = Path(cfg.model).with_name("vecnormalize" + suffix)
-        if stats.is_file():
-            shutil.copy(stats, out / stats.name)
+    model = Path(cfg.model)  # beside a shipped or final model, or a checkpoint's own
+    for suffix, found in ((".npz", find_statistics(model)), (".pkl", vecnormalize_for(model))):
+        if found is not None:
+            shutil.copy(found, out / f"vecnormalize{suffix}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -397,6 +437,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"error: --out {out} exists; pass --resume to go on with its search")
     if args.resume and not (out / STATE_FILE).is_file():
         raise SystemExit(f"error: --resume: no search state in {out}")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise SystemExit(f"error: --max-steps must be >= 1, got {args.max_steps}")
     for flag, path in (("--model", args.model), ("--reference", args.reference)):
         if path and not Path(path).is_file():
             raise SystemExit(f"error: {flag} {path}: no such file")

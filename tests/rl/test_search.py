@@ -88,6 +88,21 @@ def test_bad_searches_are_refused(start, plain, tmp_path):
         main(cli(start, out, "--iterations", "2", "--resume", "--noise", "0.5"))
     with pytest.raises(SystemExit, match="no search state"):
         main(cli(start, tmp_path / "f", "--resume"))
+    with pytest.raises(SystemExit, match=r"--env-kwargs: \['speed'\] are set by the search"):
+        main([*cli(start, tmp_path / "g"), "--env-kwargs", '{"speed": 0.2}'])
+    with pytest.raises(SystemExit, match="--env-kwargs .*nonsense"):
+        main([*cli(start, tmp_path / "h"), "--env-kwargs", '{"nonsense": 1}'])
+    with pytest.raises(SystemExit, match="--max-steps must be >= 1, got 0"):
+        main([*cli(start, tmp_path / "i"), "--max-steps", "0"])
+    for name in "bcdfghi":  # nothing written for a refused search
+        assert not (tmp_path / name).exists()
+
+
+def test_a_search_from_a_checkpoint_saves_the_checkpoint_statistics(start, tmp_path):
+    checkpoint = sorted((start.parent.parent / "checkpoints").glob("model_*_steps.zip"))[-1]
+    out = tmp_path / "s"
+    assert main(cli(checkpoint, out, "--iterations", "1")) == 0
+    assert (out / "vecnormalize.npz").is_file() and (out / "vecnormalize.pkl").is_file()
 
 
 def test_the_score_takes_the_mean_or_the_worst_change_and_charges_speed_and_falls():
