@@ -275,9 +275,9 @@ def load_model(path: str | Path, device: str = "cpu"):
     raise ValueError(f"model {path} is not a loadable PPO or SAC model ({'; '.join(errors)})")
 
 
-def check_policy_files(model_zip: Path, statistics: Path | None, obs_shape=None) -> None:
+def check_policy_files(model_zip: Path, statistics: Path | None, obs_shape=None):
     """Load a policy's model and statistics once and check that they fit each other and the
-    env's observation shape; nothing is kept.
+    env's observation shape; returns the model loaded.
 
     Raises:
         ValueError: either file is refused (named), or the shapes differ.
@@ -295,3 +295,4 @@ def check_policy_files(model_zip: Path, statistics: Path | None, obs_shape=None)
                 f"statistics file {statistics} has shape {stats.mean.shape}, "
                 f"the model {model_zip} {shape}"
             )
+    return model

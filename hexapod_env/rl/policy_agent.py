@@ -42,11 +42,10 @@ class PolicyAgent:
         policy (:mod:`hexapod_env.rl.residual`) of another env id or observation layout
         (checked where ``env_id`` and ``structure``, the env's
         ``observation_structure``, are given)."""
-        from hexapod_env.rl.model_files import check_policy_files, load_model
+        from hexapod_env.rl.model_files import check_policy_files
         from hexapod_env.rl.residual import residual_of
 
-        check_policy_files(self.model_path, self.vecnormalize_path, obs_shape)
-        model = load_model(self.model_path)
+        model = check_policy_files(self.model_path, self.vecnormalize_path, obs_shape)
         if action_shape is not None:
             got = tuple(model.action_space.shape)
             if got != tuple(action_shape):
@@ -57,7 +56,11 @@ class PolicyAgent:
         if residual is not None and env_id is not None and structure is not None:
             residual.check_env(env_id, structure, f"model {self.model_path}")
 
-    def _load(self) -> None:
+    def load(self) -> PolicyAgent:
+        """Load the model, its residual and its statistics, where not loaded yet (``act``
+        does on its first call); returns the agent."""
+        if self.model is not None:
+            return self
         import torch
 
         from hexapod_env.rl.model_files import load_model, load_statistics
@@ -68,12 +71,12 @@ class PolicyAgent:
         self.residual = residual_of(self.model, f"model {self.model_path}")
         if self.vecnormalize_path is not None:
             self.norm = load_statistics(self.vecnormalize_path)
+        return self
 
     def act(self, obs):
         """The policy's deterministic action for an observation as the env gives it (a
         residual policy's correction added to its scheduled constant)."""
-        if self.model is None:
-            self._load()
+        self.load()
         seen = self.norm.normalize_obs(obs) if self.norm is not None else obs
         action, _ = self.model.predict(seen, deterministic=True)
         return action if self.residual is None else self.residual.action(obs, action)

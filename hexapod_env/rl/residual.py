@@ -20,6 +20,7 @@ checkpoint, ``best/`` or a shipped policy can never be walked without its table.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -58,10 +59,15 @@ class Residual:
     def action(self, obs, correction) -> np.ndarray:
         """The env's action for an observation (as the env gave it) and the network's output
         [-1, 1] (clipped there first); NaN in ``correction`` stays NaN, for the env to refuse."""
-        base = ScheduledAgent(self.table, self.structure).act(obs)
+        base = self._scheduled.act(obs)
         r = np.asarray(correction, np.float64)
         full = base + self.scale * np.clip(r, -1.0, 1.0)
         return np.clip(full, -1.0, 1.0).astype(np.float32)
+
+    @functools.cached_property
+    def _scheduled(self) -> ScheduledAgent:
+        """The scheduled constant acting on this residual's observations."""
+        return ScheduledAgent(self.table, self.structure)
 
     def as_record(self) -> dict:
         """The residual as plain JSON types (what a model's ``residual`` attribute holds)."""

@@ -11,7 +11,6 @@ policy as a warm start.
 from __future__ import annotations
 
 import functools
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +19,7 @@ import numpy as np
 
 from hexapod_env import PLANE_TASKS
 from hexapod_env.envs.task import observed
-from hexapod_env.rl.tuning import check_constant, parse_tuned
+from hexapod_env.rl.tuning import check_constant, parse_tuned, read_record
 
 PLANE_TASK_KWARGS = frozenset({"qp_every"})
 """The env kwargs a plane task's tuned constants may have been tuned with for another id's
@@ -66,10 +65,7 @@ class ConstantTable:
         where = f"{flag} {path}"
         if not Path(path).is_file():
             raise ValueError(f"{where}: no such file (a tuned_actions.json)")
-        try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
-            raise ValueError(f"{where} is not JSON (or does not read): {e}") from None
+        data = read_record(Path(path), where)
         return cls.from_record(data, env_id, action_space, where, str(path))
 
     @classmethod

@@ -116,21 +116,16 @@ class SearchConfig:
 
 
 _LOADED: dict = {}
-"""Per process: model path → (model, statistics, residual), loaded once per worker."""
+"""Per process: model path → its loaded PolicyAgent, loaded once per worker."""
 
 
 def _policy(path: str):
+    """The policy of ``path`` with the statistics beside it, loaded once per process."""
     if path not in _LOADED:
-        import torch
+        from hexapod_env.rl.model_files import find_statistics
+        from hexapod_env.rl.policy_agent import PolicyAgent
 
-        from hexapod_env.rl.model_files import find_statistics, load_model, load_statistics
-        from hexapod_env.rl.residual import residual_of
-
-        torch.set_num_threads(1)
-        model = load_model(path)
-        stats = find_statistics(Path(path))
-        norm = load_statistics(stats) if stats is not None else None
-        _LOADED[path] = (model, norm, residual_of(model, f"--model {path}"))
+        _LOADED[path] = PolicyAgent(path, find_statistics(Path(path))).load()
     return _LOADED[path]
 
 
@@ -152,19 +147,6 @@ def set_last_layer(model, theta: np.ndarray) -> None:
         net.bias.copy_(torch.as_tensor(theta[:, -1], dtype=torch.float32))
 
 
-class _Candidate:
-    """The residual policy with last layer θ, acting deterministically."""
-
-    def __init__(self, path: str, theta: np.ndarray):
-        self.model, self.norm, self.residual = _policy(path)
-        set_last_layer(self.model, theta)
-
-    def act(self, obs):
-        seen = self.norm.normalize_obs(obs) if self.norm is not None else obs
-        r, _ = self.model.predict(seen, deterministic=True)
-        return self.residual.action(obs, r)
-
-
 @dataclass(frozen=True)
 class _Job:
     cfg: SearchConfig
@@ -178,9 +160,10 @@ def walk(job: _Job) -> tuple[float, float, bool]:
     """One candidate's episode in one setting: its CoT, relative speed error and fall."""
     from hexapod_env.rl.episodes import Setting, run_episode
 
-    agent = _Candidate(job.model, job.theta)
+    agent = _policy(job.model)  # the candidate: that policy with last layer θ
+    set_last_layer(agent.model, job.theta)
     row = run_episode(
-        _env_id(job.model),
+        agent.residual.env_id,
         agent,
         Setting(job.speed, job.slope),
         job.cfg.seed,
@@ -191,15 +174,16 @@ def walk(job: _Job) -> tuple[float, float, bool]:
     return float(row["cot"]), float(row["achieved_speed"] / commanded - 1), bool(row["fell"])
 
 
-def _env_id(path: str) -> str:
-    return _policy(path)[2].env_id
+def changes_pct(walked: list[tuple[float, float, bool]], base: list[float]) -> list[float]:
+    """Each setting's CoT change against ``base`` [%] (:func:`walk`'s results, in order)."""
+    return [100.0 * (c / b - 1.0) for (c, _, _), b in zip(walked, base, strict=True)]
 
 
 def score(walked: list[tuple[float, float, bool]], base: list[float], cfg: SearchConfig):
     """A candidate's score and its CoT change against ``base`` [%] over its settings'
     episodes (:func:`walk`'s results, in the order of ``base``): the mean change, or the
     largest for the "worst" objective."""
-    changes = [100.0 * (c / b - 1.0) for (c, _, _), b in zip(walked, base, strict=True)]
+    changes = changes_pct(walked, base)
     change = float(np.mean(changes) if cfg.objective == "mean" else np.max(changes))
     margin = cfg.speed_margin
     if not math.isfinite(change):
@@ -289,8 +273,8 @@ def _iterate(cfg: SearchConfig, state: dict, rng, runner, progress: bool, it: in
     thetas = [theta, *(theta + cfg.noise * d for d in deltas)]
     thetas += [theta - cfg.noise * d for d in deltas]
     walked = _walk_all(cfg, thetas, runner, progress, f"iteration {it + 1}")
-    scores = [score(w, state["base"], cfg)[0] for w in walked]
-    center, change = score(walked[0], state["base"], cfg)
+    scored = [score(w, state["base"], cfg) for w in walked]
+    (center, change), scores = scored[0], [s for s, _ in scored]
     plus, minus = scores[1 : 1 + n], scores[1 + n :]
     new_best = center > state["best"]["score"]
     if new_best:
@@ -307,9 +291,7 @@ def _iterate(cfg: SearchConfig, state: dict, rng, runner, progress: bool, it: in
         "updates": it,
         "score": center,
         "change_pct": change,
-        "changes_pct": [
-            100.0 * (c / b - 1.0) for (c, _, _), b in zip(walked[0], state["base"], strict=True)
-        ],
+        "changes_pct": changes_pct(walked[0], state["base"]),
         "speed_errors": [e for _, e, _ in walked[0]],
         "best_side_scores": better,
         "new_best": bool(new_best),

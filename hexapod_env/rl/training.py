@@ -314,6 +314,9 @@ def start_residual(cfg: TrainConfig):
     from hexapod_env.rl.residual import RESIDUAL_ATTRIBUTE, Residual
     from hexapod_env.rl.scheduled import ConstantTable
 
+    flag, start = ("--resume", cfg.resume) if cfg.resume else ("--init-from", cfg.init_from)
+    if not (cfg.residual_of or start):  # a plain fresh run: no env to make for it
+        return None
     env = gym.make(cfg.env_id, **cfg.env_kwargs)
     try:
         space, structure = env.action_space, env.unwrapped.observation_structure
@@ -322,9 +325,6 @@ def start_residual(cfg: TrainConfig):
     if cfg.residual_of:
         table = ConstantTable.from_file(cfg.residual_of, cfg.env_id, space, "--residual-of")
         return Residual(cfg.env_id, table, cfg.residual_scale, structure)
-    flag, start = ("--resume", cfg.resume) if cfg.resume else ("--init-from", cfg.init_from)
-    if not start:
-        return None
     from stable_baselines3.common.save_util import load_from_zip_file
 
     where = f"{flag} {start}"

@@ -323,11 +323,19 @@ def read_tuned(
         ValueError: a file that does not read or is not JSON, lacks its keys, or is of
             another env id; the message starts with ``where``.
     """
+    return parse_tuned(read_record(path, where), env_id, where, also)
+
+
+def read_record(path: Path, where: str):
+    """A tuned-constants file's JSON, as read (unchecked).
+
+    Raises:
+        ValueError: starting with ``where``, a file that does not read or is not JSON.
+    """
     try:
-        data = json.loads(Path(path).read_text())
+        return json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ValueError(f"{where} is not JSON (or does not read): {e}") from None
-    return parse_tuned(data, env_id, where, also)
 
 
 def parse_tuned(
