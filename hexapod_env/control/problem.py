@@ -136,6 +136,43 @@ def fill_problem(M, h, Jc, qdd, rot, sj, data) -> bool:
     return regular
 
 
+NORMAL_FLOOR_MARGIN = 1e-3
+"""How far below k·f_min [N] the total normal force that eq. (28) asks for must be before
+:func:`normal_floor_unreachable` calls the step infeasible (far above the solvers' 1e-7
+feasibility tolerance: a closer case goes to the solver)."""
+
+
+@kernel
+def normal_floor_unreachable(data, k, rot, normal_min) -> bool:
+    """Whether eq. (28)'s base rows ask the stance feet for less total normal force than
+    eq. (34)'s floor allows, so that no contact forces meet both, whatever the friction
+    pyramid and the torque bounds (the full QP and the relaxed one are then infeasible).
+
+    With one contact frame for all feet (normal n), the combination nᵀ of the three
+    translational base rows reads Σᵢ wᵢᵀ λᵢ = nᵀ b_b[:3], where wᵢ = G[3i:3i+3, :3] n is
+    (0, 0, 1) for a floating base whose translational velocity is in the world frame (the
+    foot Jacobian's translational block is the identity): the normal forces must sum to
+    nᵀ b_b[:3], and each is at least f_min. The weights are computed, not assumed; where one
+    differs from (0, 0, 1) by more than 1e-9, or the feet have their own frames, this
+    returns False (no verdict).
+
+    Args:
+        data: The problem's flat buffer (:func:`fill_problem`). k: Stance feet.
+        rot: Contact frames (m, 3, 3) (:func:`fill_problem`'s). normal_min: f_min [N].
+    """
+    if rot.shape[0] != 1:
+        return False
+    b, g, _, _ = views(data, k)
+    n0, n1, n2 = rot[0, 0, 2], rot[0, 1, 2], rot[0, 2, 2]
+    for i in range(3 * k):
+        w = n0 * g[i, 0] + n1 * g[i, 1] + n2 * g[i, 2]
+        expected = 1.0 if i % 3 == 2 else 0.0
+        if not abs(w - expected) <= 1e-9:
+            return False
+    total = n0 * b[0] + n1 * b[1] + n2 * b[2]
+    return total < k * normal_min - NORMAL_FLOOR_MARGIN
+
+
 @kernel
 def forces_from_torque(data, k, tau_s, lam) -> None:
     """λ = λ0 − L τ_s leg by leg, into ``lam`` (3k,) [N]."""
@@ -427,6 +464,11 @@ class ForceProblem:
         """Raise np.linalg.LinAlgError if a stance leg is singular (see :meth:`leg_maps`)."""
         if not self._regular:
             raise np.linalg.LinAlgError("stance leg Jacobian is singular")
+
+    def normal_floor_unreachable(self) -> bool:
+        """Whether the step certainly has no forces that meet eqs. (28) and (34), friction
+        and torque bounds aside (:func:`normal_floor_unreachable`)."""
+        return normal_floor_unreachable(self.data, self.k, self.frames, self.limits.normal_min)
 
     def forces_from_torque(self, tau_s: np.ndarray) -> np.ndarray:
         """Contact-frame forces λ = λ0 − L τ_s for stance-joint torques τ_s (3k,) [N]."""

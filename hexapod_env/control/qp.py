@@ -552,6 +552,15 @@ class DaqpBackend:
         active = new_side[qp.n :] != 0
         return QPResult(x, SOLVED, 0, active, time.perf_counter() - start)
 
+    def infeasible(self, qp: QP, key) -> QPResult:
+        """The result of a solve of ``qp`` that the caller knows to be infeasible, without
+        running DAQP, and the state a failed solve leaves (``key``'s workspace and warm start
+        dropped): later solves go as if DAQP had been called."""
+        self._models.pop(key, None)
+        self._sides.pop(key, None)
+        self._h_pending.pop(key, None)
+        return QPResult(np.full(qp.n, np.nan), INFEASIBLE, 0, np.zeros(qp.m, dtype=bool))
+
     def _daqp_solve(self, qp: QP, key, update_h: bool, start: float) -> QPResult:
         n = qp.n
         model = self._models.get(key)
@@ -610,6 +619,11 @@ class OsqpBackend:
 
     def __setstate__(self, state):
         self.__init__(**state)
+
+    def infeasible(self, qp: QP, key) -> QPResult:
+        """The result of a solve of ``qp`` that the caller knows to be infeasible, without
+        running OSQP (whose workspace a failed solve keeps, as here)."""
+        return QPResult(np.full(qp.n, np.nan), INFEASIBLE, 0, np.zeros(qp.m, dtype=bool))
 
     def solve(self, qp: QP, key, update_h: bool = True, warm: bool = True) -> QPResult:
         """Solve ``qp``; the first solve of a key sets up a workspace, later ones update it.

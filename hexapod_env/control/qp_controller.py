@@ -388,6 +388,9 @@ class QPController(ForceController):
         if warm is not None:
             return warm
         problem = self.problem(dyn, target)
+        # Where eq. (28) asks for less normal force than eq. (34) allows, both QPs are
+        # infeasible: each is still built (so later steps find the same state), not solved.
+        unreachable = problem.normal_floor_unreachable()
         failure, iterations = "", 0
         for relaxed in (False, True):
             try:
@@ -398,7 +401,10 @@ class QPController(ForceController):
             if not swing_ok:
                 failure = SWING_FAILURE
             key = (problem.stance, relaxed)
-            res = self.backend.solve(qp, key, h_changed, warm=not (tried and not relaxed))
+            if unreachable:
+                res = self.backend.infeasible(qp, key)
+            else:
+                res = self.backend.solve(qp, key, h_changed, warm=not (tried and not relaxed))
             iterations += res.iterations
             if res.ok:
                 solution = self._solution(problem, qp, res.x, res.active_rows, omega)

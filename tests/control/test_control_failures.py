@@ -16,6 +16,8 @@ from hexapod_env.control import (
     TorqueQP,
     make_controller,
 )
+from hexapod_env.control.problem import ForceProblem, normal_floor_unreachable
+from hexapod_env.control.qp import DaqpBackend
 from hexapod_env.dynamics import MujocoDynamics
 
 
@@ -215,3 +217,89 @@ def test_swing_torque_over_its_limit_is_reported_not_solved(cls, case):
         assert_safe(ctrl, out)  # the applied torque is clipped
         stance = np.repeat(np.isin(np.arange(6), dyn.stance), 3)
         assert np.all(np.abs(out.tau_opt[stance]) <= ctrl.tau_limit[stance] + 1e-9)
+
+
+def _falling_faster_than_gravity(target):
+    """The target with the trunk asked to accelerate down at 1.5 g: the feet would have to
+    pull it, so no normal force meets eq. (34)'s floor."""
+    qdd = np.array(target.qdd, dtype=float)
+    qdd[2] = -1.5 * 9.81
+    return dataclasses.replace(target, qdd=qdd)
+
+
+def test_the_normal_floor_check_finds_only_unreachable_steps(case):
+    dyn, qpos, qvel, target = case
+    ctrl = EnergyQP()
+    assert not ctrl.problem(dyn, target).normal_floor_unreachable()
+    falling = _falling_faster_than_gravity(target)
+    assert ctrl.problem(dyn, falling).normal_floor_unreachable()
+    # Feet with their own frames get no verdict, even where each normal is the plane's.
+    per_foot = dataclasses.replace(falling, normal=np.tile(falling.normal, (6, 1)))
+    assert not ctrl.problem(dyn, per_foot).normal_floor_unreachable()
+    # Just above the floor (k·f_min = 15 N of normal force) the solver decides.
+    problem = ctrl.problem(dyn, falling)
+    for total, expected in ((15.0 - 2e-3, True), (15.0 - 5e-4, False), (15.0 + 1.0, False)):
+        shifted = problem.data.copy()
+        shifted[2] += total - problem.b[2]  # flat ground: n = z, so Σλ_n = b_z
+        assert normal_floor_unreachable(shifted, 3, problem.frames, 5.0) is expected
+
+
+@pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
+def test_an_unreachable_normal_floor_skips_the_solver_with_the_same_result(cls, case, monkeypatch):
+    """Both QPs of the chain are infeasible there (DAQP says so): the step falls back to the
+    pseudo-inverse as it would after the two solves, which are not run."""
+    dyn, qpos, qvel, target = case
+    falling = _falling_faster_than_gravity(target)
+    problem = cls().problem(dyn, falling)
+    for relaxed in (False, True):
+        probe = cls()
+        qp, _, _ = probe.build_qp(problem, falling.qd, relaxed)
+        assert probe.backend.solve(qp, (problem.stance, relaxed)).status == "infeasible"
+    solves = []
+    original_solve = DaqpBackend.solve
+    monkeypatch.setattr(
+        DaqpBackend,
+        "solve",
+        lambda self, *a, **k: solves.append(1) or original_solve(self, *a, **k),
+    )
+    checked = cls().compute(dyn, qpos, qvel, falling)
+    assert not solves  # neither QP reached DAQP
+    monkeypatch.setattr(ForceProblem, "normal_floor_unreachable", lambda self: False)
+    solved = cls().compute(dyn, qpos, qvel, falling)
+    assert len(solves) == 2
+    assert checked.info.status == solved.info.status == "fallback_pinv"
+    assert checked.info.failure == solved.info.failure == "infeasible"
+    np.testing.assert_array_equal(checked.tau, solved.tau)
+    np.testing.assert_array_equal(checked.forces, solved.forces)
+
+
+def test_random_body_actions_walk_the_same_with_and_without_the_normal_floor_check(monkeypatch):
+    """Body-v0's random actions pull the trunk down faster than gravity at times: those steps
+    skip DAQP, and the episode is bit for bit the one that solves them."""
+    import gymnasium as gym
+
+    skipped = []
+    original = DaqpBackend.infeasible
+    monkeypatch.setattr(
+        DaqpBackend, "infeasible", lambda self, *a: skipped.append(1) or original(self, *a)
+    )
+
+    def episode():
+        env = gym.make("hexapod_env/ElSpiderBody-v0", speed=0.1, disable_env_checker=True)
+        obs, _ = env.reset(seed=3)
+        env.action_space.seed(3)
+        rewards = []
+        for _ in range(8):
+            obs, reward, *_ = env.step(env.action_space.sample())
+            rewards.append(reward)
+        walker = env.unwrapped.walker
+        env.close()
+        return obs, rewards, walker.data.qpos.copy(), dict(walker.status_counts)
+
+    checked = episode()
+    assert skipped and checked[3].get("fallback_pinv", 0) > 0
+    monkeypatch.setattr(ForceProblem, "normal_floor_unreachable", lambda self: False)
+    solved = episode()
+    np.testing.assert_array_equal(checked[0], solved[0])
+    assert checked[1] == solved[1] and checked[3] == solved[3]
+    np.testing.assert_array_equal(checked[2], solved[2])
