@@ -1,4 +1,4 @@
-"""What the walk's physics step costs, and what it would cost with no Python in the loop (not a test).
+"""A walk's physics step split into MuJoCo, its kernels and Python, with its floor (not a test).
 
 The walker's loop calls MuJoCo through its Python bindings and the compiled kernels through
 numba's dispatch. This script splits a walk's cost per physics step into MuJoCo, the kernels
