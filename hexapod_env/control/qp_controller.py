@@ -5,7 +5,10 @@ constraints of eqs. (28)–(36) are assembled once, here, for all of them, by
 :class:`ConstraintQP`. A failed solve never reaches the actuators: the chain is full QP →
 QP without friction rows and torque bounds ("fallback_relaxed") → pseudo-inverse
 ("fallback_pinv"); a non-finite result at the end holds the last valid torque
-(:class:`~hexapod_env.control.base.Controller`).
+(:class:`~hexapod_env.control.base.Controller`). Where eq. (28) asks the feet for less total
+normal force than eq. (34)'s floor allows (a trunk pulled down faster than gravity), both QPs
+are infeasible whatever the friction and torque bounds: they are then built but not solved
+(:func:`~hexapod_env.control.problem.normal_floor_unreachable`), with the same result.
 
 Eq. (33) bounds all 18 joints, but a swing joint's torque is fixed by its own leg's dynamics
 (no contact force loads it), so a swing torque over its limit makes the full QP infeasible
