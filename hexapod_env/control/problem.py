@@ -138,8 +138,11 @@ def fill_problem(M, h, Jc, qdd, rot, sj, data) -> bool:
 
 NORMAL_FLOOR_MARGIN = 1e-3
 """How far below k·f_min [N] the total normal force that eq. (28) asks for must be before
-:func:`normal_floor_unreachable` calls the step infeasible (far above the solvers' 1e-7
-feasibility tolerance: a closer case goes to the solver)."""
+:func:`normal_floor_unreachable` calls the step infeasible; a closer case goes to the solver,
+whose own feasibility tolerance applies to its scaled rows, not to newtons."""
+UNIT_WEIGHT_TOL = 1e-12
+"""Largest deviation of a computed weight of :func:`normal_floor_unreachable` from 0 or 1 [-]
+(they are exact to round-off, ~1e-16, for a world-frame floating base)."""
 
 
 @kernel
@@ -152,13 +155,18 @@ def normal_floor_unreachable(data, k, rot, normal_min) -> bool:
     translational base rows reads Σᵢ wᵢᵀ λᵢ = nᵀ b_b[:3], where wᵢ = G[3i:3i+3, :3] n is
     (0, 0, 1) for a floating base whose translational velocity is in the world frame (the
     foot Jacobian's translational block is the identity): the normal forces must sum to
-    nᵀ b_b[:3], and each is at least f_min. The weights are computed, not assumed; where one
-    differs from (0, 0, 1) by more than 1e-9, or the feet have their own frames, this
-    returns False (no verdict).
+    nᵀ b_b[:3], and each is at least f_min. The weights are computed, not assumed.
 
     Args:
-        data: The problem's flat buffer (:func:`fill_problem`). k: Stance feet.
-        rot: Contact frames (m, 3, 3) (:func:`fill_problem`'s). normal_min: f_min [N].
+        data: The problem's flat buffer (:func:`fill_problem`).
+        k: Number of stance feet.
+        rot: Contact frames (m, 3, 3), as :func:`fill_problem` takes them.
+        normal_min: Eq. (34)'s floor f_min on each normal force [N].
+
+    Returns:
+        True where the step is certainly infeasible (nᵀ b_b[:3] below k·f_min by more than
+        :data:`NORMAL_FLOOR_MARGIN`); False otherwise, and also where the feet have their own
+        frames or a weight is off 0 or 1 by more than :data:`UNIT_WEIGHT_TOL` (no verdict).
     """
     if rot.shape[0] != 1:
         return False
@@ -167,7 +175,7 @@ def normal_floor_unreachable(data, k, rot, normal_min) -> bool:
     for i in range(3 * k):
         w = n0 * g[i, 0] + n1 * g[i, 1] + n2 * g[i, 2]
         expected = 1.0 if i % 3 == 2 else 0.0
-        if not abs(w - expected) <= 1e-9:
+        if not abs(w - expected) <= UNIT_WEIGHT_TOL:
             return False
     total = n0 * b[0] + n1 * b[1] + n2 * b[2]
     return total < k * normal_min - NORMAL_FLOOR_MARGIN

@@ -504,9 +504,7 @@ class DaqpBackend:
         ``warm=False`` skips the warm active-set step (the caller has just tried it).
         """
         start = time.perf_counter()
-        if update_h or key not in self._diagonal:
-            self._diagonal[key] = is_diagonal(qp.H)
-        self._h_pending[key] = self._h_pending.get(key, False) or update_h
+        self._note_h(qp, key, update_h)
         if warm:
             result = self._warm(qp, key, start)
             if result is not None:
@@ -552,14 +550,27 @@ class DaqpBackend:
         active = new_side[qp.n :] != 0
         return QPResult(x, SOLVED, 0, active, time.perf_counter() - start)
 
-    def infeasible(self, qp: QP, key) -> QPResult:
+    def infeasible(self, qp: QP, key, update_h: bool = True) -> QPResult:
         """The result of a solve of ``qp`` that the caller knows to be infeasible, without
-        running DAQP, and the state a failed solve leaves (``key``'s workspace and warm start
-        dropped): later solves go as if DAQP had been called."""
+        running DAQP (status infeasible, 0 iterations), and the state a failed solve leaves
+        (``key``'s workspace and warm start dropped): later solves go as if DAQP had been
+        called. ``update_h`` as for :meth:`solve`."""
+        self._note_h(qp, key, update_h)
+        self._h_pending.pop(key)
+        self._drop(key)
+        return QPResult(np.full(qp.n, np.nan), INFEASIBLE, 0, np.zeros(qp.m, dtype=bool))
+
+    def _note_h(self, qp: QP, key, update_h: bool) -> None:
+        """Record, before a solve of ``key``, whether its H is diagonal (the warm step's
+        requirement) and whether DAQP must refresh H (``update_h``: H changed)."""
+        if update_h or key not in self._diagonal:
+            self._diagonal[key] = is_diagonal(qp.H)
+        self._h_pending[key] = self._h_pending.get(key, False) or update_h
+
+    def _drop(self, key) -> None:
+        """Forget ``key``'s workspace and warm start, as after a failed solve."""
         self._models.pop(key, None)
         self._sides.pop(key, None)
-        self._h_pending.pop(key, None)
-        return QPResult(np.full(qp.n, np.nan), INFEASIBLE, 0, np.zeros(qp.m, dtype=bool))
 
     def _daqp_solve(self, qp: QP, key, update_h: bool, start: float) -> QPResult:
         n = qp.n
@@ -568,7 +579,12 @@ class DaqpBackend:
             sense = np.zeros(n + qp.m, dtype=np.int32)
             sense[n : n + qp.n_eq] = 5
             ws = self._daqp.Model()
-            ws.setup(qp.H, qp.f, qp.C, qp.upper, qp.lower, sense)
+            flag = ws.setup(qp.H, qp.f, qp.C, qp.upper, qp.lower, sense)[0]
+            if flag < 0:  # e.g. a QP DAQP cannot factor: no workspace to solve with
+                self._drop(key)
+                failed = QPResult(np.full(n, np.nan), NUMERICAL, 0, np.zeros(qp.m, dtype=bool))
+                failed.solve_time = time.perf_counter() - start
+                return failed
             ws.settings = self.settings
             self._models[key] = (ws, qp.shape)
         else:
@@ -581,8 +597,7 @@ class DaqpBackend:
         lam = info["lam"]
         active = lam[n:] != 0.0
         if status != SOLVED:
-            self._models.pop(key, None)
-            self._sides.pop(key, None)
+            self._drop(key)
             x = np.full(n, np.nan)
         else:
             side = sides_from_multipliers(lam)
@@ -620,10 +635,11 @@ class OsqpBackend:
     def __setstate__(self, state):
         self.__init__(**state)
 
-    def infeasible(self, qp: QP, key) -> QPResult:
-        """The result of a solve of ``qp`` that the caller knows to be infeasible, without
-        running OSQP (whose workspace a failed solve keeps, as here)."""
-        return QPResult(np.full(qp.n, np.nan), INFEASIBLE, 0, np.zeros(qp.m, dtype=bool))
+    def infeasible(self, qp: QP, key, update_h: bool = True) -> QPResult:
+        """A solve of ``qp`` that the caller knows to be infeasible: OSQP runs all the same,
+        since its iterates, which the next solve of ``key`` starts from, move with every
+        solve, failed or not (its result then says what OSQP found)."""
+        return self.solve(qp, key, update_h)
 
     def solve(self, qp: QP, key, update_h: bool = True, warm: bool = True) -> QPResult:
         """Solve ``qp``; the first solve of a key sets up a workspace, later ones update it.

@@ -7,8 +7,9 @@ QP without friction rows and torque bounds ("fallback_relaxed") → pseudo-inver
 ("fallback_pinv"); a non-finite result at the end holds the last valid torque
 (:class:`~hexapod_env.control.base.Controller`). Where eq. (28) asks the feet for less total
 normal force than eq. (34)'s floor allows (a trunk pulled down faster than gravity), both QPs
-are infeasible whatever the friction and torque bounds: they are then built but not solved
-(:func:`~hexapod_env.control.problem.normal_floor_unreachable`), with the same result.
+are infeasible whatever the friction and torque bounds: DAQP then gets neither
+(:func:`~hexapod_env.control.problem.normal_floor_unreachable`): the same status and torque,
+with the failure "infeasible" and 0 iterations whatever DAQP would have said.
 
 Eq. (33) bounds all 18 joints, but a swing joint's torque is fixed by its own leg's dynamics
 (no contact force loads it), so a swing torque over its limit makes the full QP infeasible
@@ -405,7 +406,7 @@ class QPController(ForceController):
                 failure = SWING_FAILURE
             key = (problem.stance, relaxed)
             if unreachable:
-                res = self.backend.infeasible(qp, key)
+                res = self.backend.infeasible(qp, key, h_changed)
             else:
                 res = self.backend.solve(qp, key, h_changed, warm=not (tried and not relaxed))
             iterations += res.iterations

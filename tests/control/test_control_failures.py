@@ -36,14 +36,33 @@ def assert_safe(ctrl, out):
     assert np.all(np.abs(out.tau) <= ctrl.tau_limit)
 
 
+@pytest.mark.parametrize("checked", [True, False], ids=["normal-floor-check", "daqp"])
 @pytest.mark.parametrize("cls", [EnergyQP, TorqueQP])
-def test_contradictory_bounds_fall_back(cls, case):
+def test_contradictory_bounds_fall_back(cls, checked, case, monkeypatch):
     dyn, qpos, qvel, target = case
+    if not checked:  # DAQP itself finds the QPs infeasible
+        monkeypatch.setattr(ForceProblem, "normal_floor_unreachable", lambda self: False)
     ctrl = cls(limits=ForceLimits(normal_min=1e6))  # no stance set can push 1 MN per foot
     out = ctrl.compute(dyn, qpos, qvel, target)
     assert_safe(ctrl, out)
     assert out.info.status == "fallback_pinv"
     assert out.info.failure == "infeasible"
+    assert (out.info.iterations == 0) is checked
+
+
+@pytest.mark.parametrize("stance", [(0, 3), (2,)])
+def test_fewer_than_three_feet_fall_back_instead_of_raising(stance, flat_model):
+    """DAQP cannot set up the QP of one or two stance feet; the chain goes on (and holds)."""
+    rng = np.random.default_rng(5)
+    data = mujoco.MjData(flat_model)
+    qpos, qvel, target = control_case(flat_model, rng, 0.0, stance)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mujoco.mj_forward(flat_model, data)
+    dyn = MujocoDynamics(flat_model).compute(data, target.stance, False)
+    ctrl = EnergyQP()
+    out = ctrl.compute(dyn, qpos, qvel, target)
+    assert_safe(ctrl, out)
+    assert out.info.status.startswith("fallback_") and out.info.failure == "numerical_error"
 
 
 @pytest.mark.parametrize("solver", ["daqp", "osqp"])
