@@ -358,13 +358,27 @@ for fast in (True, False):
                     w.modulator = modulator()
                 assert w.advance(150), w.stop_reason
                 counts.append(sum(w.status_counts.values()))
+# The fallback chain: Body-v0's random actions pull the trunk down faster than gravity (the
+# normal-floor check, then the pseudo-inverse) and ask for more than friction allows (DAQP's
+# infeasible verdict, then the relaxed QP).
+import gymnasium as gym
+import hexapod_env
+env = gym.make("hexapod_env/ElSpiderBody-v0", speed=0.1, qp_every=2)
+env.reset(seed=3)
+env.action_space.seed(3)
+for _ in range(6):
+    env.step(env.action_space.sample())
+statuses = env.unwrapped.walker.status_counts
+assert statuses.get("fallback_pinv") and statuses.get("fallback_relaxed"), statuses
 print(len(counts), min(counts), max(counts))
 """
 
 
 def test_every_path_walks_with_numba_bounds_checking(tmp_path):
     """Every kernel of every path, compiled afresh with numba's bounds checks on: an index
-    out of any array's range would raise IndexError."""
+    out of any array's range would raise IndexError. The paths: the fast solve step and the
+    reference, every controller, plain and modulated plans, and the fallback chain (Body-v0's
+    random actions)."""
     env = dict(os.environ, NUMBA_BOUNDSCHECK="1", NUMBA_CACHE_DIR=str(tmp_path))
     out = subprocess.run(
         [sys.executable, "-c", WALK_EVERY_PATH],
