@@ -3,9 +3,10 @@
 Training sends random-looking actions, not the zero action the other env benchmarks use. Each
 round times one short episode per (env id, action kind, ``qp_every``) in one process, in an
 order that rotates every round, and reports per case the median simulated seconds per CPU
-second and the ratio of the zero action's speed to the random actions' (1.0: random actions
-cost no more), with the share of solves that left the warm QP step for DAQP and, under random
-actions, the share that ended in a fallback (relaxed QP, pseudo-inverse, swing torque limit).
+second and the ratio of the zero action's speed to the random actions' (the median of the
+rounds' ratios; 1.0: random actions cost no more), with the share of solves that the warm QP
+step did not answer (DAQP, or a fallback that skips it: the normal-floor check) and, under
+random actions, the share that ended in a fallback (relaxed QP, pseudo-inverse, swing torque limit).
 
 ``--fallbacks`` instead walks one seeded random-action body-env episode step by step and
 reports, per solver status, the planned trunk acceleration along the terrain normal and the
@@ -63,7 +64,7 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
     env.close()
     return {
         "sim_per_cpu": (walker.time - start_sim) / cpu,
-        "daqp_share": 1.0 - warm / solves if solves else 0.0,
+        "off_warm_share": 1.0 - warm / solves if solves else 0.0,
         "fallback_share": fallbacks / solves if solves else 0.0,
     }
 
@@ -139,15 +140,16 @@ def main(argv=None) -> None:
                 "zero_sim_s_per_cpu_s": z,
                 "random_sim_s_per_cpu_s": q,
                 "random_cost_over_zero": ratio,
-                "zero_daqp_share": statistics.median(x["daqp_share"] for x in zero),
-                "random_daqp_share": statistics.median(x["daqp_share"] for x in rand),
+                "zero_off_warm_share": statistics.median(x["off_warm_share"] for x in zero),
+                "random_off_warm_share": statistics.median(x["off_warm_share"] for x in rand),
                 "random_fallback_share": statistics.median(x["fallback_share"] for x in rand),
             }
             out.append(row)
             print(
                 f"{env_id} qp_every={qp_every}: zero {z:5.1f}x, random {q:5.1f}x real time "
-                f"per CPU, random costs {ratio:.2f}x; DAQP on {row['zero_daqp_share']:.1%} / "
-                f"{row['random_daqp_share']:.1%} of solves; random: fallbacks on "
+                f"per CPU, random costs {ratio:.2f}x; off the warm step "
+                f"{row['zero_off_warm_share']:.1%} / {row['random_off_warm_share']:.1%} of solves; "
+                "random: fallbacks on "
                 f"{row['random_fallback_share']:.1%}"
             )
     write_json(out, args.out, reference=True)

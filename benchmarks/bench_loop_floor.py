@@ -8,20 +8,24 @@ solve step for ``--seconds``, recording each step's controls and whether it solv
 times per physics step, in interleaved rounds (the order rotates):
 
 - ``walk``: the walker's own loop (:meth:`~hexapod_env.walker.Walker.advance`) over those steps;
-- ``mujoco``: the same steps replayed through MuJoCo alone from the same state: the recorded
-  controls, then ``mj_step1``, ``mj_fullM`` and ``mj_step2`` on a solve step, ``mj_step`` on a
-  held one;
-- ``mujoco+kernels``: that replay with the solve kernel (on one recorded solve step's
-  arguments) after ``mj_fullM`` and the meter-and-check kernel after every step, called from
-  Python as the walker calls them;
+- ``mujoco``: the same steps replayed through MuJoCo from the same state, from a Python loop
+  that writes the recorded controls, then calls ``mj_step1``, ``mj_fullM`` and ``mj_step2`` on
+  a solve step and ``mj_step`` on a held one (so the figure includes that loop's own Python,
+  about 1.3 µs per step, and the cost of the split call);
+- ``mujoco+kernels``: that replay with the solve kernel after ``mj_fullM`` and the
+  meter-and-check kernel after every step, called from Python as the walker calls them; the
+  solve kernel gets the arguments of one recorded solve step (the views into MjData and the
+  walker's arenas it reads, which move on with the replay, and that step's plan phase and
+  warm guess);
 - ``solve kernel`` and ``meter kernel``: each kernel alone, per call, inside a compiled loop
   (no dispatch) and from Python (with it);
 - a bare ``mj_step`` of the walking robot.
 
 The Python glue is ``walk`` − ``mujoco+kernels``; the kernels' cost inside the loop is
 ``mujoco+kernels`` − ``mujoco``. The *floor* of a compiled loop is ``mujoco`` + (share of
-solve steps) × the solve kernel alone + the meter kernel alone: optimistic, since a kernel
-run between MuJoCo's calls finds less of its data in cache than one run in a loop.
+solve steps) × the solve kernel alone + the meter kernel alone: optimistic in that a kernel
+run between MuJoCo's calls finds less of its data in cache than one run in a loop, and
+pessimistic by the replay loop's own Python, which a compiled loop would not have.
 
 Usage: python benchmarks/bench_loop_floor.py [--rounds 5] [--seconds 0.5] [--qp-every 1 4]
 """
@@ -83,21 +87,26 @@ class Recording:
         kernel = fast.solve_kernel
 
         def capture(*args):
-            captured.append(args)
-            return kernel(*args)
+            result = kernel(*args)
+            captured.append((args, result[0]))
+            return result
 
         fast.solve_kernel = capture
         try:
             for i in range(self.steps):
-                before = len(captured)
+                held = walker.status_counts.get("held", 0)
                 walker.advance(1)
                 self.controls[i] = data.ctrl
-                self.solved[i] = len(captured) > before
+                self.solved[i] = walker.status_counts.get("held", 0) == held
         finally:
             fast.solve_kernel = kernel
         if walker.stop_reason or not captured:
             raise RuntimeError(f"the benchmark walk stopped: {walker.stop_reason!r}")
-        self.kernel_args = captured[len(captured) // 2]
+        accepted = [args for args, code in captured if code == fast.ACCEPTED]
+        self.reference_solves = int(self.solved.sum()) - len(accepted)
+        """Solve steps the fast step did not answer (the first of a stance set: DAQP); the
+        replays time them as fast ones."""
+        self.kernel_args = accepted[len(accepted) // 2]
         self.meter_args = (
             walker._meter,
             walker._qvel_before,
@@ -124,7 +133,7 @@ def time_replay(rec: Recording, kernels: bool) -> float:
     """CPU time per physics step [µs] of the recorded steps through MuJoCo (and, with
     ``kernels``, the walker's two kernels called from Python)."""
     model, data = rec.walker.model, rec.walker.data
-    mass = np.empty((model.nv, model.nv))
+    mass = rec.walker._fast.arena["M"]  # the mass matrix the solve kernel reads
     ctrl, controls, solved = data.ctrl, rec.controls, rec.solved
     solve, args = fast.solve_kernel, rec.kernel_args
     meter = rec.meter_args
@@ -223,11 +232,13 @@ def main(argv=None) -> None:
         one_round(rec, 0)  # warm-up, untimed: compiled kernels, first calls
         rounds = [one_round(rec, i) for i in tqdm(range(args.rounds), desc=f"qp_every={qp_every}")]
         summary = summarise(rounds, float(rec.solved.mean()), qp_every)
+        summary["reference_solves"] = rec.reference_solves
         summary["rounds"] = rounds
         summaries.append(summary)
         med = summary["medians_us"]
         print(
-            f"qp_every={qp_every}: {summary['solve_share']:.0%} solve steps, bare mj_step "
+            f"qp_every={qp_every}: {summary['solve_share']:.0%} solve steps "
+            f"({rec.reference_solves} through the reference), bare mj_step "
             f"{med['bare']:.1f} us; solve kernel {med['solve_compiled_us']:.1f} us compiled, "
             f"{med['solve_python_us']:.1f} us from Python; meter {med['meter_compiled_us']:.2f}"
             f" / {med['meter_python_us']:.2f} us"

@@ -580,9 +580,10 @@ class DaqpBackend:
             sense[n : n + qp.n_eq] = 5
             ws = self._daqp.Model()
             flag = ws.setup(qp.H, qp.f, qp.C, qp.upper, qp.lower, sense)[0]
-            if flag < 0:  # e.g. a QP DAQP cannot factor: no workspace to solve with
+            if flag < 0:  # no workspace to solve with (an infeasible or unfactorable QP)
                 self._drop(key)
-                failed = QPResult(np.full(n, np.nan), NUMERICAL, 0, np.zeros(qp.m, dtype=bool))
+                status = self._STATUS.get(flag, NUMERICAL)
+                failed = QPResult(np.full(n, np.nan), status, 0, np.zeros(qp.m, dtype=bool))
                 failed.solve_time = time.perf_counter() - start
                 return failed
             ws.settings = self.settings
