@@ -436,6 +436,11 @@ class QPResult:
     def ok(self) -> bool:
         return self.status == SOLVED and all_finite(self.x)
 
+    @classmethod
+    def failed(cls, qp: QP, status: str, solve_time: float = 0.0) -> QPResult:
+        """A solve of ``qp`` that gave no solution: x NaN, no row active, no iterations."""
+        return cls(np.full(qp.n, np.nan), status, 0, np.zeros(qp.m, dtype=bool), solve_time)
+
 
 class DaqpBackend:
     """DAQP, a dual active-set solver: exact at its tolerance, with a warm active-set step.
@@ -558,7 +563,7 @@ class DaqpBackend:
         self._note_h(qp, key, update_h)
         self._h_pending.pop(key)
         self._drop(key)
-        return QPResult(np.full(qp.n, np.nan), INFEASIBLE, 0, np.zeros(qp.m, dtype=bool))
+        return QPResult.failed(qp, INFEASIBLE)
 
     def _note_h(self, qp: QP, key, update_h: bool) -> None:
         """Record, before a solve of ``key``, whether its H is diagonal (the warm step's
@@ -583,9 +588,7 @@ class DaqpBackend:
             if flag < 0:  # no workspace to solve with (an infeasible or unfactorable QP)
                 self._drop(key)
                 status = self._STATUS.get(flag, NUMERICAL)
-                failed = QPResult(np.full(n, np.nan), status, 0, np.zeros(qp.m, dtype=bool))
-                failed.solve_time = time.perf_counter() - start
-                return failed
+                return QPResult.failed(qp, status, time.perf_counter() - start)
             ws.settings = self.settings
             self._models[key] = (ws, qp.shape)
         else:
