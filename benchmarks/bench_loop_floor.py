@@ -226,6 +226,12 @@ def main(argv=None) -> None:
     parser.add_argument("--qp-every", type=int, nargs="+", default=[1, 4])
     parser.add_argument("--out", default="benchmarks/results/loop_floor.json")
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    if not args.seconds >= 0.05:
+        parser.error(f"--seconds must be >= 0.05 (50 physics steps), got {args.seconds}")
+    if any(q < 1 for q in args.qp_every):
+        parser.error(f"--qp-every values must be >= 1, got {args.qp_every}")
     summaries = []
     for qp_every in args.qp_every:
         rec = Recording(qp_every, args.seconds)
