@@ -158,6 +158,15 @@ class Planner(PhaseSchedule):
         self._span = span
         return span[3] if t - start < span[2] else _ALL_STANCE
 
+    def keeps_stance(self, t: float, mask: np.ndarray) -> bool:
+        """Whether :meth:`stance_mask` at planner time ``t`` [s] would return ``mask`` itself,
+        told from the phase of the last query alone, without building any phase (False
+        where ``t`` lies outside that phase: :meth:`stance_mask` must be asked there)."""
+        span = self._span
+        if span is None or not span[0] <= t < span[1]:
+            return False
+        return (span[3] if t - span[0] < span[2] else _ALL_STANCE) is mask
+
     def _phase_at(self, t: float) -> tuple | None:
         """``(kernel, phase start [s], next phase's start [s])`` of the phase holding planner
         time ``t`` [s], built if new, the times as :meth:`sample` and :meth:`stance_mask`

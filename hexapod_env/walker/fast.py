@@ -28,6 +28,7 @@ buffers) and one per stance set (copies of the controller's warm-step statics).
 
 from __future__ import annotations
 
+import functools
 import time
 
 import mujoco
@@ -345,16 +346,20 @@ class FastSolve:
         a["tau_limit"][:] = ctrl.tau_limit
         a["scalars"][:] = (walker.dt, DYNAMICS_TOL**2)
         d = walker.data
-        self._state = (
-            d.qpos,
-            d.qvel,
-            d.qfrc_bias,
-            d.cdof,
-            d.subtree_com,
-            d.site_xpos,
-            d.xmat[walker.index.trunk_body],
-            d.ctrl,
+        self._own = (
+            (
+                d.qpos,
+                d.qvel,
+                d.qfrc_bias,
+                d.cdof,
+                d.subtree_com,
+                d.site_xpos,
+                d.xmat[walker.index.trunk_body],
+                d.ctrl,
+            ),
+            functools.partial(mujoco.mj_fullM, model, d),
         )
+        self._state, self._full_m = self._own
         self._walk = (a.buffer, a.layout)
         self._mass_matrix, self._tau = a["M"], a["tau"]
         self._no_phase = _no_phase()
@@ -365,6 +370,12 @@ class FastSolve:
         self._objective = (self.warm.objective, self.warm.measured)
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
+
+    def use(self, state: tuple | None = None, full_m=None) -> None:
+        """Solve on another mjData: ``state`` its arrays as :func:`solve_kernel` takes them,
+        ``full_m(out)`` writing its dense mass matrix (the compiled loop's,
+        :class:`~hexapod_env.walker.native.NativeLoop`); None: the walker's own MjData."""
+        self._state, self._full_m = self._own if state is None else (state, full_m)
 
     def set_normals(self, normals: np.ndarray) -> None:
         """Write each leg's contact frame for the ground normals ``normals`` (6, 3) under the
@@ -439,8 +450,7 @@ class FastSolve:
         """:func:`solve_kernel` after MuJoCo's mass matrix; whether it was accepted."""
         new_side = entry.new_side(side)
         begin = time.perf_counter()
-        walker = self.walker
-        mujoco.mj_fullM(walker.model, walker.data, self._mass_matrix)
+        self._full_m(self._mass_matrix)
         code, predicted = solve_kernel(
             sampling,
             tau,

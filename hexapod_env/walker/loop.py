@@ -39,6 +39,7 @@ from hexapod_env.walker.config import (
     tracking_error,
 )
 from hexapod_env.walker.fast import FastSolve
+from hexapod_env.walker.native import EVENT, HAND_BACK, MujocoFatalError, NativeLoop
 from hexapod_env.walker.plan_state import plan_target, set_plan_state
 from hexapod_env.walker.traces import Traces
 
@@ -200,12 +201,19 @@ class Walker:
             self._controls = np.zeros((n, robot.N_JOINTS))
             self._q_refs = np.zeros((n, robot.N_JOINTS))
         self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
+        # The compiled loop: with the fast solve step, its copy of the model made now.
+        self._native = None
+        if self._fast is not None and self.traces is None:
+            self._native = NativeLoop(self)
+            self._native_views = (self._native.state_views(), self._native.loop.full_m)
 
     def __getstate__(self) -> dict:
-        # The fast step's arenas hold views into this walker's MjData: a copy makes its own.
+        # The fast step's arenas hold views into this walker's MjData, the compiled loop its
+        # own copy of the model: a copy makes its own.
         self.last_output  # noqa: B018 - made now, while the fast step's buffers hold it
         state = self.__dict__.copy()
-        state.pop("_fast", None)
+        for name in ("_fast", "_native", "_native_views"):
+            state.pop(name, None)
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -298,16 +306,127 @@ class Walker:
 
     def advance(self, n_steps: int) -> bool:
         """Advance ``n_steps`` physics steps (fewer if the walk stops), as that many calls of
-        :meth:`step`; returns False once the walk has stopped."""
+        :meth:`step`; returns False once the walk has stopped.
+
+        With the fast solve step (and no traces recorded) the steps run in the compiled loop
+        (:mod:`hexapod_env.walker.native`), which steps as :meth:`_step` does and hands back
+        the steps only Python can run (a new stance set, a refused fast solve): those run
+        here.
+        """
         try:
-            for _ in range(int(n_steps)):
-                if self.stop_reason:
-                    break
+            left = int(n_steps)
+            native = self._native_ready()
+            while left > 0 and not self.stop_reason:
+                if native:
+                    left -= self._native_run(left)
+                    if left <= 0 or self.stop_reason:
+                        break
                 self._step()
-        except mujoco.FatalError as error:
+                left -= 1
+        except (mujoco.FatalError, MujocoFatalError) as error:
             self._ctrl[:] = 0.0
             self.stop_reason = self.stop_reason or f"mujoco_error:{error}"
         return not self.stop_reason
+
+    def _native_ready(self) -> bool:
+        """Whether the compiled loop can run this walk's steps: it exists, and the plan is
+        the planner's own or a modulator's whose samples the fast step takes itself and whose
+        stance mask is the planner's at its ``planner_time``."""
+        modulator = self.modulator
+        return self._native is not None and (
+            modulator is None
+            or (hasattr(modulator, "modulation") and hasattr(modulator, "planner_time"))
+        )
+
+    def _native_run(self, n: int) -> int:
+        """Up to ``n`` steps in the compiled loop; returns how many ran. The walker's
+        MjData then holds the state after them, with MuJoCo's derived quantities of the last
+        one (replayed here), or the state before a step the loop handed back (run next)."""
+        native, m, d = self._native, self.model, self.data
+        native.take(m, d)
+        block = native.block
+        block[0], block[1] = self._block_row, self._block_left
+        block[2] = self._held_from_now()
+        if self._block_stance is not None:
+            native.stance[:] = self._block_stance
+        native.steps[0] = self._steps
+        native.counts[:] = 0
+        native.samples[:] = (self.max_slip, self.max_tracking_error)
+        self._fast.use(*self._native_views)
+        try:
+            done, ending, code, reset, first = native.run(
+                n, self.meter.accumulator, self._anchor, self.dt, SLIP_EVERY, self._native_solve
+            )
+        finally:
+            self._fast.use()
+        self._block_row, self._block_left = int(block[0]), int(block[1])
+        self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
+        self._steps = int(native.steps[0])
+        for k in (1, 0) if first == 1 else (0, 1):  # in the order the statuses first came
+            if native.counts[k]:
+                name = ("solved", "held")[k]
+                self.status_counts[name] = self.status_counts.get(name, 0) + int(native.counts[k])
+        self.max_slip, self.max_tracking_error = float(native.samples[0]), float(native.samples[1])
+        native.give(m, d)
+        if done and ending != HAND_BACK:
+            mujoco.mj_step(m, d)  # the last step again, from its state and controls
+        if ending == EVENT:
+            self._stop_on(code, reset)
+        return done
+
+    def _native_solve(self, t: float, left: int) -> int:
+        """The compiled loop's question at a step whose stance it does not know, after
+        ``mj_step1`` at time ``t`` [s] with ``left`` steps left in the block: ``-k`` for a
+        held step (``k`` steps from this one keep the block's stance), ``k`` for a fast solve
+        step (its controls written; ``k - 1`` following steps keep its stance), 0 for a step
+        only Python can run (a new stance set or a refused fast solve)."""
+        stance = self.stance_mask(t)
+        if left > 0 and stance is self._block_stance:
+            return -1 - self._held_steps(t, left - 1, stance)
+        if stance is not self._was_stance or (
+            self.course is not None and stance is not self._normals_stance
+        ):
+            return 0
+        fast, modulator = self._fast, self.modulator
+        if modulator is None:
+            if not fast.solve(t, stance, None):
+                return 0
+            sample = t
+        else:
+            tau = modulator.modulation(t, fast.modulation)
+            if not fast.solve_modulated(tau, stance):
+                return 0
+            sample = (tau, fast.modulation.copy())
+        n = self.config.qp_every
+        self._start_block(stance, n, None, sample)
+        self._native.stance[:] = stance
+        return 1 + self._held_steps(t, n - 1, stance)
+
+    def _held_steps(self, t: float, limit: int, stance: np.ndarray) -> int:
+        """How many of the (at most ``limit``) steps after the one at ``t`` [s] have the
+        stance mask ``stance`` (told without building a phase: the count stops where the
+        phase of the last stance query ends)."""
+        planner, modulator, dt = self.planner, self.modulator, self.dt
+        for i in range(limit):
+            t += dt  # as MuJoCo's clock advances
+            if not planner.keeps_stance(
+                t if modulator is None else modulator.planner_time(t), stance
+            ):
+                return i
+        return limit
+
+    def _held_from_now(self) -> int:
+        """How many steps from this one the current block holds: its steps left that keep
+        its stance mask."""
+        stance, left = self._block_stance, self._block_left
+        if left <= 0 or stance is None:
+            return 0
+        t, modulator = self.data.time, self.modulator
+        if not self.planner.keeps_stance(
+            t if modulator is None else modulator.planner_time(t), stance
+        ):
+            return 0
+        return 1 + self._held_steps(t, left - 1, stance)
 
     def steps_until(self, end_time: float) -> int:
         """Physics steps until the clock reaches ``end_time`` [s] (to within half a step)."""

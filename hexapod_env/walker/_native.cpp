@@ -1,0 +1,444 @@
+// The walker's compiled loop: MuJoCo's physics steps of a walk, with eq. (12)'s energy meter
+// and the per-step state check, run in C++ between the solve steps that Python answers.
+//
+// A NativeLoop owns a copy of the walker's mjModel (from the MJB bytes the Python bindings
+// write) and an mjData of its own. Each run() takes the walk's state from the walker's MjData
+// (mj_setState of the integration state), steps it, and hands the walker what the Python
+// loop (hexapod_env/walker/loop.py, Walker._step, the reference) would have left: the
+// metered energy, the status counts, the block position, the slip and tracking samples, and
+// the integration state before the last step, from which the walker replays that one step in
+// its own MjData. Every step follows Walker._step exactly; the tests compare the two walks.
+//
+// The solve steps call back into Python (the walker's fast solve step, a numba kernel that
+// reads and writes this mjData through the array views below); a step the callback does not
+// answer is handed back undone, and the walker runs it in Python.
+
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <mujoco/mujoco.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+namespace nb = nanobind;
+
+namespace {
+
+using Vec = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Mat = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Mask = nb::ndarray<bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using View = nb::ndarray<nb::numpy, double>;
+
+constexpr int kJoints = 18;
+constexpr int kLegs = 6;
+constexpr int kStateSpec = mjSTATE_INTEGRATION;
+// Codes of state_check (hexapod_env/walker/config.py: DIVERGED, FELL, WARNED).
+constexpr int kDiverged = 1, kFell = 2, kWarned = 3;
+constexpr int kBadStateWarnings[] = {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC};
+// How a run ended.
+constexpr int kDone = 0, kEvent = 1, kHandBack = 2;
+
+// ---------------------------------------------------------------- fatal MuJoCo errors
+// While a run steps MuJoCo, its fatal errors throw this (MuJoCo is built to unwind); the
+// handler the bindings installed is put back when the run ends, however it ends.
+struct MujocoError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+[[noreturn]] void throw_mujoco_error(const char* message) { throw MujocoError(message); }
+
+class ErrorScope {
+ public:
+  ErrorScope() : previous_(mju_user_error) { mju_user_error = throw_mujoco_error; }
+  ~ErrorScope() { mju_user_error = previous_; }
+  ErrorScope(const ErrorScope&) = delete;
+  ErrorScope& operator=(const ErrorScope&) = delete;
+
+ private:
+  void (*previous_)(const char*);
+};
+
+// ------------------------------------------------- the kernels of the reference, in C++
+// Each repeats its numba kernel operation for operation, so that the two give the same bits.
+
+// np.maximum of two floats: NaN if either is.
+double maximum(double a, double b) {
+  if (std::isnan(a)) return a;
+  if (std::isnan(b)) return b;
+  return a > b ? a : b;
+}
+
+// hexapod_env.energy.power_terms for one joint: eq. (13)'s summand [W].
+double power_term(double c, double r, double regen, double omega, double tau) {
+  double x = c * omega * tau;
+  return maximum(x, regen * x) + r * tau * tau;
+}
+
+// hexapod_env.energy.total_power: the sum over the joints in NumPy's pairwise order.
+double total_power(const double* c, const double* r, const double* regen, const double* omega,
+                   const double* tau, int n) {
+  if (n < 8) {
+    double total = 0.0;
+    for (int j = 0; j < n; ++j) total += power_term(c[j], r[j], regen[j], omega[j], tau[j]);
+    return total;
+  }
+  double part[8];
+  for (int j = 0; j < 8; ++j) part[j] = power_term(c[j], r[j], regen[j], omega[j], tau[j]);
+  int i = 8;
+  while (i < n - n % 8) {
+    for (int j = 0; j < 8; ++j) {
+      part[j] += power_term(c[i + j], r[i + j], regen[i + j], omega[i + j], tau[i + j]);
+    }
+    i += 8;
+  }
+  double total = (part[0] + part[1]) + (part[2] + part[3]);
+  total += (part[4] + part[5]) + (part[6] + part[7]);
+  for (; i < n; ++i) total += power_term(c[i], r[i], regen[i], omega[i], tau[i]);
+  return total;
+}
+
+// hexapod_env.walker.config.ground_height: height [m] and rise [-] of the profile at x [m].
+void ground_height(const std::vector<double>& ground, double x, double* z, double* rise) {
+  int n = static_cast<int>(ground.size() / 2);
+  *rise = 0.0;
+  if (n == 0 || x < ground[0]) {
+    *z = n ? ground[1] : 0.0;
+    return;
+  }
+  for (int i = 1; i < n; ++i) {
+    if (x < ground[2 * i]) {
+      double x0 = ground[2 * i - 2], z0 = ground[2 * i - 1];
+      double x1 = ground[2 * i], z1 = ground[2 * i + 1];
+      *rise = (z1 - z0) / (x1 - x0);
+      *z = z0 + *rise * (x - x0);
+      return;
+    }
+  }
+  *z = ground[2 * n - 1];
+}
+
+// Python's max(a, b) for floats: a unless b is greater.
+double py_max(double a, double b) { return b > a ? b : a; }
+
+}  // namespace
+
+// ------------------------------------------------------------------------------ the loop
+class NativeLoop {
+ public:
+  // mjb: the model's MJB bytes; trunk_body, foot_sites: indices in it; normal (3,): the
+  // terrain normal; fall_height [m], cos_tilt [-]: the fall check's thresholds; ground
+  // (n, 2): a course's profile (no rows on a plane); power_c, power_r, power_regen (18,):
+  // eq. (13)'s coefficients of the walker's meter; controls, q_refs (qp_every, 18): the
+  // block's arrays (shared with the walker).
+  NativeLoop(nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> mjb, int trunk_body, std::vector<int> foot_sites, Vec normal,
+             double fall_height, double cos_tilt, Mat ground, Vec power_c, Vec power_r,
+             Vec power_regen, Mat controls, Mat q_refs)
+      : trunk_body_(trunk_body),
+        foot_sites_(std::move(foot_sites)),
+        fall_height_(fall_height),
+        cos_tilt_(cos_tilt),
+        controls_(controls),
+        q_refs_(q_refs) {
+    {
+      ErrorScope scope;
+      model_ = mj_loadModelBuffer(mjb.data(), static_cast<mjtSize>(mjb.shape(0)));
+    }
+    if (!model_) throw std::invalid_argument("mjb: MuJoCo could not load these model bytes");
+    data_ = mj_makeData(model_);
+    if (!data_) {
+      mj_deleteModel(model_);
+      throw std::runtime_error("MuJoCo could not allocate the loop's mjData");
+    }
+    check_sizes(normal, ground, power_c, power_r, power_regen);
+    for (int a = 0; a < 3; ++a) normal_[a] = normal(a);
+    for (size_t i = 0; i < ground.shape(0); ++i) {
+      ground_.push_back(ground(i, 0));
+      ground_.push_back(ground(i, 1));
+    }
+    for (int j = 0; j < kJoints; ++j) {
+      c_[j] = power_c(j);
+      r_[j] = power_r(j);
+      regen_[j] = power_regen(j);
+    }
+    state_size_ = mj_stateSize(model_, kStateSpec);
+    before_.resize(state_size_);
+    last_.resize(state_size_);
+    warnings_before_.resize(2 * mjNWARNING);
+    warnings_last_.resize(2 * mjNWARNING);
+  }
+
+  ~NativeLoop() {
+    mj_deleteData(data_);
+    mj_deleteModel(model_);
+  }
+  NativeLoop(const NativeLoop&) = delete;
+  NativeLoop& operator=(const NativeLoop&) = delete;
+
+  int state_size() const { return state_size_; }
+
+  // Views of this mjData's arrays (the fast solve step reads and writes them in a run).
+  View qpos() { return view(data_->qpos, {size_t(model_->nq)}); }
+  View qvel() { return view(data_->qvel, {size_t(model_->nv)}); }
+  View qfrc_bias() { return view(data_->qfrc_bias, {size_t(model_->nv)}); }
+  View cdof() { return view(data_->cdof, {size_t(model_->nv), 6}); }
+  View subtree_com() { return view(data_->subtree_com, {size_t(model_->nbody), 3}); }
+  View site_xpos() { return view(data_->site_xpos, {size_t(model_->nsite), 3}); }
+  View trunk_xmat() { return view(data_->xmat + 9 * trunk_body_, {9}); }
+  View ctrl() { return view(data_->ctrl, {size_t(model_->nu)}); }
+
+  // MuJoCo's dense mass matrix of this mjData into out (nv, nv).
+  void full_m(Mat out) {
+    if (out.shape(0) != size_t(model_->nv) || out.shape(1) != size_t(model_->nv)) {
+      throw std::invalid_argument("out must be (nv, nv)");
+    }
+    mj_fullM(model_, data_, out.data());
+  }
+
+  // Run up to n physics steps as Walker._step would, from the integration state `state`
+  // (mj_getState's) and MuJoCo warning counts `warnings` (mjNWARNING, 2: lastinfo, number)
+  // of the walker's MjData.
+  //
+  // block (3,) int64: the block's next row, the steps left in it (Walker._block_left) and
+  // how many of the next steps are known to keep its stance mask; a step with none of the
+  // last left calls solve(t [s], steps left in the block), which answers k > 0 for a fast
+  // solve step (controls written, k - 1 following steps keep the stance), -k for a held
+  // step (k steps from this one keep the block's stance) or 0 to hand the step back.
+  // steps (1,) int64: the walk's step count; meter (4,): the energy accumulator; counts
+  // (2,) int64: solved and held steps; samples (2,): the largest slip and tracking error;
+  // stance (6,) bool and anchors (6, 3): the block's stance mask and the feet's touchdown
+  // points, for the slip samples every slip_every steps.
+  //
+  // Returns (steps run, how the run ended, state check code, clock reset, whether the first
+  // step run was held: 1, solved: 0, none run: -1). kDone: all n run;
+  // kEvent: the last step run stops the walk (a state check code or MuJoCo's reset of the
+  // clock); kHandBack: the step after those run was handed back, undone. `state` and
+  // `warnings` then hold the integration state and warnings before the last step run with
+  // the controls it applied (kDone, kEvent), or before the step handed back (kHandBack).
+  nb::tuple run(int n, Vec state, nb::ndarray<int, nb::ndim<2>, nb::c_contig> warnings,
+                nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig> block,
+                nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig> steps, Vec meter,
+                nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig> counts, Vec samples, Mask stance,
+                Mat anchors, double dt, int slip_every, nb::callable solve) {
+    if (state.shape(0) != size_t(state_size_)) throw std::invalid_argument("state: wrong size");
+    if (warnings.shape(0) != size_t(mjNWARNING) || warnings.shape(1) != 2) {
+      throw std::invalid_argument("warnings must be (mjNWARNING, 2)");
+    }
+    if (block.shape(0) != 3 || steps.shape(0) != 1 || meter.shape(0) != 4 ||
+        counts.shape(0) != 2 || samples.shape(0) != 2 || stance.shape(0) != kLegs ||
+        anchors.shape(0) != kLegs || anchors.shape(1) != 3) {
+      throw std::invalid_argument("block, steps, meter, counts, samples, stance or anchors");
+    }
+    ErrorScope scope;
+    mj_setState(model_, data_, state.data(), kStateSpec);
+    for (int w = 0; w < mjNWARNING; ++w) {
+      data_->warning[w].lastinfo = warnings(w, 0);
+      data_->warning[w].number = warnings(w, 1);
+    }
+    int64_t row = block(0), left = block(1), hold = block(2);
+    int done = 0, ending = kDone, code = 0, first = -1;
+    bool clock_reset = false;
+    const int nv = model_->nv;
+    double qvel_before[kJoints];
+    while (done < n) {
+      double t_before = data_->time;
+      save(before_, warnings_before_);
+      std::memcpy(qvel_before, data_->qvel + 6, sizeof(qvel_before));
+      int held;
+      if (hold > 0 && left > 0) {  // a held step: the block's next controls
+        held = 1;
+        write_controls(row);
+        row += 1, left -= 1, hold -= 1;
+        save(last_, warnings_last_);
+        mj_step(model_, data_);
+      } else {
+        mj_step1(model_, data_);
+        int k = nb::cast<int>(solve(t_before, left));
+        if (k == 0) {  // handed back: the walker runs this step in Python
+          restore(before_, warnings_before_);
+          ending = kHandBack;
+          break;
+        }
+        if (k > 0) {  // a fast solve step, its controls written into ctrl
+          held = 0;
+          row = 1, left = controls_.shape(0) - 1, hold = k - 1;
+        } else {  // a held step after all: the block's stance holds for -k steps
+          held = 1;
+          write_controls(row);
+          row += 1, left -= 1, hold = -k - 1;
+        }
+        save(last_, warnings_last_);
+        mj_step2(model_, data_);
+      }
+      counts(held) += 1;
+      if (first < 0) first = held;
+      double p = total_power(c_, r_, regen_, qvel_before, data_->actuator_force, kJoints);
+      meter(0) += p * dt;
+      meter(1) += dt;
+      meter(2) = p;
+      if (p > meter(3)) meter(3) = p;
+      code = state_check(nv);
+      steps(0) += 1;
+      done += 1;
+      clock_reset = data_->time <= t_before;
+      if (code || clock_reset) {
+        ending = kEvent;
+        break;
+      }
+      if (steps(0) % slip_every == 0) sample(row, stance, anchors, samples);
+    }
+    block(0) = row, block(1) = left, block(2) = hold;
+    const auto& out = ending == kHandBack ? before_ : last_;
+    const auto& out_warnings = ending == kHandBack ? warnings_before_ : warnings_last_;
+    std::memcpy(state.data(), out.data(), sizeof(double) * state_size_);
+    for (int w = 0; w < mjNWARNING; ++w) {
+      warnings(w, 0) = out_warnings[2 * w];
+      warnings(w, 1) = out_warnings[2 * w + 1];
+    }
+    return nb::make_tuple(done, ending, code, clock_reset, first);
+  }
+
+ private:
+  void check_sizes(const Vec& normal, const Mat& ground, const Vec& c, const Vec& r,
+                   const Vec& regen) {
+    if (normal.shape(0) != 3) throw std::invalid_argument("normal must be (3,)");
+    if (ground.shape(1) != 2) throw std::invalid_argument("ground must be (n, 2)");
+    if (c.shape(0) != kJoints || r.shape(0) != kJoints || regen.shape(0) != kJoints) {
+      throw std::invalid_argument("power coefficients must be (18,)");
+    }
+    if (model_->nu != kJoints || model_->nv != kJoints + 6 || model_->nq != kJoints + 7) {
+      throw std::invalid_argument("mjb: not the hexapod (18 actuated joints on a free trunk)");
+    }
+    if (foot_sites_.size() != kLegs) throw std::invalid_argument("foot_sites must name 6 sites");
+    for (int s : foot_sites_) {
+      if (s < 0 || s >= model_->nsite) throw std::invalid_argument("foot_sites: no such site");
+    }
+    if (trunk_body_ < 0 || trunk_body_ >= model_->nbody) {
+      throw std::invalid_argument("trunk_body: no such body");
+    }
+    if (controls_.shape(1) != kJoints || q_refs_.shape(1) != kJoints ||
+        controls_.shape(0) != q_refs_.shape(0) || controls_.shape(0) < 1) {
+      throw std::invalid_argument("controls and q_refs must be (qp_every, 18)");
+    }
+  }
+
+  View view(double* data, std::initializer_list<size_t> shape) {
+    nb::object owner = nb::find(this);
+    return View(data, shape.size(), shape.begin(), owner);
+  }
+
+  void write_controls(int64_t row) {
+    for (int j = 0; j < kJoints; ++j) data_->ctrl[j] = controls_(row, j);
+  }
+
+  void save(std::vector<double>& state, std::vector<int>& warnings) {
+    mj_getState(model_, data_, state.data(), kStateSpec);
+    for (int w = 0; w < mjNWARNING; ++w) {
+      warnings[2 * w] = data_->warning[w].lastinfo;
+      warnings[2 * w + 1] = data_->warning[w].number;
+    }
+  }
+
+  void restore(const std::vector<double>& state, const std::vector<int>& warnings) {
+    mj_setState(model_, data_, state.data(), kStateSpec);
+    for (int w = 0; w < mjNWARNING; ++w) {
+      data_->warning[w].lastinfo = warnings[2 * w];
+      data_->warning[w].number = warnings[2 * w + 1];
+    }
+  }
+
+  // hexapod_env.walker.config.state_check on this mjData.
+  int state_check(int nv) const {
+    for (int w : kBadStateWarnings) {
+      if (data_->warning[w].number) return kWarned;
+    }
+    bool bad = false;
+    const double* qpos = data_->qpos;
+    const double* qvel = data_->qvel;
+    for (int i = 0; i < model_->nq; ++i) bad |= (qpos[i] - qpos[i]) != 0.0;
+    for (int i = 0; i < nv; ++i) bad |= (qvel[i] - qvel[i]) != 0.0;
+    if (bad) return kDiverged;
+    const double* xmat = data_->xmat + 9 * trunk_body_;
+    const double* n = normal_;
+    double height = qpos[0] * n[0] + qpos[1] * n[1] + qpos[2] * n[2];
+    double up = xmat[2] * n[0] + xmat[5] * n[1] + xmat[8] * n[2];
+    if (!ground_.empty()) {
+      double z, rise;
+      ground_height(ground_, qpos[0], &z, &rise);
+      height -= z;
+      up = (xmat[8] - rise * xmat[2]) / std::sqrt(1.0 + rise * rise);
+    }
+    if (height < fall_height_ || up < cos_tilt_) return kFell;
+    return 0;
+  }
+
+  // Walker._check_slip with traces off: hexapod_env.walker.config.slip_sample (the stance
+  // set is the one the feet were last sampled in) and tracking_error (against the block's
+  // reference of the step, row - 1).
+  void sample(int64_t row, const Mask& stance, Mat& anchors, Vec& samples) {
+    double worst = -1.0;
+    for (int leg = 0; leg < kLegs; ++leg) {
+      if (!stance(leg)) continue;
+      const double* f = data_->site_xpos + 3 * foot_sites_[leg];
+      double d0 = f[0] - anchors(leg, 0), d1 = f[1] - anchors(leg, 1);
+      double d2 = f[2] - anchors(leg, 2);
+      double along = d0 * normal_[0] + d1 * normal_[1] + d2 * normal_[2];
+      d0 = d0 - along * normal_[0], d1 = d1 - along * normal_[1], d2 = d2 - along * normal_[2];
+      worst = py_max(worst, std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+    }
+    samples(0) = py_max(samples(0), worst);
+    int64_t r = row - 1 > 0 ? row - 1 : 0;
+    double err = 0.0;
+    for (int j = 0; j < kJoints; ++j) {
+      err = py_max(err, std::abs(q_refs_(r, j) - data_->qpos[7 + j]));
+    }
+    samples(1) = py_max(samples(1), err);
+  }
+
+  mjModel* model_ = nullptr;
+  mjData* data_ = nullptr;
+  int trunk_body_;
+  std::vector<int> foot_sites_;
+  double normal_[3];
+  double fall_height_, cos_tilt_;
+  std::vector<double> ground_;
+  double c_[kJoints], r_[kJoints], regen_[kJoints];
+  Mat controls_, q_refs_;
+  int state_size_ = 0;
+  std::vector<double> before_, last_;
+  std::vector<int> warnings_before_, warnings_last_;
+};
+
+NB_MODULE(_native, m) {
+  m.doc() = "The walker's compiled loop (hexapod_env.walker.native).";
+  m.attr("HEADER_VERSION") = mjVERSION_HEADER;
+  m.def("library_version", [] { return mj_version(); }, "mj_version() of the loaded MuJoCo.");
+  m.attr("DONE") = kDone;
+  m.attr("EVENT") = kEvent;
+  m.attr("HAND_BACK") = kHandBack;
+  nb::exception<MujocoError>(m, "MujocoFatalError");
+  nb::class_<NativeLoop>(m, "NativeLoop")
+      .def(nb::init<nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>, int, std::vector<int>, Vec, double, double, Mat, Vec, Vec, Vec,
+                    Mat, Mat>(),
+           nb::arg("mjb"), nb::arg("trunk_body"), nb::arg("foot_sites"), nb::arg("normal"),
+           nb::arg("fall_height"), nb::arg("cos_tilt"), nb::arg("ground"), nb::arg("power_c"),
+           nb::arg("power_r"), nb::arg("power_regen"), nb::arg("controls"), nb::arg("q_refs"))
+      .def_prop_ro("state_size", &NativeLoop::state_size)
+      .def("qpos", &NativeLoop::qpos)
+      .def("qvel", &NativeLoop::qvel)
+      .def("qfrc_bias", &NativeLoop::qfrc_bias)
+      .def("cdof", &NativeLoop::cdof)
+      .def("subtree_com", &NativeLoop::subtree_com)
+      .def("site_xpos", &NativeLoop::site_xpos)
+      .def("trunk_xmat", &NativeLoop::trunk_xmat)
+      .def("ctrl", &NativeLoop::ctrl)
+      .def("full_m", &NativeLoop::full_m, nb::arg("out"))
+      .def("run", &NativeLoop::run, nb::arg("n"), nb::arg("state"), nb::arg("warnings"),
+           nb::arg("block"), nb::arg("steps"), nb::arg("meter"), nb::arg("counts"),
+           nb::arg("samples"), nb::arg("stance"), nb::arg("anchors"), nb::arg("dt"),
+           nb::arg("slip_every"), nb::arg("solve"));
+}

@@ -1,0 +1,140 @@
+"""The walker's compiled loop: its physics steps, energy meter and state checks in C++.
+
+:class:`NativeLoop` runs the steps of :meth:`~hexapod_env.walker.Walker.advance` in the C++
+extension ``hexapod_env.walker._native`` (``_native.cpp``): MuJoCo's ``mj_step`` (or
+``mj_step1``/``mj_step2`` around a solve), eq. (12)'s meter, the fall and divergence check
+and the sampled slip and tracking error, exactly as the readable Python loop
+(:meth:`~hexapod_env.walker.Walker._step`, the reference) runs them. Its solve steps call back
+into the walker, which answers them with the fast solve step
+(:mod:`hexapod_env.walker.fast`) on the extension's own ``mjData`` (through the array views
+:meth:`NativeLoop.state_views` gives); whatever the fast step cannot answer (a new stance set,
+a refused solve) the loop hands back undone, and the walker runs that step in Python.
+
+The extension owns a copy of the walker's ``mjModel``, made from its MJB bytes when the walker
+binds (at each reset: a change to ``walker.model`` takes effect at the next
+:meth:`~hexapod_env.walker.Walker.reset`, as the environments' randomisation does it), and an
+``mjData`` of its own. Each run starts from the walker's integration state
+(``mj_getState``, ``mjSTATE_INTEGRATION``) and MuJoCo warning counts, and ends by handing
+them back: the state before the run's last step with the controls that step applied, from
+which the walker replays that one step with ``mj_step`` in its own ``MjData`` (so that every
+derived quantity there is MuJoCo's own, as after the Python loop), or the state before a
+step handed back. A fatal MuJoCo error in a run raises :class:`MujocoFatalError` with
+MuJoCo's message, and the process lives on.
+
+The extension is compiled against one MuJoCo release (``pyproject.toml`` pins it); importing
+this module with another one loaded raises :class:`ImportError` naming both.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from hexapod_env.model import robot
+from hexapod_env.walker import _native
+
+if _native.library_version() != _native.HEADER_VERSION:
+    raise ImportError(
+        f"hexapod_env's compiled walker loop was built against MuJoCo {_native.HEADER_VERSION} "
+        f"but MuJoCo {_native.library_version()} is loaded: reinstall hexapod-env "
+        "(pip install -e . or pip install hexapod-env) for this MuJoCo"
+    )
+
+MujocoFatalError = _native.MujocoFatalError
+"""A fatal MuJoCo error in a run (its message is MuJoCo's)."""
+DONE, EVENT, HAND_BACK = _native.DONE, _native.EVENT, _native.HAND_BACK
+"""How :meth:`NativeLoop.run` ended: every step run; the last step run stops the walk; the
+step after those run was handed back undone."""
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The part of MjData a run takes from the walker and gives back."""
+
+
+def model_bytes(model: mujoco.MjModel) -> np.ndarray:
+    """The model's MJB bytes (``mj_saveModel``), as a uint8 array."""
+    buffer = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buffer)
+    return buffer
+
+
+class NativeLoop:
+    """The compiled loop of one walker, and the buffers a run exchanges with it.
+
+    Args:
+        walker: The walker (its model, meter, checks' thresholds and block arrays).
+    """
+
+    def __init__(self, walker):
+        power = walker.meter.model
+        self.loop = _native.NativeLoop(
+            model_bytes(walker.model),
+            int(walker.index.trunk_body),
+            [int(s) for s in walker.index.foot_site],
+            np.array(walker.normal, dtype=float),
+            float(walker.config.fall_height),
+            float(walker._cos_tilt),
+            np.array(walker.ground, dtype=float).reshape(-1, 2),
+            *(
+                np.array(np.broadcast_to(v, robot.N_JOINTS), dtype=float)
+                for v in (power.c, power.r, power.regen)
+            ),
+            walker._controls,
+            walker._q_refs,
+        )
+        self.state = np.zeros(self.loop.state_size)
+        self.warnings = np.zeros((mujoco.mjtWarning.mjNWARNING.value, 2), dtype=np.int32)
+        self.block = np.zeros(3, dtype=np.int64)
+        self.steps = np.zeros(1, dtype=np.int64)
+        self.counts = np.zeros(2, dtype=np.int64)
+        self.samples = np.zeros(2)
+        self.stance = np.ones(robot.N_LEGS, dtype=bool)
+        """The stance mask of the block the run continues (the slip samples read it)."""
+
+    def state_views(self) -> tuple:
+        """The fast solve step's ``state`` (:func:`~hexapod_env.walker.fast.solve_kernel`):
+        views of the loop's own mjData."""
+        loop = self.loop
+        return (
+            loop.qpos(),
+            loop.qvel(),
+            loop.qfrc_bias(),
+            loop.cdof(),
+            loop.subtree_com(),
+            loop.site_xpos(),
+            loop.trunk_xmat(),
+            loop.ctrl(),
+        )
+
+    def take(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Read the walker's integration state and warning counts into :attr:`state`."""
+        mujoco.mj_getState(model, data, self.state, STATE)
+        self.warnings[:, 0] = data.warning.lastinfo
+        self.warnings[:, 1] = data.warning.number
+
+    def give(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Write :attr:`state` and the warning counts back into the walker's MjData."""
+        mujoco.mj_setState(model, data, self.state, STATE)
+        data.warning.lastinfo[:] = self.warnings[:, 0]
+        data.warning.number[:] = self.warnings[:, 1]
+
+    def run(
+        self, n: int, meter: np.ndarray, anchors: np.ndarray, dt: float, slip_every: int, solve
+    ) -> tuple:
+        """Up to ``n`` steps from :attr:`state` (see ``_native.cpp``'s ``run``)."""
+        return self.loop.run(
+            n,
+            self.state,
+            self.warnings,
+            self.block,
+            self.steps,
+            meter,
+            self.counts,
+            self.samples,
+            self.stance,
+            anchors,
+            dt,
+            slip_every,
+            solve,
+        )
+
+
+__all__ = ["DONE", "EVENT", "HAND_BACK", "MujocoFatalError", "NativeLoop", "model_bytes"]
