@@ -168,3 +168,15 @@ def interrupt_when(proc, ready, what: str, sig=None, group: bool = True, wait_s:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def small_arena_xml(scene_xml):
+    """``robot.scene_xml`` with an arena too small for the contact solver (20 KB): MuJoCo
+    fails fatally in the first physics step with contacts."""
+
+    def scene(slope_deg, friction):
+        xml = scene_xml(slope_deg, friction)
+        head = xml.index(">", xml.index("<mujoco")) + 1
+        return xml[:head] + '<size memory="20K"/>' + xml[head:]
+
+    return scene

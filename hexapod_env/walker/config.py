@@ -161,6 +161,9 @@ class WalkerConfig:
             call (:mod:`hexapod_env.walker.fast`; bit-identical, for the QP controllers with
             the DAQP solver on the ``"mujoco"`` dynamics). False solves every step through
             the layers' Python APIs (the reference, for comparison).
+        native: With ``fast`` and no traces, run the physics steps in the compiled loop
+            (:mod:`hexapod_env.walker.native`; bit-identical to the Python loop, which
+            False keeps, as with traces).
     """
 
     controller: str = "energy"
@@ -178,6 +181,7 @@ class WalkerConfig:
     fall_tilt_deg: float = 30.0
     record: bool = True
     fast: bool = True
+    native: bool = True
 
     def __post_init__(self):
         check_integer("qp_every", self.qp_every, 1, MAX_QP_EVERY)

@@ -203,7 +203,7 @@ class Walker:
         self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
         # The compiled loop: with the fast solve step, its copy of the model made now.
         self._native = None
-        if self._fast is not None and self.traces is None:
+        if self._fast is not None and self.traces is None and self.config.native:
             self._native = NativeLoop(self)
             self._native_views = (self._native.state_views(), self._native.loop.full_m)
 

@@ -33,12 +33,23 @@ import numpy as np
 from hexapod_env.model import robot
 from hexapod_env.walker import _native
 
-if _native.library_version() != _native.HEADER_VERSION:
-    raise ImportError(
-        f"hexapod_env's compiled walker loop was built against MuJoCo {_native.HEADER_VERSION} "
-        f"but MuJoCo {_native.library_version()} is loaded: reinstall hexapod-env "
-        "(pip install -e . or pip install hexapod-env) for this MuJoCo"
-    )
+
+def check_release(header: int, library: int) -> None:
+    """Refuse a MuJoCo library of another release than the headers the loop was built with
+    (``mjVERSION_HEADER``, ``mj_version()``: e.g. 4002000 for 4.2.0).
+
+    Raises:
+        ImportError: naming both releases and how to rebuild.
+    """
+    if header != library:
+        raise ImportError(
+            f"hexapod_env's compiled walker loop was built against MuJoCo {header} but MuJoCo "
+            f"{library} is loaded: reinstall hexapod-env for this MuJoCo (pip install -e . in "
+            "a checkout), or install the MuJoCo release pyproject.toml pins"
+        )
+
+
+check_release(_native.HEADER_VERSION, _native.library_version())
 
 MujocoFatalError = _native.MujocoFatalError
 """A fatal MuJoCo error in a run (its message is MuJoCo's)."""
@@ -137,4 +148,12 @@ class NativeLoop:
         )
 
 
-__all__ = ["DONE", "EVENT", "HAND_BACK", "MujocoFatalError", "NativeLoop", "model_bytes"]
+__all__ = [
+    "DONE",
+    "EVENT",
+    "HAND_BACK",
+    "MujocoFatalError",
+    "NativeLoop",
+    "check_release",
+    "model_bytes",
+]

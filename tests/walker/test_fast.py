@@ -10,6 +10,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from conftest import small_arena_xml
 
 from hexapod_env.model import robot
 from hexapod_env.planner import BodyOffset, PlannerConfig
@@ -284,21 +285,12 @@ def test_walks_without_the_fast_step_take_the_reference_path(controller, dynamic
     assert walker.advance(100) and sum(walker.status_counts.values()) == 100
 
 
-def _small_arena_xml(scene_xml):
-    def scene(slope_deg, friction):
-        xml = scene_xml(slope_deg, friction)
-        head = xml.index(">", xml.index("<mujoco")) + 1
-        return xml[:head] + '<size memory="20K"/>' + xml[head:]
-
-    return scene
-
-
 @pytest.mark.parametrize("fast_step", [True, False])
 def test_a_fatal_mujoco_error_ends_the_walk_with_its_message(monkeypatch, fast_step):
     """An arena too small for the contact solver: MuJoCo's fatal error ends the walk with
     MuJoCo's message as the reason; the process lives on and nothing non-finite reached
     the actuators."""
-    monkeypatch.setattr(robot, "scene_xml", _small_arena_xml(robot.scene_xml))
+    monkeypatch.setattr(robot, "scene_xml", small_arena_xml(robot.scene_xml))
     robot._compiled.cache_clear()
     try:
         walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, fast=fast_step))
@@ -313,7 +305,7 @@ def test_a_fatal_mujoco_error_ends_the_walk_with_its_message(monkeypatch, fast_s
 def test_a_fatal_mujoco_error_in_an_env_surfaces_as_an_exception(monkeypatch):
     """Where MuJoCo fails already in the env's reset (its first forward pass), the error
     surfaces as MuJoCo's own exception with its message, and the process goes on."""
-    monkeypatch.setattr(robot, "scene_xml", _small_arena_xml(robot.scene_xml))
+    monkeypatch.setattr(robot, "scene_xml", small_arena_xml(robot.scene_xml))
     robot._compiled.cache_clear()
     try:
         env = gym.make("hexapod_env/ElSpiderGait-v1", speed=0.1)

@@ -1,0 +1,300 @@
+"""The compiled loop against the Python loop: the same walk, bit for bit, on every path the
+compiled loop takes (and the steps it hands back), through falls, divergence and MuJoCo's
+fatal errors."""
+
+import copy
+import pickle
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from conftest import small_arena_xml
+
+from hexapod_env.envs.body import TrajectoryModulator
+from hexapod_env.model import robot
+from hexapod_env.model.terrain import Course
+from hexapod_env.planner import BodyOffset, PlannerConfig
+from hexapod_env.walker import Walker, WalkerConfig, native
+from hexapod_env.walker.loop import Walker as LoopWalker
+
+HILL = Course.from_list([(1.0, 12.0), (1.0, -12.0)], start=0.8)
+
+
+class _Warped:
+    """A modulator sampled in the fast step's kernel, with its own clock (τ = 1.1 t) and
+    trunk offsets, whose stance mask is the planner's at its ``planner_time``."""
+
+    OFFSET = BodyOffset((0.01, 0.02, 0.1), (0.02, 0.1, 0.5), (-0.01, 0.05, 0.3))
+
+    def planner_time(self, t):
+        return 1.1 * t
+
+    def modulation(self, t, out):
+        out[:] = (1.1, 0.0, *self.OFFSET.height, *self.OFFSET.roll, *self.OFFSET.pitch)
+        return self.planner_time(t)
+
+    def sample(self, planner, t):
+        return planner.sample(self.planner_time(t), self.OFFSET, (1.1, 0.0))
+
+    def stance_mask(self, planner, t):
+        return planner.stance_mask(self.planner_time(t))
+
+
+def _walker(native_loop: bool, qp_every=4, modulator=None, planner=None, **config) -> Walker:
+    config = WalkerConfig(qp_every=qp_every, record=False, native=native_loop, **config)
+    walker = Walker(planner or PlannerConfig(speed=0.1), config)
+    walker.modulator = modulator
+    return walker
+
+
+def _advance(walker: Walker, chunks) -> list[bool]:
+    return [walker.advance(n) for n in chunks]
+
+
+def _digest(walker: Walker) -> dict:
+    """Everything a walk leaves that the loop could change."""
+    d = walker.data
+    arrays = ("qpos", "qvel", "qacc", "qacc_warmstart", "ctrl", "actuator_force", "site_xpos")
+    arrays += ("xmat", "sensordata", "cfrc_ext", "qfrc_constraint")
+    return {
+        **{name: getattr(d, name).copy() for name in arrays},
+        "time": d.time,
+        "warnings": d.warning.number.copy(),
+        "ncon": d.ncon,
+        "meter": walker.meter.accumulator.copy(),
+        "statuses": list(walker.status_counts.items()),  # in the order they first came
+        "stop": walker.stop_reason,
+        "samples": (walker.max_slip, walker.max_tracking_error),
+        "block": (walker._block_row, walker._block_left, walker._steps),
+    }
+
+
+def _assert_same(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key, value in a.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(value, b[key], err_msg=key)
+        else:
+            assert value == b[key], key
+
+
+@pytest.fixture
+def python_steps(monkeypatch):
+    """How many steps the Python loop (``Walker._step``) ran during the test."""
+    calls, inner = [], LoopWalker._step
+
+    def counted(self):
+        calls.append(self.data.time)
+        return inner(self)
+
+    monkeypatch.setattr(LoopWalker, "_step", counted)
+    return calls
+
+
+@pytest.mark.parametrize("qp_every", [1, 4, 7])
+@pytest.mark.parametrize("modulated", [False, True], ids=["plain", "warped"])
+def test_the_compiled_loop_walks_as_the_python_loop(python_steps, qp_every, modulated):
+    """Uneven advances (a block cut by an advance's end, advances of one step): the same
+    state, derived quantities, energy, statuses and samples after each; the compiled loop
+    ran almost every step."""
+    chunks = [1, 333, 1, 2, 500, 163]
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, qp_every, _Warped() if modulated else None)
+        digests = []
+        for n in chunks:
+            assert walker.advance(n)
+            digests.append(_digest(walker))
+        walks.append(digests)
+        if native_loop:
+            compiled_steps = sum(chunks) - len(python_steps)
+    for a, b in zip(*walks, strict=True):
+        _assert_same(a, b)
+    assert compiled_steps > 0.97 * sum(chunks)
+
+
+@pytest.mark.parametrize(
+    "planner",
+    [
+        PlannerConfig(speed=0.3, slope_deg=10.0),
+        PlannerConfig(speed=0.1, gait="quadruped", slope_deg=20.0),
+        PlannerConfig(speed=0.05, gait="wave"),
+        PlannerConfig(speed=0.1, terrain=HILL),
+    ],
+    ids=["tripod-10deg", "quadruped-20deg", "wave", "course"],
+)
+def test_gaits_slopes_and_courses_walk_as_the_python_loop(planner):
+    """The 0.3 m/s start refuses warm steps (handed back), the course changes the feet's
+    normals at each touchdown (handed back): the same walks."""
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, 4, planner=planner)
+        _advance(walker, [700, 1300])
+        walks.append(_digest(walker))
+    _assert_same(*walks)
+
+
+def test_the_torque_qp_walks_as_the_python_loop():
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, 3, controller="torque")
+        _advance(walker, [999])
+        walks.append(_digest(walker))
+    _assert_same(*walks)
+
+
+@pytest.mark.parametrize("qp_every", [1, 4])
+def test_a_fall_stops_both_loops_on_the_same_step(qp_every):
+    """A fall height between the trunk's heights after two consecutive steps: both loops stop
+    there, with the same state and energy, and later advances do nothing."""
+    probe = _walker(False, qp_every)
+    heights = [probe.step() and probe.trunk_height() for _ in range(40)]
+    k = 30 if qp_every == 1 else 34  # a held step of the block solved on step 33
+    fall_height = 0.5 * (heights[k - 1] + heights[k])
+    assert min(heights[:k]) > fall_height > heights[k]
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, qp_every, fall_height=fall_height)
+        assert not walker.advance(100)
+        assert not walker.advance(5)
+        walks.append(_digest(walker))
+    _assert_same(*walks)
+    assert walks[0]["stop"] == "fall" and walks[0]["time"] == pytest.approx(0.001 * (k + 1))
+
+
+def test_a_non_finite_state_stops_both_loops_the_same_way():
+    """NaN written into the joint velocities between two advances: MuJoCo's bad-velocity
+    reset and warning, the walk stopped, nothing non-finite in the actuators."""
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, 4)
+        assert walker.advance(50)
+        walker.data.qvel[10] = np.nan
+        assert not walker.advance(50)
+        assert np.isfinite(walker.data.ctrl).all()
+        walks.append(_digest(walker))
+    _assert_same(*walks)
+    assert walks[0]["stop"].startswith("mujoco_warning:")
+
+
+def test_the_body_env_steps_the_same_in_both_loops(monkeypatch):
+    """Body-v0's random actions: the trajectory modulator's samples in the compiled loop,
+    and the fallback chain (handed back) in Python; Body-v1 and Gait-v1 likewise."""
+
+    def episode(env_id, **kwargs):
+        env = gym.make(env_id, speed=0.2, **kwargs)
+        obs, _ = env.reset(seed=3)
+        env.action_space.seed(3)
+        out = [obs]
+        for _ in range(5):
+            obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+            out += [obs, reward, terminated, truncated, info]
+        walker = env.unwrapped.walker
+        out.append(list(walker.status_counts.items()))
+        env.close()
+        return out, walker
+
+    for env_id, kwargs in (
+        ("hexapod_env/ElSpiderBody-v0", {"qp_every": 2}),
+        ("hexapod_env/ElSpiderBody-v1", {"qp_every": 4}),
+        ("hexapod_env/ElSpiderGait-v1", {"qp_every": 4}),
+    ):
+        quick, walker = episode(env_id, **kwargs)
+        assert isinstance(walker.modulator, (TrajectoryModulator, type(None)))
+        assert walker._native is not None and walker._native_ready()
+        with monkeypatch.context() as m:
+            m.setattr(LoopWalker, "_native_ready", lambda self: False)
+            reference, _ = episode(env_id, **kwargs)
+        for a, b in zip(quick, reference, strict=True):
+            if isinstance(a, np.ndarray):
+                np.testing.assert_array_equal(a, b, err_msg=env_id)
+            else:
+                assert a == b, env_id
+        statuses = dict(quick[-1])
+        assert statuses.get("held", 0) > 0
+        if env_id.endswith("Body-v0"):  # fallbacks, solved in Python
+            assert statuses.get("fallback_pinv", 0) + statuses.get("fallback_relaxed", 0) > 0
+    assert dict(quick[-1])["solved"] > 0
+
+
+@pytest.mark.parametrize(
+    "duplicate", [copy.deepcopy, lambda w: pickle.loads(pickle.dumps(w))], ids=["copy", "pickle"]
+)
+def test_a_copied_walker_makes_its_own_compiled_loop(duplicate):
+    """A copy mid-walk gets a loop of its own (its own model copy and mjData): the copy and
+    the original walk on as the Python loop's copy and original do, and neither disturbs
+    the other. (A copy does not continue bit for bit as its original: it rebuilds the fast
+    step's caches, which moves the last digits, in the Python loop as well.)"""
+    walks = []
+    for native_loop in (True, False):
+        original = _walker(native_loop, 4)
+        original.advance(300)
+        twin = duplicate(original)
+        assert (twin._native is None) == (not native_loop)
+        assert twin._native is None or twin._native is not original._native
+        for walker in (twin, original):
+            walker.advance(400)
+        walks.append((_digest(twin), _digest(original)))
+    for a, b in zip(*walks, strict=True):
+        _assert_same(a, b)
+
+
+def test_the_loop_copies_the_model_at_reset():
+    """A change to the walker's model (here the trunk's mass, as the environments'
+    randomisation makes it) reaches the compiled loop at the next reset."""
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, 4)
+        walker.model.body_mass[walker.index.trunk_body] += 30.0
+        walker.reset()
+        walker.advance(600)
+        walks.append(_digest(walker))
+    _assert_same(*walks)
+    light = _walker(True, 4)
+    light.advance(600)
+    assert not np.array_equal(light.data.qpos, walks[0]["qpos"])
+
+
+def test_advances_of_no_steps_change_nothing():
+    walker = _walker(True, 4)
+    walker.advance(10)
+    before = _digest(walker)
+    assert walker.advance(0) and walker.advance(-3)
+    _assert_same(_digest(walker), before)
+
+
+def test_a_fatal_mujoco_error_in_the_compiled_loop_ends_the_walk_with_its_message(monkeypatch):
+    """The compiled loop swapped for one built from the same robot with an arena too small for
+    the contact solver: MuJoCo's fatal error in its held step ends the walk with MuJoCo's
+    message, nothing non-finite reached the actuators, and the bindings' own error handler
+    is back (their calls raise their own exception)."""
+    walker = _walker(True, 4)
+    assert walker.advance(10) and walker._block_left > 0  # the next step is a held one
+    monkeypatch.setattr(robot, "scene_xml", small_arena_xml(robot.scene_xml))
+    robot._compiled.cache_clear()
+    try:
+        small = _walker(True, 4)
+    finally:
+        robot._compiled.cache_clear()
+    loop = native.NativeLoop(small)
+    walker._native, walker._native_views = loop, (loop.state_views(), loop.loop.full_m)
+    calls, inner = [], LoopWalker._step
+
+    def counted(self):
+        calls.append(self)
+        return inner(self)
+
+    monkeypatch.setattr(LoopWalker, "_step", counted)
+    assert not walker.advance(10)
+    assert not calls  # the error came from the compiled loop
+    assert walker.stop_reason.startswith("mujoco_error:mj_stackAlloc: out of memory")
+    assert np.isfinite(walker.data.ctrl).all()
+    assert not small.advance(10)  # its first step runs in Python: the bindings raise
+    assert calls == [small] and small.stop_reason.startswith("mujoco_error:mj_stackAlloc")
+
+
+def test_another_mujoco_release_is_refused_at_import():
+    with pytest.raises(ImportError, match="built against MuJoCo 4002000 but MuJoCo 4003000"):
+        native.check_release(4002000, 4003000)
+    native.check_release(native._native.HEADER_VERSION, mujoco.mj_version())
