@@ -1,8 +1,12 @@
-"""The fast solve step or the reference: interleaved walks in one process (not a test).
+"""The compiled loop, the Python loop, the reference: interleaved walks in one process (not a
+test).
 
-The walker takes each solve step whose warm QP step is accepted through one compiled call
-(``WalkerConfig.fast``, :mod:`hexapod_env.walker.fast`) or through the layers' Python APIs
-(the reference). This VM's speed swings by up to 2× within minutes, more than the
+Three modes of one walk: ``fast``, the default, runs the physics steps in the compiled loop
+(``WalkerConfig.native``, :mod:`hexapod_env.walker.native`) and takes each solve step whose
+warm QP step is accepted through the fast solve step (``WalkerConfig.fast``,
+:mod:`hexapod_env.walker.fast`); ``python-loop`` takes the same fast solve steps from the
+Python loop; ``python`` solves every step through the layers' Python APIs (the reference).
+This VM's speed swings by up to 2× within minutes, more than the
 differences measured here, so separate benchmark runs cannot show them: the script
 interleaves short walks of the two modes in one process (the order rotates every round),
 each round also timing a bare ``mj_step`` of the walking robot, and
@@ -27,6 +31,7 @@ from hexapod_env.walker import Walker, WalkerConfig
 
 MODES = {
     "python": {"fast": False},
+    "python-loop": {"fast": True, "native": False},
     "fast": {"fast": True},
 }
 """The walker settings compared, by name."""

@@ -33,6 +33,7 @@ using Vec = nb::ndarray<double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Mat = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Mask = nb::ndarray<bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using View = nb::ndarray<nb::numpy, double>;
+using Ints = nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 constexpr int kJoints = 18;
 constexpr int kLegs = 6;
@@ -42,6 +43,8 @@ constexpr int kDiverged = 1, kFell = 2, kWarned = 3;
 constexpr int kBadStateWarnings[] = {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC};
 // How a run ended.
 constexpr int kDone = 0, kEvent = 1, kHandBack = 2;
+// The walker's answers at a step whose stance the loop does not know (kHandBack too).
+constexpr int kSolved = 3, kHeld = 4, kSolvedInPython = 5;
 
 // ---------------------------------------------------------------- fatal MuJoCo errors
 // While a run steps MuJoCo, its fatal errors throw this (MuJoCo is built to unwind); the
@@ -204,35 +207,38 @@ class NativeLoop {
   // of the walker's MjData.
   //
   // block (3,) int64: the block's next row, the steps left in it (Walker._block_left) and
-  // how many of the next steps are known to keep its stance mask; a step with none of the
-  // last left calls solve(t [s], steps left in the block), which answers k > 0 for a fast
-  // solve step (controls written, k - 1 following steps keep the stance), -k for a held
-  // step (k steps from this one keep the block's stance) or 0 to hand the step back.
+  // how many of the next steps are known to keep its stance mask. A step with none of the
+  // last left calls solve(t [s], steps left in the block) after mj_step1, which answers
+  // kSolved (a fast solve step, its controls written into ctrl), kHeld (a held step after
+  // all), kSolvedInPython (the walker solved the step and counted its status; its controls
+  // written into ctrl) or kHandBack (the walker runs the step itself), and writes reply (3,)
+  // int64: the steps left in the block after a solve, how many of the next steps keep the
+  // stance, and 1 where the walk stops after this step.
   // steps (1,) int64: the walk's step count; meter (4,): the energy accumulator; counts
-  // (2,) int64: solved and held steps; samples (2,): the largest slip and tracking error;
+  // (3,) int64: the solved and held steps run and which came first (-1: neither yet); the
+  // walker may empty it in solve(); samples (2,): the largest slip and tracking error;
   // stance (6,) bool and anchors (6, 3): the block's stance mask and the feet's touchdown
   // points, for the slip samples every slip_every steps.
   //
-  // Returns (steps run, how the run ended, state check code, clock reset, whether the first
-  // step run was held: 1, solved: 0, none run: -1). kDone: all n run;
-  // kEvent: the last step run stops the walk (a state check code or MuJoCo's reset of the
-  // clock); kHandBack: the step after those run was handed back, undone. `state` and
-  // `warnings` then hold the integration state and warnings before the last step run with
-  // the controls it applied (kDone, kEvent), or before the step handed back (kHandBack).
+  // Returns (steps run, how the run ended, state check code, clock reset). kDone: all n run;
+  // kEvent: the last step run stops the walk (a state check code, MuJoCo's reset of the
+  // clock, or the walker's stop); kHandBack: the step after those run was handed back,
+  // undone. `state` and `warnings` then hold the integration state and warnings before the
+  // last step run with the controls it applied (kDone, kEvent), or before the step handed
+  // back (kHandBack).
   nb::tuple run(int n, Vec state, nb::ndarray<int, nb::ndim<2>, nb::c_contig> warnings,
-                nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig> block,
-                nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig> steps, Vec meter,
-                nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig> counts, Vec samples, Mask stance,
-                Mat anchors, double dt, int slip_every, nb::callable solve) {
+                Ints block, Ints steps, Vec meter, Ints counts, Ints reply, Vec samples,
+                Mask stance, Mat anchors, double dt, int slip_every, nb::callable solve) {
     if (state.shape(0) != size_t(state_size_)) throw std::invalid_argument("state: wrong size");
     if (warnings.shape(0) != size_t(mjNWARNING) || warnings.shape(1) != 2) {
       throw std::invalid_argument("warnings must be (mjNWARNING, 2)");
     }
     if (block.shape(0) != 3 || steps.shape(0) != 1 || meter.shape(0) != 4 ||
-        counts.shape(0) != 2 || samples.shape(0) != 2 || stance.shape(0) != kLegs ||
-        anchors.shape(0) != kLegs || anchors.shape(1) != 3) {
-      throw std::invalid_argument("block, steps, meter, counts, samples, stance or anchors");
+        counts.shape(0) != 3 || reply.shape(0) != 3 || samples.shape(0) != 2 ||
+        stance.shape(0) != kLegs || anchors.shape(0) != kLegs || anchors.shape(1) != 3) {
+      throw std::invalid_argument("block, steps, meter, counts, reply, samples, stance or anchors");
     }
+    if (slip_every < 1) throw std::invalid_argument("slip_every must be >= 1");
     ErrorScope scope;
     mj_setState(model_, data_, state.data(), kStateSpec);
     for (int w = 0; w < mjNWARNING; ++w) {
@@ -240,7 +246,7 @@ class NativeLoop {
       data_->warning[w].number = warnings(w, 1);
     }
     int64_t row = block(0), left = block(1), hold = block(2);
-    int done = 0, ending = kDone, code = 0, first = -1;
+    int done = 0, ending = kDone, code = 0;
     bool clock_reset = false;
     const int nv = model_->nv;
     double qvel_before[kJoints];
@@ -248,34 +254,37 @@ class NativeLoop {
       double t_before = data_->time;
       save(before_, warnings_before_);
       std::memcpy(qvel_before, data_->qvel + 6, sizeof(qvel_before));
-      int held;
+      int counted = -1;  // 0: a solve, 1: a held step, -1: counted by the walker
+      bool stop = false;
       if (hold > 0 && left > 0) {  // a held step: the block's next controls
-        held = 1;
+        counted = 1;
         write_controls(row);
         row += 1, left -= 1, hold -= 1;
         save(last_, warnings_last_);
         mj_step(model_, data_);
       } else {
         mj_step1(model_, data_);
-        int k = nb::cast<int>(solve(t_before, left));
-        if (k == 0) {  // handed back: the walker runs this step in Python
+        int answer = nb::cast<int>(solve(t_before, left));
+        if (answer == kHeld) {
+          counted = 1;
+          write_controls(row);
+          row += 1, left -= 1, hold = reply(1);
+        } else if (answer == kSolved || answer == kSolvedInPython) {
+          counted = answer == kSolved ? 0 : -1;
+          row = 1, left = reply(0), hold = reply(1);
+          stop = reply(2) != 0;
+        } else {  // handed back: the walker runs this step in Python
           restore(before_, warnings_before_);
           ending = kHandBack;
           break;
         }
-        if (k > 0) {  // a fast solve step, its controls written into ctrl
-          held = 0;
-          row = 1, left = controls_.shape(0) - 1, hold = k - 1;
-        } else {  // a held step after all: the block's stance holds for -k steps
-          held = 1;
-          write_controls(row);
-          row += 1, left -= 1, hold = -k - 1;
-        }
         save(last_, warnings_last_);
         mj_step2(model_, data_);
       }
-      counts(held) += 1;
-      if (first < 0) first = held;
+      if (counted >= 0) {
+        counts(counted) += 1;
+        if (counts(2) < 0) counts(2) = counted;
+      }
       double p = total_power(c_, r_, regen_, qvel_before, data_->actuator_force, kJoints);
       meter(0) += p * dt;
       meter(1) += dt;
@@ -285,24 +294,41 @@ class NativeLoop {
       steps(0) += 1;
       done += 1;
       clock_reset = data_->time <= t_before;
-      if (code || clock_reset) {
+      if (code || clock_reset || stop) {
         ending = kEvent;
         break;
       }
       if (steps(0) % slip_every == 0) sample(row, stance, anchors, samples);
     }
     block(0) = row, block(1) = left, block(2) = hold;
-    const auto& out = ending == kHandBack ? before_ : last_;
-    const auto& out_warnings = ending == kHandBack ? warnings_before_ : warnings_last_;
-    std::memcpy(state.data(), out.data(), sizeof(double) * state_size_);
-    for (int w = 0; w < mjNWARNING; ++w) {
-      warnings(w, 0) = out_warnings[2 * w];
-      warnings(w, 1) = out_warnings[2 * w + 1];
+    if (ending == kHandBack) {
+      before(state, warnings);
+    } else {
+      copy_out(last_, warnings_last_, state, warnings);
     }
-    return nb::make_tuple(done, ending, code, clock_reset, first);
+    return nb::make_tuple(done, ending, code, clock_reset);
+  }
+
+  // The integration state and warnings before the step running now (or handed back last)
+  // into state and warnings, as run() hands them back.
+  void before(Vec state, nb::ndarray<int, nb::ndim<2>, nb::c_contig> warnings) {
+    if (state.shape(0) != size_t(state_size_)) throw std::invalid_argument("state: wrong size");
+    if (warnings.shape(0) != size_t(mjNWARNING) || warnings.shape(1) != 2) {
+      throw std::invalid_argument("warnings must be (mjNWARNING, 2)");
+    }
+    copy_out(before_, warnings_before_, state, warnings);
   }
 
  private:
+  static void copy_out(const std::vector<double>& from, const std::vector<int>& from_warnings,
+                       Vec& state, nb::ndarray<int, nb::ndim<2>, nb::c_contig>& warnings) {
+    std::memcpy(state.data(), from.data(), sizeof(double) * from.size());
+    for (int w = 0; w < mjNWARNING; ++w) {
+      warnings(w, 0) = from_warnings[2 * w];
+      warnings(w, 1) = from_warnings[2 * w + 1];
+    }
+  }
+
   void check_sizes(const Vec& normal, const Mat& ground, const Vec& c, const Vec& r,
                    const Vec& regen) {
     if (normal.shape(0) != 3) throw std::invalid_argument("normal must be (3,)");
@@ -420,6 +446,9 @@ NB_MODULE(_native, m) {
   m.attr("DONE") = kDone;
   m.attr("EVENT") = kEvent;
   m.attr("HAND_BACK") = kHandBack;
+  m.attr("SOLVED") = kSolved;
+  m.attr("HELD") = kHeld;
+  m.attr("SOLVED_IN_PYTHON") = kSolvedInPython;
   nb::exception<MujocoError>(m, "MujocoFatalError");
   nb::class_<NativeLoop>(m, "NativeLoop")
       .def(nb::init<nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>, int, std::vector<int>, Vec, double, double, Mat, Vec, Vec, Vec,
@@ -439,6 +468,7 @@ NB_MODULE(_native, m) {
       .def("full_m", &NativeLoop::full_m, nb::arg("out"))
       .def("run", &NativeLoop::run, nb::arg("n"), nb::arg("state"), nb::arg("warnings"),
            nb::arg("block"), nb::arg("steps"), nb::arg("meter"), nb::arg("counts"),
-           nb::arg("samples"), nb::arg("stance"), nb::arg("anchors"), nb::arg("dt"),
-           nb::arg("slip_every"), nb::arg("solve"));
+           nb::arg("reply"), nb::arg("samples"), nb::arg("stance"), nb::arg("anchors"),
+           nb::arg("dt"), nb::arg("slip_every"), nb::arg("solve"))
+      .def("before", &NativeLoop::before, nb::arg("state"), nb::arg("warnings"));
 }

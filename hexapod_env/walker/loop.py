@@ -39,7 +39,15 @@ from hexapod_env.walker.config import (
     tracking_error,
 )
 from hexapod_env.walker.fast import FastSolve
-from hexapod_env.walker.native import EVENT, HAND_BACK, MujocoFatalError, NativeLoop
+from hexapod_env.walker.native import (
+    EVENT,
+    HAND_BACK,
+    HELD,
+    SOLVED,
+    SOLVED_IN_PYTHON,
+    MujocoFatalError,
+    NativeLoop,
+)
 from hexapod_env.walker.plan_state import plan_target, set_plan_state
 from hexapod_env.walker.traces import Traces
 
@@ -47,6 +55,19 @@ __all__ = ["SLIP_EVERY", "WalkResult", "Walker", "WalkerConfig"]
 
 PROGRESS_EVERY = 1000
 """Physics steps between two progress calls of :meth:`Walker.run`."""
+NATIVE_MIN_STEPS = 8
+"""Fewest steps left of an :meth:`Walker.advance` that the compiled loop runs [-]: each run
+costs about one physics step more (the walker's MjData replays its last step), so shorter
+ones stay in the Python loop."""
+NATIVE_MAX_REFERENCE_SHARE = 0.2
+"""Largest share of an advance's solve steps taken by the reference path [-] after which
+the next advance runs in the Python loop: the compiled loop brings the walker's MjData to
+each such step first, which costs more than the loop saves where a fifth of the solves
+need it (Body-v0's random actions); the Python loop measures the share as well and hands
+the walk back once it falls below. The share is taken over windows of at least
+:data:`NATIVE_SHARE_WINDOW` solve steps (a walk's first solves all take the reference path)."""
+NATIVE_SHARE_WINDOW = 50
+"""Fewest solve steps over which :data:`NATIVE_MAX_REFERENCE_SHARE` is measured [-]."""
 _NO_FORCES = np.zeros((robot.N_LEGS, 3))
 """Planned forces recorded on held steps (no new distribution was computed)."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
@@ -164,6 +185,9 @@ class Walker:
         self._was_stance = np.ones(robot.N_LEGS, dtype=bool)
         self.max_slip = 0.0
         self.max_tracking_error = 0.0
+        self._reference_solves = 0  # reference-path solve steps since reset
+        self._prefer_python = False  # the last window solved too often by the reference
+        self._share_window = [0, 0]  # solve steps, reference solves since the window began
         self.traces = Traces() if self.config.record else None
         self._last_output = self._last_plan = None
         self._block_stance: np.ndarray | None = None
@@ -309,15 +333,19 @@ class Walker:
         :meth:`step`; returns False once the walk has stopped.
 
         With the fast solve step (and no traces recorded) the steps run in the compiled loop
-        (:mod:`hexapod_env.walker.native`), which steps as :meth:`_step` does and hands back
-        the steps only Python can run (a new stance set, a refused fast solve): those run
-        here.
+        (:mod:`hexapod_env.walker.native`), which steps as :meth:`_step` does, asks
+        :meth:`_native_solve` at each solve step and hands back the steps of a new stance
+        set: those run here, as do advances of fewer than :data:`NATIVE_MIN_STEPS` steps and
+        the advance after one whose solves took the reference path too often
+        (:data:`NATIVE_MAX_REFERENCE_SHARE`). Either loop gives the same walk, bit for bit.
         """
+        counts = self.status_counts
+        start = (self._steps, counts.get("held", 0), self._reference_solves)
         try:
             left = int(n_steps)
-            native = self._native_ready()
+            native = self._native_ready() and not self._prefer_python
             while left > 0 and not self.stop_reason:
-                if native:
+                if native and left >= NATIVE_MIN_STEPS:
                     left -= self._native_run(left)
                     if left <= 0 or self.stop_reason:
                         break
@@ -326,6 +354,12 @@ class Walker:
         except (mujoco.FatalError, MujocoFatalError) as error:
             self._ctrl[:] = 0.0
             self.stop_reason = self.stop_reason or f"mujoco_error:{error}"
+        window = self._share_window
+        window[0] += self._steps - start[0] - (counts.get("held", 0) - start[1])
+        window[1] += self._reference_solves - start[2]
+        if window[0] >= NATIVE_SHARE_WINDOW:
+            self._prefer_python = window[1] > NATIVE_MAX_REFERENCE_SHARE * window[0]
+            window[:] = 0, 0
         return not self.stop_reason
 
     def _native_ready(self) -> bool:
@@ -350,11 +384,10 @@ class Walker:
         if self._block_stance is not None:
             native.stance[:] = self._block_stance
         native.steps[0] = self._steps
-        native.counts[:] = 0
         native.samples[:] = (self.max_slip, self.max_tracking_error)
         self._fast.use(*self._native_views)
         try:
-            done, ending, code, reset, first = native.run(
+            done, ending, code, reset = native.run(
                 n, self.meter.accumulator, self._anchor, self.dt, SLIP_EVERY, self._native_solve
             )
         finally:
@@ -362,45 +395,57 @@ class Walker:
         self._block_row, self._block_left = int(block[0]), int(block[1])
         self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
         self._steps = int(native.steps[0])
-        for k in (1, 0) if first == 1 else (0, 1):  # in the order the statuses first came
-            if native.counts[k]:
-                name = ("solved", "held")[k]
-                self.status_counts[name] = self.status_counts.get(name, 0) + int(native.counts[k])
+        native.flush_counts(self.status_counts)
         self.max_slip, self.max_tracking_error = float(native.samples[0]), float(native.samples[1])
         native.give(m, d)
         if done and ending != HAND_BACK:
             mujoco.mj_step(m, d)  # the last step again, from its state and controls
-        if ending == EVENT:
+        if ending == EVENT and not self.stop_reason:  # else the solve stopped the walk
             self._stop_on(code, reset)
         return done
 
     def _native_solve(self, t: float, left: int) -> int:
         """The compiled loop's question at a step whose stance it does not know, after
-        ``mj_step1`` at time ``t`` [s] with ``left`` steps left in the block: ``-k`` for a
-        held step (``k`` steps from this one keep the block's stance), ``k`` for a fast solve
-        step (its controls written; ``k - 1`` following steps keep its stance), 0 for a step
-        only Python can run (a new stance set or a refused fast solve)."""
-        stance = self.stance_mask(t)
+        ``mj_step1`` at time ``t`` [s] with ``left`` steps left in the block: a held step
+        (:data:`HELD`), a fast solve step (:data:`SOLVED`, its controls written), a step
+        solved here through the reference path on the walker's own MjData
+        (:data:`SOLVED_IN_PYTHON`, its status counted), each with the reply the loop reads,
+        or :data:`HAND_BACK` at a new stance set (Python runs that step)."""
+        stance, native = self.stance_mask(t), self._native
+        reply = native.reply
         if left > 0 and stance is self._block_stance:
-            return -1 - self._held_steps(t, left - 1, stance)
+            reply[1] = self._held_steps(t, left - 1, stance)
+            return HELD
         if stance is not self._was_stance or (
             self.course is not None and stance is not self._normals_stance
         ):
-            return 0
-        fast, modulator = self._fast, self.modulator
+            return HAND_BACK
+        fast, modulator, n = self._fast, self.modulator, self.config.qp_every
         if modulator is None:
-            if not fast.solve(t, stance, None):
-                return 0
-            sample = t
+            accepted, sample = fast.solve(t, stance, None), t
         else:
             tau = modulator.modulation(t, fast.modulation)
-            if not fast.solve_modulated(tau, stance):
-                return 0
-            sample = (tau, fast.modulation.copy())
-        n = self.config.qp_every
-        self._start_block(stance, n, None, sample)
-        self._native.stance[:] = stance
-        return 1 + self._held_steps(t, n - 1, stance)
+            accepted = fast.solve_modulated(tau, stance)
+            sample = (tau, fast.modulation.copy()) if accepted else None
+        if accepted:
+            self._start_block(stance, n, None, sample)
+            native.stance[:] = stance
+            reply[0], reply[1], reply[2] = n - 1, self._held_steps(t, n - 1, stance), 0
+            return SOLVED
+        # The reference solve, on the walker's MjData brought to this step's mj_step1.
+        native.flush_counts(self.status_counts)
+        m, d = self.model, self.data
+        native.loop.before(native.state, native.warnings)
+        native.give(m, d)
+        mujoco.mj_step1(m, d)
+        status = self._reference_solve(t, stance)
+        self.status_counts[status] = self.status_counts.get(status, 0) + 1
+        self._native_views[0][7][:] = self._ctrl  # the loop's ctrl
+        native.stance[:] = stance
+        left = self._block_left
+        stop = bool(self.stop_reason)
+        reply[0], reply[1], reply[2] = left, 0 if stop else self._held_steps(t, left, stance), stop
+        return SOLVED_IN_PYTHON
 
     def _held_steps(self, t: float, limit: int, stance: np.ndarray) -> int:
         """How many of the (at most ``limit``) steps after the one at ``t`` [s] have the
@@ -506,6 +551,7 @@ class Walker:
     def _reference_solve(self, t: float, stance: np.ndarray, plan=None) -> str:
         """:meth:`_solve` through the layers' Python APIs (``plan``: the sample at ``t``,
         if taken)."""
+        self._reference_solves += 1
         ctrl, d = self.controller, self.data
         if plan is None:
             plan = self.planner.sample(t) if self.modulator is None else self._modulated_plan(t)

@@ -56,6 +56,9 @@ MujocoFatalError = _native.MujocoFatalError
 DONE, EVENT, HAND_BACK = _native.DONE, _native.EVENT, _native.HAND_BACK
 """How :meth:`NativeLoop.run` ended: every step run; the last step run stops the walk; the
 step after those run was handed back undone."""
+SOLVED, HELD, SOLVED_IN_PYTHON = _native.SOLVED, _native.HELD, _native.SOLVED_IN_PYTHON
+"""The walker's answers to the loop at a step whose stance the loop does not know (besides
+:data:`HAND_BACK`): a fast solve step; a held step; a step the walker solved itself."""
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 """The part of MjData a run takes from the walker and gives back."""
 
@@ -95,10 +98,30 @@ class NativeLoop:
         self.warnings = np.zeros((mujoco.mjtWarning.mjNWARNING.value, 2), dtype=np.int32)
         self.block = np.zeros(3, dtype=np.int64)
         self.steps = np.zeros(1, dtype=np.int64)
-        self.counts = np.zeros(2, dtype=np.int64)
+        self.counts = np.array([0, 0, -1], dtype=np.int64)
+        """The solved and held steps the loop ran and counted, and which came first (-1:
+        neither), since the walker last took them into its counts (:meth:`flush_counts`)."""
+        self.reply = np.zeros(3, dtype=np.int64)
+        """The walker's reply to the loop's question (``_native.cpp``'s ``run``)."""
         self.samples = np.zeros(2)
         self.stance = np.ones(robot.N_LEGS, dtype=bool)
         """The stance mask of the block the run continues (the slip samples read it)."""
+
+    def flush_counts(self, status_counts: dict[str, int]) -> None:
+        """Add the steps the loop counted to ``status_counts``, in the order they came first
+        (as the Python loop adds them), and empty :attr:`counts`."""
+        solved, held, first = (int(c) for c in self.counts)
+        for name, n in (
+            (("held", held), ("solved", solved))
+            if first == 1
+            else (
+                ("solved", solved),
+                ("held", held),
+            )
+        ):
+            if n:
+                status_counts[name] = status_counts.get(name, 0) + n
+        self.counts[:] = (0, 0, -1)
 
     def state_views(self) -> tuple:
         """The fast solve step's ``state`` (:func:`~hexapod_env.walker.fast.solve_kernel`):
@@ -139,6 +162,7 @@ class NativeLoop:
             self.steps,
             meter,
             self.counts,
+            self.reply,
             self.samples,
             self.stance,
             anchors,

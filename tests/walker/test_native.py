@@ -179,28 +179,33 @@ def test_a_non_finite_state_stops_both_loops_the_same_way():
 
 
 def test_the_body_env_steps_the_same_in_both_loops(monkeypatch):
-    """Body-v0's random actions: the trajectory modulator's samples in the compiled loop,
-    and the fallback chain (handed back) in Python; Body-v1 and Gait-v1 likewise."""
+    """Body-v0's random actions: the trajectory modulator's samples in the compiled loop, the
+    fallback chain through the reference path, so often that the walk moves to the Python
+    loop (and back); Body-v1 stays in the compiled loop, Gait-v1 too but where a stumble
+    takes many solves to the fallbacks: the same episodes."""
 
     def episode(env_id, **kwargs):
         env = gym.make(env_id, speed=0.2, **kwargs)
         obs, _ = env.reset(seed=3)
         env.action_space.seed(3)
-        out = [obs]
+        out, walker = [obs], env.unwrapped.walker
         for _ in range(5):
             obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
             out += [obs, reward, terminated, truncated, info]
-        walker = env.unwrapped.walker
+            loops.append(walker._prefer_python)
         out.append(list(walker.status_counts.items()))
         env.close()
         return out, walker
 
+    loops = []
     for env_id, kwargs in (
         ("hexapod_env/ElSpiderBody-v0", {"qp_every": 2}),
         ("hexapod_env/ElSpiderBody-v1", {"qp_every": 4}),
         ("hexapod_env/ElSpiderGait-v1", {"qp_every": 4}),
     ):
+        loops.clear()
         quick, walker = episode(env_id, **kwargs)
+        python_loop = list(loops)
         assert isinstance(walker.modulator, (TrajectoryModulator, type(None)))
         assert walker._native is not None and walker._native_ready()
         with monkeypatch.context() as m:
@@ -215,6 +220,9 @@ def test_the_body_env_steps_the_same_in_both_loops(monkeypatch):
         assert statuses.get("held", 0) > 0
         if env_id.endswith("Body-v0"):  # fallbacks, solved in Python
             assert statuses.get("fallback_pinv", 0) + statuses.get("fallback_relaxed", 0) > 0
+            assert any(python_loop)
+        elif env_id.endswith("Body-v1"):
+            assert not any(python_loop)
     assert dict(quick[-1])["solved"] > 0
 
 
