@@ -1,12 +1,14 @@
 # The walker's compiled loop (hexapod_env/walker/_native.cpp), built by scikit-build-core
-# against the headers and library of the installed `mujoco` wheel (pinned exactly in
-# pyproject.toml: the loop reads mjModel/mjData by their C layout).
+# against the headers and library that the `mujoco-core` wheel installs in the `mujoco`
+# package folder (pinned exactly in pyproject.toml: the loop reads mjModel/mjData by their C
+# layout). The folder is found without importing the package.
 cmake_minimum_required(VERSION 3.18...3.31)
 project(hexapod_env_native LANGUAGES CXX)
 
 find_package(Python 3.11 COMPONENTS Interpreter Development.Module REQUIRED)
 execute_process(
-  COMMAND "${Python_EXECUTABLE}" -c "import mujoco, os; print(os.path.dirname(mujoco.__file__))"
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import importlib.util as u; print(u.find_spec('mujoco').submodule_search_locations[0])"
   OUTPUT_VARIABLE MUJOCO_DIR OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 file(GLOB MUJOCO_LIBRARY "${MUJOCO_DIR}/libmujoco.so.*")
 if(NOT MUJOCO_LIBRARY)

@@ -1,13 +1,16 @@
 """A walk's physics step split into MuJoCo, its kernels and Python, with its floor (not a test).
 
-The walker's loop calls MuJoCo through its Python bindings and the compiled kernels through
-numba's dispatch. This script splits a walk's cost per physics step into MuJoCo, the kernels
-and the rest, to bound what a loop compiled as a whole (a C++ extension owning MuJoCo's data
-and the loop) could reach. It walks the tripod at 0.1 m/s with the energy QP on the fast
-solve step for ``--seconds``, recording each step's controls and whether it solved, and then
-times per physics step, in interleaved rounds (the order rotates):
+The walker's Python loop (``WalkerConfig(native=False)``) calls MuJoCo through its Python
+bindings and the compiled kernels through numba's dispatch. This script splits that loop's
+cost per physics step into MuJoCo, the kernels and the rest, to bound what a loop compiled
+as a whole could reach, and times the walker's compiled loop (:mod:`hexapod_env.walker.native`,
+which still calls the solve kernel from Python) over the same steps. It walks the tripod at
+0.1 m/s with the energy QP on the fast solve step for ``--seconds``, recording each step's
+controls and whether it solved, and then times per physics step, in interleaved rounds (the
+order rotates):
 
-- ``walk``: the walker's own loop (:meth:`~hexapod_env.walker.Walker.advance`) over those steps;
+- ``walk``: the walker's Python loop (:meth:`~hexapod_env.walker.Walker.advance` with
+  ``native=False``) over those steps, and ``walk_compiled``: its compiled loop over them;
 - ``mujoco``: the same steps replayed through MuJoCo from the same state, from a Python loop
   that writes the recorded controls, then calls ``mj_step1``, ``mj_fullM`` and ``mj_step2`` on
   a solve step and ``mj_step`` on a held one (so the figure includes that loop's own Python,
@@ -33,6 +36,7 @@ Usage: python benchmarks/bench_loop_floor.py [--rounds 5] [--seconds 0.5] [--qp-
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import time
 
@@ -120,9 +124,11 @@ class Recording:
         mujoco.mj_setState(self.walker.model, self.walker.data, self.start, STATE)
 
 
-def time_walk(rec: Recording) -> float:
-    """CPU time per physics step [µs] of the walker's loop over the recorded steps."""
-    walker = Walker(rec.walker.planner_config, rec.walker.config)
+def time_walk(rec: Recording, native: bool) -> float:
+    """CPU time per physics step [µs] of the walker's Python loop (``native`` False) or its
+    compiled loop over the recorded steps."""
+    config = dataclasses.replace(rec.walker.config, native=native)
+    walker = Walker(rec.walker.planner_config, config)
     walker.advance(300)
     begin = time.process_time()
     walker.advance(rec.steps)
@@ -188,7 +194,8 @@ def bare_step_us(rec: Recording, steps: int = 1000) -> float:
 def one_round(rec: Recording, order: int) -> dict:
     """Every timing once, in a rotated order."""
     jobs = [
-        ("walk", lambda: time_walk(rec)),
+        ("walk", lambda: time_walk(rec, native=False)),
+        ("walk_compiled", lambda: time_walk(rec, native=True)),
         ("mujoco", lambda: time_replay(rec, kernels=False)),
         ("mujoco_kernels", lambda: time_replay(rec, kernels=True)),
         ("bare", lambda: bare_step_us(rec)),
@@ -204,6 +211,7 @@ def summarise(rounds: list[dict], solve_share: float, qp_every: int) -> dict:
     med = {key: statistics.median(r[key] for r in rounds) for key in rounds[0]}
     floor = med["mujoco"] + solve_share * med["solve_compiled_us"] + med["meter_compiled_us"]
     parts = {
+        "walk_compiled_loop": med["walk_compiled"],
         "walk": med["walk"],
         "mujoco": med["mujoco"],
         "kernels_in_loop": med["mujoco_kernels"] - med["mujoco"],

@@ -1,8 +1,10 @@
 """Where a physics step of the walk spends its time: each call the loop makes, timed (not a test).
 
-Wraps MuJoCo's ``mj_step1`` / ``mj_step2`` / ``mj_fullM`` / ``mj_step`` as the walker calls
-them, the fast solve kernel, the fast step's Python around it and the meter-and-check kernel
-in timers, walks one simulated second of the tripod at 0.1 m/s with the energy QP, and prints
+Walks in the walker's Python loop (``WalkerConfig(native=False)``; the compiled loop makes
+these calls in C++). Wraps MuJoCo's ``mj_step1`` / ``mj_step2`` / ``mj_fullM`` / ``mj_step`` as
+the walker calls them, the fast solve kernel, the fast step's Python around it and the
+meter-and-check kernel in timers, walks one simulated second of the tripod at 0.1 m/s with
+the energy QP, and prints
 the time per physics step of each part, of the whole step and of a bare ``mj_step`` from the
 walk's own state. Each wrapper adds about 0.3 µs to the part it times.
 
@@ -51,7 +53,9 @@ def main(argv=None) -> None:
     fast.solve_kernel = timed(totals, "fast solve kernel", fast.solve_kernel)
     fast.FastSolve.solve = timed(totals, "fast step (mj_fullM, kernel)", fast.FastSolve.solve)
     loop.meter_and_check = timed(totals, "meter and check", loop.meter_and_check)
-    walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=args.qp_every))
+    walker = Walker(
+        PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=args.qp_every, native=False)
+    )
     walker.run(0.3)  # compile and warm up
     totals.update(dict.fromkeys(totals, 0.0))
     n = walker.steps_until(walker.time + args.seconds)

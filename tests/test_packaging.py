@@ -85,11 +85,20 @@ def test_model_loads_from_a_non_editable_install(wheel, tmp_path):
         capture_output=True,
     )
     code = (
-        "import hexapod_env, sys\n"
+        # The checkout's editable install is a finder on sys.meta_path, which would win over
+        # PYTHONPATH: drop it, so that the wheel's copy is the one imported.
+        "import sys\n"
+        "sys.meta_path[:] = [f for f in sys.meta_path\n"
+        "                    if not type(f).__module__.startswith('_editable')]\n"
+        "import hexapod_env\n"
         "from hexapod_env.resources import AGENTS, ASSETS\n"
         "from hexapod_env.model import robot\n"
         f"site = {str(site)!r}\n"
         "assert hexapod_env.__file__.startswith(site), hexapod_env.__file__\n"
+        "from hexapod_env.walker import Walker, WalkerConfig, native\n"
+        "assert native._native.__file__.startswith(site), native._native.__file__\n"
+        "w = Walker(config=WalkerConfig(record=False, qp_every=4))\n"
+        "assert w._native is not None and w.advance(50) and w.status_counts['held'] > 0\n"
         "assert str(ASSETS).startswith(site) and str(AGENTS).startswith(site), (ASSETS, AGENTS)\n"
         "m = robot.load_model(10.0)\n"
         "assert m.nu == 18 and abs(m.body_mass.sum() - robot.GEOMETRY.total_mass) < 1e-9\n"

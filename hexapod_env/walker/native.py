@@ -30,8 +30,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+import hexapod_env.walker._native as _native
 from hexapod_env.model import robot
-from hexapod_env.walker import _native
 
 
 def check_release(header: int, library: int) -> None:
