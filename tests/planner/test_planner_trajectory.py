@@ -365,3 +365,27 @@ def test_stance_shift_moves_every_foothold_along_terrain_x():
     for bad in (0.31, -0.5, float("nan")):
         with pytest.raises(ValueError, match="stance_shift"):
             PlannerConfig(stance_shift=bad)
+
+
+@pytest.mark.parametrize("gait", ["tripod", "wave"])
+def test_keeps_stance_answers_as_stance_mask_within_the_last_queried_phase(gait):
+    """After a query in phase k, keeps_stance(t, mask) is whether stance_mask(t) would be
+    that very mask, for every t of phase k (the swing edge included) and False outside it,
+    where only a new query may tell (the compiled loop's lookahead builds no phase)."""
+    step = 0.05 if gait == "wave" else 0.1
+    for k in range(3):
+        planner = Planner(PlannerConfig(gait=gait, step_length=step, speed=0.1))
+        start, end = planner.phase_start_time(k), planner.phase_start_time(k + 1)
+        swing_end = start + planner._kernel(k).swing_duration
+        edges = [swing_end, math.nextafter(swing_end, 0.0), math.nextafter(swing_end, math.inf)]
+        edges += [start, math.nextafter(end, 0.0), end, math.nextafter(start, 0.0)]
+        times = sorted(edges + list(np.linspace(start - 0.5, end + 0.5, 301)))
+        for probe in (0.5 * (start + swing_end), 0.5 * (swing_end + end)):
+            mask = planner.stance_mask(probe)
+            keeps = [planner.keeps_stance(float(t), mask) for t in times]
+            assert planner.stance_mask(probe) is mask  # the lookahead moved nothing
+            for t, kept in zip(times, keeps, strict=True):
+                inside = start <= t < end
+                assert kept == (inside and planner.stance_mask(float(t)) is mask), t
+                planner.stance_mask(probe)  # back to phase k's span
+            assert any(keeps) and not all(keeps)
