@@ -17,8 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
-    # From a copy of the tracked files: a build in the checkout itself would leave build/ and
-    # *.egg-info there, and setuptools packs a stale build/lib into later wheels.
+    # From a copy of the tracked files: a build in the checkout itself would leave its build
+    # folder there.
     src, out = tmp_path_factory.mktemp("src") / "hexapod-env", tmp_path_factory.mktemp("wheel")
     tracked = subprocess.run(
         ["git", "-C", str(ROOT), "ls-files", "-co", "--exclude-standard"],
@@ -54,6 +54,8 @@ def test_wheel_holds_only_hexapod_env_and_every_subpackage(wheel):
         "agents/pretrained/ElSpiderGait-v1/model.zip",
     ):
         assert f"hexapod_env/{data}" in names, data
+    walker = [n.removeprefix("hexapod_env/walker/") for n in names if "/walker/_native" in n]
+    assert len(walker) == 1 and walker[0].endswith(".so"), walker  # built, its source left out
     meta = [n for n in names if n.endswith(".dist-info/METADATA")]
     text = zipfile.ZipFile(wheel).read(meta[0]).decode()
     assert "License-Expression: MIT" in text

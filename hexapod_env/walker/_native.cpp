@@ -15,6 +15,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -34,6 +36,8 @@ using Mat = nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Mask = nb::ndarray<bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using View = nb::ndarray<nb::numpy, double>;
 using Ints = nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Warnings = nb::ndarray<int, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Bytes = nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
 constexpr int kJoints = 18;
 constexpr int kLegs = 6;
@@ -47,8 +51,12 @@ constexpr int kDone = 0, kEvent = 1, kHandBack = 2;
 constexpr int kSolved = 3, kHeld = 4, kSolvedInPython = 5;
 
 // ---------------------------------------------------------------- fatal MuJoCo errors
-// While a run steps MuJoCo, its fatal errors throw this (MuJoCo is built to unwind); the
-// handler the bindings installed is put back when the run ends, however it ends.
+// While a loop calls MuJoCo, its fatal errors throw this (MuJoCo's library carries unwind
+// tables), through the legacy error hook mju_user_error that MuJoCo's default log handler
+// calls. The hook is process-wide: the first scope to open installs the handler and the
+// last to close puts back the one it found (the Python bindings' own calls set a
+// thread-local handler of their own). A process whose code replaces MuJoCo's default log
+// handler (mju_setLogHandler) bypasses the hook: a fatal error then ends the process.
 struct MujocoError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
@@ -57,13 +65,24 @@ struct MujocoError : std::runtime_error {
 
 class ErrorScope {
  public:
-  ErrorScope() : previous_(mju_user_error) { mju_user_error = throw_mujoco_error; }
-  ~ErrorScope() { mju_user_error = previous_; }
+  ErrorScope() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (open_++ == 0) {
+      previous_ = mju_user_error;
+      mju_user_error = throw_mujoco_error;
+    }
+  }
+  ~ErrorScope() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (--open_ == 0) mju_user_error = previous_;
+  }
   ErrorScope(const ErrorScope&) = delete;
   ErrorScope& operator=(const ErrorScope&) = delete;
 
  private:
-  void (*previous_)(const char*);
+  static inline std::mutex mutex_;
+  static inline int open_ = 0;
+  static inline void (*previous_)(const char*) = nullptr;
 };
 
 // ------------------------------------------------- the kernels of the reference, in C++
@@ -138,7 +157,7 @@ class NativeLoop {
   // (n, 2): a course's profile (no rows on a plane); power_c, power_r, power_regen (18,):
   // eq. (13)'s coefficients of the walker's meter; controls, q_refs (qp_every, 18): the
   // block's arrays (shared with the walker).
-  NativeLoop(nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> mjb, int trunk_body, std::vector<int> foot_sites, Vec normal,
+  NativeLoop(Bytes mjb, int trunk_body, std::vector<int> foot_sites, Vec normal,
              double fall_height, double cos_tilt, Mat ground, Vec power_c, Vec power_r,
              Vec power_regen, Mat controls, Mat q_refs)
       : trunk_body_(trunk_body),
@@ -149,14 +168,11 @@ class NativeLoop {
         q_refs_(q_refs) {
     {
       ErrorScope scope;
-      model_ = mj_loadModelBuffer(mjb.data(), static_cast<mjtSize>(mjb.shape(0)));
+      model_.reset(mj_loadModelBuffer(mjb.data(), static_cast<mjtSize>(mjb.shape(0))));
+      if (!model_) throw std::invalid_argument("mjb: MuJoCo could not load these model bytes");
+      data_.reset(mj_makeData(model_.get()));
     }
-    if (!model_) throw std::invalid_argument("mjb: MuJoCo could not load these model bytes");
-    data_ = mj_makeData(model_);
-    if (!data_) {
-      mj_deleteModel(model_);
-      throw std::runtime_error("MuJoCo could not allocate the loop's mjData");
-    }
+    if (!data_) throw std::runtime_error("MuJoCo could not allocate the loop's mjData");
     check_sizes(normal, ground, power_c, power_r, power_regen);
     for (int a = 0; a < 3; ++a) normal_[a] = normal(a);
     for (size_t i = 0; i < ground.shape(0); ++i) {
@@ -168,17 +184,13 @@ class NativeLoop {
       r_[j] = power_r(j);
       regen_[j] = power_regen(j);
     }
-    state_size_ = mj_stateSize(model_, kStateSpec);
+    state_size_ = mj_stateSize(model_.get(), kStateSpec);
     before_.resize(state_size_);
     last_.resize(state_size_);
     warnings_before_.resize(2 * mjNWARNING);
     warnings_last_.resize(2 * mjNWARNING);
   }
 
-  ~NativeLoop() {
-    mj_deleteData(data_);
-    mj_deleteModel(model_);
-  }
   NativeLoop(const NativeLoop&) = delete;
   NativeLoop& operator=(const NativeLoop&) = delete;
 
@@ -199,7 +211,7 @@ class NativeLoop {
     if (out.shape(0) != size_t(model_->nv) || out.shape(1) != size_t(model_->nv)) {
       throw std::invalid_argument("out must be (nv, nv)");
     }
-    mj_fullM(model_, data_, out.data());
+    mj_fullM(model_.get(), data_.get(), out.data());
   }
 
   // Run up to n physics steps as Walker._step would, from the integration state `state`
@@ -208,12 +220,13 @@ class NativeLoop {
   //
   // block (3,) int64: the block's next row, the steps left in it (Walker._block_left) and
   // how many of the next steps are known to keep its stance mask. A step with none of the
-  // last left calls solve(t [s], steps left in the block) after mj_step1, which answers
-  // kSolved (a fast solve step, its controls written into ctrl), kHeld (a held step after
-  // all), kSolvedInPython (the walker solved the step and counted its status; its controls
-  // written into ctrl) or kHandBack (the walker runs the step itself), and writes reply (3,)
-  // int64: the steps left in the block after a solve, how many of the next steps keep the
-  // stance, and 1 where the walk stops after this step.
+  // last left calls solve(t [s], steps left in the block) after mj_step1, block then
+  // holding the loop's position in the block; it answers kSolved (a fast solve step, its
+  // controls written into ctrl), kHeld (a held step after all), kSolvedInPython (the walker
+  // solved the step and counted its status; its controls written into ctrl) or kHandBack
+  // (the walker runs the step itself), and writes reply (4,) int64: the block's next row
+  // and steps left after a solve, how many of the next steps
+  // keep the stance, and 1 where the walk stops after this step.
   // steps (1,) int64: the walk's step count; meter (4,): the energy accumulator; counts
   // (3,) int64: the solved and held steps run and which came first (-1: neither yet); the
   // walker may empty it in solve(); samples (2,): the largest slip and tracking error;
@@ -226,83 +239,99 @@ class NativeLoop {
   // undone. `state` and `warnings` then hold the integration state and warnings before the
   // last step run with the controls it applied (kDone, kEvent), or before the step handed
   // back (kHandBack).
-  nb::tuple run(int n, Vec state, nb::ndarray<int, nb::ndim<2>, nb::c_contig> warnings,
-                Ints block, Ints steps, Vec meter, Ints counts, Ints reply, Vec samples,
-                Mask stance, Mat anchors, double dt, int slip_every, nb::callable solve) {
+  nb::tuple run(int n, Vec state, Warnings warnings, Ints block, Ints steps, Vec meter,
+                Ints counts, Ints reply, Vec samples, Mask stance, Mat anchors, double dt,
+                int slip_every, nb::callable solve) {
     if (state.shape(0) != size_t(state_size_)) throw std::invalid_argument("state: wrong size");
     if (warnings.shape(0) != size_t(mjNWARNING) || warnings.shape(1) != 2) {
       throw std::invalid_argument("warnings must be (mjNWARNING, 2)");
     }
     if (block.shape(0) != 3 || steps.shape(0) != 1 || meter.shape(0) != 4 ||
-        counts.shape(0) != 3 || reply.shape(0) != 3 || samples.shape(0) != 2 ||
+        counts.shape(0) != 3 || reply.shape(0) != 4 || samples.shape(0) != 2 ||
         stance.shape(0) != kLegs || anchors.shape(0) != kLegs || anchors.shape(1) != 3) {
       throw std::invalid_argument("block, steps, meter, counts, reply, samples, stance or anchors");
     }
     if (slip_every < 1) throw std::invalid_argument("slip_every must be >= 1");
     ErrorScope scope;
-    mj_setState(model_, data_, state.data(), kStateSpec);
+    mj_setState(model_.get(), data_.get(), state.data(), kStateSpec);
     for (int w = 0; w < mjNWARNING; ++w) {
       data_->warning[w].lastinfo = warnings(w, 0);
       data_->warning[w].number = warnings(w, 1);
     }
     int64_t row = block(0), left = block(1), hold = block(2);
+    check_block(row, left, hold);
     int done = 0, ending = kDone, code = 0;
     bool clock_reset = false;
     const int nv = model_->nv;
     double qvel_before[kJoints];
-    while (done < n) {
-      double t_before = data_->time;
-      save(before_, warnings_before_);
-      std::memcpy(qvel_before, data_->qvel + 6, sizeof(qvel_before));
-      int counted = -1;  // 0: a solve, 1: a held step, -1: counted by the walker
-      bool stop = false;
-      if (hold > 0 && left > 0) {  // a held step: the block's next controls
-        counted = 1;
-        write_controls(row);
-        row += 1, left -= 1, hold -= 1;
-        save(last_, warnings_last_);
-        mj_step(model_, data_);
-      } else {
-        mj_step1(model_, data_);
-        int answer = nb::cast<int>(solve(t_before, left));
-        if (answer == kHeld) {
+    try {
+      while (done < n) {
+        double t_before = data_->time;
+        save(before_, warnings_before_);
+        std::memcpy(qvel_before, data_->qvel + 6, sizeof(qvel_before));
+        int counted = -1;  // 0: a solve, 1: a held step, -1: counted by the walker
+        bool stop = false;
+        if (hold > 0 && left > 0) {  // a held step: the block's next controls
           counted = 1;
           write_controls(row);
-          row += 1, left -= 1, hold = reply(1);
-        } else if (answer == kSolved || answer == kSolvedInPython) {
-          counted = answer == kSolved ? 0 : -1;
-          row = 1, left = reply(0), hold = reply(1);
-          stop = reply(2) != 0;
-        } else {  // handed back: the walker runs this step in Python
-          restore(before_, warnings_before_);
-          ending = kHandBack;
+          row += 1, left -= 1, hold -= 1;
+          save(last_, warnings_last_);
+          mj_step(model_.get(), data_.get());
+        } else {
+          mj_step1(model_.get(), data_.get());
+          block(0) = row, block(1) = left, block(2) = hold;  // the walker may read it
+          int answer = nb::cast<int>(solve(t_before, left));
+          if (answer == kHeld) {
+            counted = 1;
+            check_block(row, left, 0);
+            if (left < 1) throw std::invalid_argument("solve: a held step with no step left");
+            write_controls(row);
+            row += 1, left -= 1, hold = reply(2);
+          } else if (answer == kSolved || answer == kSolvedInPython) {
+            counted = answer == kSolved ? 0 : -1;
+            row = reply(0), left = reply(1), hold = reply(2);
+            stop = reply(3) != 0;
+          } else if (answer == kHandBack) {  // the walker runs this step in Python
+            restore(before_, warnings_before_);
+            ending = kHandBack;
+            break;
+          } else {
+            throw std::invalid_argument("solve: no such answer");
+          }
+          check_block(row, left, hold);
+          save(last_, warnings_last_);
+          mj_step2(model_.get(), data_.get());
+        }
+        if (counted >= 0) {
+          counts(counted) += 1;
+          if (counts(2) < 0) counts(2) = counted;
+        }
+        double p = total_power(c_, r_, regen_, qvel_before, data_->actuator_force, kJoints);
+        meter(0) += p * dt;
+        meter(1) += dt;
+        meter(2) = p;
+        if (p > meter(3)) meter(3) = p;
+        code = state_check(nv);
+        steps(0) += 1;
+        done += 1;
+        clock_reset = data_->time <= t_before;
+        if (code || clock_reset || stop) {
+          ending = kEvent;
           break;
         }
-        save(last_, warnings_last_);
-        mj_step2(model_, data_);
+        if (steps(0) % slip_every == 0) sample(row, stance, anchors, samples);
       }
-      if (counted >= 0) {
-        counts(counted) += 1;
-        if (counts(2) < 0) counts(2) = counted;
-      }
-      double p = total_power(c_, r_, regen_, qvel_before, data_->actuator_force, kJoints);
-      meter(0) += p * dt;
-      meter(1) += dt;
-      meter(2) = p;
-      if (p > meter(3)) meter(3) = p;
-      code = state_check(nv);
-      steps(0) += 1;
-      done += 1;
-      clock_reset = data_->time <= t_before;
-      if (code || clock_reset || stop) {
-        ending = kEvent;
-        break;
-      }
-      if (steps(0) % slip_every == 0) sample(row, stance, anchors, samples);
+    } catch (...) {
+      // The steps run so far stand (metered and counted); the walker gets the state before
+      // the step that failed, and the block as it was then.
+      block(0) = row, block(1) = left, block(2) = hold;
+      copy_out(before_, warnings_before_, state, warnings);
+      mj_resetData(model_.get(), data_.get());  // MuJoCo's stack, left mid-call
+      throw;
     }
     block(0) = row, block(1) = left, block(2) = hold;
     if (ending == kHandBack) {
-      before(state, warnings);
+      copy_out(before_, warnings_before_, state, warnings);
     } else {
       copy_out(last_, warnings_last_, state, warnings);
     }
@@ -311,7 +340,7 @@ class NativeLoop {
 
   // The integration state and warnings before the step running now (or handed back last)
   // into state and warnings, as run() hands them back.
-  void before(Vec state, nb::ndarray<int, nb::ndim<2>, nb::c_contig> warnings) {
+  void before(Vec state, Warnings warnings) {
     if (state.shape(0) != size_t(state_size_)) throw std::invalid_argument("state: wrong size");
     if (warnings.shape(0) != size_t(mjNWARNING) || warnings.shape(1) != 2) {
       throw std::invalid_argument("warnings must be (mjNWARNING, 2)");
@@ -321,7 +350,7 @@ class NativeLoop {
 
  private:
   static void copy_out(const std::vector<double>& from, const std::vector<int>& from_warnings,
-                       Vec& state, nb::ndarray<int, nb::ndim<2>, nb::c_contig>& warnings) {
+                       Vec& state, Warnings& warnings) {
     std::memcpy(state.data(), from.data(), sizeof(double) * from.size());
     for (int w = 0; w < mjNWARNING; ++w) {
       warnings(w, 0) = from_warnings[2 * w];
@@ -357,12 +386,21 @@ class NativeLoop {
     return View(data, shape.size(), shape.begin(), owner);
   }
 
+  // A block position the loop may step from: rows row .. row + left - 1 of the block's
+  // controls exist, and at most `left` steps are known to hold.
+  void check_block(int64_t row, int64_t left, int64_t hold) const {
+    int64_t rows = static_cast<int64_t>(controls_.shape(0));
+    if (row < 0 || left < 0 || hold < 0 || row + left > rows || (row == 0 && left > 0)) {
+      throw std::invalid_argument("block: row, steps left or steps held out of the block");
+    }
+  }
+
   void write_controls(int64_t row) {
     for (int j = 0; j < kJoints; ++j) data_->ctrl[j] = controls_(row, j);
   }
 
   void save(std::vector<double>& state, std::vector<int>& warnings) {
-    mj_getState(model_, data_, state.data(), kStateSpec);
+    mj_getState(model_.get(), data_.get(), state.data(), kStateSpec);
     for (int w = 0; w < mjNWARNING; ++w) {
       warnings[2 * w] = data_->warning[w].lastinfo;
       warnings[2 * w + 1] = data_->warning[w].number;
@@ -370,7 +408,7 @@ class NativeLoop {
   }
 
   void restore(const std::vector<double>& state, const std::vector<int>& warnings) {
-    mj_setState(model_, data_, state.data(), kStateSpec);
+    mj_setState(model_.get(), data_.get(), state.data(), kStateSpec);
     for (int w = 0; w < mjNWARNING; ++w) {
       data_->warning[w].lastinfo = warnings[2 * w];
       data_->warning[w].number = warnings[2 * w + 1];
@@ -425,8 +463,14 @@ class NativeLoop {
     samples(1) = py_max(samples(1), err);
   }
 
-  mjModel* model_ = nullptr;
-  mjData* data_ = nullptr;
+  struct ModelDeleter {
+    void operator()(mjModel* m) const { mj_deleteModel(m); }
+  };
+  struct DataDeleter {
+    void operator()(mjData* d) const { mj_deleteData(d); }
+  };
+  std::unique_ptr<mjModel, ModelDeleter> model_;
+  std::unique_ptr<mjData, DataDeleter> data_;
   int trunk_body_;
   std::vector<int> foot_sites_;
   double normal_[3];
@@ -450,12 +494,15 @@ NB_MODULE(_native, m) {
   m.attr("HELD") = kHeld;
   m.attr("SOLVED_IN_PYTHON") = kSolvedInPython;
   nb::exception<MujocoError>(m, "MujocoFatalError");
+  // Array arguments are taken as they are (noconvert): a copy made to convert one would
+  // leave the walker's own buffer unwritten.
+  auto array = [](const char* name) { return nb::arg(name).noconvert(); };
   nb::class_<NativeLoop>(m, "NativeLoop")
-      .def(nb::init<nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>, int, std::vector<int>, Vec, double, double, Mat, Vec, Vec, Vec,
-                    Mat, Mat>(),
-           nb::arg("mjb"), nb::arg("trunk_body"), nb::arg("foot_sites"), nb::arg("normal"),
-           nb::arg("fall_height"), nb::arg("cos_tilt"), nb::arg("ground"), nb::arg("power_c"),
-           nb::arg("power_r"), nb::arg("power_regen"), nb::arg("controls"), nb::arg("q_refs"))
+      .def(nb::init<Bytes, int, std::vector<int>, Vec, double, double, Mat, Vec, Vec, Vec, Mat,
+                    Mat>(),
+           array("mjb"), nb::arg("trunk_body"), nb::arg("foot_sites"), array("normal"),
+           nb::arg("fall_height"), nb::arg("cos_tilt"), array("ground"), array("power_c"),
+           array("power_r"), array("power_regen"), array("controls"), array("q_refs"))
       .def_prop_ro("state_size", &NativeLoop::state_size)
       .def("qpos", &NativeLoop::qpos)
       .def("qvel", &NativeLoop::qvel)
@@ -465,10 +512,10 @@ NB_MODULE(_native, m) {
       .def("site_xpos", &NativeLoop::site_xpos)
       .def("trunk_xmat", &NativeLoop::trunk_xmat)
       .def("ctrl", &NativeLoop::ctrl)
-      .def("full_m", &NativeLoop::full_m, nb::arg("out"))
-      .def("run", &NativeLoop::run, nb::arg("n"), nb::arg("state"), nb::arg("warnings"),
-           nb::arg("block"), nb::arg("steps"), nb::arg("meter"), nb::arg("counts"),
-           nb::arg("reply"), nb::arg("samples"), nb::arg("stance"), nb::arg("anchors"),
-           nb::arg("dt"), nb::arg("slip_every"), nb::arg("solve"))
-      .def("before", &NativeLoop::before, nb::arg("state"), nb::arg("warnings"));
+      .def("full_m", &NativeLoop::full_m, array("out"))
+      .def("run", &NativeLoop::run, nb::arg("n"), array("state"), array("warnings"),
+           array("block"), array("steps"), array("meter"), array("counts"), array("reply"),
+           array("samples"), array("stance"), array("anchors"), nb::arg("dt"),
+           nb::arg("slip_every"), nb::arg("solve"))
+      .def("before", &NativeLoop::before, array("state"), array("warnings"));
 }

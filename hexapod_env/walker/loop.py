@@ -68,6 +68,8 @@ the walk back once it falls below. The share is taken over windows of at least
 :data:`NATIVE_SHARE_WINDOW` solve steps (a walk's first solves all take the reference path)."""
 NATIVE_SHARE_WINDOW = 50
 """Fewest solve steps over which :data:`NATIVE_MAX_REFERENCE_SHARE` is measured [-]."""
+NATIVE_MAX_RUN = 2**30
+"""Most steps one compiled run takes (its count is a C int) [-]; longer advances run more."""
 _NO_FORCES = np.zeros((robot.N_LEGS, 3))
 """Planned forces recorded on held steps (no new distribution was computed)."""
 WARNING_NAMES = tuple(mujoco.mjtWarning(i).name for i in range(mujoco.mjtWarning.mjNWARNING.value))
@@ -388,16 +390,22 @@ class Walker:
         self._fast.use(*self._native_views)
         try:
             done, ending, code, reset = native.run(
-                n, self.meter.accumulator, self._anchor, self.dt, SLIP_EVERY, self._native_solve
+                min(n, NATIVE_MAX_RUN),
+                self.meter.accumulator,
+                self._anchor,
+                self.dt,
+                SLIP_EVERY,
+                self._native_solve,
             )
-        finally:
+        finally:  # however the run ended, the walker takes the steps it ran
             self._fast.use()
-        self._block_row, self._block_left = int(block[0]), int(block[1])
-        self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
-        self._steps = int(native.steps[0])
-        native.flush_counts(self.status_counts)
-        self.max_slip, self.max_tracking_error = float(native.samples[0]), float(native.samples[1])
-        native.give(m, d)
+            self._block_row, self._block_left = int(block[0]), int(block[1])
+            self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
+            self._steps = int(native.steps[0])
+            native.flush_counts(self.status_counts)
+            self.max_slip = float(native.samples[0])
+            self.max_tracking_error = float(native.samples[1])
+            native.give(m, d)
         if done and ending != HAND_BACK:
             mujoco.mj_step(m, d)  # the last step again, from its state and controls
         if ending == EVENT and not self.stop_reason:  # else the solve stopped the walk
@@ -414,7 +422,7 @@ class Walker:
         stance, native = self.stance_mask(t), self._native
         reply = native.reply
         if left > 0 and stance is self._block_stance:
-            reply[1] = self._held_steps(t, left - 1, stance)
+            reply[2] = self._held_steps(t, left - 1, stance)
             return HELD
         if stance is not self._was_stance or (
             self.course is not None and stance is not self._normals_stance
@@ -430,10 +438,14 @@ class Walker:
         if accepted:
             self._start_block(stance, n, None, sample)
             native.stance[:] = stance
-            reply[0], reply[1], reply[2] = n - 1, self._held_steps(t, n - 1, stance), 0
+            reply[:] = 1, n - 1, self._held_steps(t, n - 1, stance), 0
             return SOLVED
-        # The reference solve, on the walker's MjData brought to this step's mj_step1.
+        # The reference solve, on the walker's MjData brought to this step's mj_step1, and
+        # the walker brought to the loop's step and block position.
         native.flush_counts(self.status_counts)
+        self._block_row, self._block_left = int(native.block[0]), int(native.block[1])
+        self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
+        self._steps = int(native.steps[0])
         m, d = self.model, self.data
         native.loop.before(native.state, native.warnings)
         native.give(m, d)
@@ -442,9 +454,8 @@ class Walker:
         self.status_counts[status] = self.status_counts.get(status, 0) + 1
         self._native_views[0][7][:] = self._ctrl  # the loop's ctrl
         native.stance[:] = stance
-        left = self._block_left
-        stop = bool(self.stop_reason)
-        reply[0], reply[1], reply[2] = left, 0 if stop else self._held_steps(t, left, stance), stop
+        row, left, stop = self._block_row, self._block_left, bool(self.stop_reason)
+        reply[:] = row, left, 0 if stop else self._held_steps(t, left, stance), stop
         return SOLVED_IN_PYTHON
 
     def _held_steps(self, t: float, limit: int, stance: np.ndarray) -> int:

@@ -101,7 +101,7 @@ class NativeLoop:
         self.counts = np.array([0, 0, -1], dtype=np.int64)
         """The solved and held steps the loop ran and counted, and which came first (-1:
         neither), since the walker last took them into its counts (:meth:`flush_counts`)."""
-        self.reply = np.zeros(3, dtype=np.int64)
+        self.reply = np.zeros(4, dtype=np.int64)
         """The walker's reply to the loop's question (``_native.cpp``'s ``run``)."""
         self.samples = np.zeros(2)
         self.stance = np.ones(robot.N_LEGS, dtype=bool)

@@ -16,6 +16,7 @@ from hexapod_env.model import robot
 from hexapod_env.model.terrain import Course
 from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig, native
+from hexapod_env.walker.fast import FastSolve
 from hexapod_env.walker.loop import Walker as LoopWalker
 
 HILL = Course.from_list([(1.0, 12.0), (1.0, -12.0)], start=0.8)
@@ -39,6 +40,26 @@ class _Warped:
 
     def stance_mask(self, planner, t):
         return planner.stance_mask(self.planner_time(t))
+
+
+class _Lifting(_Warped):
+    """:class:`_Warped` until planner time 0.4 s, then asking the trunk 0.6 m up: out of the
+    legs' reach (the fast step refuses, the reference sample raises)."""
+
+    LIFTED = BodyOffset((0.6, 0.0, 0.0))
+
+    def _offset(self, tau):
+        return self.OFFSET if tau < 0.4 else self.LIFTED
+
+    def modulation(self, t, out):
+        tau = self.planner_time(t)
+        offset = self._offset(tau)
+        out[:] = (1.1, 0.0, *offset.height, *offset.roll, *offset.pitch)
+        return tau
+
+    def sample(self, planner, t):
+        tau = self.planner_time(t)
+        return planner.sample(tau, self._offset(tau), (1.1, 0.0))
 
 
 def _walker(native_loop: bool, qp_every=4, modulator=None, planner=None, **config) -> Walker:
@@ -117,29 +138,83 @@ def test_the_compiled_loop_walks_as_the_python_loop(python_steps, qp_every, modu
 @pytest.mark.parametrize(
     "planner",
     [
-        PlannerConfig(speed=0.3, slope_deg=10.0),
+        PlannerConfig(speed=0.1, slope_deg=10.0),
         PlannerConfig(speed=0.1, gait="quadruped", slope_deg=20.0),
         PlannerConfig(speed=0.05, gait="wave"),
         PlannerConfig(speed=0.1, terrain=HILL),
     ],
     ids=["tripod-10deg", "quadruped-20deg", "wave", "course"],
 )
-def test_gaits_slopes_and_courses_walk_as_the_python_loop(planner):
-    """The 0.3 m/s start refuses warm steps (handed back), the course changes the feet's
-    normals at each touchdown (handed back): the same walks."""
+def test_gaits_slopes_and_courses_walk_as_the_python_loop(python_steps, planner):
+    """Each stance change is handed back, and the course's touchdowns change the feet's
+    normals there too: the same walks, most of whose steps ran compiled."""
     walks = []
     for native_loop in (True, False):
         walker = _walker(native_loop, 4, planner=planner)
         _advance(walker, [700, 1300])
         walks.append(_digest(walker))
+        if native_loop:
+            compiled_steps = 2000 - len(python_steps)
     _assert_same(*walks)
+    assert compiled_steps > 0.9 * 2000
 
 
-def test_the_torque_qp_walks_as_the_python_loop():
+def test_the_torque_qp_walks_as_the_python_loop(python_steps):
     walks = []
     for native_loop in (True, False):
         walker = _walker(native_loop, 3, controller="torque")
         _advance(walker, [999])
+        walks.append(_digest(walker))
+        if native_loop:
+            compiled_steps = 999 - len(python_steps)
+    _assert_same(*walks)
+    assert compiled_steps > 0.9 * 999
+
+
+def test_a_plan_out_of_reach_halts_both_loops_on_the_same_step(python_steps):
+    """A modulated trunk target out of reach within a stance set: the compiled loop's
+    reference solve halts the walk (``plan_unreachable``, actuators off) on the step the
+    Python loop halts it, with the same block, state and energy."""
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, 4, _Lifting())
+        assert not walker.advance(600)
+        walks.append(_digest(walker))
+        if native_loop:
+            halted_at = walker.data.time - walker.dt  # the halting step's start [s]
+            assert not python_steps or max(python_steps) < halted_at - 0.5 * walker.dt
+    _assert_same(*walks)
+    assert walks[0]["stop"] == "plan_unreachable"
+    assert np.all(walks[0]["ctrl"] == 0.0)
+
+
+@pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
+def test_an_exception_in_a_solve_leaves_both_loops_able_to_walk_on(
+    monkeypatch, python_steps, error
+):
+    """An exception from the fast solve step's 40th call (a bug, or Ctrl-C) reaches the
+    caller from either loop; the walker keeps the steps run before it (its meter's clock is
+    MuJoCo's), and walks on from there as the Python loop does."""
+    inner = FastSolve.solve
+    walks = []
+    for native_loop in (True, False):
+        calls = []
+
+        def failing(self, *args, calls=calls):
+            calls.append(args[0])
+            if len(calls) == 40:
+                raise error("injected")
+            return inner(self, *args)
+
+        monkeypatch.setattr(FastSolve, "solve", failing)
+        walker = _walker(native_loop, 4)
+        with pytest.raises(error, match="injected"):
+            walker.advance(400)
+        assert native_loop != (calls[-1] in python_steps)  # raised in the compiled loop
+        assert walker.meter.accumulator[1] == walker.data.time > 0.0
+        assert walker._steps == round(walker.data.time / walker.dt)
+        assert not walker.stop_reason
+        assert walker.advance(300)
         walks.append(_digest(walker))
     _assert_same(*walks)
 
@@ -297,7 +372,7 @@ def test_a_fatal_mujoco_error_in_the_compiled_loop_ends_the_walk_with_its_messag
     assert not walker.advance(10)
     assert not calls  # the error came from the compiled loop
     assert walker.stop_reason.startswith("mujoco_error:mj_stackAlloc: out of memory")
-    assert np.isfinite(walker.data.ctrl).all()
+    assert np.all(walker.data.ctrl == 0.0)
     assert not small.advance(10)  # its first step runs in Python: the bindings raise
     assert calls == [small] and small.stop_reason.startswith("mujoco_error:mj_stackAlloc")
 
