@@ -100,6 +100,20 @@ def _assert_same(a: dict, b: dict) -> None:
             assert value == b[key], key
 
 
+def _both_loops(python_steps: list, chunks, qp_every: int, **kwargs) -> float:
+    """Walk the advances ``chunks`` in either loop and assert the same digests; returns the
+    share of steps the compiled loop ran [-] (``python_steps``: the fixture's list)."""
+    walks = []
+    for native_loop in (True, False):
+        walker = _walker(native_loop, qp_every, **kwargs)
+        _advance(walker, chunks)
+        walks.append(_digest(walker))
+        if native_loop:
+            compiled_share = 1.0 - len(python_steps) / sum(chunks)
+    _assert_same(*walks)
+    return compiled_share
+
+
 @pytest.fixture
 def python_steps(monkeypatch):
     """How many steps the Python loop (``Walker._step``) ran during the test."""
@@ -148,27 +162,11 @@ def test_the_compiled_loop_walks_as_the_python_loop(python_steps, qp_every, modu
 def test_gaits_slopes_and_courses_walk_as_the_python_loop(python_steps, planner):
     """Each stance change is handed back, and the course's touchdowns change the feet's
     normals there too: the same walks, most of whose steps ran compiled."""
-    walks = []
-    for native_loop in (True, False):
-        walker = _walker(native_loop, 4, planner=planner)
-        _advance(walker, [700, 1300])
-        walks.append(_digest(walker))
-        if native_loop:
-            compiled_steps = 2000 - len(python_steps)
-    _assert_same(*walks)
-    assert compiled_steps > 0.9 * 2000
+    assert _both_loops(python_steps, [700, 1300], 4, planner=planner) > 0.9
 
 
 def test_the_torque_qp_walks_as_the_python_loop(python_steps):
-    walks = []
-    for native_loop in (True, False):
-        walker = _walker(native_loop, 3, controller="torque")
-        _advance(walker, [999])
-        walks.append(_digest(walker))
-        if native_loop:
-            compiled_steps = 999 - len(python_steps)
-    _assert_same(*walks)
-    assert compiled_steps > 0.9 * 999
+    assert _both_loops(python_steps, [999], 3, controller="torque") > 0.9
 
 
 def test_a_plan_out_of_reach_halts_both_loops_on_the_same_step(python_steps):
