@@ -231,14 +231,13 @@ class Walker:
         self._native = None
         if self._fast is not None and self.traces is None and self.config.native:
             self._native = NativeLoop(self)
-            self._native_views = (self._native.state_views(), self._native.loop.full_m)
 
     def __getstate__(self) -> dict:
         # The fast step's arenas hold views into this walker's MjData, the compiled loop its
         # own copy of the model: a copy makes its own.
         self.last_output  # noqa: B018 - made now, while the fast step's buffers hold it
         state = self.__dict__.copy()
-        for name in ("_fast", "_native", "_native_views"):
+        for name in ("_fast", "_native"):
             state.pop(name, None)
         return state
 
@@ -387,7 +386,7 @@ class Walker:
             native.stance[:] = self._block_stance
         native.steps[0] = self._steps
         native.samples[:] = (self.max_slip, self.max_tracking_error)
-        self._fast.use(*self._native_views)
+        self._fast.use(*native.solve_views)
         try:
             done, ending, code, reset = native.run(
                 min(n, NATIVE_MAX_RUN),
@@ -399,10 +398,7 @@ class Walker:
             )
         finally:  # however the run ended, the walker takes the steps it ran
             self._fast.use()
-            self._block_row, self._block_left = int(block[0]), int(block[1])
-            self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
-            self._steps = int(native.steps[0])
-            native.flush_counts(self.status_counts)
+            self._take_native_position()
             self.max_slip = float(native.samples[0])
             self.max_tracking_error = float(native.samples[1])
             native.give(m, d)
@@ -428,59 +424,59 @@ class Walker:
             self.course is not None and stance is not self._normals_stance
         ):
             return HAND_BACK
-        fast, modulator, n = self._fast, self.modulator, self.config.qp_every
-        if modulator is None:
-            accepted, sample = fast.solve(t, stance, None), t
-        else:
-            tau = modulator.modulation(t, fast.modulation)
-            accepted = fast.solve_modulated(tau, stance)
-            sample = (tau, fast.modulation.copy()) if accepted else None
-        if accepted:
-            self._start_block(stance, n, None, sample)
+        if self._fast_solve(t, stance):
             native.stance[:] = stance
+            n = self.config.qp_every
             reply[:] = 1, n - 1, self._held_steps(t, n - 1, stance), 0
             return SOLVED
         # The reference solve, on the walker's MjData brought to this step's mj_step1, and
         # the walker brought to the loop's step and block position.
-        native.flush_counts(self.status_counts)
-        self._block_row, self._block_left = int(native.block[0]), int(native.block[1])
-        self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
-        self._steps = int(native.steps[0])
+        self._take_native_position()
         m, d = self.model, self.data
         native.loop.before(native.state, native.warnings)
         native.give(m, d)
         mujoco.mj_step1(m, d)
         status = self._reference_solve(t, stance)
         self.status_counts[status] = self.status_counts.get(status, 0) + 1
-        self._native_views[0][7][:] = self._ctrl  # the loop's ctrl
+        native.ctrl[:] = self._ctrl
         native.stance[:] = stance
         row, left, stop = self._block_row, self._block_left, bool(self.stop_reason)
         reply[:] = row, left, 0 if stop else self._held_steps(t, left, stance), stop
         return SOLVED_IN_PYTHON
 
+    def _take_native_position(self) -> None:
+        """Bring the walker to the compiled loop's step count and block position, and take
+        the statuses it counted."""
+        native = self._native
+        native.flush_counts(self.status_counts)
+        self._block_row, self._block_left = int(native.block[0]), int(native.block[1])
+        self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
+        self._steps = int(native.steps[0])
+
+    def _keeps_stance(self, t: float, stance: np.ndarray) -> bool:
+        """Whether the plan's stance mask at time ``t`` [s] is ``stance``, told from the
+        phase of the last stance query (:meth:`Planner.keeps_stance`)."""
+        modulator = self.modulator
+        return self.planner.keeps_stance(
+            t if modulator is None else modulator.planner_time(t), stance
+        )
+
     def _held_steps(self, t: float, limit: int, stance: np.ndarray) -> int:
         """How many of the (at most ``limit``) steps after the one at ``t`` [s] have the
         stance mask ``stance`` (told without building a phase: the count stops where the
         phase of the last stance query ends)."""
-        planner, modulator, dt = self.planner, self.modulator, self.dt
+        dt = self.dt
         for i in range(limit):
             t += dt  # as MuJoCo's clock advances
-            if not planner.keeps_stance(
-                t if modulator is None else modulator.planner_time(t), stance
-            ):
+            if not self._keeps_stance(t, stance):
                 return i
         return limit
 
     def _held_from_now(self) -> int:
         """How many steps from this one the current block holds: its steps left that keep
         its stance mask."""
-        stance, left = self._block_stance, self._block_left
-        if left <= 0 or stance is None:
-            return 0
-        t, modulator = self.data.time, self.modulator
-        if not self.planner.keeps_stance(
-            t if modulator is None else modulator.planner_time(t), stance
-        ):
+        stance, left, t = self._block_stance, self._block_left, self.data.time
+        if left <= 0 or stance is None or not self._keeps_stance(t, stance):
             return 0
         return 1 + self._held_steps(t, left - 1, stance)
 
@@ -517,22 +513,33 @@ class Walker:
         if self.course is not None and stance is not self._normals_stance:
             self._update_foot_normals()
             self._normals_stance = stance
-        if fast is not None and hasattr(modulator, "modulation"):  # sampled in the kernel
-            tau = modulator.modulation(t, fast.modulation)
-            if fast.solve_modulated(tau, stance):
-                sample = (tau, fast.modulation.copy())
-                self._start_block(stance, self.config.qp_every, None, sample)
-                return "solved"
-            return self._reference_solve(t, stance)
+        if fast is not None and (modulator is None or hasattr(modulator, "modulation")):
+            return "solved" if self._fast_solve(t, stance) else self._reference_solve(t, stance)
         plan = None
         if modulator is not None:
             plan = self._modulated_plan(t)
             if plan is None:
                 return self.stop_reason
         if fast is not None and fast.solve(t, stance, plan):
-            self._start_block(stance, self.config.qp_every, None, t if plan is None else plan)
+            self._start_block(stance, self.config.qp_every, None, plan)
             return "solved"
         return self._reference_solve(t, stance, plan)
+
+    def _fast_solve(self, t: float, stance: np.ndarray) -> bool:
+        """The fast solve step at time ``t`` [s] of the planner's own plan or of a modulator
+        whose samples it takes itself, and at acceptance the new block; whether accepted."""
+        fast, modulator = self._fast, self.modulator
+        if modulator is None:
+            if not fast.solve(t, stance, None):
+                return False
+            sample = t
+        else:
+            tau = modulator.modulation(t, fast.modulation)  # sampled in the kernel
+            if not fast.solve_modulated(tau, stance):
+                return False
+            sample = (tau, fast.modulation.copy())
+        self._start_block(stance, self.config.qp_every, None, sample)
+        return True
 
     def _update_foot_normals(self) -> None:
         """:attr:`foot_normals` (and the fast step's contact frames) for where the feet are

@@ -106,6 +106,10 @@ class NativeLoop:
         self.samples = np.zeros(2)
         self.stance = np.ones(robot.N_LEGS, dtype=bool)
         """The stance mask of the block the run continues (the slip samples read it)."""
+        self.solve_views = (self.state_views(), self.loop.full_m)
+        """:meth:`~hexapod_env.walker.fast.FastSolve.use`'s arguments for the loop's mjData."""
+        self.ctrl = self.loop.ctrl()
+        """The loop's actuator controls (18,) (a view of its mjData)."""
 
     def flush_counts(self, status_counts: dict[str, int]) -> None:
         """Add the steps the loop counted to ``status_counts``, in the order they came first

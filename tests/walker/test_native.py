@@ -359,7 +359,7 @@ def test_a_fatal_mujoco_error_in_the_compiled_loop_ends_the_walk_with_its_messag
     finally:
         robot._compiled.cache_clear()
     loop = native.NativeLoop(small)
-    walker._native, walker._native_views = loop, (loop.state_views(), loop.loop.full_m)
+    walker._native = loop
     calls, inner = [], LoopWalker._step
 
     def counted(self):
