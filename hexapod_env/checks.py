@@ -23,6 +23,8 @@ def _interval(low: float, high: float, low_open: bool, high_open: bool, unit: st
 
 def is_real(value) -> bool:
     """Whether ``value`` is a real number (Python or NumPy, integer or float), not a bool."""
+    if type(value) is float or type(value) is int:  # the common case, without the ABC check
+        return True
     return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
 
 
@@ -48,8 +50,8 @@ def check_real(
         TypeError: ``value`` is not a real number (str, bool, complex, None, array, ...).
         ValueError: ``value`` is NaN, infinite or outside the range.
     """
-    interval = _interval(low, high, low_open, high_open, unit)
     if not is_real(value):
+        interval = _interval(low, high, low_open, high_open, unit)
         raise TypeError(
             f"{name} must be a real number within {interval}, got {value!r} "
             f"of type {type(value).__name__}"
@@ -57,6 +59,7 @@ def check_real(
     v = float(value)
     inside = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
     if not (math.isfinite(v) and inside):
+        interval = _interval(low, high, low_open, high_open, unit)
         raise ValueError(f"{name} must be within {interval}, got {value!r}")
     return v
 

@@ -499,7 +499,12 @@ class ElSpiderBase(gym.Env):
             self._last_power,
             preview,
             terrain,
+            self.observation_extra(),
         )
+
+    def observation_extra(self) -> tuple[float, ...]:
+        """A subclass's entries at the end of the observation (none here)."""
+        return ()
 
     # ------------------------------------------------------------------ rendering
     def render(self):

@@ -80,6 +80,12 @@ class TrajectoryModulator:
         start, delta, values = self._start, self._delta, self._values
         return blended_modulation(t, ACTION_PERIOD, self._clock, start, delta, values, out)
 
+    def in_reach(self, planner, t: float) -> bool:
+        """Whether :meth:`sample` at real time ``t`` [s] succeeds, its targets in reach and
+        within the joint limits (:meth:`~hexapod_env.planner.Planner.in_reach`)."""
+        tau = self.modulation(t, self._scratch)
+        return planner.in_reach(tau, self._scratch)
+
     def sample(self, planner, t: float):
         """Plan sample at real time ``t`` with the blended offsets and clock rate (those of
         :meth:`modulation`)."""
@@ -300,11 +306,11 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
         terms["reward_speed"] = self.weights.speed_term(v, goal)
         return terms
 
-    def _observation(self) -> np.ndarray:
-        extra = [self.episode_speed()]
-        if self.speed_schedule is not None:
-            extra.append(self.episode_command())
-        return np.append(super()._observation(), np.array(extra, np.float32))
+    def observation_extra(self) -> tuple[float, ...]:
+        """:meth:`episode_speed`, then with a speed schedule :meth:`episode_command`."""
+        if self.speed_schedule is None:
+            return (self.episode_speed(),)
+        return self.episode_speed(), self.episode_command()
 
     def foothold_config(self, values: dict) -> PlannerConfig:
         """The planner configuration of the upcoming phases for an action's values.
@@ -382,10 +388,5 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
 
     def _trunk_reachable(self, t: float) -> bool:
         """Whether the plan with the modulator's target stays in reach over the period."""
-        planner = self.walker.planner
-        for u in OFFSET_CHECKS:
-            try:
-                self.modulator.sample(planner, t + u * ACTION_PERIOD)
-            except ValueError:
-                return False
-        return True
+        planner, modulator = self.walker.planner, self.walker.modulator
+        return all(modulator.in_reach(planner, t + u * ACTION_PERIOD) for u in OFFSET_CHECKS)

@@ -235,6 +235,7 @@ def observe(
     last_power: float,
     preview: tuple[float, float] | None = None,
     terrain: np.ndarray | None = None,
+    extra: tuple[float, ...] = (),
 ) -> np.ndarray:
     """The observation (:func:`observation_structure`) of a walker's state.
 
@@ -247,33 +248,38 @@ def observe(
             schedule (:data:`PREVIEW_STRUCTURE`); None leaves them out.
         terrain: The :data:`TERRAIN_STRUCTURE` entries, concatenated in its order [m], where
             the env observes the terrain; None leaves them out.
+        extra: An env's own entries after all of these (``ElSpiderBody-v1``'s).
     """
     w = walker
     d = w.data
     rot = d.xmat[w.index.trunk_body].reshape(3, 3)
-    contacts = np.zeros(robot.N_LEGS)
-    feet = w.index.foot_geom
-    for i in range(d.ncon):
-        con = d.contact[i]
-        contacts[(feet == con.geom1) | (feet == con.geom2)] = 1.0
     phase = 2.0 * math.pi * position
-    obs = np.concatenate(
-        [
-            [commanded_speed, math.radians(slope_deg)],
-            rot.T @ np.array([0.0, 0.0, -1.0]),
-            rot.T @ d.qvel[:3],
-            d.qvel[3:6],
-            d.qpos[7:],
-            d.qvel[6:],
-            contacts,
-            [math.sin(phase), math.cos(phase)],
-            [last_power / 1000.0],
-            () if preview is None else preview,
-            () if terrain is None else terrain,
-        ]
+    parts = (
+        (commanded_speed, math.radians(slope_deg)),
+        rot.T @ _DOWN,
+        rot.T @ d.qvel[:3],
+        d.qvel[3:6],
+        d.qpos[7:],
+        d.qvel[6:],
+        w.index.feet_in_contact(d),
+        (math.sin(phase), math.cos(phase), last_power / 1000.0),
+        () if preview is None else preview,
+        () if terrain is None else terrain,
+        extra,
     )
-    # A diverged state never reaches the policy as NaN: the episode ends with a reason.
-    return np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6).astype(np.float32)
+    obs = np.empty(sum(len(p) for p in parts))
+    start = 0
+    for part in parts:
+        obs[start : start + len(part)] = part
+        start += len(part)
+    if not np.isfinite(obs).all():
+        # A diverged state never reaches the policy as NaN: the episode ends with a reason.
+        obs = np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
+    return obs.astype(np.float32)
+
+
+_DOWN = np.array([0.0, 0.0, -1.0])
+"""Gravity's direction in the world [-]."""
 
 
 def gait_position(walker) -> float:

@@ -355,6 +355,7 @@ class RobotIndex:
         self.foot_site = ids(mujoco.mjtObj.mjOBJ_SITE, [f"{leg}_foot" for leg in LEG_NAMES])
         self.foot_geom = ids(mujoco.mjtObj.mjOBJ_GEOM, [f"{leg}_foot" for leg in LEG_NAMES])
         self.trunk_body = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk"))
+        self._leg_of_geom = {int(g): i for i, g in enumerate(self.foot_geom)}
         # The controller relies on the canonical layout: free joint first, then legs in order.
         expected = np.arange(7, 7 + N_JOINTS)
         if not np.array_equal(self.joint_qpos, expected) or not np.array_equal(
@@ -363,3 +364,14 @@ class RobotIndex:
             raise ValueError("model joints are not in LEG_NAMES x JOINT_TYPES order")
         if not np.array_equal(self.actuator, np.arange(N_JOINTS)):
             raise ValueError("model actuators are not in JOINT_NAMES order")
+
+    def feet_in_contact(self, data: mujoco.MjData) -> np.ndarray:
+        """1.0 for each foot in a contact of ``data``, else 0.0, (6,) in :data:`LEG_NAMES`
+        order."""
+        flags = np.zeros(N_LEGS)
+        legs = self._leg_of_geom
+        for geom in data.contact.geom.ravel().tolist():
+            leg = legs.get(geom)
+            if leg is not None:
+                flags[leg] = 1.0
+        return flags

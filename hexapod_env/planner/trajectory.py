@@ -23,9 +23,19 @@ import numpy as np
 
 from hexapod_env.model import robot
 from hexapod_env.planner.config import PlannerConfig
-from hexapod_env.planner.offsets import BodyOffset, as_offset, as_rate, modulation
+from hexapod_env.planner.offsets import (
+    BodyOffset,
+    as_offset,
+    as_rate,
+    from_modulation,
+    modulation,
+)
 from hexapod_env.planner.schedule import PhaseSchedule
-from hexapod_env.planner.validation import VALIDATION_SAMPLES, check_sample
+from hexapod_env.planner.validation import (
+    VALIDATION_SAMPLES,
+    check_sample,
+    sample_within_limits,
+)
 
 __all__ = ["VALIDATION_SAMPLES", "BodyOffset", "PlanSample", "Planner"]
 
@@ -137,6 +147,29 @@ class Planner(PhaseSchedule):
         if k >= self._used:
             self.ensure_phase(k)
         return self._evaluate(k, t - self._phases.starts[k], t, offset, rate)
+
+    def in_reach(self, t: float, values: np.ndarray) -> bool:
+        """Whether :meth:`sample` at planner time ``t`` [s] with the offset and time scaling
+        of the modulation ``values`` (11,) (:func:`~hexapod_env.planner.offsets.modulation`)
+        succeeds: ``t`` and ``values`` finite, the phase reachable (built and checked if new)
+        and every target in reach and within the joint limits. One compiled sample, without
+        the sample's arrays (an env's test of a trunk target before it sets it)."""
+        if not (t >= 0.0 and t != math.inf and np.isfinite(values).all()):
+            return False
+        k = self._phase_index(t)
+        if self.n_phases is not None and k >= self.n_phases:  # the held last pose
+            try:
+                self._final_sample(t, *from_modulation(values))
+            except ValueError:
+                return False
+            return True
+        try:
+            if k >= self._used:
+                self.ensure_phase(k)
+        except ValueError:  # the new phase is out of reach
+            return False
+        ik = self._kernel(k).modulated_sample(t - self._phases.starts[k], values)[1]
+        return sample_within_limits(ik.reshape(-1))
 
     def stance_mask(self, t: float) -> np.ndarray:
         """The ``stance`` of :meth:`sample` at planner time ``t`` [s], without the rest.

@@ -464,11 +464,21 @@ class Walker:
     def _held_steps(self, t: float, limit: int, stance: np.ndarray) -> int:
         """How many of the (at most ``limit``) steps after the one at ``t`` [s] have the
         stance mask ``stance`` (told without building a phase: the count stops where the
-        phase of the last stance query ends)."""
+        phase of the last stance query ends).
+
+        The steps that keep a mask span one interval of planner time, which runs forward
+        with the clock, so where the last of them keeps it, all do (one query instead of
+        ``limit``); else they are asked one by one."""
+        if limit <= 0:
+            return limit
         dt = self.dt
+        times = [t]
+        for _ in range(limit):
+            times.append(times[-1] + dt)  # as MuJoCo's clock advances
+        if self._keeps_stance(times[-1], stance):
+            return limit
         for i in range(limit):
-            t += dt  # as MuJoCo's clock advances
-            if not self._keeps_stance(t, stance):
+            if not self._keeps_stance(times[i + 1], stance):
                 return i
         return limit
 

@@ -96,3 +96,22 @@ def test_floor_normal_matches_terrain_normal(slope):
     floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
     normal = data.geom_xmat[floor].reshape(3, 3)[:, 2]
     np.testing.assert_allclose(normal, robot.terrain_normal(slope), atol=1e-12)
+
+
+def test_feet_in_contact_flags_each_foot_touching_anything(flat_model, home_data):
+    """RobotIndex.feet_in_contact: 1 for a foot geom in any contact (either side), as a
+    search over MuJoCo's contact structs finds them; 0 for feet in the air."""
+    index = robot.RobotIndex(flat_model)
+    d = mujoco.MjData(flat_model)
+    for lift, expected_on in ((-0.01, True), (1.0, False)):  # pressed into the floor, in the air
+        d.qpos[:] = home_data.qpos
+        d.qpos[2] += lift
+        mujoco.mj_forward(flat_model, d)
+        expected = np.zeros(robot.N_LEGS)
+        for i in range(d.ncon):
+            geoms = (d.contact[i].geom1, d.contact[i].geom2)
+            for leg, geom in enumerate(index.foot_geom):
+                if geom in geoms:
+                    expected[leg] = 1.0
+        assert np.array_equal(index.feet_in_contact(d), expected)
+        assert bool(expected.all()) == expected_on

@@ -216,3 +216,39 @@ def test_a_blended_modulation_moves_smoothly_and_integrates_its_clock_rate():
     np.testing.assert_array_equal(out, offsets.modulation(offset, rate))
     assert tau == at(2.04)[0]
     assert offsets.from_modulation(out) == (offset, rate)
+
+
+def _samples(planner, t, values) -> bool:
+    """Whether :meth:`Planner.sample` at ``t`` with the modulation ``values`` succeeds."""
+    try:
+        planner.sample(t, *offsets.from_modulation(values))
+    except ValueError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("name", ["tripod", "tilted", "continuous"])
+def test_in_reach_answers_as_sample_raises(planners, name):
+    """:meth:`Planner.in_reach` is True exactly where :meth:`Planner.sample` with the same
+    modulation returns, over offsets inside and beyond the legs' reach, clock rates, times
+    in every phase and after a finite plan's end, and NaN or negative inputs."""
+    planner = planners[name]
+    rng = np.random.default_rng(3)
+    end = 8 * planner.phase_duration
+    answers = []
+    for _ in range(300):
+        t = float(rng.uniform(0.0, end))
+        height, roll, pitch = rng.uniform(-0.5, 0.5), rng.uniform(-0.6, 0.6), rng.uniform(-0.6, 0.6)
+        rate = (float(rng.uniform(0.5, 1.5)), float(rng.uniform(-2.0, 2.0)))
+        offset = BodyOffset((height, 0.1, 0.5), (roll, -0.2, 0.0), (pitch, 0.0, 1.0))
+        values = offsets.modulation(offset, rate)
+        answer = planner.in_reach(t, values)
+        assert answer == _samples(planner, t, values), (t, values)
+        answers.append(answer)
+    assert 0.1 < np.mean(answers) < 0.9  # both answers were tested
+    values = offsets.modulation()
+    assert planner.in_reach(0.2, values)
+    for t in (-0.1, math.nan, math.inf):
+        assert not planner.in_reach(t, values)
+    values[3] = math.nan
+    assert not planner.in_reach(0.2, values) and not _samples(planner, 0.2, values)
