@@ -191,6 +191,7 @@ class ElSpiderBase(gym.Env):
         self.gait = gait
         self.body_motion = body_motion
         self.slope_deg = self.slope_range[0]
+        self._nominal = None  # (inputs, course, config) of the last nominal_config
         self.walker_config = WalkerConfig(
             controller=controller,
             dynamics=dynamics,
@@ -232,14 +233,21 @@ class ElSpiderBase(gym.Env):
         """Hook for subclasses: called whenever a walker (and model) has been built."""
 
     def nominal_config(self, speed: float) -> PlannerConfig:
-        """The paper's nominal plan at a commanded speed (what the zero action reproduces)."""
-        return PlannerConfig(
+        """The paper's nominal plan at a commanded speed (what the zero action reproduces);
+        the last one made is kept while its inputs stay (a config is frozen)."""
+        key = (self.gait, speed, self.slope_deg, self.body_motion)
+        kept = self._nominal
+        if kept is not None and kept[0] == key and kept[1] is self.course:
+            return kept[2]
+        config = PlannerConfig(
             gait=self.gait,
             speed=speed,
             slope_deg=self.slope_deg,
             body_motion=self.body_motion,
             terrain=self.course,
         )
+        self._nominal = (key, self.course, config)
+        return config
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

@@ -15,7 +15,6 @@ from hexapod_env.envs.ranges import ActionRange, map_action
 from hexapod_env.planner import PlannerConfig
 from hexapod_env.planner.offsets import (
     MODULATION_SIZE,
-    blend,
     blended_modulation,
     from_modulation,
 )
@@ -42,6 +41,7 @@ class TrajectoryModulator:
 
     def __init__(self):
         self._values = np.empty((3, 4))  # (value, rate, acceleration) of the four quantities
+        self._blended = np.empty(MODULATION_SIZE)  # the same as a modulation
         self._scratch = np.empty(MODULATION_SIZE)
         self.reset()
 
@@ -50,35 +50,49 @@ class TrajectoryModulator:
         self._start = np.array([1.0, 0.0, 0.0, 0.0])
         self._delta = np.zeros(4)
         self._clock = np.zeros(2)
+        self._time, self._tau = math.nan, math.nan  # the time last blended, its τ
+
+    def _blend(self, t: float) -> float:
+        """The blend at time ``t`` [s] in ``_values`` and ``_blended``; returns τ(t) [s]
+        (:func:`~hexapod_env.planner.offsets.blended_modulation`, once per time: a solve
+        step asks for the stance, the modulation and the held steps at one time)."""
+        if t != self._time:
+            start, delta, values = self._start, self._delta, self._values
+            out = self._blended
+            self._tau = blended_modulation(t, ACTION_PERIOD, self._clock, start, delta, values, out)
+            self._time = t
+        return self._tau
 
     def set_target(self, t: float, values: np.ndarray) -> None:
         """From time ``t`` [s], blend towards ``values`` over :data:`ACTION_PERIOD`."""
-        tau = blend(t, ACTION_PERIOD, self._clock, self._start, self._delta, self._values)
+        tau = self._blend(t)
         self._start = self._values[0].copy()
         self._delta = np.asarray(values, dtype=float) - self._start
         self._clock = np.array([t, tau])
+        self._time = math.nan  # the blend has changed
 
     def values(self, t: float) -> tuple[tuple[float, ...], ...]:
         """Blended (value, rate, acceleration) of the four quantities at time ``t``, as float
         4-tuples (speed scale, height, pitch, roll) (:func:`~hexapod_env.planner.offsets.blend`,
         compiled: this runs every physics step)."""
-        blend(t, ACTION_PERIOD, self._clock, self._start, self._delta, self._values)
+        self._blend(t)
         return tuple(tuple(row) for row in self._values.tolist())
 
     def planner_time(self, t: float) -> float:
         """Planner time τ(t) = τ0 + ∫ σ dt [s]."""
-        return blend(t, ACTION_PERIOD, self._clock, self._start, self._delta, self._values)
+        return self._blend(t)
 
     def stance_mask(self, planner, t: float) -> np.ndarray:
         """Stance mask of the plan at real time ``t`` (:meth:`Planner.stance_mask`)."""
-        return planner.stance_mask(self.planner_time(t))
+        return planner.stance_mask(self._blend(t))
 
     def modulation(self, t: float, out: np.ndarray) -> float:
         """The blended offsets and clock rate at real time ``t`` [s] written into ``out``
         (11,) as :func:`~hexapod_env.planner.offsets.modulation` lays them out; returns the
         planner time τ(t) [s]."""
-        start, delta, values = self._start, self._delta, self._values
-        return blended_modulation(t, ACTION_PERIOD, self._clock, start, delta, values, out)
+        tau = self._blend(t)
+        out[:] = self._blended
+        return tau
 
     def in_reach(self, planner, t: float) -> bool:
         """Whether :meth:`sample` at real time ``t`` [s] succeeds, its targets in reach and
