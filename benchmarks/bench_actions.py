@@ -11,7 +11,9 @@ random actions, the share that ended in a fallback (relaxed QP, pseudo-inverse, 
 ``--fallbacks`` instead walks one seeded random-action body-env episode step by step and
 reports, per solver status, the planned trunk acceleration along the terrain normal and the
 planned angular acceleration: whether the fallbacks are infeasible QPs (a trunk pulled down
-faster than gravity) or a defect.
+faster than gravity) or a defect. Each case also reports the env's own work (observation,
+reward, planning and checks around the walk: the CPU time outside ``Walker.advance``) per
+physics step under the zero action.
 
 Usage: python benchmarks/bench_actions.py [--rounds 6] [--steps-gait 4] [--steps-body 40]
        python benchmarks/bench_actions.py --fallbacks [--steps-body 40]
@@ -49,6 +51,16 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     walker = env.unwrapped.walker
+    walked, advance = [0.0], walker.advance
+
+    def timed_advance(n):  # the walk's own CPU time, apart from the env's work around it
+        begin = time.process_time()
+        try:
+            return advance(n)
+        finally:
+            walked[0] += time.process_time() - begin
+
+    walker.advance = timed_advance
     start_sim, start = walker.time, time.process_time()
     for _ in range(steps):
         shape = env.action_space.shape
@@ -57,6 +69,7 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
         if terminated or truncated:
             break
     cpu = time.process_time() - start
+    physics_steps = max(round((walker.time - start_sim) / walker.dt), 1)
     counts = walker.status_counts
     solves = sum(n for s, n in counts.items() if s != "held")
     fallbacks = sum(n for s, n in counts.items() if s.startswith("fallback"))
@@ -64,6 +77,7 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
     env.close()
     return {
         "sim_per_cpu": (walker.time - start_sim) / cpu,
+        "env_us_per_step": (cpu - walked[0]) / physics_steps * 1e6,
         "off_warm_share": 1.0 - warm / solves if solves else 0.0,
         "fallback_share": fallbacks / solves if solves else 0.0,
     }
@@ -143,6 +157,7 @@ def main(argv=None) -> None:
                 "zero_off_warm_share": statistics.median(x["off_warm_share"] for x in zero),
                 "random_off_warm_share": statistics.median(x["off_warm_share"] for x in rand),
                 "random_fallback_share": statistics.median(x["fallback_share"] for x in rand),
+                "zero_env_us_per_step": statistics.median(x["env_us_per_step"] for x in zero),
             }
             out.append(row)
             print(
@@ -150,7 +165,8 @@ def main(argv=None) -> None:
                 f"per CPU, random costs {ratio:.2f}x; off the warm step "
                 f"{row['zero_off_warm_share']:.1%} / {row['random_off_warm_share']:.1%} of solves; "
                 "random: fallbacks on "
-                f"{row['random_fallback_share']:.1%}"
+                f"{row['random_fallback_share']:.1%}; the env's own work (zero action) "
+                f"{row['zero_env_us_per_step']:.1f} us per physics step"
             )
     write_json(out, args.out, reference=True)
 
