@@ -350,3 +350,32 @@ def test_wave_gait_resets_and_walks_at_its_defaults(env_id, speed, slope):
         assert not terminated and not truncated, info.get("termination_reason")
         assert not info.get("unreachable_action", False)
     env.close()
+
+
+def test_observation_of_a_diverged_state_is_finite_and_laid_out_in_order():
+    """task.observe: the entries in OBSERVATION_STRUCTURE's order (the feet in contact,
+    the gait clock, the power, an env's own trailing entries), and a state gone NaN or inf
+    reaches the policy as 0 and ±1e6, never as NaN."""
+    from hexapod_env.envs import task
+
+    env = make(hexapod_env.BODY_V1_ENV_ID)
+    env.reset(seed=0)
+    walker = env.unwrapped.walker
+    obs = task.observe(walker, 0.1, 0.0, 0.25, 500.0, extra=(0.7,))
+    layout = dict(task.OBSERVATION_STRUCTURE)
+    assert obs.shape == (sum(layout.values()) + 1,) and obs.dtype == np.float32
+    names = list(layout)
+    start = {n: sum(layout[m] for m in names[: names.index(n)]) for n in names}
+    contacts = obs[start["foot_contacts"] : start["foot_contacts"] + 6]
+    assert np.array_equal(contacts, walker.index.feet_in_contact(walker.data))
+    assert contacts.sum() >= 3  # standing on the ground at reset
+    assert obs[start["gait_phase"]] == pytest.approx(1.0) and obs[-2] == pytest.approx(0.5)
+    assert obs[-1] == np.float32(0.7)
+    walker.data.qvel[6] = np.nan
+    walker.data.qvel[7] = np.inf
+    walker.data.qpos[8] = -np.inf
+    obs = task.observe(walker, 0.1, 0.0, 0.25, 500.0)
+    assert np.isfinite(obs).all()
+    joints_q, joints_qd = start["joint_positions"], start["joint_velocities"]
+    assert obs[joints_qd] == 0.0 and obs[joints_qd + 1] == np.float32(1e6)
+    assert obs[joints_q + 1] == np.float32(-1e6)
