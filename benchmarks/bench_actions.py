@@ -46,19 +46,24 @@ CASES = [
 
 
 def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dict:
-    """Simulated s per CPU s of ``steps`` env steps at 0.1 m/s on flat ground."""
+    """Simulated s per CPU s of ``steps`` env steps at 0.1 m/s on flat ground, the shares
+    of solves off the warm step and in a fallback, and the env's own CPU time outside
+    ``Walker.advance`` per physics step [µs] (``env_us_per_step``)."""
     env = gym.make(env_id, speed=0.1, qp_every=qp_every, disable_env_checker=True)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     walker = env.unwrapped.walker
-    walked, advance = [0.0], walker.advance
+    walked, advance = 0.0, walker.advance
 
-    def timed_advance(n):  # the walk's own CPU time, apart from the env's work around it
+    def timed_advance(n: int) -> bool:
+        """``Walker.advance``, adding its CPU time [s] to ``walked`` (the walk's own time,
+        apart from the env's work around it)."""
+        nonlocal walked
         begin = time.process_time()
         try:
             return advance(n)
         finally:
-            walked[0] += time.process_time() - begin
+            walked += time.process_time() - begin
 
     walker.advance = timed_advance
     start_sim, start = walker.time, time.process_time()
@@ -77,7 +82,7 @@ def episode(env_id: str, kind: str, qp_every: int, steps: int, seed: int) -> dic
     env.close()
     return {
         "sim_per_cpu": (walker.time - start_sim) / cpu,
-        "env_us_per_step": (cpu - walked[0]) / physics_steps * 1e6,
+        "env_us_per_step": (cpu - walked) / physics_steps * 1e6,
         "off_warm_share": 1.0 - warm / solves if solves else 0.0,
         "fallback_share": fallbacks / solves if solves else 0.0,
     }

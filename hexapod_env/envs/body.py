@@ -36,8 +36,12 @@ class TrajectoryModulator:
 
     Over one action period every quantity moves from its previous target to the new one
     along a quintic (zero rate and acceleration at both ends), so the trunk trajectory stays
-    C² however the policy acts. Planner time advances at rate σ(t): τ = ∫ σ dt.
+    C² however the policy acts. Planner time advances at rate σ(t): τ = ∫ σ dt, and every
+    target's σ is > 0, so τ never decreases (:attr:`clock_runs_forward`).
     """
+
+    clock_runs_forward = True
+    """Planner time never decreases with real time (the walker counts held steps by it)."""
 
     def __init__(self):
         self._values = np.empty((3, 4))  # (value, rate, acceleration) of the four quantities
@@ -52,6 +56,14 @@ class TrajectoryModulator:
         self._clock = np.zeros(2)
         self._time, self._tau = math.nan, math.nan  # the time last blended, its τ
 
+    def __copy__(self):
+        """A copy with blend buffers of its own (the blend kept per time is in them)."""
+        copy = object.__new__(type(self))
+        copy.__dict__.update(self.__dict__)
+        copy._values, copy._blended = self._values.copy(), self._blended.copy()
+        copy._scratch = self._scratch.copy()
+        return copy
+
     def _blend(self, t: float) -> float:
         """The blend at time ``t`` [s] in ``_values`` and ``_blended``; returns τ(t) [s]
         (:func:`~hexapod_env.planner.offsets.blended_modulation`, once per time: a solve
@@ -64,7 +76,14 @@ class TrajectoryModulator:
         return self._tau
 
     def set_target(self, t: float, values: np.ndarray) -> None:
-        """From time ``t`` [s], blend towards ``values`` over :data:`ACTION_PERIOD`."""
+        """From time ``t`` [s], blend towards ``values`` (speed scale [-], height offset
+        [m], pitch and roll offsets [rad]) over :data:`ACTION_PERIOD`.
+
+        Raises:
+            ValueError: if the speed scale is not > 0 (planner time must run forward).
+        """
+        if not values[0] > 0.0:
+            raise ValueError(f"speed scale must be > 0, got {values[0]!r}")
         tau = self._blend(t)
         self._start = self._values[0].copy()
         self._delta = np.asarray(values, dtype=float) - self._start
@@ -402,5 +421,5 @@ class ElSpiderBodyV1Env(ElSpiderBodyEnv):
 
     def _trunk_reachable(self, t: float) -> bool:
         """Whether the plan with the modulator's target stays in reach over the period."""
-        planner, modulator = self.walker.planner, self.walker.modulator
+        planner, modulator = self.walker.planner, self.modulator
         return all(modulator.in_reach(planner, t + u * ACTION_PERIOD) for u in OFFSET_CHECKS)

@@ -227,6 +227,11 @@ class RewardWeights:
         return -self.speed * excess**2  # as −w e² was written before: the same bits at tol 0
 
 
+_DOWN = np.array([0.0, 0.0, -1.0])
+_DOWN.flags.writeable = False
+"""Gravity's direction in the world [-]."""
+
+
 def observe(
     walker,
     commanded_speed: float,
@@ -248,7 +253,8 @@ def observe(
             schedule (:data:`PREVIEW_STRUCTURE`); None leaves them out.
         terrain: The :data:`TERRAIN_STRUCTURE` entries, concatenated in its order [m], where
             the env observes the terrain; None leaves them out.
-        extra: An env's own entries after all of these (``ElSpiderBody-v1``'s).
+        extra: An env's own entries after all of these, each in its own unit
+            (``ElSpiderBody-v1``'s average speeds [m/s]).
     """
     w = walker
     d = w.data
@@ -276,10 +282,6 @@ def observe(
         # A diverged state never reaches the policy as NaN: the episode ends with a reason.
         obs = np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
     return obs.astype(np.float32)
-
-
-_DOWN = np.array([0.0, 0.0, -1.0])
-"""Gravity's direction in the world [-]."""
 
 
 def gait_position(walker) -> float:

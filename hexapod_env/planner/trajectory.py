@@ -27,6 +27,7 @@ from hexapod_env.planner.offsets import (
     BodyOffset,
     as_offset,
     as_rate,
+    finite_modulation,
     from_modulation,
     modulation,
 )
@@ -149,12 +150,20 @@ class Planner(PhaseSchedule):
         return self._evaluate(k, t - self._phases.starts[k], t, offset, rate)
 
     def in_reach(self, t: float, values: np.ndarray) -> bool:
-        """Whether :meth:`sample` at planner time ``t`` [s] with the offset and time scaling
-        of the modulation ``values`` (11,) (:func:`~hexapod_env.planner.offsets.modulation`)
-        succeeds: ``t`` and ``values`` finite, the phase reachable (built and checked if new)
-        and every target in reach and within the joint limits. One compiled sample, without
-        the sample's arrays (an env's test of a trunk target before it sets it)."""
-        if not (t >= 0.0 and t != math.inf and np.isfinite(values).all()):
+        """Whether :meth:`sample` at ``t`` with the offset and time scaling of a modulation
+        succeeds, in one compiled sample without the sample's arrays (an env's test of a
+        trunk target before it sets it).
+
+        Args:
+            t: Planner time [s].
+            values: The modulation (11,) (:func:`~hexapod_env.planner.offsets.modulation`).
+
+        Returns:
+            True where ``t`` is a finite time >= 0, the offset and rate pass
+            :meth:`sample`'s checks, the phase is reachable (built and checked if new) and
+            every target lies in reach and within the joint limits; else False.
+        """
+        if not (t >= 0.0 and t != math.inf and finite_modulation(values)):
             return False
         k = self._phase_index(t)
         if self.n_phases is not None and k >= self.n_phases:  # the held last pose

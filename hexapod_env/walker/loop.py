@@ -131,7 +131,9 @@ class Walker:
         One that also has ``modulation(t, out)`` (writing the offset and time scaling at
         ``t`` as :func:`~hexapod_env.planner.offsets.modulation` lays them out, returning the
         planner time, with ``sample`` the planner's sample of exactly those) has its samples
-        taken inside the fast solve step."""
+        taken inside the fast solve step. One whose ``clock_runs_forward`` is True promises
+        that its planner time never decreases with real time (the count of a block's held
+        steps then asks for the stance at the block's last step first)."""
         self.reset()
 
     # ----------------------------------------------------------------- state getters
@@ -466,16 +468,19 @@ class Walker:
         stance mask ``stance`` (told without building a phase: the count stops where the
         phase of the last stance query ends).
 
-        The steps that keep a mask span one interval of planner time, which runs forward
-        with the clock, so where the last of them keeps it, all do (one query instead of
-        ``limit``); else they are asked one by one."""
+        The steps that keep a mask span one interval of planner time, so where planner time
+        runs forward with the clock (the planner's own, or a modulator's whose
+        ``clock_runs_forward`` is True) and the last of them keeps it, all do: one query
+        instead of ``limit``. Else they are asked one by one."""
         if limit <= 0:
             return limit
         dt = self.dt
         times = [t]
         for _ in range(limit):
             times.append(times[-1] + dt)  # as MuJoCo's clock advances
-        if self._keeps_stance(times[-1], stance):
+        modulator = self.modulator
+        forward = modulator is None or getattr(modulator, "clock_runs_forward", False) is True
+        if forward and self._keeps_stance(times[-1], stance):
             return limit
         for i in range(limit):
             if not self._keeps_stance(times[i + 1], stance):

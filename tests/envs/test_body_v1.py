@@ -188,3 +188,76 @@ def test_seeded_random_actions_are_deterministic():
     for a, b in zip(runs[0][1:], runs[1][1:], strict=True):
         np.testing.assert_array_equal(a[0], b[0])
         assert a[1:] == b[1:]
+
+
+def test_the_modulators_kept_blend_is_the_blend_made_afresh():
+    """TrajectoryModulator keeps its blend per time: every answer (values, planner time,
+    modulation) equals a fresh modulator's that replays the same targets, whatever the
+    order of the queries; set_target and reset forget it; a shallow copy has buffers of its
+    own; a speed scale not > 0 is refused."""
+    import copy
+
+    from hexapod_env.envs.body import TrajectoryModulator
+
+    kept = TrajectoryModulator()
+    targets = [(0.0, (1.2, 0.01, 0.02, -0.03)), (0.06, (0.8, -0.02, 0.0, 0.05))]
+    targets += [(0.13, (1.0, 0.0, 0.0, 0.0))]  # each before the last blend has ended
+    times = [0.0, 0.05, 0.05, 0.07, 0.0, 0.1, 0.1, 0.13, 0.07]  # after each target's start
+
+    def answers(modulator, t):
+        out = np.empty(11)
+        tau = modulator.modulation(t, out)
+        return modulator.values(t), modulator.planner_time(t), tau, out.tolist()
+
+    for start, goal in targets:
+        kept.set_target(start, np.array(goal))
+        fresh = TrajectoryModulator()
+        for s, g in targets[: targets.index((start, goal)) + 1]:
+            fresh.set_target(s, np.array(g))
+        for t in times:
+            t += start
+            reference = copy.deepcopy(fresh)
+            reference.planner_time(-1.0)  # a blend at another time first: t's is made afresh
+            assert answers(kept, t) == answers(reference, t)
+    twin = copy.copy(kept)
+    before = answers(twin, 0.25)
+    answers(kept, 0.21)  # the original blends at another time
+    assert answers(twin, 0.25) == before
+    kept.reset()
+    assert answers(kept, 0.05) == answers(TrajectoryModulator(), 0.05)
+    for scale in (0.0, -1.0, np.nan):
+        with pytest.raises(ValueError, match="speed scale"):
+            kept.set_target(0.1, np.array([scale, 0.0, 0.0, 0.0]))
+
+
+def test_the_nominal_config_follows_each_episodes_slope():
+    """The env keeps its last nominal config only while its inputs stay: each reset's new
+    slope (a slope_deg range) gives a config of that slope, equal to one made afresh."""
+    from hexapod_env.planner import PlannerConfig
+
+    env = gym.make(V1, slope_deg=(0.0, 15.0))
+    u = env.unwrapped
+    slopes = set()
+    for seed in range(3):
+        env.reset(seed=seed)
+        config = u.nominal_config(u.commanded_speed)
+        assert config.slope_deg == u.slope_deg and u.walker.planner.config.slope_deg == u.slope_deg
+        fresh = PlannerConfig(
+            gait=u.gait, speed=u.commanded_speed, slope_deg=u.slope_deg, body_motion=u.body_motion
+        )
+        assert config == fresh
+        slopes.add(u.slope_deg)
+    assert len(slopes) == 3
+
+
+def test_a_diverged_state_reaches_the_policy_finite_episode_speed_included():
+    """v1's own trailing entry (the average speed since reset) goes through the same
+    NaN guard as the rest of the observation."""
+    env = gym.make(V1)
+    env.reset(seed=0)
+    env.step(np.zeros(8, np.float32))
+    u = env.unwrapped
+    u.walker.data.qpos[0] = np.nan  # the trunk's x: the average speed becomes NaN
+    assert np.isnan(u.episode_speed())
+    obs = u._observation()
+    assert np.isfinite(obs).all() and obs[-1] == 0.0

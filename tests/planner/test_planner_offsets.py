@@ -45,20 +45,25 @@ def clock(t):
     return t + 0.1 * math.sin(2.0 * t), 1.0 + 0.2 * math.cos(2.0 * t), -0.4 * math.sin(2.0 * t)
 
 
-@pytest.fixture(scope="module")
-def planners():
-    tilted = PlannerConfig(
-        slope_deg=20.0, body_roll=0.05, body_pitch=-0.08, body_height=0.5, speed=0.3
-    )
+def make_planner(name: str) -> Planner:
+    """A fresh planner of one of the :func:`planners` kinds."""
+    if name == "tripod":
+        return Planner(PlannerConfig(), n_phases=None)
+    if name == "tilted":
+        tilted = PlannerConfig(
+            slope_deg=20.0, body_roll=0.05, body_pitch=-0.08, body_height=0.5, speed=0.3
+        )
+        return Planner(tilted, n_phases=6)
     cont = PlannerConfig(body_motion="continuous", speed=0.3)
     rising = Planner(cont, n_phases=None)  # a height change in phase 1: s_h != s_x there
     rising.sample(0.5 * rising.phase_duration)
     rising.set_config(dataclasses.replace(cont, body_height=0.5))
-    return {
-        "tripod": Planner(PlannerConfig(), n_phases=None),
-        "tilted": Planner(tilted, n_phases=6),
-        "continuous": rising,
-    }
+    return rising
+
+
+@pytest.fixture(scope="module")
+def planners():
+    return {name: make_planner(name) for name in ("tripod", "tilted", "continuous")}
 
 
 def world_feet_from_joints(sample):
@@ -228,13 +233,14 @@ def _samples(planner, t, values) -> bool:
 
 
 @pytest.mark.parametrize("name", ["tripod", "tilted", "continuous"])
-def test_in_reach_answers_as_sample_raises(planners, name):
+def test_in_reach_answers_as_sample_raises(name):
     """:meth:`Planner.in_reach` is True exactly where :meth:`Planner.sample` with the same
-    modulation returns, over offsets inside and beyond the legs' reach, clock rates, times
-    in every phase and after a finite plan's end, and NaN or negative inputs."""
-    planner = planners[name]
+    modulation returns, on twin planners asked in the same order (each builds its new
+    phases itself): offsets inside and beyond the legs' reach, clock rates, times in every
+    phase and after a finite plan's end, NaN, inf and overflowing offsets, negative times."""
+    asked, sampled = make_planner(name), make_planner(name)
     rng = np.random.default_rng(3)
-    end = 8 * planner.phase_duration
+    end = 8 * asked.phase_duration
     answers = []
     for _ in range(300):
         t = float(rng.uniform(0.0, end))
@@ -242,13 +248,29 @@ def test_in_reach_answers_as_sample_raises(planners, name):
         rate = (float(rng.uniform(0.5, 1.5)), float(rng.uniform(-2.0, 2.0)))
         offset = BodyOffset((height, 0.1, 0.5), (roll, -0.2, 0.0), (pitch, 0.0, 1.0))
         values = offsets.modulation(offset, rate)
-        answer = planner.in_reach(t, values)
-        assert answer == _samples(planner, t, values), (t, values)
+        answer = asked.in_reach(t, values)
+        assert answer == _samples(sampled, t, values), (t, values)
         answers.append(answer)
     assert 0.1 < np.mean(answers) < 0.9  # both answers were tested
     values = offsets.modulation()
-    assert planner.in_reach(0.2, values)
+    assert asked.in_reach(0.2, values)
     for t in (-0.1, math.nan, math.inf):
-        assert not planner.in_reach(t, values)
-    values[3] = math.nan
-    assert not planner.in_reach(0.2, values) and not _samples(planner, 0.2, values)
+        assert not asked.in_reach(t, values) and not _samples(sampled, t, values)
+    for entries in ({3: math.nan}, {1: math.inf}, {3: 1e308, 4: 1e308}):  # the last: h' + h''
+        values = offsets.modulation()  # overflows, finite each
+        for i, bad in entries.items():
+            values[i] = bad
+        assert not asked.in_reach(0.2, values) and not _samples(sampled, 0.2, values)
+
+
+def test_in_reach_is_false_where_the_next_phase_cannot_be_built():
+    """A configuration whose phases leave the legs' workspace: the sample of a new phase
+    raises, and in_reach says False there (the phase is not handed out)."""
+    config = PlannerConfig()
+    asked, sampled = Planner(config, n_phases=None), Planner(config, n_phases=None)
+    for planner in (asked, sampled):
+        planner.sample(0.1)
+        planner.set_config(dataclasses.replace(config, body_height=0.95 * 0.75, step_length=0.4))
+    t = 1.5 * asked.phase_duration  # in phase 1, not built yet
+    assert not _samples(sampled, t, offsets.modulation())
+    assert not asked.in_reach(t, offsets.modulation())

@@ -62,6 +62,28 @@ class _Lifting(_Warped):
         return planner.sample(tau, self._offset(tau), (1.1, 0.0))
 
 
+class _Wobbly(_Warped):
+    """A modulator whose planner time runs backwards at times: τ = t + A sin(W t) with
+    A W = 2, so σ = 1 + 2 cos(W t) dips below 0 every seven physics steps (no
+    ``clock_runs_forward``: each held step's stance is asked for)."""
+
+    W = 2.0 * np.pi / 0.007
+    A = 2.0 / W
+
+    def planner_time(self, t):
+        return t + self.A * np.sin(self.W * t)
+
+    def _rate(self, t):
+        return 1.0 + 2.0 * np.cos(self.W * t), -2.0 * self.W * np.sin(self.W * t)
+
+    def modulation(self, t, out):
+        out[:] = (*self._rate(t), *(0.0,) * 9)
+        return self.planner_time(t)
+
+    def sample(self, planner, t):
+        return planner.sample(self.planner_time(t), BodyOffset(), self._rate(t))
+
+
 def _walker(native_loop: bool, qp_every=4, modulator=None, planner=None, **config) -> Walker:
     config = WalkerConfig(qp_every=qp_every, record=False, native=native_loop, **config)
     walker = Walker(planner or PlannerConfig(speed=0.1), config)
@@ -167,6 +189,15 @@ def test_gaits_slopes_and_courses_walk_as_the_python_loop(python_steps, planner)
 
 def test_the_torque_qp_walks_as_the_python_loop(python_steps):
     assert _both_loops(python_steps, [999], 3, controller="torque") > 0.9
+
+
+@pytest.mark.parametrize("qp_every", [4, 5])
+def test_a_modulator_whose_clock_runs_backwards_walks_as_the_python_loop(python_steps, qp_every):
+    """Held steps counted one by one where planner time may decrease within a block: the
+    compiled loop's blocks end where the Python loop's stance queries end them."""
+    assert not getattr(_Wobbly(), "clock_runs_forward", False)
+    share = _both_loops(python_steps, [4000], qp_every, modulator=_Wobbly())
+    assert share > 0.5  # the rest: new stance sets, handed back, and their reference solves
 
 
 def test_a_plan_out_of_reach_halts_both_loops_on_the_same_step(python_steps):
