@@ -92,8 +92,7 @@ class TrajectoryModulator:
 
     def values(self, t: float) -> tuple[tuple[float, ...], ...]:
         """Blended (value, rate, acceleration) of the four quantities at time ``t``, as float
-        4-tuples (speed scale, height, pitch, roll) (:func:`~hexapod_env.planner.offsets.blend`,
-        compiled: this runs every physics step)."""
+        4-tuples (speed scale, height, pitch, roll) (:meth:`_blend`, compiled)."""
         self._blend(t)
         return tuple(tuple(row) for row in self._values.tolist())
 

@@ -132,19 +132,6 @@ def from_modulation(values: np.ndarray) -> tuple[BodyOffset, tuple[float, float]
     return offset, as_rate(v[:2])
 
 
-def finite_modulation(values: np.ndarray) -> bool:
-    """Whether the offset and rate of a :func:`modulation` array pass :func:`as_offset`'s
-    and :func:`as_rate`'s checks (each triple's sum and both rates finite)."""
-    v = values.tolist()
-    return (
-        math.isfinite(v[0])
-        and math.isfinite(v[1])
-        and math.isfinite(v[2] + v[3] + v[4])
-        and math.isfinite(v[5] + v[6] + v[7])
-        and math.isfinite(v[8] + v[9] + v[10])
-    )
-
-
 @kernel
 def blend(t, period, clock, start, delta, values) -> float:
     """Quantities blended from ``start`` to ``start + delta`` along the quintic over

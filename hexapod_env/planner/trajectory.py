@@ -27,7 +27,6 @@ from hexapod_env.planner.offsets import (
     BodyOffset,
     as_offset,
     as_rate,
-    finite_modulation,
     from_modulation,
     modulation,
 )
@@ -163,12 +162,17 @@ class Planner(PhaseSchedule):
             :meth:`sample`'s checks, the phase is reachable (built and checked if new) and
             every target lies in reach and within the joint limits; else False.
         """
-        if not (t >= 0.0 and t != math.inf and finite_modulation(values)):
+        if not (t >= 0.0 and t != math.inf):
+            return False
+        try:  # sample's own checks of the offset and the rate
+            offset, rate = from_modulation(values)
+            as_offset(offset)
+        except ValueError:
             return False
         k = self._phase_index(t)
         if self.n_phases is not None and k >= self.n_phases:  # the held last pose
             try:
-                self._final_sample(t, *from_modulation(values))
+                self._final_sample(t, offset, rate)
             except ValueError:
                 return False
             return True
