@@ -49,12 +49,15 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import inspect
+import math
 import os
 import shutil
 import threading
 import time
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 try:
     import numba
@@ -238,6 +241,57 @@ def kernel(fn):
     return dispatcher
 
 
+class Arena:
+    """Named arrays carved out of one contiguous buffer, so that a kernel receives them as
+    one array and a table of ``(offset, rows, columns)`` (:func:`vector`, :func:`matrix`).
+
+    An array of more than two dimensions is listed with its first dimension as rows and the
+    product of the others as columns (the kernel reshapes it).
+
+    Args:
+        shapes: Name → shape of each array.
+        order: The names in the order of the table, as the kernels index it.
+        dtype: Element type of the buffer.
+
+    Raises:
+        ValueError: if ``shapes`` does not list exactly ``order``, in that order.
+    """
+
+    def __init__(
+        self, shapes: dict[str, tuple[int, ...]], order: tuple[str, ...], dtype=np.float64
+    ):
+        if tuple(shapes) != order:
+            raise ValueError(f"arena arrays must be {order}, in that order; got {tuple(shapes)}")
+        rows, offset = [], 0
+        for shape in shapes.values():
+            r, c = (1, shape[0]) if len(shape) == 1 else (shape[0], math.prod(shape[1:]))
+            rows.append((offset, r, c))
+            offset += r * c
+        self.buffer = np.zeros(offset, dtype=dtype)
+        self.layout = np.array(rows, dtype=np.int64).reshape(len(rows), 3)
+        self._views = {}
+        for (name, shape), (start, r, c) in zip(shapes.items(), rows, strict=True):
+            self._views[name] = self.buffer[start : start + r * c].reshape(shape)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The named array (a view into :attr:`buffer`)."""
+        return self._views[name]
+
+
+@kernel
+def vector(buffer, layout, i):
+    """Row ``i`` of an :class:`Arena`'s table as a flat view of its buffer."""
+    start = layout[i, 0]
+    return buffer[start : start + layout[i, 1] * layout[i, 2]]
+
+
+@kernel
+def matrix(buffer, layout, i):
+    """Row ``i`` of an :class:`Arena`'s table as a (rows, columns) view of its buffer."""
+    start, rows, cols = layout[i, 0], layout[i, 1], layout[i, 2]
+    return buffer[start : start + rows * cols].reshape((rows, cols))
+
+
 if numba is not None:
     unroll = numba.literal_unroll
 else:  # pragma: no cover
@@ -248,12 +302,15 @@ else:  # pragma: no cover
 
 
 __all__ = [
+    "Arena",
     "CACHE_FOLDER",
     "ENABLED",
     "cache_folder",
     "cache_roots",
     "kernel",
+    "matrix",
     "package_digest",
     "unroll",
     "user_cache_root",
+    "vector",
 ]

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hexapod_env.jit import Arena, kernel, matrix, vector
 from hexapod_env.planner import posture
 from hexapod_env.planner.blend import RateBlend
 from hexapod_env.planner.config import CONTINUOUS
@@ -101,22 +102,33 @@ class PhaseKernel:
         extra = np.zeros((3, 17, 3))
         extra[0, 0] = extra[1, 1] = extra[2, 2] = self.normal
         raised_basis = np.vstack([self.world_basis, extra.reshape(3, 51)])
-        self.params = self._timing_params()
         n = len(self.feet)
         coef, swing = self._affine_arrays or (np.zeros((n, 4, 3)), np.zeros(n, dtype=np.bool_))
         shape = (float(self.split), float(self.split_height), float(self.rotating), 0.0)
-        self.arrays = (
-            self.params,
+        floats = (
+            self._timing_params(),
             np.array((*shape, *self.body0, *self.body_delta)),
             *self.feet_arrays,
             coef,
-            swing,
             up,
             self.world_basis,
             raised_basis,
-            np.ascontiguousarray(terrain_rotation, dtype=float),
+            terrain_rotation,
         )
-        """The phase as the arrays of :mod:`hexapod_env.planner.sampling`'s kernels."""
+        arena = Arena({name: a.shape for name, a in zip(PHASE_ROWS, floats)}, PHASE_ROWS)
+        for name, value in zip(PHASE_ROWS, floats, strict=True):
+            arena[name][:] = value
+        self.packed = (arena.buffer, arena.layout, swing)
+        """The phase as one arena (buffer, table of :data:`PHASE_ROWS`) and the swing flags,
+        for a caller that passes it to a kernel (:func:`phase_views` unpacks it)."""
+        views = [arena[name] for name in PHASE_ROWS]
+        self.arrays = (*views[:6], swing, *views[6:])
+        """The phase as the arrays of :mod:`hexapod_env.planner.sampling`'s kernels (views
+        of :attr:`packed`)."""
+        self.params, self.world_basis = arena["params"], arena["world_basis"]
+        self.feet_arrays = (arena["feet_start"], arena["feet_delta"], arena["lift"])
+        if self._affine_arrays is not None:
+            self._affine_arrays = (arena["coef"], swing)
         self.sample_args = self._sample_args() if self.plain else None
         """The fixed arguments of :func:`~hexapod_env.planner.sampling.plain_sample` for
         this phase (None unless plain)."""
@@ -275,10 +287,34 @@ class PhaseKernel:
         return out.reshape(-1)
 
 
+PHASE_ROWS = ("params", "shape", "feet_start", "feet_delta", "lift", "coef", "up")
+PHASE_ROWS += ("world_basis", "raised_basis", "rotation")
+"""The float arrays of :attr:`PhaseKernel.packed`, in the order of its table."""
+
+
+@kernel
+def phase_views(buffer, layout, swing):
+    """:attr:`PhaseKernel.arrays` from :attr:`PhaseKernel.packed` (views of ``buffer``)."""
+    coef = matrix(buffer, layout, 5)
+    return (
+        vector(buffer, layout, 0),
+        vector(buffer, layout, 1),
+        matrix(buffer, layout, 2),
+        matrix(buffer, layout, 3),
+        vector(buffer, layout, 4),
+        coef.reshape((coef.shape[0], 4, 3)),
+        swing,
+        matrix(buffer, layout, 6),
+        matrix(buffer, layout, 7),
+        matrix(buffer, layout, 8),
+        matrix(buffer, layout, 9),
+    )
+
+
 def plain_phase(planner, t: float) -> tuple | None:
     """The compiled sampling arrays of the ``planner``'s phase holding planner time ``t`` [s],
     for a caller that samples it itself (the walker's fast step, :mod:`hexapod_env.walker.fast`):
-    ``(arrays of :attr:`PhaseKernel.arrays`, phase start [s], next phase's start [s], swing
+    ``(:attr:`PhaseKernel.packed`, phase start [s], next phase's start [s], swing
     duration [s])``, the times as :meth:`~hexapod_env.planner.Planner.sample` and
     :meth:`~hexapod_env.planner.Planner.stance_mask` compare them; None where the phase is not
     plain (:attr:`PhaseKernel.plain`) or the plan has ended.
@@ -291,14 +327,15 @@ def plain_phase(planner, t: float) -> tuple | None:
     if found is None or not found[0].plain:
         return None
     kernel, start, end = found
-    return kernel.arrays, start, end, kernel.swing_duration
+    return kernel.packed, start, end, kernel.swing_duration
 
 
 def phase_arrays(planner, t: float) -> tuple | None:
-    """The ``planner``'s phase holding planner time ``t`` [s] as its kernel arrays, for a
+    """The ``planner``'s phase holding planner time ``t`` [s] as its packed arrays, for a
     caller that samples it itself under a modulation
-    (:func:`~hexapod_env.planner.sampling.modulated_sample`): the tuple of :func:`plain_phase`
-    for any phase, plain or not; None once a finite plan has ended.
+    (:func:`~hexapod_env.planner.sampling.modulated_sample`, the arrays through
+    :func:`phase_views`): the tuple of :func:`plain_phase` for any phase, plain or not; None
+    once a finite plan has ended.
 
     Args:
         planner: The :class:`~hexapod_env.planner.Planner` (the phase is built if new).
@@ -308,4 +345,4 @@ def phase_arrays(planner, t: float) -> tuple | None:
     if found is None:
         return None
     kernel, start, end = found
-    return kernel.arrays, start, end, kernel.swing_duration
+    return kernel.packed, start, end, kernel.swing_duration

@@ -9,9 +9,11 @@
 // the integration state before the last step, from which the walker replays that one step in
 // its own MjData. Every step follows Walker._step exactly; the tests compare the two walks.
 //
-// The solve steps call back into Python (the walker's fast solve step, a numba kernel that
-// reads and writes this mjData through the array views below); a step the callback does not
-// answer is handed back undone, and the walker runs it in Python.
+// The solve steps call back into Python (the walker's fast solve step, a numba kernel): after
+// mj_step1 the loop writes what that kernel reads of this mjData into the solve state (an
+// arena of the walker's: hexapod_env.walker.fast.STATE_ROWS), and the kernel writes ctrl
+// through its view below; a step the callback does not answer is handed back undone, and the
+// walker runs it in Python.
 
 #include <cmath>
 #include <cstring>
@@ -38,6 +40,7 @@ using View = nb::ndarray<nb::numpy, double>;
 using Ints = nb::ndarray<int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Warnings = nb::ndarray<int, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 using Bytes = nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Table = nb::ndarray<int64_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 constexpr int kJoints = 18;
 constexpr int kLegs = 6;
@@ -156,16 +159,18 @@ class NativeLoop {
   // terrain normal; fall_height [m], cos_tilt [-]: the fall check's thresholds; ground
   // (n, 2): a course's profile (no rows on a plane); power_c, power_r, power_regen (18,):
   // eq. (13)'s coefficients of the walker's meter; controls, q_refs (qp_every, 18): the
-  // block's arrays (shared with the walker).
+  // block's arrays (shared with the walker); solve_state, solve_layout: the solve state's
+  // buffer and its table of (offset, rows, columns), one row per array of kStateRows.
   NativeLoop(Bytes mjb, int trunk_body, std::vector<int> foot_sites, Vec normal,
              double fall_height, double cos_tilt, Mat ground, Vec power_c, Vec power_r,
-             Vec power_regen, Mat controls, Mat q_refs)
+             Vec power_regen, Mat controls, Mat q_refs, Vec solve_state, Table solve_layout)
       : trunk_body_(trunk_body),
         foot_sites_(std::move(foot_sites)),
         fall_height_(fall_height),
         cos_tilt_(cos_tilt),
         controls_(controls),
-        q_refs_(q_refs) {
+        q_refs_(q_refs),
+        solve_state_(solve_state) {
     {
       ErrorScope scope;
       model_.reset(mj_loadModelBuffer(mjb.data(), static_cast<mjtSize>(mjb.shape(0))));
@@ -174,6 +179,7 @@ class NativeLoop {
     }
     if (!data_) throw std::runtime_error("MuJoCo could not allocate the loop's mjData");
     check_sizes(normal, ground, power_c, power_r, power_regen);
+    take_layout(solve_layout);
     for (int a = 0; a < 3; ++a) normal_[a] = normal(a);
     for (size_t i = 0; i < ground.shape(0); ++i) {
       ground_.push_back(ground(i, 0));
@@ -196,23 +202,8 @@ class NativeLoop {
 
   int state_size() const { return state_size_; }
 
-  // Views of this mjData's arrays (the fast solve step reads and writes them in a run).
-  View qpos() { return view(data_->qpos, {size_t(model_->nq)}); }
-  View qvel() { return view(data_->qvel, {size_t(model_->nv)}); }
-  View qfrc_bias() { return view(data_->qfrc_bias, {size_t(model_->nv)}); }
-  View cdof() { return view(data_->cdof, {size_t(model_->nv), 6}); }
-  View subtree_com() { return view(data_->subtree_com, {size_t(model_->nbody), 3}); }
-  View site_xpos() { return view(data_->site_xpos, {size_t(model_->nsite), 3}); }
-  View trunk_xmat() { return view(data_->xmat + 9 * trunk_body_, {9}); }
+  // This mjData's actuator controls (the fast solve step writes them in a run).
   View ctrl() { return view(data_->ctrl, {size_t(model_->nu)}); }
-
-  // MuJoCo's dense mass matrix of this mjData into out (nv, nv).
-  void full_m(Mat out) {
-    if (out.shape(0) != size_t(model_->nv) || out.shape(1) != size_t(model_->nv)) {
-      throw std::invalid_argument("out must be (nv, nv)");
-    }
-    mj_fullM(model_.get(), data_.get(), out.data());
-  }
 
   // Run up to n physics steps as Walker._step would, from the integration state `state`
   // (mj_getState's) and MuJoCo warning counts `warnings` (mjNWARNING, 2: lastinfo, number)
@@ -279,6 +270,7 @@ class NativeLoop {
           mj_step(model_.get(), data_.get());
         } else {
           mj_step1(model_.get(), data_.get());
+          write_solve_state();
           block(0) = row, block(1) = left, block(2) = hold;  // the walker may read it
           int answer = nb::cast<int>(solve(t_before, left));
           if (answer == kHeld) {
@@ -381,6 +373,45 @@ class NativeLoop {
     }
   }
 
+  // The solve state's rows (hexapod_env.walker.fast.STATE_ROWS): qpos, qvel, qfrc_bias,
+  // cdof, subtree_com, site_xpos, the trunk's xmat, and the dense mass matrix.
+  static constexpr int kStateRows = 8;
+
+  // Check the solve state's table against this model (each row's size, inside the buffer)
+  // and keep its offsets.
+  void take_layout(const Table& layout) {
+    const mjModel* m = model_.get();
+    const int64_t sizes[kStateRows] = {m->nq,          m->nv,          m->nv, 6 * m->nv,
+                                       3 * m->nbody,   3 * m->nsite,   9,     m->nv * m->nv};
+    if (layout.shape(0) != kStateRows || layout.shape(1) != 3) {
+      throw std::invalid_argument("solve_layout must be (8, 3)");
+    }
+    const int64_t total = static_cast<int64_t>(solve_state_.shape(0));
+    for (int i = 0; i < kStateRows; ++i) {
+      int64_t offset = layout(i, 0), size = layout(i, 1) * layout(i, 2);
+      if (size != sizes[i] || offset < 0 || offset > total - size) {
+        throw std::invalid_argument("solve_layout: row " + std::to_string(i) +
+                                    " does not fit this model or solve_state");
+      }
+      state_offsets_[i] = offset;
+    }
+  }
+
+  // What the fast solve step reads of this mjData after mj_step1, into the solve state.
+  void write_solve_state() {
+    const mjModel* m = model_.get();
+    const mjData* d = data_.get();
+    double* out = solve_state_.data();
+    const double* from[kStateRows - 1] = {d->qpos, d->qvel, d->qfrc_bias, d->cdof,
+                                          d->subtree_com, d->site_xpos, d->xmat + 9 * trunk_body_};
+    const int64_t sizes[kStateRows - 1] = {m->nq, m->nv, m->nv, 6 * m->nv, 3 * m->nbody,
+                                           3 * m->nsite, 9};
+    for (int i = 0; i < kStateRows - 1; ++i) {
+      std::memcpy(out + state_offsets_[i], from[i], sizeof(double) * sizes[i]);
+    }
+    mj_fullM(m, d, out + state_offsets_[kStateRows - 1]);
+  }
+
   View view(double* data, std::initializer_list<size_t> shape) {
     nb::object owner = nb::find(this);
     return View(data, shape.size(), shape.begin(), owner);
@@ -478,6 +509,8 @@ class NativeLoop {
   std::vector<double> ground_;
   double c_[kJoints], r_[kJoints], regen_[kJoints];
   Mat controls_, q_refs_;
+  Vec solve_state_;
+  int64_t state_offsets_[kStateRows] = {};
   int state_size_ = 0;
   std::vector<double> before_, last_;
   std::vector<int> warnings_before_, warnings_last_;
@@ -499,20 +532,13 @@ NB_MODULE(_native, m) {
   auto array = [](const char* name) { return nb::arg(name).noconvert(); };
   nb::class_<NativeLoop>(m, "NativeLoop")
       .def(nb::init<Bytes, int, std::vector<int>, Vec, double, double, Mat, Vec, Vec, Vec, Mat,
-                    Mat>(),
+                    Mat, Vec, Table>(),
            array("mjb"), nb::arg("trunk_body"), nb::arg("foot_sites"), array("normal"),
            nb::arg("fall_height"), nb::arg("cos_tilt"), array("ground"), array("power_c"),
-           array("power_r"), array("power_regen"), array("controls"), array("q_refs"))
+           array("power_r"), array("power_regen"), array("controls"), array("q_refs"),
+           array("solve_state"), array("solve_layout"))
       .def_prop_ro("state_size", &NativeLoop::state_size)
-      .def("qpos", &NativeLoop::qpos)
-      .def("qvel", &NativeLoop::qvel)
-      .def("qfrc_bias", &NativeLoop::qfrc_bias)
-      .def("cdof", &NativeLoop::cdof)
-      .def("subtree_com", &NativeLoop::subtree_com)
-      .def("site_xpos", &NativeLoop::site_xpos)
-      .def("trunk_xmat", &NativeLoop::trunk_xmat)
       .def("ctrl", &NativeLoop::ctrl)
-      .def("full_m", &NativeLoop::full_m, array("out"))
       .def("run", &NativeLoop::run, nb::arg("n"), array("state"), array("warnings"),
            array("block"), array("steps"), array("meter"), array("counts"), array("reply"),
            array("samples"), array("stance"), array("anchors"), nb::arg("dt"),

@@ -21,9 +21,13 @@ actuators, and the walker runs the readable reference solve for that step instea
 (:meth:`~hexapod_env.walker.Walker._solve`), which reaches the same kernels through the
 layers' Python APIs: an accepted fast step is bit-identical to it (``tests/walker``).
 
-The kernel's fixed arrays reach it as two float *arenas* with a table of named offsets
-(:class:`Arena`): one per walk (the mass-matrix buffer, gains, the block's controls, the plan
-buffers) and one per stance set (copies of the controller's warm-step statics).
+The kernel's arrays reach it as a few *arenas*, each one buffer with a table of named offsets
+(:class:`~hexapod_env.jit.Arena`): the state after ``mj_step1`` (copies of MjData's arrays and
+MuJoCo's dense mass matrix, written by the compiled loop in C++, or here from the walker's
+MjData), one per walk (gains, the block's controls, the plan buffers), one per stance set
+(copies of the controller's warm-step statics) and the phase's own
+(:attr:`~hexapod_env.planner.kernel.PhaseKernel.packed`): few arrays, so that the call's
+argument checks stay short.
 """
 
 from __future__ import annotations
@@ -40,9 +44,9 @@ from hexapod_env.control.fast import WarmStart
 from hexapod_env.control.problem import contact_frames, stance_layout
 from hexapod_env.control.qp_controller import DYNAMICS_TOL, OBJECTIVE_ENERGY, warm_distribution
 from hexapod_env.dynamics import MujocoDynamics, foot_jacobians, jacobian_inputs
-from hexapod_env.jit import kernel
+from hexapod_env.jit import Arena, kernel, matrix, vector
 from hexapod_env.model import robot
-from hexapod_env.planner.kernel import phase_arrays, plain_phase
+from hexapod_env.planner.kernel import phase_arrays, phase_views, plain_phase
 from hexapod_env.planner.offsets import MODULATION_SIZE, modulation
 from hexapod_env.planner.sampling import modulated_sample, plain_sample
 from hexapod_env.planner.validation import sample_within_limits
@@ -55,56 +59,12 @@ ACCEPTED, REFUSED = 0, 1
 """Codes of :func:`solve_kernel`."""
 
 
-class Arena:
-    """Named arrays carved out of one contiguous buffer, so that a kernel receives them as
-    one array and a table of ``(offset, rows, columns)``.
-
-    Args:
-        shapes: Name → shape ((n,) or (rows, columns)) of each array.
-        order: The names in the order of the table, as the kernels index it.
-        dtype: Element type of the buffer.
-
-    Raises:
-        ValueError: if ``shapes`` does not list exactly ``order``, in that order.
-    """
-
-    def __init__(
-        self, shapes: dict[str, tuple[int, ...]], order: tuple[str, ...], dtype=np.float64
-    ):
-        if tuple(shapes) != order:
-            raise ValueError(f"arena arrays must be {order}, in that order; got {tuple(shapes)}")
-        rows, offset = [], 0
-        for shape in shapes.values():
-            r, c = (1, shape[0]) if len(shape) == 1 else shape
-            rows.append((offset, r, c))
-            offset += r * c
-        self.buffer = np.zeros(offset, dtype=dtype)
-        self.layout = np.array(rows, dtype=np.int64).reshape(len(rows), 3)
-        self._views = {}
-        for (name, shape), (start, r, c) in zip(shapes.items(), rows, strict=True):
-            self._views[name] = self.buffer[start : start + r * c].reshape(shape)
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """The named array (a view into :attr:`buffer`)."""
-        return self._views[name]
-
-
-@kernel
-def vector(buffer, layout, i):
-    """Row ``i`` of an :class:`Arena`'s table as a flat view of its buffer."""
-    start = layout[i, 0]
-    return buffer[start : start + layout[i, 1] * layout[i, 2]]
-
-
-@kernel
-def matrix(buffer, layout, i):
-    """Row ``i`` of an :class:`Arena`'s table as a (rows, columns) view of its buffer."""
-    start, rows, cols = layout[i, 0], layout[i, 1], layout[i, 2]
-    return buffer[start : start + rows * cols].reshape((rows, cols))
-
-
-WALK_ROWS = ("M", "qdd", "frames", "kp", "kd", "tau_limit", "controls", "q_refs")
-WALK_ROWS += ("joints", "vectors", "tau", "forces", "scalars", "modulation", "targets", "ik")
+STATE_ROWS = ("qpos", "qvel", "qfrc_bias", "cdof", "subtree_com", "site_xpos", "trunk_xmat")
+STATE_ROWS += ("M",)
+"""The state arena's arrays (:class:`FastSolve`): copies of MjData's after ``mj_step1``
+(the trunk's ``xmat`` alone) and MuJoCo's dense mass matrix, in the order of its table."""
+WALK_ROWS = ("qdd", "frames", "kp", "kd", "tau_limit", "controls", "q_refs", "joints")
+WALK_ROWS += ("vectors", "tau", "forces", "scalars", "modulation", "targets", "ik")
 WALK_ROWS += ("body_rotation",)
 """The walk arena's arrays (:class:`FastSolve`), in the order of its table."""
 STANCE_ROWS = ("Jc", "problem", "friction", "H", "f", "C", "lower", "upper", "power_c")
@@ -112,8 +72,9 @@ STANCE_ROWS += ("power_r", "power_regen", "scalars", "x", "tau_opt", "world", "r
 """A stance set's float arena (:class:`StanceEntry`), in the order of its table."""
 STANCE_INT_ROWS = ("sites", "legs", "flat_index", "sj", "starts", "chains", "roots", "counts")
 """A stance set's int arena, in the order of its table."""
-W_M, W_QDD, W_FRAMES, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS = range(8)
-W_JOINTS, W_VECTORS, W_TAU, W_FORCES, W_SCALARS, W_MODULATION, W_TARGETS, W_IK, W_BODY_ROT = range(
+X_QPOS, X_QVEL, X_BIAS, X_CDOF, X_SUBTREE_COM, X_SITE_XPOS, X_TRUNK_XMAT, X_M = range(8)
+W_QDD, W_FRAMES, W_KP, W_KD, W_LIMIT, W_CONTROLS, W_QREFS, W_JOINTS = range(8)
+W_VECTORS, W_TAU, W_FORCES, W_SCALARS, W_MODULATION, W_TARGETS, W_IK, W_BODY_ROT = range(
     8, len(WALK_ROWS)
 )
 GIVEN, PLAIN, MODULATED = 0, 1, 2
@@ -137,11 +98,11 @@ def solve_kernel(sampling, tau, phase, state, walk, stance, warm):
             (:data:`GIVEN`: the caller wrote it; :data:`PLAIN`: :func:`plain_sample` of the
             phase at its local time ``tau`` [s]; :data:`MODULATED`: :func:`modulated_sample`
             there under the arena's modulation, refused where a target is out of reach or off
-            a joint limit); ``phase``: the phase's arrays
-            (:attr:`~hexapod_env.planner.kernel.PhaseKernel.arrays`).
-        state: ``(qpos, qvel, qfrc_bias, cdof, subtree_com, site_xpos, trunk_xmat, ctrl)``,
-            views into MjData.
-        walk: ``(buffer, layout)`` of the walk arena (M already written by ``mj_fullM``).
+            a joint limit); ``phase``: the phase packed
+            (:attr:`~hexapod_env.planner.kernel.PhaseKernel.packed`).
+        state: ``(buffer, layout, ctrl)``: the state arena (:data:`STATE_ROWS`, written after
+            ``mj_step1``) and MjData's ``ctrl``, written on acceptance.
+        walk: ``(buffer, layout)`` of the walk arena.
         stance: ``(buffer, layout, ints, int_layout)`` of the stance set's arenas.
         warm: ``(side, new_side, objective, measured)``: the guessed active set, the buffer
             for the new one, how the objective changes (:data:`OBJECTIVE_ENERGY`: eq. (13)'s
@@ -150,21 +111,27 @@ def solve_kernel(sampling, tau, phase, state, walk, stance, warm):
     Returns:
         (code, predicted power [W]): :data:`ACCEPTED` or :data:`REFUSED`.
     """
-    qpos, qvel, h, cdof, subtree_com, site_xpos, xmat, ctrl = state
+    xb, xl, ctrl = state
+    qpos, qvel, h = vector(xb, xl, X_QPOS), vector(xb, xl, X_QVEL), vector(xb, xl, X_BIAS)
+    cdof, subtree_com = matrix(xb, xl, X_CDOF), matrix(xb, xl, X_SUBTREE_COM)
+    site_xpos, xmat = matrix(xb, xl, X_SITE_XPOS), vector(xb, xl, X_TRUNK_XMAT)
+    M = matrix(xb, xl, X_M)
     wb, wl = walk
     sb, sl, si, sil = stance
     side, new_side, objective, measured = warm
     joints, vectors = matrix(wb, wl, W_JOINTS), matrix(wb, wl, W_VECTORS)
     if sampling == PLAIN:
-        plain_sample(tau, phase[0], phase[5], phase[6], phase[8], joints, vectors)
+        arrays = phase_views(phase[0], phase[1], phase[2])
+        plain_sample(tau, arrays[0], arrays[5], arrays[6], arrays[8], joints, vectors)
     elif sampling == MODULATED:
         modulation, ik = vector(wb, wl, W_MODULATION), matrix(wb, wl, W_IK)
         targets, rotation = matrix(wb, wl, W_TARGETS), matrix(wb, wl, W_BODY_ROT)
-        modulated_sample(phase, tau, modulation, targets, ik, joints, vectors, rotation)
+        arrays = phase_views(phase[0], phase[1], phase[2])
+        modulated_sample(arrays, tau, modulation, targets, ik, joints, vectors, rotation)
         if not sample_within_limits(ik.reshape(-1)):
             return REFUSED, 0.0
     q, qd, qdd_joints = joints[0], joints[1], joints[2]
-    M, qdd, scalars = matrix(wb, wl, W_M), vector(wb, wl, W_QDD), vector(wb, wl, W_SCALARS)
+    qdd, scalars = vector(wb, wl, W_QDD), vector(wb, wl, W_SCALARS)
     _target_acceleration(vectors[2], vectors[4], qdd_joints, xmat, qdd)
     Jc = matrix(sb, sl, S_JC)
     sites, legs = vector(si, sil, I_SITES), vector(si, sil, I_LEGS)
@@ -224,11 +191,9 @@ def solve_kernel(sampling, tau, phase, state, walk, stance, warm):
 
 
 def _no_phase() -> tuple:
-    """Stand-in phase arrays for :data:`GIVEN` samples (the types of
-    :attr:`~hexapod_env.planner.kernel.PhaseKernel.arrays`, never read)."""
-    one, two = np.zeros(1), np.zeros((1, 1))
-    flags, cube = np.zeros(1, dtype=np.bool_), np.zeros((1, 1, 1))
-    return (one, one, two, two, one, cube, flags, two, two, two, two)
+    """Stand-in packed phase for :data:`GIVEN` samples (the types of
+    :attr:`~hexapod_env.planner.kernel.PhaseKernel.packed`, never read)."""
+    return np.zeros(1), np.zeros((1, 3), dtype=np.int64), np.zeros(1, dtype=np.bool_)
 
 
 class StanceEntry:
@@ -320,7 +285,6 @@ class FastSolve:
         n, nv = walker.config.qp_every, model.nv
         self.arena = Arena(
             {
-                "M": (nv, nv),
                 "qdd": (nv,),
                 "frames": (3 * robot.N_LEGS, 3),
                 "kp": (robot.N_JOINTS,),
@@ -346,22 +310,22 @@ class FastSolve:
         a["tau_limit"][:] = ctrl.tau_limit
         a["scalars"][:] = (walker.dt, DYNAMICS_TOL**2)
         d = walker.data
-        self._own = (
-            (
-                d.qpos,
-                d.qvel,
-                d.qfrc_bias,
-                d.cdof,
-                d.subtree_com,
-                d.site_xpos,
-                d.xmat[walker.index.trunk_body],
-                d.ctrl,
-            ),
-            functools.partial(mujoco.mj_fullM, model, d),
+        sources = (d.qpos, d.qvel, d.qfrc_bias, d.cdof, d.subtree_com, d.site_xpos)
+        sources += (d.xmat[walker.index.trunk_body],)
+        self.state = Arena(
+            {name: v.shape for name, v in zip(STATE_ROWS[:-1], sources, strict=True)}
+            | {"M": (nv, nv)},
+            STATE_ROWS,
         )
-        self._state, self._full_m = self._own
+        """The state arena the kernel reads (:data:`STATE_ROWS`), written after ``mj_step1``:
+        here from the walker's own MjData, or by the compiled loop from its own (:meth:`use`)."""
+        self._copies = tuple(zip((self.state[n] for n in STATE_ROWS[:-1]), sources, strict=True))
+        self._full_m = functools.partial(mujoco.mj_fullM, model, d, self.state["M"])
+        self._own_ctrl = d.ctrl
+        self._take = True  # whether _run copies the walker's MjData into the state arena
+        self._state = (self.state.buffer, self.state.layout, d.ctrl)
         self._walk = (a.buffer, a.layout)
-        self._mass_matrix, self._tau = a["M"], a["tau"]
+        self._tau = a["tau"]
         self._no_phase = _no_phase()
         self._entries: dict[tuple[int, ...], StanceEntry] = {}
         self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
@@ -371,11 +335,13 @@ class FastSolve:
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
 
-    def use(self, state: tuple | None = None, full_m=None) -> None:
-        """Solve on another mjData: ``state`` its arrays as :func:`solve_kernel` takes them,
-        ``full_m(out)`` writing its dense mass matrix (the compiled loop's,
-        :class:`~hexapod_env.walker.native.NativeLoop`); None: the walker's own MjData."""
-        self._state, self._full_m = self._own if state is None else (state, full_m)
+    def use(self, ctrl: np.ndarray | None = None) -> None:
+        """Solve on the compiled loop's mjData (:class:`~hexapod_env.walker.native.NativeLoop`):
+        the loop writes :attr:`state` after each ``mj_step1``, and an accepted step writes
+        the loop's ``ctrl`` (18,); None: the walker's own MjData, copied into :attr:`state`
+        at each solve."""
+        self._take = ctrl is None
+        self._state = (self.state.buffer, self.state.layout, self._own_ctrl if ctrl is None else ctrl)
 
     def set_normals(self, normals: np.ndarray) -> None:
         """Write each leg's contact frame for the ground normals ``normals`` (6, 3) under the
@@ -447,10 +413,14 @@ class FastSolve:
         return self._run(MODULATED, tau - phase[1], phase[0], entry, side)
 
     def _run(self, sampling: int, tau: float, phase: tuple, entry, side) -> bool:
-        """:func:`solve_kernel` after MuJoCo's mass matrix; whether it was accepted."""
+        """:func:`solve_kernel` on the state arena (written from the walker's MjData first,
+        unless the compiled loop wrote it); whether it was accepted."""
         new_side = entry.new_side(side)
         begin = time.perf_counter()
-        self._full_m(self._mass_matrix)
+        if self._take:
+            for view, source in self._copies:
+                view[...] = source
+            self._full_m()
         code, predicted = solve_kernel(
             sampling,
             tau,
@@ -529,4 +499,4 @@ class FastSolve:
         return entry
 
 
-__all__ = ["ACCEPTED", "REFUSED", "Arena", "FastSolve", "StanceEntry", "solve_kernel"]
+__all__ = ["ACCEPTED", "REFUSED", "FastSolve", "StanceEntry", "solve_kernel"]

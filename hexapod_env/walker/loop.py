@@ -388,7 +388,7 @@ class Walker:
             native.stance[:] = self._block_stance
         native.steps[0] = self._steps
         native.samples[:] = (self.max_slip, self.max_tracking_error)
-        self._fast.use(*native.solve_views)
+        self._fast.use(native.ctrl)
         try:
             done, ending, code, reset = native.run(
                 min(n, NATIVE_MAX_RUN),
@@ -426,10 +426,13 @@ class Walker:
             self.course is not None and stance is not self._normals_stance
         ):
             return HAND_BACK
+        same = stance is self._block_stance  # native.stance holds the block's mask
         if self._fast_solve(t, stance):
-            native.stance[:] = stance
+            if not same:
+                native.stance[:] = stance
             n = self.config.qp_every
-            reply[:] = 1, n - 1, self._held_steps(t, n - 1, stance), 0
+            reply[0], reply[1], reply[3] = 1, n - 1, 0
+            reply[2] = self._held_steps(t, n - 1, stance)
             return SOLVED
         # The reference solve, on the walker's MjData brought to this step's mj_step1, and
         # the walker brought to the loop's step and block position.

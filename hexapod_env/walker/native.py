@@ -6,9 +6,10 @@ extension ``hexapod_env.walker._native`` (``_native.cpp``): MuJoCo's ``mj_step``
 and the sampled slip and tracking error, exactly as the readable Python loop
 (:meth:`~hexapod_env.walker.Walker._step`, the reference) runs them. Its solve steps call back
 into the walker, which answers them with the fast solve step
-(:mod:`hexapod_env.walker.fast`) on the extension's own ``mjData`` (through the array views
-:meth:`NativeLoop.state_views` gives); whatever the fast step cannot answer (a new stance set,
-a refused solve) the loop hands back undone, and the walker runs that step in Python.
+(:mod:`hexapod_env.walker.fast`) on the extension's own ``mjData``, whose arrays the loop
+copies into the fast step's state arena after each ``mj_step1``; whatever the fast step
+cannot answer (a new stance set, a refused solve) the loop hands back undone, and the walker
+runs that step in Python.
 
 The extension owns a copy of the walker's ``mjModel``, made from its MJB bytes when the walker
 binds (at each reset: a change to ``walker.model`` takes effect at the next
@@ -74,7 +75,8 @@ class NativeLoop:
     """The compiled loop of one walker, and the buffers a run exchanges with it.
 
     Args:
-        walker: The walker (its model, meter, checks' thresholds and block arrays).
+        walker: The walker (its model, meter, checks' thresholds, block arrays and fast
+            solve step's state arena).
     """
 
     def __init__(self, walker):
@@ -93,6 +95,8 @@ class NativeLoop:
             ),
             walker._controls,
             walker._q_refs,
+            walker._fast.state.buffer,
+            walker._fast.state.layout,
         )
         self.state = np.zeros(self.loop.state_size)
         self.warnings = np.zeros((mujoco.mjtWarning.mjNWARNING.value, 2), dtype=np.int32)
@@ -106,8 +110,6 @@ class NativeLoop:
         self.samples = np.zeros(2)
         self.stance = np.ones(robot.N_LEGS, dtype=bool)
         """The stance mask of the block the run continues (the slip samples read it)."""
-        self.solve_views = (self.state_views(), self.loop.full_m)
-        """:meth:`~hexapod_env.walker.fast.FastSolve.use`'s arguments for the loop's mjData."""
         self.ctrl = self.loop.ctrl()
         """The loop's actuator controls (18,) (a view of its mjData)."""
 
@@ -126,21 +128,6 @@ class NativeLoop:
             if n:
                 status_counts[name] = status_counts.get(name, 0) + n
         self.counts[:] = (0, 0, -1)
-
-    def state_views(self) -> tuple:
-        """The fast solve step's ``state`` (:func:`~hexapod_env.walker.fast.solve_kernel`):
-        views of the loop's own mjData."""
-        loop = self.loop
-        return (
-            loop.qpos(),
-            loop.qvel(),
-            loop.qfrc_bias(),
-            loop.cdof(),
-            loop.subtree_com(),
-            loop.site_xpos(),
-            loop.trunk_xmat(),
-            loop.ctrl(),
-        )
 
     def take(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Read the walker's integration state and warning counts into :attr:`state`."""

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import small_arena_xml
 
+from hexapod_env.jit import Arena, matrix, vector
 from hexapod_env.model import robot
 from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig, fast
@@ -258,11 +259,13 @@ def test_the_body_env_steps_the_same_with_and_without_the_fast_step(monkeypatch)
     "duplicate", [copy.deepcopy, lambda w: pickle.loads(pickle.dumps(w))], ids=["copy", "pickle"]
 )
 def test_a_copied_walker_steps_its_own_mujoco_data(duplicate):
-    """The fast step's arenas hold views into MjData: a copy makes its own."""
+    """The fast step reads and writes MjData (its state arena's sources, ctrl): a copy makes
+    its own."""
     original = Walker(PlannerConfig(speed=0.1), WalkerConfig(qp_every=4, record=False))
     original.advance(202)  # inside a block: the copy must go on with its held rows
     twin = duplicate(original)
-    assert twin._fast is not None and np.shares_memory(twin._fast._state[7], twin.data.ctrl)
+    assert twin._fast is not None and np.shares_memory(twin._fast._state[2], twin.data.ctrl)
+    assert np.shares_memory(twin._fast._copies[0][1], twin.data.qpos)
     assert not np.shares_memory(twin._fast.arena.buffer, original._fast.arena.buffer)
     before = original.data.qpos.copy()
     twin.advance(100)
@@ -400,13 +403,13 @@ def test_the_walker_imports_and_walks_without_numba():
 
 
 def test_an_arena_names_its_arrays_in_the_order_of_its_table():
-    arena = fast.Arena({"a": (2, 3), "b": (4,)}, ("a", "b"))
+    arena = Arena({"a": (2, 3), "b": (4,)}, ("a", "b"))
     assert arena.layout.tolist() == [[0, 2, 3], [6, 1, 4]]
     arena["a"][1, 2], arena["b"][3] = 5.0, 7.0
     assert arena.buffer[5] == 5.0 and arena.buffer[9] == 7.0
-    np.testing.assert_array_equal(fast.matrix(arena.buffer, arena.layout, 0), arena["a"])
-    np.testing.assert_array_equal(fast.vector(arena.buffer, arena.layout, 1), arena["b"])
+    np.testing.assert_array_equal(matrix(arena.buffer, arena.layout, 0), arena["a"])
+    np.testing.assert_array_equal(vector(arena.buffer, arena.layout, 1), arena["b"])
     with pytest.raises(ValueError, match="in that order"):
-        fast.Arena({"b": (4,), "a": (2, 3)}, ("a", "b"))
+        Arena({"b": (4,), "a": (2, 3)}, ("a", "b"))
     walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
     assert walker._fast.arena.layout.shape == (len(fast.WALK_ROWS), 3)
