@@ -115,7 +115,8 @@ class PhaseKernel:
             raised_basis,
             terrain_rotation,
         )
-        arena = Arena({name: a.shape for name, a in zip(PHASE_ROWS, floats)}, PHASE_ROWS)
+        shapes = {name: a.shape for name, a in zip(PHASE_ROWS, floats, strict=True)}
+        arena = Arena(shapes, PHASE_ROWS)
         for name, value in zip(PHASE_ROWS, floats, strict=True):
             arena[name][:] = value
         self.packed = (arena.buffer, arena.layout, swing)

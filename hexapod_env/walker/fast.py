@@ -341,7 +341,8 @@ class FastSolve:
         the loop's ``ctrl`` (18,); None: the walker's own MjData, copied into :attr:`state`
         at each solve."""
         self._take = ctrl is None
-        self._state = (self.state.buffer, self.state.layout, self._own_ctrl if ctrl is None else ctrl)
+        target = self._own_ctrl if ctrl is None else ctrl
+        self._state = (self.state.buffer, self.state.layout, target)
 
     def set_normals(self, normals: np.ndarray) -> None:
         """Write each leg's contact frame for the ground normals ``normals`` (6, 3) under the
