@@ -139,7 +139,7 @@ def time_replay(rec: Recording, kernels: bool) -> float:
     """CPU time per physics step [µs] of the recorded steps through MuJoCo (and, with
     ``kernels``, the walker's two kernels called from Python)."""
     model, data = rec.walker.model, rec.walker.data
-    mass = rec.walker._fast.arena["M"]  # the mass matrix the solve kernel reads
+    mass = rec.walker._fast.state["M"]  # the mass matrix the solve kernel reads
     ctrl, controls, solved = data.ctrl, rec.controls, rec.solved
     solve, args = fast.solve_kernel, rec.kernel_args
     meter = rec.meter_args

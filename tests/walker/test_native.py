@@ -410,3 +410,30 @@ def test_another_mujoco_release_is_refused_at_import():
     with pytest.raises(ImportError, match="built against MuJoCo 4002000 but MuJoCo 4003000"):
         native.check_release(4002000, 4003000)
     native.check_release(native._native.HEADER_VERSION, mujoco.mj_version())
+
+
+def test_the_loop_refuses_a_solve_state_that_does_not_fit_its_model():
+    """The compiled loop writes the fast step's state arena (fast.STATE_ROWS) in C++: it
+    checks the arena's table against its model before any write."""
+    from hexapod_env.jit import Arena
+    from hexapod_env.walker.fast import STATE_ROWS
+
+    walker = _walker(True, 4)
+    good = walker._fast.state
+    shapes = {name: good[name].shape for name in STATE_ROWS}
+    try:
+        walker._fast.state = Arena(shapes | {"qvel": (3,)}, STATE_ROWS)
+        with pytest.raises(ValueError, match="solve_layout: row 1 does not fit"):
+            native.NativeLoop(walker)
+        walker._fast.state = Arena(shapes, STATE_ROWS)
+        walker._fast.state.layout[7, 0] += 1  # the mass matrix past the buffer's end
+        with pytest.raises(ValueError, match="solve_layout: row 7 does not fit"):
+            native.NativeLoop(walker)
+        walker._fast.state = Arena(
+            {name: shapes[name] for name in STATE_ROWS[:-1]}, STATE_ROWS[:-1]
+        )
+        with pytest.raises(ValueError, match=r"solve_layout must be \(8, 3\)"):
+            native.NativeLoop(walker)
+    finally:
+        walker._fast.state = good
+    assert native.NativeLoop(walker).ctrl.shape == (robot.N_JOINTS,)
