@@ -17,9 +17,9 @@ order rotates):
   about 1.3 µs per step, and the cost of the split call);
 - ``mujoco+kernels``: that replay with the solve kernel after ``mj_fullM`` and the
   meter-and-check kernel after every step, called from Python as the walker calls them; the
-  solve kernel gets the arguments of one recorded solve step (the views into MjData and the
-  walker's arenas it reads, which move on with the replay, and that step's plan phase and
-  warm guess);
+  solve kernel gets the arguments of one recorded solve step (the walker's arenas it reads,
+  its state arena holding that step's copy of MjData, and that step's plan phase and warm
+  guess);
 - ``solve kernel`` and ``meter kernel``: each kernel alone, per call, inside a compiled loop
   (no dispatch) and from Python (with it);
 - a bare ``mj_step`` of the walking robot.
