@@ -18,8 +18,9 @@ order rotates):
 - ``mujoco+kernels``: that replay with the solve kernel after ``mj_fullM`` and the
   meter-and-check kernel after every step, called from Python as the walker calls them; the
   solve kernel gets the arguments of one recorded solve step (the walker's arenas it reads,
-  its state arena holding that step's copy of MjData, and that step's plan phase and warm
-  guess);
+  its state arena holding the copy of MjData of the walk's last solve step, and the recorded
+  step's plan phase and warm guess; the replay does not refresh that copy, whose cost the
+  ``walk`` figures include);
 - ``solve kernel`` and ``meter kernel``: each kernel alone, per call, inside a compiled loop
   (no dispatch) and from Python (with it);
 - a bare ``mj_step`` of the walking robot.

@@ -51,7 +51,9 @@ def main(argv=None) -> None:
         setattr(bindings, name, timed(totals, name, getattr(mujoco, name)))
     loop.mujoco = fast.mujoco = bindings
     fast.solve_kernel = timed(totals, "fast solve kernel", fast.solve_kernel)
-    fast.FastSolve.solve = timed(totals, "fast step (mj_fullM, kernel)", fast.FastSolve.solve)
+    fast.FastSolve.solve = timed(
+        totals, "fast step (state copy, mj_fullM, kernel)", fast.FastSolve.solve
+    )
     loop.meter_and_check = timed(totals, "meter and check", loop.meter_and_check)
     walker = Walker(
         PlannerConfig(speed=0.1), WalkerConfig(record=False, qp_every=args.qp_every, native=False)

@@ -115,24 +115,49 @@ class PhaseKernel:
             raised_basis,
             terrain_rotation,
         )
-        shapes = {name: a.shape for name, a in zip(PHASE_ROWS, floats, strict=True)}
-        arena = Arena(shapes, PHASE_ROWS)
+        self._shapes = {name: a.shape for name, a in zip(PHASE_ROWS, floats, strict=True)}
+        arena = Arena(self._shapes, PHASE_ROWS)
         for name, value in zip(PHASE_ROWS, floats, strict=True):
             arena[name][:] = value
         self.packed = (arena.buffer, arena.layout, swing)
         """The phase as one arena (buffer, table of :data:`PHASE_ROWS`) and the swing flags,
         for a caller that passes it to a kernel (:func:`phase_views` unpacks it)."""
-        views = [arena[name] for name in PHASE_ROWS]
-        self.arrays = (*views[:6], swing, *views[6:])
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        """Point the phase's arrays (:attr:`arrays`, :attr:`params`, :attr:`world_basis`,
+        :attr:`feet_arrays`, the affine terms and :attr:`sample_args`) at views of
+        :attr:`packed`: once built, and again in a copy (the sampling kernels and the fast
+        step then read the same memory)."""
+        buffer, layout, swing = self.packed
+        views = {
+            name: buffer[start : start + rows * cols].reshape(self._shapes[name])
+            for name, (start, rows, cols) in zip(PHASE_ROWS, layout.tolist(), strict=True)
+        }
+        ordered = [views[name] for name in PHASE_ROWS]
+        self.arrays = (*ordered[:6], swing, *ordered[6:])
         """The phase as the arrays of :mod:`hexapod_env.planner.sampling`'s kernels (views
         of :attr:`packed`)."""
-        self.params, self.world_basis = arena["params"], arena["world_basis"]
-        self.feet_arrays = (arena["feet_start"], arena["feet_delta"], arena["lift"])
+        self.params, self.world_basis = views["params"], views["world_basis"]
+        self.feet_arrays = (views["feet_start"], views["feet_delta"], views["lift"])
         if self._affine_arrays is not None:
-            self._affine_arrays = (arena["coef"], swing)
+            self._affine_arrays = (views["coef"], swing)
         self.sample_args = self._sample_args() if self.plain else None
         """The fixed arguments of :func:`~hexapod_env.planner.sampling.plain_sample` for
         this phase (None unless plain)."""
+
+    def __getstate__(self) -> dict:
+        # The views of the packed buffer are made again in the copy (_bind_views).
+        state = self.__dict__.copy()
+        for name in ("arrays", "params", "world_basis", "feet_arrays", "sample_args"):
+            del state[name]
+        if state["_affine_arrays"] is not None:
+            state["_affine_arrays"] = ()  # rebound to the copy's views
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     def _affine_terms(self, legs):
         """Per leg ``(A, K, None)`` for support legs or ``(A, K, (B, H))`` for swing legs."""

@@ -11,9 +11,11 @@ offsets and clock rate (the body env's),
 :func:`~hexapod_env.control.qp_controller.warm_distribution`,
 :func:`~hexapod_env.control.base.eq41_output`,
 :func:`~hexapod_env.walker.actuation.reference_controls`), which :func:`solve_kernel` runs
-back to back. MuJoCo is called only through its Python bindings, around the kernel: the
-walker's one loop (:meth:`~hexapod_env.walker.Walker.step`) runs ``mj_step1``, then
-:meth:`FastSolve.solve` (``mj_fullM`` and this kernel), then ``mj_step2``.
+back to back. The kernel calls no MuJoCo function: it reads the state after ``mj_step1``
+from an arena (:data:`STATE_ROWS`, with ``mj_fullM``'s dense mass matrix), which the compiled
+loop (:mod:`hexapod_env.walker.native`) writes in C++ from its own ``mjData``, and which
+:meth:`FastSolve.solve` writes from the walker's MjData in the Python loop
+(:meth:`~hexapod_env.walker.Walker.step`: ``mj_step1``, this step, ``mj_step2``).
 
 Whatever the kernel cannot finish (a new stance set, a guess that fails the KKT check, a
 non-finite input or output, a swing torque over its limit) it refuses before touching the
@@ -369,8 +371,8 @@ class FastSolve:
 
     def solve(self, t: float, stance: np.ndarray, plan=None) -> bool:
         """The solve step at time ``t`` [s] for the plan's stance mask ``stance`` (6,), after
-        ``mj_step1``: MuJoCo's mass matrix, then :func:`solve_kernel`; returns whether it was
-        accepted (else nothing was written to the actuators: solve from Python).
+        ``mj_step1``: :func:`solve_kernel` on the state arena (:meth:`use`); returns whether it
+        was accepted (else nothing was written to the actuators: solve from Python).
 
         Args:
             plan: The plan sample at ``t`` (a modulated plan's); None samples the planner's

@@ -235,8 +235,8 @@ class Walker:
             self._native = NativeLoop(self)
 
     def __getstate__(self) -> dict:
-        # The fast step's arenas hold views into this walker's MjData, the compiled loop its
-        # own copy of the model: a copy makes its own.
+        # The fast step reads and writes this walker's MjData (its state arena's sources, ctrl),
+        # the compiled loop holds its own copy of the model: a copy makes its own.
         self.last_output  # noqa: B018 - made now, while the fast step's buffers hold it
         state = self.__dict__.copy()
         for name in ("_fast", "_native"):

@@ -1,6 +1,9 @@
 """The planner's compiled sampling (planner/sampling.py and the timing laws): the same bits as
 its plain-Python definition."""
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 
@@ -93,23 +96,31 @@ def test_a_plain_sample_in_one_call_equals_the_timing_joints_and_world_calls(bod
 @pytest.mark.parametrize("body_motion", ["stop_and_go", "continuous"])
 def test_a_packed_phase_unpacks_to_its_kernel_arrays(body_motion):
     """PhaseKernel.packed holds the very arrays the sampling kernels read (views of one
-    buffer), and phase_views gives them back inside a kernel, shapes and values alike."""
+    buffer), and phase_views gives them back inside a kernel, shapes and values alike; so in
+    a copied or unpickled planner."""
+    built = Planner(PlannerConfig(speed=0.2, body_motion=body_motion, step_height=0.1))
+    for k in range(4):
+        built.ensure_phase(k)
+    for planner in (built, copy.deepcopy(built), pickle.loads(pickle.dumps(built))):
+        for k in range(4):
+            _check_packed(planner._kernel(k))
+
+
+def _check_packed(kernel) -> None:
+    """A phase kernel's arrays are views of its packed buffer, as phase_views gives them, and
+    its plain sample reads that buffer."""
     from hexapod_env.planner.kernel import PHASE_ROWS, phase_views
 
-    planner = Planner(PlannerConfig(speed=0.2, body_motion=body_motion, step_height=0.1))
-    for k in range(4):
-        planner.ensure_phase(k)
-        kernel = planner._kernel(k)
-        buffer, layout, swing = kernel.packed
-        assert layout.shape == (len(PHASE_ROWS), 3) and swing is kernel.arrays[6]
-        unpacked = phase_views(buffer, layout, swing)
-        assert len(unpacked) == len(kernel.arrays) == len(PHASE_ROWS) + 1
-        for mine, theirs in zip(unpacked, kernel.arrays, strict=True):
-            assert mine.shape == theirs.shape and mine.dtype == theirs.dtype
-            assert np.array_equal(mine, theirs)
-            assert np.shares_memory(theirs, swing if theirs.dtype == bool else buffer)
-        # The kernel samples the packed buffer itself: a change there moves the sample.
-        if kernel.plain:
-            joints, _ = kernel.plain_sample(0.3 * kernel.duration)
-            buffer[layout[PHASE_ROWS.index("coef"), 0]] += 0.01  # leg 0's affine term A
-            assert not np.array_equal(kernel.plain_sample(0.3 * kernel.duration)[0], joints)
+    buffer, layout, swing = kernel.packed
+    assert layout.shape == (len(PHASE_ROWS), 3) and swing is kernel.arrays[6]
+    unpacked = phase_views(buffer, layout, swing)
+    assert len(unpacked) == len(kernel.arrays) == len(PHASE_ROWS) + 1
+    for mine, theirs in zip(unpacked, kernel.arrays, strict=True):
+        assert mine.shape == theirs.shape and mine.dtype == theirs.dtype
+        assert np.array_equal(mine, theirs)
+        assert np.shares_memory(theirs, swing if theirs.dtype == bool else buffer)
+    if kernel.plain:  # a change in the buffer moves the sample
+        assert all(np.shares_memory(a, buffer) for a in kernel.sample_args if a.dtype != bool)
+        joints, _ = kernel.plain_sample(0.3 * kernel.duration)
+        buffer[layout[PHASE_ROWS.index("coef"), 0]] += 0.01  # leg 0's affine term A
+        assert not np.array_equal(kernel.plain_sample(0.3 * kernel.duration)[0], joints)
