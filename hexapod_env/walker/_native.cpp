@@ -377,19 +377,21 @@ class NativeLoop {
   // cdof, subtree_com, site_xpos, the trunk's xmat, and the dense mass matrix.
   static constexpr int kStateRows = 8;
 
-  // Check the solve state's table against this model (each row's size, inside the buffer)
-  // and keep its offsets.
+  // Check the solve state's table against this model (each row's rows and columns, inside
+  // the buffer) and keep its offsets.
   void take_layout(const Table& layout) {
     const mjModel* m = model_.get();
-    const int64_t sizes[kStateRows] = {m->nq,          m->nv,          m->nv, 6 * m->nv,
-                                       3 * m->nbody,   3 * m->nsite,   9,     m->nv * m->nv};
+    const int64_t shapes[kStateRows][2] = {{1, m->nq},     {1, m->nv},    {1, m->nv},
+                                           {m->nv, 6},     {m->nbody, 3}, {m->nsite, 3},
+                                           {1, 9},         {m->nv, m->nv}};
     if (layout.shape(0) != kStateRows || layout.shape(1) != 3) {
       throw std::invalid_argument("solve_layout must be (8, 3)");
     }
     const int64_t total = static_cast<int64_t>(solve_state_.shape(0));
     for (int i = 0; i < kStateRows; ++i) {
-      int64_t offset = layout(i, 0), size = layout(i, 1) * layout(i, 2);
-      if (size != sizes[i] || offset < 0 || offset > total - size) {
+      int64_t offset = layout(i, 0), size = shapes[i][0] * shapes[i][1];
+      if (layout(i, 1) != shapes[i][0] || layout(i, 2) != shapes[i][1] || offset < 0 ||
+          offset > total - size) {
         throw std::invalid_argument("solve_layout: row " + std::to_string(i) +
                                     " does not fit this model or solve_state");
       }

@@ -425,6 +425,10 @@ def test_the_loop_refuses_a_solve_state_that_does_not_fit_its_model():
         walker._fast.state = Arena(shapes | {"qvel": (3,)}, STATE_ROWS)
         with pytest.raises(ValueError, match="solve_layout: row 1 does not fit"):
             native.NativeLoop(walker)
+        nv = walker.model.nv
+        walker._fast.state = Arena(shapes | {"cdof": (6, nv)}, STATE_ROWS)  # its size, transposed
+        with pytest.raises(ValueError, match="solve_layout: row 3 does not fit"):
+            native.NativeLoop(walker)
         walker._fast.state = Arena(shapes, STATE_ROWS)
         walker._fast.state.layout[7, 0] += 1  # the mass matrix past the buffer's end
         with pytest.raises(ValueError, match="solve_layout: row 7 does not fit"):
