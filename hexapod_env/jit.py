@@ -269,13 +269,28 @@ class Arena:
             offset += r * c
         self.buffer = np.zeros(offset, dtype=dtype)
         self.layout = np.array(rows, dtype=np.int64).reshape(len(rows), 3)
-        self._views = {}
-        for (name, shape), (start, r, c) in zip(shapes.items(), rows, strict=True):
-            self._views[name] = self.buffer[start : start + r * c].reshape(shape)
+        self._shapes = dict(shapes)
+        self._views = self._make_views()
+
+    def _make_views(self) -> dict[str, np.ndarray]:
+        """Name → view of :attr:`buffer` for each row of :attr:`layout`."""
+        rows = zip(self._shapes.items(), self.layout.tolist(), strict=True)
+        return {
+            name: self.buffer[start : start + r * c].reshape(shape)
+            for (name, shape), (start, r, c) in rows
+        }
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The named array (a view into :attr:`buffer`)."""
         return self._views[name]
+
+    def __getstate__(self) -> dict:
+        # A copy's views must be of the copy's buffer: made again in __setstate__.
+        return {"buffer": self.buffer, "layout": self.layout, "_shapes": self._shapes}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._views = self._make_views()
 
 
 @kernel

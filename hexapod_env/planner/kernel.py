@@ -115,8 +115,8 @@ class PhaseKernel:
             raised_basis,
             terrain_rotation,
         )
-        self._shapes = {name: a.shape for name, a in zip(PHASE_ROWS, floats, strict=True)}
-        arena = Arena(self._shapes, PHASE_ROWS)
+        shapes = {name: a.shape for name, a in zip(PHASE_ROWS, floats, strict=True)}
+        self._arena = arena = Arena(shapes, PHASE_ROWS)
         for name, value in zip(PHASE_ROWS, floats, strict=True):
             arena[name][:] = value
         self.packed = (arena.buffer, arena.layout, swing)
@@ -129,11 +129,7 @@ class PhaseKernel:
         :attr:`feet_arrays`, the affine terms and :attr:`sample_args`) at views of
         :attr:`packed`: once built, and again in a copy (the sampling kernels and the fast
         step then read the same memory)."""
-        buffer, layout, swing = self.packed
-        views = {
-            name: buffer[start : start + rows * cols].reshape(self._shapes[name])
-            for name, (start, rows, cols) in zip(PHASE_ROWS, layout.tolist(), strict=True)
-        }
+        views, swing = self._arena, self.packed[2]
         ordered = [views[name] for name in PHASE_ROWS]
         self.arrays = (*ordered[:6], swing, *ordered[6:])
         """The phase as the arrays of :mod:`hexapod_env.planner.sampling`'s kernels (views
@@ -147,7 +143,8 @@ class PhaseKernel:
         this phase (None unless plain)."""
 
     def __getstate__(self) -> dict:
-        # The views of the packed buffer are made again in the copy (_bind_views).
+        # The views of the packed buffer are made again in the copy (_bind_views; the
+        # arena makes its own, and shares its buffer with the copy's packed).
         state = self.__dict__.copy()
         for name in ("arrays", "params", "world_basis", "feet_arrays", "sample_args"):
             del state[name]

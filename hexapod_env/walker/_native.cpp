@@ -396,6 +396,7 @@ class NativeLoop {
                                     " does not fit this model or solve_state");
       }
       state_offsets_[i] = offset;
+      state_sizes_[i] = size;
     }
   }
 
@@ -406,10 +407,8 @@ class NativeLoop {
     double* out = solve_state_.data();
     const double* from[kStateRows - 1] = {d->qpos, d->qvel, d->qfrc_bias, d->cdof,
                                           d->subtree_com, d->site_xpos, d->xmat + 9 * trunk_body_};
-    const int64_t sizes[kStateRows - 1] = {m->nq, m->nv, m->nv, 6 * m->nv, 3 * m->nbody,
-                                           3 * m->nsite, 9};
     for (int i = 0; i < kStateRows - 1; ++i) {
-      std::memcpy(out + state_offsets_[i], from[i], sizeof(double) * sizes[i]);
+      std::memcpy(out + state_offsets_[i], from[i], sizeof(double) * state_sizes_[i]);
     }
     mj_fullM(m, d, out + state_offsets_[kStateRows - 1]);
   }
@@ -512,7 +511,8 @@ class NativeLoop {
   double c_[kJoints], r_[kJoints], regen_[kJoints];
   Mat controls_, q_refs_;
   Vec solve_state_;
-  int64_t state_offsets_[kStateRows] = {};
+  int64_t state_offsets_[kStateRows] = {};  // take_layout's, checked against the model
+  int64_t state_sizes_[kStateRows] = {};
   int state_size_ = 0;
   std::vector<double> before_, last_;
   std::vector<int> warnings_before_, warnings_last_;

@@ -411,5 +411,8 @@ def test_an_arena_names_its_arrays_in_the_order_of_its_table():
     np.testing.assert_array_equal(vector(arena.buffer, arena.layout, 1), arena["b"])
     with pytest.raises(ValueError, match="in that order"):
         Arena({"b": (4,), "a": (2, 3)}, ("a", "b"))
+    for twin in (copy.deepcopy(arena), pickle.loads(pickle.dumps(arena))):  # views of its own
+        assert np.shares_memory(twin["a"], twin.buffer) and np.array_equal(twin["a"], arena["a"])
+        assert not np.shares_memory(twin.buffer, arena.buffer)
     walker = Walker(PlannerConfig(speed=0.1), WalkerConfig(record=False))
     assert walker._fast.arena.layout.shape == (len(fast.WALK_ROWS), 3)
