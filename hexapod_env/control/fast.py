@@ -77,11 +77,12 @@ class WarmStart:
         the warm step's guess; None where the warm step may not start from it."""
         return self._backend._warm_side(key)
 
-    def accept(self, key, side: np.ndarray, tau: np.ndarray) -> None:
+    def accept(self, key, side: np.ndarray, tau: np.ndarray, steps: int = 1) -> None:
         """Record a warm step the caller finished on :meth:`guess`'s active set: ``side`` is
         its new optimal active set, ``tau`` (18,) [N·m] the torque applied, held should a
-        later step fail. The caller must not write to either afterwards."""
-        self._backend._accept_warm(key, side)
+        later step fail. The caller must not write to either afterwards. ``steps`` > 1: the
+        last of that many steps, each on the one before's active set, recorded at once."""
+        self._backend._accept_warm(key, side, steps)
         self.controller._keep(tau)
 
     def output(

@@ -524,11 +524,12 @@ class DaqpBackend:
             return None
         return self._sides.get(key)
 
-    def _accept_warm(self, key, side: np.ndarray) -> None:
+    def _accept_warm(self, key, side: np.ndarray, hits: int = 1) -> None:
         """Record a solution obtained with the warm step on ``_warm_side(key)``, whose optimal
-        active set is ``side`` (the caller must not write to it afterwards)."""
+        active set is ``side`` (the caller must not write to it afterwards); ``hits``: the
+        warm steps this stands for (the last of a run of them, each on the one before)."""
         self._sides[key] = side
-        self.warm_hits += 1
+        self.warm_hits += hits
 
     def _warm(self, qp: QP, key, start: float) -> QPResult | None:
         side = self._warm_side(key)

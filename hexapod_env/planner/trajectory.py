@@ -213,6 +213,18 @@ class Planner(PhaseSchedule):
             return False
         return (span[3] if t - span[0] < span[2] else _ALL_STANCE) is mask
 
+    def stance_window(self, mask: np.ndarray) -> tuple[float, float, float, bool, bool] | None:
+        """Where :meth:`keeps_stance` holds for ``mask``, for a caller that compares times
+        itself: ``(start, end, swing, early, late)`` of the phase of the last query, so that
+        :meth:`keeps_stance` at ``t`` is ``start <= t < end`` and ``early`` where
+        ``t - start < swing``, else ``late`` (the same comparisons, in the same arithmetic);
+        None before any query. Times in [s] of planner time."""
+        span = self._span
+        if span is None:
+            return None
+        start, end, swing, swing_stance = span
+        return start, end, swing, swing_stance is mask, _ALL_STANCE is mask
+
     def _phase_at(self, t: float) -> tuple | None:
         """``(kernel, phase start [s], next phase's start [s])`` of the phase holding planner
         time ``t`` [s], built if new, the times as :meth:`sample` and :meth:`stance_mask`

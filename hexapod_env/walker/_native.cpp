@@ -14,7 +14,17 @@
 // arena of the walker's: hexapod_env.walker.fast.STATE_ROWS), and the kernel writes ctrl
 // through its view below; a step the callback does not answer is handed back undone, and the
 // walker runs it in Python.
+//
+// After a fast solve step the walker may open a window (arm()): the span of time over which
+// the plan's stance mask stays the block's and its phase stays the one sampled. Inside it the
+// loop answers the solve steps itself, as the walker would: the held steps, and the solves,
+// by calling the fast step's kernel with the arguments the walker gave (the same kernel, the
+// same arrays, so the same bits), alternating the active-set buffers as the walker does. What
+// the walker keeps of each accepted solve (the new active set, the torque to hold, the last
+// sample's time) it takes from window() when it next runs. The window closes at each call
+// back and at the end of a run; a solve the kernel refuses goes to the walker, told so.
 
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -152,6 +162,59 @@ double py_max(double a, double b) { return b > a ? b : a; }
 
 }  // namespace
 
+// ---------------------------------------------------------------------------- the window
+// The span over which the loop answers solve steps itself (NativeLoop::arm), and what it
+// keeps of the solves it accepted there (NativeLoop::window).
+struct Window {
+  bool armed = false;
+  // The phase sampled (its start and end [s]) and the stance mask's span (start, end, swing
+  // duration [s]; whether the mask is the block's before and after the swing ends), compared
+  // as hexapod_env.planner.trajectory.Planner.stance_window says.
+  double phase_start = 0.0, phase_end = 0.0;
+  double start = 0.0, end = 0.0, swing = 0.0;
+  bool early = false, late = false;
+  nb::object kernel, sampling, phase, state, walk, stance;
+  // The warm-step arguments by the active set guessed, the first or the second of the stance
+  // set's pair of buffers: a solve on either writes its new active set into the other.
+  nb::object warm[2];
+  int side = 0;
+  Vec tau, tau_kept;  // the kernel's applied torque (18,), and its copy at each acceptance
+  // Since the walker last took them: solves accepted, and the last one's time [s],
+  // predicted power [W] and wall time [s].
+  int64_t accepted = 0;
+  double last_t = 0.0, predicted = 0.0, seconds = 0.0;
+
+  // Close the window and drop its references (its state arguments hold the loop's ctrl view,
+  // whose owner is the loop: kept, they would keep the loop alive).
+  void close() {
+    armed = false;
+    kernel = sampling = phase = state = walk = stance = nb::object();
+    warm[0] = warm[1] = nb::object();
+    tau = tau_kept = Vec();
+  }
+
+  // Walker.keeps_stance at time t [s] for the block's mask.
+  bool keeps(double t) const {
+    if (!(start <= t && t < end)) return false;
+    return t - start < swing ? early : late;
+  }
+
+  // Walker._held_steps: how many of the (at most `limit`) steps after the one at t [s] keep
+  // the block's mask, the clock advancing by dt [s] each step.
+  int64_t held(double t, int64_t limit, double dt) const {
+    if (limit <= 0) return limit;
+    double last = t;
+    for (int64_t i = 0; i < limit; ++i) last += dt;  // as MuJoCo's clock advances
+    if (keeps(last)) return limit;
+    double x = t;
+    for (int64_t i = 0; i < limit; ++i) {
+      x += dt;
+      if (!keeps(x)) return i;
+    }
+    return limit;
+  }
+};
+
 // ------------------------------------------------------------------------------ the loop
 class NativeLoop {
  public:
@@ -271,8 +334,28 @@ class NativeLoop {
         } else {
           mj_step1(model_.get(), data_.get());
           write_solve_state();
-          block(0) = row, block(1) = left, block(2) = hold;  // the walker may read it
-          int answer = nb::cast<int>(solve(t_before, left));
+          int answer = -1;
+          bool refused = false;
+          if (window_.armed && window_.keeps(t_before)) {  // answered here, as the walker would
+            if (left > 0) {
+              answer = kHeld;
+              reply(2) = window_.held(t_before, left - 1, dt);
+            } else if (window_.phase_start <= t_before && t_before < window_.phase_end) {
+              if (window_solve(t_before)) {
+                answer = kSolved;
+                int64_t n_block = static_cast<int64_t>(controls_.shape(0));
+                reply(0) = 1, reply(1) = n_block - 1, reply(3) = 0;
+                reply(2) = window_.held(t_before, n_block - 1, dt);
+              } else {
+                refused = true;
+              }
+            }
+          }
+          if (answer < 0) {
+            window_.close();  // the walker may change what the window holds
+            block(0) = row, block(1) = left, block(2) = hold;  // the walker may read it
+            answer = nb::cast<int>(solve(t_before, left, refused));
+          }
           if (answer == kHeld) {
             counted = 1;
             check_block(row, left, 0);
@@ -316,11 +399,13 @@ class NativeLoop {
     } catch (...) {
       // The steps run so far stand (metered and counted); the walker gets the state before
       // the step that failed, and the block as it was then.
+      window_.close();
       block(0) = row, block(1) = left, block(2) = hold;
       copy_out(before_, warnings_before_, state, warnings);
       mj_resetData(model_.get(), data_.get());  // MuJoCo's stack, left mid-call
       throw;
     }
+    window_.close();
     block(0) = row, block(1) = left, block(2) = hold;
     if (ending == kHandBack) {
       copy_out(before_, warnings_before_, state, warnings);
@@ -340,7 +425,72 @@ class NativeLoop {
     copy_out(before_, warnings_before_, state, warnings);
   }
 
+  // Open the window until the next call back (see the top of this file), from inside solve()
+  // after a fast solve step at time t [s]. kernel(sampling, tau, phase, state, walk, stance,
+  // warm) is the fast step's kernel, returning (code, predicted power [W]), 0 accepted;
+  // `args` = (sampling, phase, state, walk, stance), passed as they are; warm: the two
+  // warm-step arguments (guessing the first of the pair, the second); side: which one the next
+  // solve starts from (0 or 1); tau: the kernel's applied torque (18,), copied into tau_kept at
+  // each acceptance; phase_span (2,): the phase's start and end [s]; stance_span (3,): the
+  // mask's start, end and swing duration [s]; early, late: whether the mask holds before and
+  // after the swing ends.
+  void arm(nb::callable kernel, nb::tuple args, nb::tuple warm, int side, Vec tau, Vec tau_kept,
+           Vec phase_span, Vec stance_span, bool early, bool late) {
+    if (args.size() != 5 || warm.size() != 2) {
+      throw std::invalid_argument("arm: args must hold 5 items and warm 2");
+    }
+    if (side < 0 || side > 1) throw std::invalid_argument("arm: side must be 0 or 1");
+    if (tau.shape(0) != kJoints || tau_kept.shape(0) != kJoints) {
+      throw std::invalid_argument("arm: tau and tau_kept must be (18,)");
+    }
+    if (phase_span.shape(0) != 2 || stance_span.shape(0) != 3) {
+      throw std::invalid_argument("arm: phase_span must be (2,) and stance_span (3,)");
+    }
+    Window& w = window_;
+    w.kernel = kernel;
+    w.sampling = args[0], w.phase = args[1], w.state = args[2], w.walk = args[3];
+    w.stance = args[4];
+    for (int i = 0; i < 2; ++i) w.warm[i] = warm[i];
+    w.side = side;
+    w.tau = tau, w.tau_kept = tau_kept;
+    w.phase_start = phase_span(0), w.phase_end = phase_span(1);
+    w.start = stance_span(0), w.end = stance_span(1), w.swing = stance_span(2);
+    w.early = early, w.late = late;
+    w.accepted = 0;
+    w.armed = true;
+  }
+
+  // What the window kept since the walker last asked: (solves accepted, the active set the
+  // next one starts from (0 or 1, as arm's side), the last one's time [s], predicted power
+  // [W] and wall time [s]); its count then starts again from zero.
+  nb::tuple window() {
+    Window& w = window_;
+    nb::tuple out = nb::make_tuple(w.accepted, w.side, w.last_t, w.predicted, w.seconds);
+    w.accepted = 0;
+    return out;
+  }
+
  private:
+  // One fast solve step of the window at time t [s]: whether the kernel accepted it (then
+  // ctrl and the block's controls are written, and the window keeps what the walker would).
+  bool window_solve(double t) {
+    Window& w = window_;
+    auto begin = std::chrono::steady_clock::now();
+    nb::object result = w.kernel(w.sampling, t - w.phase_start, w.phase, w.state, w.walk,
+                                 w.stance, w.warm[w.side]);
+    auto pair = nb::cast<nb::tuple>(result);
+    if (pair.size() != 2) throw std::invalid_argument("arm: kernel must return (code, power)");
+    if (nb::cast<int64_t>(pair[0]) != 0) return false;
+    std::memcpy(w.tau_kept.data(), w.tau.data(), sizeof(double) * kJoints);
+    w.predicted = nb::cast<double>(pair[1]);
+    w.side = 1 - w.side;
+    w.last_t = t;
+    w.accepted += 1;
+    std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - begin;
+    w.seconds = elapsed.count();
+    return true;
+  }
+
   static void copy_out(const std::vector<double>& from, const std::vector<int>& from_warnings,
                        Vec& state, Warnings& warnings) {
     std::memcpy(state.data(), from.data(), sizeof(double) * from.size());
@@ -516,6 +666,7 @@ class NativeLoop {
   int state_size_ = 0;
   std::vector<double> before_, last_;
   std::vector<int> warnings_before_, warnings_last_;
+  Window window_;
 };
 
 NB_MODULE(_native, m) {
@@ -545,5 +696,9 @@ NB_MODULE(_native, m) {
            array("block"), array("steps"), array("meter"), array("counts"), array("reply"),
            array("samples"), array("stance"), array("anchors"), nb::arg("dt"),
            nb::arg("slip_every"), nb::arg("solve"))
-      .def("before", &NativeLoop::before, array("state"), array("warnings"));
+      .def("before", &NativeLoop::before, array("state"), array("warnings"))
+      .def("arm", &NativeLoop::arm, nb::arg("kernel"), nb::arg("args"), nb::arg("warm"),
+           nb::arg("side"), array("tau"), array("tau_kept"), array("phase_span"),
+           array("stance_span"), nb::arg("early"), nb::arg("late"))
+      .def("window", &NativeLoop::window);
 }

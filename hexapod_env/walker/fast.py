@@ -333,6 +333,9 @@ class FastSolve:
         self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
         self._phase = (None, 0.0, 0.0, False)  # the last phase met (:meth:`_plain_phase`)
         self._modulated = (None, 0.0, 0.0)  # the last phase sampled under a modulation
+        self._sampled = None  # (sampling, packed phase) of the last plain solve step
+        self.tau_kept = np.zeros(robot.N_JOINTS)
+        """The applied torque [N·m] of the last step the compiled loop's window accepted."""
         self._objective = (self.warm.objective, self.warm.measured)
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
@@ -387,10 +390,13 @@ class FastSolve:
                 phase = self._phase = self._plain_phase(t)
             if phase[0] is None:
                 return False
+            sampling = PLAIN
             if phase[3]:  # a tilting phase or a separate height law: the general sample
                 self.arena["modulation"][:] = IDENTITY
-                return self._run(MODULATED, t - phase[1], phase[0], entry, side)
-            return self._run(PLAIN, t - phase[1], phase[0], entry, side)
+                sampling = MODULATED
+            self._sampled = (sampling, phase[0])
+            return self._run(sampling, t - phase[1], phase[0], entry, side)
+        self._sampled = None
         self._write_plan(plan)
         return self._run(GIVEN, 0.0, self._no_phase, entry, side)
 
@@ -407,6 +413,7 @@ class FastSolve:
         entry, side = self._warm(stance)
         if side is None:
             return False
+        self._sampled = None
         phase = self._modulated
         if not phase[1] <= tau < phase[2]:
             arrays = phase_arrays(self.walker.planner, tau)
@@ -438,6 +445,35 @@ class FastSolve:
         self._accept(entry.key, new_side, self._tau.copy())
         self.last = (entry, predicted, time.perf_counter() - begin)
         return True
+
+    def window(self) -> tuple | None:
+        """What the compiled loop needs to run this step's next solves itself, right after
+        an accepted :meth:`solve` of the planner's own phase (``_native.cpp``'s ``arm``):
+        ``(kernel, args, warm, side, tau, phase span)``: :func:`solve_kernel`; its arguments
+        but ``tau`` and the warm ones; the warm arguments guessing the first and the second
+        of the stance set's pair of active-set buffers; which one the guess is now; the
+        kernel's applied torque (18,); the phase's (start, end) [s]. None after any other
+        step (a given or modulated plan), or where the guess is not one of the pair."""
+        if self._sampled is None or self.last is None:
+            return None
+        entry = self.last[0]
+        first, second = entry.sides
+        guess = self._guess(entry.key)
+        if guess is not first and guess is not second:
+            return None
+        sampling, packed = self._sampled
+        warm = ((first, second, *self._objective), (second, first, *self._objective))
+        args = (sampling, packed, self._state, self._walk, entry.arenas)
+        span = np.array(self._phase[1:3], dtype=float)
+        return solve_kernel, args, warm, int(guess is second), self._tau, span
+
+    def take_window(self, side: int, steps: int, predicted: float, seconds: float) -> None:
+        """Record the last of ``steps`` solves the compiled loop's window accepted, on the
+        entry of the last step here: its new active set (``side``: the first or the second
+        of the pair), :attr:`tau_kept`, its predicted power [W] and wall time [s]."""
+        entry = self.last[0]
+        self._accept(entry.key, entry.sides[side], self.tau_kept.copy(), steps)
+        self.last = (entry, predicted, seconds)
 
     def replan(self) -> None:
         """Forget the phases last met (the plan may have changed)."""

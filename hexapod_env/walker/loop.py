@@ -231,6 +231,7 @@ class Walker:
         self._q_ref = self._q_refs[max(self._block_row - 1, 0)]
         # The compiled loop: with the fast solve step, its copy of the model made now.
         self._native = None
+        self._window_stance = None  # the stance mask of the compiled loop's open window
         if self._fast is not None and self.traces is None and self.config.native:
             self._native = NativeLoop(self)
 
@@ -400,6 +401,7 @@ class Walker:
             )
         finally:  # however the run ended, the walker takes the steps it ran
             self._fast.use()
+            self._take_window()
             self._take_native_position()
             self.max_slip = float(native.samples[0])
             self.max_tracking_error = float(native.samples[1])
@@ -410,13 +412,16 @@ class Walker:
             self._stop_on(code, reset)
         return done
 
-    def _native_solve(self, t: float, left: int) -> int:
+    def _native_solve(self, t: float, left: int, refused: bool) -> int:
         """The compiled loop's question at a step whose stance it does not know, after
         ``mj_step1`` at time ``t`` [s] with ``left`` steps left in the block: a held step
         (:data:`HELD`), a fast solve step (:data:`SOLVED`, its controls written), a step
         solved here through the reference path on the walker's own MjData
         (:data:`SOLVED_IN_PYTHON`, its status counted), each with the reply the loop reads,
-        or :data:`HAND_BACK` at a new stance set (Python runs that step)."""
+        or :data:`HAND_BACK` at a new stance set (Python runs that step). ``refused``: the
+        loop's window (:meth:`_open_window`) ran the fast step on this step, and it refused.
+        """
+        self._take_window()
         stance, native = self.stance_mask(t), self._native
         reply = native.reply
         if left > 0 and stance is self._block_stance:
@@ -427,12 +432,14 @@ class Walker:
         ):
             return HAND_BACK
         same = stance is self._block_stance  # native.stance holds the block's mask
-        if self._fast_solve(t, stance):
+        if not refused and self._fast_solve(t, stance):
             if not same:
                 native.stance[:] = stance
             n = self.config.qp_every
             reply[0], reply[1], reply[3] = 1, n - 1, 0
             reply[2] = self._held_steps(t, n - 1, stance)
+            if self.modulator is None:
+                self._open_window(stance)
             return SOLVED
         # The reference solve, on the walker's MjData brought to this step's mj_step1, and
         # the walker brought to the loop's step and block position.
@@ -448,6 +455,43 @@ class Walker:
         row, left, stop = self._block_row, self._block_left, bool(self.stop_reason)
         reply[:] = row, left, 0 if stop else self._held_steps(t, left, stance), stop
         return SOLVED_IN_PYTHON
+
+    def _open_window(self, stance: np.ndarray) -> None:
+        """Let the compiled loop answer the next solve steps itself while the planner's
+        stance mask stays ``stance`` and its phase the one just sampled (after an accepted
+        fast step of the planner's own plan; ``_native.cpp``'s ``arm``): the same kernel on
+        the same arrays, the walker's bookkeeping of its accepted steps taken afterwards
+        (:meth:`_take_window`)."""
+        span, window = self.planner.stance_window(stance), self._fast.window()
+        if span is None or window is None:
+            return
+        kernel, args, warm, side, tau, phase_span = window
+        start, end, swing, early, late = span
+        self._native.loop.arm(
+            kernel,
+            args,
+            warm,
+            side,
+            tau,
+            self._fast.tau_kept,
+            phase_span,
+            np.array((start, end, swing), dtype=float),
+            early,
+            late,
+        )
+        self._window_stance = stance
+
+    def _take_window(self) -> None:
+        """Take what the compiled loop's window kept of the solves it accepted since last
+        asked, as :meth:`_fast_solve` would have kept it after each: the controller's warm
+        start and held torque, the last output's arrays and the block's plan sample."""
+        if self._window_stance is None:
+            return
+        steps, side, t, predicted, seconds = self._native.loop.window()
+        if steps:
+            self._fast.take_window(side, steps, predicted, seconds)
+            self._start_block(self._window_stance, self.config.qp_every, None, t)
+        self._window_stance = None
 
     def _take_native_position(self) -> None:
         """Bring the walker to the compiled loop's step count and block position, and take

@@ -4,6 +4,7 @@ fatal errors."""
 
 import copy
 import pickle
+import sys
 
 import gymnasium as gym
 import mujoco
@@ -16,6 +17,7 @@ from hexapod_env.model import robot
 from hexapod_env.model.terrain import Course
 from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig, native
+from hexapod_env.walker import fast as fast_module
 from hexapod_env.walker.fast import FastSolve
 from hexapod_env.walker.loop import Walker as LoopWalker
 
@@ -218,28 +220,28 @@ def test_a_plan_out_of_reach_halts_both_loops_on_the_same_step(python_steps):
 
 
 @pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
-def test_an_exception_in_a_solve_leaves_both_loops_able_to_walk_on(
-    monkeypatch, python_steps, error
-):
-    """An exception from the fast solve step's 40th call (a bug, or Ctrl-C) reaches the
-    caller from either loop; the walker keeps the steps run before it (its meter's clock is
-    MuJoCo's), and walks on from there as the Python loop does."""
-    inner = FastSolve.solve
+def test_an_exception_in_a_solve_leaves_both_loops_able_to_walk_on(monkeypatch, error):
+    """An exception from the fast solve kernel's 40th call (a bug, or Ctrl-C) reaches the
+    caller from either loop, in the compiled one from a call its window made itself; the
+    walker keeps the steps run before it (its meter's clock is MuJoCo's), and walks on from
+    there as the Python loop does."""
+    inner = fast_module.solve_kernel
     walks = []
     for native_loop in (True, False):
-        calls = []
+        callers = []
 
-        def failing(self, *args, calls=calls):
-            calls.append(args[0])
-            if len(calls) == 40:
+        def failing(*args, callers=callers):
+            callers.append(sys._getframe(1).f_code.co_name)
+            if len(callers) == 40:
                 raise error("injected")
-            return inner(self, *args)
+            return inner(*args)
 
-        monkeypatch.setattr(FastSolve, "solve", failing)
+        monkeypatch.setattr(fast_module, "solve_kernel", failing)
         walker = _walker(native_loop, 4)
         with pytest.raises(error, match="injected"):
             walker.advance(400)
-        assert native_loop != (calls[-1] in python_steps)  # raised in the compiled loop
+        # The compiled loop's window calls the kernel from C++, under NativeLoop.run.
+        assert callers[-1] == ("run" if native_loop else "_run")
         assert walker.meter.accumulator[1] == walker.data.time > 0.0
         assert walker._steps == round(walker.data.time / walker.dt)
         assert not walker.stop_reason
