@@ -18,7 +18,6 @@ from hexapod_env.model.terrain import Course
 from hexapod_env.planner import BodyOffset, PlannerConfig
 from hexapod_env.walker import Walker, WalkerConfig, native
 from hexapod_env.walker import fast as fast_module
-from hexapod_env.walker.fast import FastSolve
 from hexapod_env.walker.loop import Walker as LoopWalker
 
 HILL = Course.from_list([(1.0, 12.0), (1.0, -12.0)], start=0.8)
