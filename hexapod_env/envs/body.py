@@ -17,6 +17,7 @@ from hexapod_env.planner.offsets import (
     MODULATION_SIZE,
     blended_modulation,
     from_modulation,
+    modulation_at,
 )
 
 BODY_ACTIONS = (
@@ -47,6 +48,7 @@ class TrajectoryModulator:
         self._values = np.empty((3, 4))  # (value, rate, acceleration) of the four quantities
         self._blended = np.empty(MODULATION_SIZE)  # the same as a modulation
         self._scratch = np.empty(MODULATION_SIZE)
+        self._kernel_values = np.empty((3, 4))  # compiled_modulation's blend, apart
         self.reset()
 
     def reset(self) -> None:
@@ -62,6 +64,7 @@ class TrajectoryModulator:
         copy.__dict__.update(self.__dict__)
         copy._values, copy._blended = self._values.copy(), self._blended.copy()
         copy._scratch = self._scratch.copy()
+        copy._kernel_values = self._kernel_values.copy()
         return copy
 
     def _blend(self, t: float) -> float:
@@ -111,6 +114,16 @@ class TrajectoryModulator:
         tau = self._blend(t)
         out[:] = self._blended
         return tau
+
+    def compiled_modulation(self) -> tuple:
+        """:meth:`modulation` as a compiled call, for callers that step without Python
+        between the targets (the walker's compiled loop): ``(kernel, args)`` with
+        ``kernel(t, args, out)`` writing into ``out`` (11,) what :meth:`modulation` writes
+        at time ``t`` [s] and returning τ(t) [s]
+        (:func:`~hexapod_env.planner.offsets.modulation_at`). Valid until the next
+        :meth:`set_target` or :meth:`reset`; it leaves this modulator's own blend alone."""
+        args = (ACTION_PERIOD, self._clock, self._start, self._delta, self._kernel_values)
+        return modulation_at, args
 
     def in_reach(self, planner, t: float) -> bool:
         """Whether :meth:`sample` at real time ``t`` [s] succeeds, its targets in reach and

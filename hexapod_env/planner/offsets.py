@@ -165,3 +165,12 @@ def blended_modulation(t, period, clock, start, delta, values, out) -> float:
         for row in range(3):
             out[2 + 3 * k + row] = values[row, column]
     return tau
+
+
+@kernel
+def modulation_at(t, blend_args, out) -> float:
+    """:func:`blended_modulation` at time ``t`` [s] with its blend's arguments in one tuple
+    ``blend_args`` = (period [s], clock, start, delta, values), for a caller that holds them
+    as one object (the walker's compiled loop); returns τ(t) [s]."""
+    period, clock, start, delta, values = blend_args
+    return blended_modulation(t, period, clock, start, delta, values, out)

@@ -29,6 +29,7 @@
 #include <cstring>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -53,6 +54,7 @@ using Bytes = nb::ndarray<uint8_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 using Table = nb::ndarray<int64_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
 
 constexpr int kJoints = 18;
+constexpr int kModulation = 11;  // hexapod_env.planner.offsets.MODULATION_SIZE
 constexpr int kLegs = 6;
 constexpr int kStateSpec = mjSTATE_INTEGRATION;
 // Codes of state_check (hexapod_env/walker/config.py: DIVERGED, FELL, WARNED).
@@ -179,24 +181,43 @@ struct Window {
   nb::object warm[2];
   int side = 0;
   Vec tau, tau_kept;  // the kernel's applied torque (18,), and its copy at each acceptance
+  // A modulated plan's clock: clock(t, clock_args, out) writes the modulation at time t [s]
+  // into out (11,) and returns planner time [s]; none: planner time is time. The solve
+  // steps' modulation goes into `modulation` (the kernel's), copied into modulation_kept at
+  // each acceptance; the stance tests' into `scratch`.
+  nb::object clock, clock_args, modulation_out, scratch;
+  std::optional<Vec> modulation, modulation_kept;
   // Since the walker last took them: solves accepted, and the last one's time [s],
   // predicted power [W] and wall time [s].
   int64_t accepted = 0;
-  double last_t = 0.0, predicted = 0.0, seconds = 0.0;
+  double last_t = 0.0, last_tau = 0.0, predicted = 0.0, seconds = 0.0;
 
   // Close the window and drop its references (its state arguments hold the loop's ctrl view,
   // whose owner is the loop: kept, they would keep the loop alive).
   void close() {
     armed = false;
     kernel = sampling = phase = state = walk = stance = nb::object();
+    clock = clock_args = modulation_out = scratch = nb::object();
     warm[0] = warm[1] = nb::object();
     tau = tau_kept = Vec();
+    modulation.reset(), modulation_kept.reset();
   }
 
-  // Walker.keeps_stance at time t [s] for the block's mask.
-  bool keeps(double t) const {
-    if (!(start <= t && t < end)) return false;
-    return t - start < swing ? early : late;
+  // Planner time [s] at time t [s], the modulation written into out.
+  double planner_time(double t, const nb::object& out) const {
+    if (!clock.is_valid()) return t;
+    nb::object tau = clock(t, clock_args, out);
+    double value;
+    if (!nb::try_cast<double>(tau, value, false)) {
+      throw std::invalid_argument("arm: the clock must return planner time [s] as a float");
+    }
+    return value;
+  }
+
+  // Planner.keeps_stance at planner time tau [s] for the block's mask.
+  bool keeps(double tau) const {
+    if (!(start <= tau && tau < end)) return false;
+    return tau - start < swing ? early : late;
   }
 
   // Walker._held_steps: how many of the (at most `limit`) steps after the one at t [s] keep
@@ -205,11 +226,11 @@ struct Window {
     if (limit <= 0) return limit;
     double last = t;
     for (int64_t i = 0; i < limit; ++i) last += dt;  // as MuJoCo's clock advances
-    if (keeps(last)) return limit;
+    if (keeps(planner_time(last, scratch))) return limit;
     double x = t;
     for (int64_t i = 0; i < limit; ++i) {
       x += dt;
-      if (!keeps(x)) return i;
+      if (!keeps(planner_time(x, scratch))) return i;
     }
     return limit;
   }
@@ -306,6 +327,7 @@ class NativeLoop {
       throw std::invalid_argument("block, steps, meter, counts, reply, samples, stance or anchors");
     }
     if (slip_every < 1) throw std::invalid_argument("slip_every must be >= 1");
+    window_.close();  // a run starts with the window closed: solve() opens it
     ErrorScope scope;
     mj_setState(model_.get(), data_.get(), state.data(), kStateSpec);
     for (int w = 0; w < mjNWARNING; ++w) {
@@ -336,12 +358,17 @@ class NativeLoop {
           write_solve_state();
           int answer = -1;
           bool refused = false;
-          if (window_.armed && window_.keeps(t_before)) {  // answered here, as the walker would
+          double tau = 0.0;
+          if (window_.armed) {
+            tau = window_.planner_time(t_before,
+                                       left > 0 ? window_.scratch : window_.modulation_out);
+          }
+          if (window_.armed && window_.keeps(tau)) {  // answered here, as the walker would
             if (left > 0) {
               answer = kHeld;
               reply(2) = window_.held(t_before, left - 1, dt);
-            } else if (window_.phase_start <= t_before && t_before < window_.phase_end) {
-              if (window_solve(t_before)) {
+            } else if (window_.phase_start <= tau && tau < window_.phase_end) {
+              if (window_solve(t_before, tau)) {
                 answer = kSolved;
                 int64_t n_block = static_cast<int64_t>(controls_.shape(0));
                 reply(0) = 1, reply(1) = n_block - 1, reply(3) = 0;
@@ -426,16 +453,20 @@ class NativeLoop {
   }
 
   // Open the window until the next call back (see the top of this file), from inside solve()
-  // after a fast solve step at time t [s]. kernel(sampling, tau, phase, state, walk, stance,
+  // after a fast solve step. kernel(sampling, tau, phase, state, walk, stance,
   // warm) is the fast step's kernel, returning (code, predicted power [W]), 0 accepted;
   // `args` = (sampling, phase, state, walk, stance), passed as they are; warm: the two
   // warm-step arguments (guessing the first of the pair, the second); side: which one the next
   // solve starts from (0 or 1); tau: the kernel's applied torque (18,), copied into tau_kept at
   // each acceptance; phase_span (2,): the phase's start and end [s]; stance_span (3,): the
   // mask's start, end and swing duration [s]; early, late: whether the mask holds before and
-  // after the swing ends.
+  // after the swing ends (spans in planner time). A modulated plan's clock (Window::clock)
+  // comes with its clock_args and three (11,) arrays: the kernel's modulation, its copy at
+  // each acceptance and a scratch one.
   void arm(nb::callable kernel, nb::tuple args, nb::tuple warm, int side, Vec tau, Vec tau_kept,
-           Vec phase_span, Vec stance_span, bool early, bool late) {
+           Vec phase_span, Vec stance_span, bool early, bool late, nb::object clock,
+           nb::object clock_args, nb::object modulation, nb::object modulation_kept,
+           nb::object scratch) {
     if (args.size() != 5 || warm.size() != 2) {
       throw std::invalid_argument("arm: args must hold 5 items and warm 2");
     }
@@ -445,6 +476,19 @@ class NativeLoop {
     }
     if (phase_span.shape(0) != 2 || stance_span.shape(0) != 3) {
       throw std::invalid_argument("arm: phase_span must be (2,) and stance_span (3,)");
+    }
+    bool clocked = !clock.is_none();
+    std::optional<Vec> modulations[3];
+    if (clocked) {  // each a float64 array of 11 as it is, not a converted copy
+      nb::object given[3] = {modulation, modulation_kept, scratch};
+      for (int i = 0; i < 3; ++i) {
+        Vec v;
+        if (!nb::try_cast<Vec>(given[i], v, false) || v.shape(0) != kModulation) {
+          throw std::invalid_argument("arm: a clock needs modulation, modulation_kept and "
+                                      "scratch, each a float64 array (11,)");
+        }
+        modulations[i] = v;
+      }
     }
     Window& w = window_;
     w.kernel = kernel;
@@ -456,35 +500,51 @@ class NativeLoop {
     w.phase_start = phase_span(0), w.phase_end = phase_span(1);
     w.start = stance_span(0), w.end = stance_span(1), w.swing = stance_span(2);
     w.early = early, w.late = late;
+    w.clock = clocked ? clock : nb::object();
+    w.clock_args = clock_args;
+    if (clocked) {
+      w.modulation = modulations[0], w.modulation_kept = modulations[1];
+      w.modulation_out = modulation, w.scratch = scratch;
+    }
     w.accepted = 0;
     w.armed = true;
   }
 
   // What the window kept since the walker last asked: (solves accepted, the active set the
-  // next one starts from (0 or 1, as arm's side), the last one's time [s], predicted power
-  // [W] and wall time [s]); its count then starts again from zero.
+  // next one starts from (0 or 1, as arm's side), the last one's time and planner time [s],
+  // predicted power [W] and wall time [s]); its count then starts again from zero.
   nb::tuple window() {
     Window& w = window_;
-    nb::tuple out = nb::make_tuple(w.accepted, w.side, w.last_t, w.predicted, w.seconds);
+    nb::tuple out =
+        nb::make_tuple(w.accepted, w.side, w.last_t, w.last_tau, w.predicted, w.seconds);
     w.accepted = 0;
     return out;
   }
 
  private:
-  // One fast solve step of the window at time t [s]: whether the kernel accepted it (then
-  // ctrl and the block's controls are written, and the window keeps what the walker would).
-  bool window_solve(double t) {
+  // One fast solve step of the window at time t [s], planner time tau [s]: whether the
+  // kernel accepted it (then ctrl and the block's controls are written, and the window keeps
+  // what the walker would).
+  bool window_solve(double t, double tau) {
     Window& w = window_;
     auto begin = std::chrono::steady_clock::now();
-    nb::object result = w.kernel(w.sampling, t - w.phase_start, w.phase, w.state, w.walk,
+    nb::object result = w.kernel(w.sampling, tau - w.phase_start, w.phase, w.state, w.walk,
                                  w.stance, w.warm[w.side]);
-    auto pair = nb::cast<nb::tuple>(result);
-    if (pair.size() != 2) throw std::invalid_argument("arm: kernel must return (code, power)");
-    if (nb::cast<int64_t>(pair[0]) != 0) return false;
+    int64_t code;
+    double predicted;
+    if (!nb::isinstance<nb::tuple>(result) || nb::len(result) != 2 ||
+        !nb::try_cast<int64_t>(result[0], code, false) ||
+        !nb::try_cast<double>(result[1], predicted, false)) {
+      throw std::invalid_argument("arm: the kernel must return (code, predicted power [W])");
+    }
+    if (code != 0) return false;
     std::memcpy(w.tau_kept.data(), w.tau.data(), sizeof(double) * kJoints);
-    w.predicted = nb::cast<double>(pair[1]);
+    if (w.clock.is_valid()) {
+      std::memcpy(w.modulation_kept->data(), w.modulation->data(), sizeof(double) * kModulation);
+    }
+    w.predicted = predicted;
     w.side = 1 - w.side;
-    w.last_t = t;
+    w.last_t = t, w.last_tau = tau;
     w.accepted += 1;
     std::chrono::duration<double> elapsed = std::chrono::steady_clock::now() - begin;
     w.seconds = elapsed.count();
@@ -699,6 +759,8 @@ NB_MODULE(_native, m) {
       .def("before", &NativeLoop::before, array("state"), array("warnings"))
       .def("arm", &NativeLoop::arm, nb::arg("kernel"), nb::arg("args"), nb::arg("warm"),
            nb::arg("side"), array("tau"), array("tau_kept"), array("phase_span"),
-           array("stance_span"), nb::arg("early"), nb::arg("late"))
+           array("stance_span"), nb::arg("early"), nb::arg("late"), nb::arg("clock").none() = nb::none(),
+           nb::arg("clock_args").none() = nb::none(), nb::arg("modulation").none() = nb::none(),
+           nb::arg("modulation_kept").none() = nb::none(), nb::arg("scratch").none() = nb::none())
       .def("window", &NativeLoop::window);
 }

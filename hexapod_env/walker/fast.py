@@ -333,9 +333,13 @@ class FastSolve:
         self._mask, self._entry = None, None  # the stance mask of the last solve, its entry
         self._phase = (None, 0.0, 0.0, False)  # the last phase met (:meth:`_plain_phase`)
         self._modulated = (None, 0.0, 0.0)  # the last phase sampled under a modulation
-        self._sampled = None  # (sampling, packed phase) of the last plain solve step
+        self._sampled = None  # (sampling, packed phase, its start, end) of the last sample
         self.tau_kept = np.zeros(robot.N_JOINTS)
         """The applied torque [N·m] of the last step the compiled loop's window accepted."""
+        self.modulation_kept = np.zeros(MODULATION_SIZE)
+        """The modulation of that step, under a modulator (the window writes it)."""
+        self.scratch = np.zeros(MODULATION_SIZE)
+        """A modulation the window's stance tests write (never read)."""
         self._objective = (self.warm.objective, self.warm.measured)
         self.last = None
         """(entry, predicted power [W], solve time [s]) of the last accepted step."""
@@ -394,7 +398,7 @@ class FastSolve:
             if phase[3]:  # a tilting phase or a separate height law: the general sample
                 self.arena["modulation"][:] = IDENTITY
                 sampling = MODULATED
-            self._sampled = (sampling, phase[0])
+            self._sampled = (sampling, phase[0], phase[1], phase[2])
             return self._run(sampling, t - phase[1], phase[0], entry, side)
         self._sampled = None
         self._write_plan(plan)
@@ -413,13 +417,14 @@ class FastSolve:
         entry, side = self._warm(stance)
         if side is None:
             return False
-        self._sampled = None
         phase = self._modulated
         if not phase[1] <= tau < phase[2]:
             arrays = phase_arrays(self.walker.planner, tau)
             phase = self._modulated = (None, tau, tau) if arrays is None else arrays[:3]
         if phase[0] is None:
+            self._sampled = None
             return False
+        self._sampled = (MODULATED, phase[0], phase[1], phase[2])
         return self._run(MODULATED, tau - phase[1], phase[0], entry, side)
 
     def _run(self, sampling: int, tau: float, phase: tuple, entry, side) -> bool:
@@ -452,8 +457,10 @@ class FastSolve:
         ``(kernel, args, warm, side, tau, phase span)``: :func:`solve_kernel`; its arguments
         but ``tau`` and the warm ones; the warm arguments guessing the first and the second
         of the stance set's pair of active-set buffers; which one the guess is now; the
-        kernel's applied torque (18,); the phase's (start, end) [s]. None after any other
-        step (a given or modulated plan), or where the guess is not one of the pair."""
+        kernel's applied torque (18,); the phase's (start, end) [s] of planner time. The
+        same after :meth:`solve_modulated`, whose caller writes :attr:`modulation` before
+        each kernel call. None after a step of a given plan, or where the guess is not one
+        of the pair."""
         if self._sampled is None or self.last is None:
             return None
         entry = self.last[0]
@@ -461,10 +468,10 @@ class FastSolve:
         guess = self._guess(entry.key)
         if guess is not first and guess is not second:
             return None
-        sampling, packed = self._sampled
+        sampling, packed, start, end = self._sampled
         warm = ((first, second, *self._objective), (second, first, *self._objective))
         args = (sampling, packed, self._state, self._walk, entry.arenas)
-        span = np.array(self._phase[1:3], dtype=float)
+        span = np.array((start, end), dtype=float)
         return solve_kernel, args, warm, int(guess is second), self._tau, span
 
     def take_window(self, side: int, steps: int, predicted: float, seconds: float) -> None:

@@ -438,8 +438,7 @@ class Walker:
             n = self.config.qp_every
             reply[0], reply[1], reply[3] = 1, n - 1, 0
             reply[2] = self._held_steps(t, n - 1, stance)
-            if self.modulator is None:
-                self._open_window(stance)
+            self._open_window(stance)
             return SOLVED
         # The reference solve, on the walker's MjData brought to this step's mj_step1, and
         # the walker brought to the loop's step and block position.
@@ -457,12 +456,22 @@ class Walker:
         return SOLVED_IN_PYTHON
 
     def _open_window(self, stance: np.ndarray) -> None:
-        """Let the compiled loop answer the next solve steps itself while the planner's
-        stance mask stays ``stance`` and its phase the one just sampled (after an accepted
-        fast step of the planner's own plan; ``_native.cpp``'s ``arm``): the same kernel on
-        the same arrays, the walker's bookkeeping of its accepted steps taken afterwards
-        (:meth:`_take_window`)."""
-        span, window = self.planner.stance_window(stance), self._fast.window()
+        """Let the compiled loop answer the next solve steps itself while the plan's stance
+        mask stays ``stance`` and its phase the one just sampled (after an accepted fast
+        step; ``_native.cpp``'s ``arm``): the same kernel on the same arrays, the walker's
+        bookkeeping of its accepted steps taken afterwards (:meth:`_take_window`). Under a
+        modulator, only one whose clock runs forward and that has a compiled modulation
+        (:meth:`~hexapod_env.envs.body.TrajectoryModulator.compiled_modulation`)."""
+        modulator, fast = self.modulator, self._fast
+        clock = {}
+        if modulator is not None:
+            forward = getattr(modulator, "clock_runs_forward", False) is True
+            if not (forward and hasattr(modulator, "compiled_modulation")):
+                return
+            kernel, args = modulator.compiled_modulation()
+            clock = {"clock": kernel, "clock_args": args, "modulation": fast.modulation}
+            clock |= {"modulation_kept": fast.modulation_kept, "scratch": fast.scratch}
+        span, window = self.planner.stance_window(stance), fast.window()
         if span is None or window is None:
             return
         kernel, args, warm, side, tau, phase_span = window
@@ -473,11 +482,12 @@ class Walker:
             warm,
             side,
             tau,
-            self._fast.tau_kept,
+            fast.tau_kept,
             phase_span,
             np.array((start, end, swing), dtype=float),
             early,
             late,
+            **clock,
         )
         self._window_stance = stance
 
@@ -487,10 +497,12 @@ class Walker:
         start and held torque, the last output's arrays and the block's plan sample."""
         if self._window_stance is None:
             return
-        steps, side, t, predicted, seconds = self._native.loop.window()
+        steps, side, t, tau, predicted, seconds = self._native.loop.window()
         if steps:
-            self._fast.take_window(side, steps, predicted, seconds)
-            self._start_block(self._window_stance, self.config.qp_every, None, t)
+            fast = self._fast
+            fast.take_window(side, steps, predicted, seconds)
+            sample = t if self.modulator is None else (tau, fast.modulation_kept.copy())
+            self._start_block(self._window_stance, self.config.qp_every, None, sample)
         self._window_stance = None
 
     def _take_native_position(self) -> None:

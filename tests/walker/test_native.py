@@ -172,6 +172,68 @@ def test_the_compiled_loop_walks_as_the_python_loop(python_steps, qp_every, modu
     assert compiled_steps > 0.97 * sum(chunks)
 
 
+def _bookkeeping(walker: Walker) -> dict:
+    """What the walker keeps of its last solve steps, which the compiled loop's window hands
+    it afterwards (Walker._take_window)."""
+    out, plan, ctrl = walker.last_output, walker.last_plan, walker.controller
+    return {
+        "tau": out.tau,
+        "tau_opt": out.tau_opt,
+        "forces": out.forces,
+        "power": out.info.predicted_power,
+        "status": out.info.status,
+        "plan_q": plan.q,
+        "plan_qdd": plan.qdd,
+        "plan_body": plan.body_acceleration,
+        "held_torque": ctrl._last_tau,
+        "warm_hits": ctrl.backend.warm_hits,
+        **{f"guess {key}": side.copy() for key, side in ctrl.backend._sides.items()},
+    }
+
+
+@pytest.mark.parametrize("qp_every", [1, 4])
+@pytest.mark.parametrize("modulated", [False, True], ids=["plain", "body"])
+def test_the_compiled_loops_window_answers_the_solves_as_the_walker(
+    monkeypatch, qp_every, modulated
+):
+    """After a fast solve step the compiled loop answers the solve steps itself while the
+    stance mask and phase stay (its window): the walker is asked about once per advance (a
+    run starts with the window closed) and phase, besides the solves the fast step refuses
+    (solved through the reference path), and keeps what it would have kept of each solve (the last output and plan
+    sample, the controller's held torque, warm-step count and active sets), as the Python
+    loop does; under the body env's modulator too, with new targets between advances."""
+    calls, inner = [], LoopWalker._native_solve
+
+    def counted(self, *args):
+        answer = inner(self, *args)
+        calls.append(answer)
+        return answer
+
+    monkeypatch.setattr(LoopWalker, "_native_solve", counted)
+    targets = ([1.1, 0.01, 0.02, -0.01], [0.9, -0.01, -0.01, 0.02], [1.0, 0.0, 0.0, 0.0])
+    walks = []
+    for native_loop in (True, False):
+        calls.clear()
+        modulator = TrajectoryModulator() if modulated else None
+        walker = _walker(native_loop, qp_every, modulator)
+        digests = []
+        for values in targets * 4:
+            if modulator is not None:
+                modulator.set_target(walker.data.time, np.array(values))
+            assert walker.advance(100)
+            digests.append((_digest(walker), _bookkeeping(walker)))
+        walks.append(digests)
+        if native_loop:  # besides the steps solved through the reference path
+            asked = len(calls) - calls.count(native.SOLVED_IN_PYTHON)
+            assert 0 < asked < 3 * len(targets * 4)  # of 1,200 steps
+            assert walker.controller.backend.warm_hits > 0.9 * 1200 / qp_every
+    for (a, book_a), (b, book_b) in zip(*walks, strict=True):
+        _assert_same(a, b)
+        assert book_a.keys() == book_b.keys()
+        for key, value in book_a.items():
+            np.testing.assert_array_equal(value, book_b[key], err_msg=key)
+
+
 @pytest.mark.parametrize(
     "planner",
     [
@@ -442,3 +504,67 @@ def test_the_loop_refuses_a_solve_state_that_does_not_fit_its_model():
     finally:
         walker._fast.state = good
     assert native.NativeLoop(walker).ctrl.shape == (robot.N_JOINTS,)
+
+
+def test_the_loops_window_refuses_arguments_that_do_not_fit():
+    """``NativeLoop.arm`` checks what it keeps before any run uses it: the tuples' lengths,
+    the active-set choice, the torque buffers and spans, and a modulated plan's three
+    modulation arrays (each float64 of 11, not converted); a ValueError names them."""
+    walker = _walker(True, 4)
+    loop = walker._native.loop
+    tau, span2, span3 = np.zeros(robot.N_JOINTS), np.zeros(2), np.zeros(3)
+    args, warm = (0, 1, 2, 3, 4), (None, None)
+
+    def arm(**changes):
+        given = {"kernel": print, "args": args, "warm": warm, "side": 0, "tau": tau}
+        given |= {"tau_kept": tau.copy(), "phase_span": span2, "stance_span": span3}
+        given |= {"early": True, "late": False}
+        loop.arm(**(given | changes))
+
+    with pytest.raises(ValueError, match="args must hold 5 items and warm 2"):
+        arm(args=args[:4])
+    with pytest.raises(ValueError, match="args must hold 5 items and warm 2"):
+        arm(warm=(None,) * 3)
+    with pytest.raises(ValueError, match="side must be 0 or 1"):
+        arm(side=2)
+    with pytest.raises(ValueError, match=r"tau and tau_kept must be \(18,\)"):
+        arm(tau_kept=np.zeros(17))
+    with pytest.raises(ValueError, match=r"phase_span must be \(2,\) and stance_span \(3,\)"):
+        arm(stance_span=np.zeros(2))
+    good = np.zeros(11)
+    clock = {"clock": print, "clock_args": (), "modulation": good, "modulation_kept": good}
+    for scratch in (None, np.zeros(10), np.zeros(11, dtype=np.float32), [0.0] * 11):
+        with pytest.raises(ValueError, match="a clock needs modulation, modulation_kept and"):
+            arm(**clock, scratch=scratch)
+    arm(**clock, scratch=np.zeros(11))  # accepted; the next run closes it unused
+    walker.advance(10)
+
+
+def test_a_window_whose_kernel_or_clock_answers_nonsense_raises():
+    """The window calls the kernel and clock it was given and checks their answers: a
+    ValueError naming what they must return reaches the caller of ``advance``, and the
+    walker walks on (as any exception in a solve: see the test above)."""
+    walker = _walker(True, 1, TrajectoryModulator())
+    inner = walker._open_window
+
+    def nonsense(stance, kind):
+        inner(stance)
+        if walker._window_stance is not None:  # opened: again, with a broken kernel or clock
+            kernel, args, warm, side, tau, span = walker._fast.window()
+            window = {"kernel": kernel, "args": args, "warm": warm, "side": side, "tau": tau}
+            window |= {"tau_kept": walker._fast.tau_kept, "phase_span": span}
+            window |= {"stance_span": np.array(walker.planner.stance_window(stance)[:3])}
+            window |= {"early": True, "late": False}
+            clock, clock_args = walker.modulator.compiled_modulation()
+            fast = walker._fast
+            window |= {"clock": clock, "clock_args": clock_args, "modulation": fast.modulation}
+            window |= {"modulation_kept": fast.modulation_kept, "scratch": fast.scratch}
+            window[kind] = lambda *args: "nonsense"
+            walker._native.loop.arm(**window)
+
+    for kind, message in (("kernel", "the kernel must return"), ("clock", "the clock must")):
+        walker._open_window = lambda stance, kind=kind: nonsense(stance, kind)
+        with pytest.raises(ValueError, match=message):
+            walker.advance(50)
+    walker._open_window = inner
+    assert walker.advance(50)
