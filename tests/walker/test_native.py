@@ -199,9 +199,10 @@ def test_the_compiled_loops_window_answers_the_solves_as_the_walker(
     """After a fast solve step the compiled loop answers the solve steps itself while the
     stance mask and phase stay (its window): the walker is asked about once per advance (a
     run starts with the window closed) and phase, besides the solves the fast step refuses
-    (solved through the reference path), and keeps what it would have kept of each solve (the last output and plan
-    sample, the controller's held torque, warm-step count and active sets), as the Python
-    loop does; under the body env's modulator too, with new targets between advances."""
+    (solved through the reference path), and keeps what it would have kept of each solve
+    (the last output and plan sample, the controller's held torque, warm-step count and
+    active sets), as the Python loop does; under the body env's modulator too, with new
+    targets between advances."""
     calls, inner = [], LoopWalker._native_solve
 
     def counted(self, *args):
