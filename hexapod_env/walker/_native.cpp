@@ -208,7 +208,7 @@ struct Window {
     if (!clock.is_valid()) return t;
     nb::object tau = clock(t, clock_args, out);
     double value;
-    if (!nb::try_cast<double>(tau, value, false)) {
+    if (!nb::try_cast<double>(tau, value)) {
       throw std::invalid_argument("arm: the clock must return planner time [s] as a float");
     }
     return value;
@@ -533,8 +533,7 @@ class NativeLoop {
     int64_t code;
     double predicted;
     if (!nb::isinstance<nb::tuple>(result) || nb::len(result) != 2 ||
-        !nb::try_cast<int64_t>(result[0], code, false) ||
-        !nb::try_cast<double>(result[1], predicted, false)) {
+        !nb::try_cast<int64_t>(result[0], code) || !nb::try_cast<double>(result[1], predicted)) {
       throw std::invalid_argument("arm: the kernel must return (code, predicted power [W])");
     }
     if (code != 0) return false;
