@@ -115,13 +115,18 @@ class TrajectoryModulator:
         out[:] = self._blended
         return tau
 
-    def compiled_modulation(self) -> tuple:
+    def compiled_modulation(self) -> tuple | None:
         """:meth:`modulation` as a compiled call, for callers that step without Python
         between the targets (the walker's compiled loop): ``(kernel, args)`` with
         ``kernel(t, args, out)`` writing into ``out`` (11,) what :meth:`modulation` writes
         at time ``t`` [s] and returning τ(t) [s]
         (:func:`~hexapod_env.planner.offsets.modulation_at`). Valid until the next
-        :meth:`set_target` or :meth:`reset`; it leaves this modulator's own blend alone."""
+        :meth:`set_target` or :meth:`reset`; it leaves this modulator's own blend alone.
+        None where a subclass or the instance replaces :meth:`modulation`,
+        :meth:`planner_time` or :meth:`stance_mask` (the kernel would not follow it)."""
+        for name in _COMPILED_METHODS:
+            if name in self.__dict__ or getattr(type(self), name) is not _COMPILED_METHODS[name]:
+                return None
         args = (ACTION_PERIOD, self._clock, self._start, self._delta, self._kernel_values)
         return modulation_at, args
 
@@ -136,6 +141,13 @@ class TrajectoryModulator:
         :meth:`modulation`)."""
         tau = self.modulation(t, self._scratch)
         return planner.sample(tau, *from_modulation(self._scratch))
+
+
+_COMPILED_METHODS = {
+    name: getattr(TrajectoryModulator, name)
+    for name in ("modulation", "planner_time", "stance_mask", "_blend")
+}
+"""The methods :meth:`TrajectoryModulator.compiled_modulation` compiles, as defined here."""
 
 
 class ElSpiderBodyEnv(ElSpiderBase):

@@ -164,6 +164,24 @@ double py_max(double a, double b) { return b > a ? b : a; }
 
 }  // namespace
 
+// A flag set for the lifetime of a scope (cleared however the scope ends).
+class Flag {
+ public:
+  explicit Flag(bool& flag) : flag_(flag) { flag_ = true; }
+  ~Flag() { flag_ = false; }
+  Flag(const Flag&) = delete;
+  Flag& operator=(const Flag&) = delete;
+
+ private:
+  bool& flag_;
+};
+
+// Whether two arrays share memory.
+bool overlap(const Vec& a, const Vec& b) {
+  const double *a0 = a.data(), *b0 = b.data();
+  return a0 < b0 + b.shape(0) && b0 < a0 + a.shape(0);
+}
+
 // ---------------------------------------------------------------------------- the window
 // The span over which the loop answers solve steps itself (NativeLoop::arm), and what it
 // keeps of the solves it accepted there (NativeLoop::window).
@@ -295,7 +313,8 @@ class NativeLoop {
   //
   // block (3,) int64: the block's next row, the steps left in it (Walker._block_left) and
   // how many of the next steps are known to keep its stance mask. A step with none of the
-  // last left calls solve(t [s], steps left in the block) after mj_step1, block then
+  // last left, which an open window (arm()) does not answer, calls solve(t [s], steps left
+  // in the block, whether the window's kernel refused this step) after mj_step1, block then
   // holding the loop's position in the block; it answers kSolved (a fast solve step, its
   // controls written into ctrl), kHeld (a held step after all), kSolvedInPython (the walker
   // solved the step and counted its status; its controls written into ctrl) or kHandBack
@@ -308,24 +327,33 @@ class NativeLoop {
   // stance (6,) bool and anchors (6, 3): the block's stance mask and the feet's touchdown
   // points, for the slip samples every slip_every steps.
   //
-  // Returns (steps run, how the run ended, state check code, clock reset). kDone: all n run;
+  // Returns (steps run, how the run ended, state check code, clock reset), also written into
+  // outcome (4,) int64 just before returning (its first item is -1 until then, so that a
+  // caller interrupted as the call returns still knows how it ended). kDone: all n run;
   // kEvent: the last step run stops the walk (a state check code, MuJoCo's reset of the
   // clock, or the walker's stop); kHandBack: the step after those run was handed back,
   // undone. `state` and `warnings` then hold the integration state and warnings before the
   // last step run with the controls it applied (kDone, kEvent), or before the step handed
   // back (kHandBack).
+  // A signal handler that raises (Ctrl-C's KeyboardInterrupt) is run before each step; its
+  // exception leaves the loop as any other, with the state before that step.
   nb::tuple run(int n, Vec state, Warnings warnings, Ints block, Ints steps, Vec meter,
                 Ints counts, Ints reply, Vec samples, Mask stance, Mat anchors, double dt,
-                int slip_every, nb::callable solve) {
+                int slip_every, nb::callable solve, Ints outcome) {
+    if (running_) throw std::invalid_argument("run: the loop is running (a call from inside it)");
     if (state.shape(0) != size_t(state_size_)) throw std::invalid_argument("state: wrong size");
     if (warnings.shape(0) != size_t(mjNWARNING) || warnings.shape(1) != 2) {
       throw std::invalid_argument("warnings must be (mjNWARNING, 2)");
     }
     if (block.shape(0) != 3 || steps.shape(0) != 1 || meter.shape(0) != 4 ||
         counts.shape(0) != 3 || reply.shape(0) != 4 || samples.shape(0) != 2 ||
-        stance.shape(0) != kLegs || anchors.shape(0) != kLegs || anchors.shape(1) != 3) {
-      throw std::invalid_argument("block, steps, meter, counts, reply, samples, stance or anchors");
+        stance.shape(0) != kLegs || anchors.shape(0) != kLegs || anchors.shape(1) != 3 ||
+        outcome.shape(0) != 4) {
+      throw std::invalid_argument(
+          "block, steps, meter, counts, reply, samples, stance, anchors or outcome");
     }
+    outcome(0) = -1;
+    Flag running(running_);
     if (slip_every < 1) throw std::invalid_argument("slip_every must be >= 1");
     window_.close();  // a run starts with the window closed: solve() opens it
     ErrorScope scope;
@@ -344,6 +372,7 @@ class NativeLoop {
       while (done < n) {
         double t_before = data_->time;
         save(before_, warnings_before_);
+        if (PyErr_CheckSignals() != 0) throw nb::python_error();  // before this step
         std::memcpy(qvel_before, data_->qvel + 6, sizeof(qvel_before));
         int counted = -1;  // 0: a solve, 1: a held step, -1: counted by the walker
         bool stop = false;
@@ -381,6 +410,7 @@ class NativeLoop {
           if (answer < 0) {
             window_.close();  // the walker may change what the window holds
             block(0) = row, block(1) = left, block(2) = hold;  // the walker may read it
+            Flag answering(in_callback_);
             answer = nb::cast<int>(solve(t_before, left, refused));
           }
           if (answer == kHeld) {
@@ -439,6 +469,7 @@ class NativeLoop {
     } else {
       copy_out(last_, warnings_last_, state, warnings);
     }
+    outcome(0) = done, outcome(1) = ending, outcome(2) = code, outcome(3) = clock_reset;
     return nb::make_tuple(done, ending, code, clock_reset);
   }
 
@@ -467,12 +498,15 @@ class NativeLoop {
            Vec phase_span, Vec stance_span, bool early, bool late, nb::object clock,
            nb::object clock_args, nb::object modulation, nb::object modulation_kept,
            nb::object scratch) {
+    if (!in_callback_) {
+      throw std::invalid_argument("arm: only from the solve callback of a running loop");
+    }
     if (args.size() != 5 || warm.size() != 2) {
       throw std::invalid_argument("arm: args must hold 5 items and warm 2");
     }
     if (side < 0 || side > 1) throw std::invalid_argument("arm: side must be 0 or 1");
-    if (tau.shape(0) != kJoints || tau_kept.shape(0) != kJoints) {
-      throw std::invalid_argument("arm: tau and tau_kept must be (18,)");
+    if (tau.shape(0) != kJoints || tau_kept.shape(0) != kJoints || overlap(tau, tau_kept)) {
+      throw std::invalid_argument("arm: tau and tau_kept must be (18,), apart");
     }
     if (phase_span.shape(0) != 2 || stance_span.shape(0) != 3) {
       throw std::invalid_argument("arm: phase_span must be (2,) and stance_span (3,)");
@@ -488,6 +522,9 @@ class NativeLoop {
                                       "scratch, each a float64 array (11,)");
         }
         modulations[i] = v;
+      }
+      if (overlap(*modulations[0], *modulations[1])) {
+        throw std::invalid_argument("arm: modulation and modulation_kept must lie apart");
       }
     }
     Window& w = window_;
@@ -514,6 +551,9 @@ class NativeLoop {
   // next one starts from (0 or 1, as arm's side), the last one's time and planner time [s],
   // predicted power [W] and wall time [s]); its count then starts again from zero.
   nb::tuple window() {
+    if (running_ && !in_callback_) {
+      throw std::invalid_argument("window: not from inside the loop's own steps");
+    }
     Window& w = window_;
     nb::tuple out =
         nb::make_tuple(w.accepted, w.side, w.last_t, w.last_tau, w.predicted, w.seconds);
@@ -530,6 +570,7 @@ class NativeLoop {
     auto begin = std::chrono::steady_clock::now();
     nb::object result = w.kernel(w.sampling, tau - w.phase_start, w.phase, w.state, w.walk,
                                  w.stance, w.warm[w.side]);
+    if (!w.armed) throw std::invalid_argument("arm: the window closed in its own kernel call");
     int64_t code;
     double predicted;
     if (!nb::isinstance<nb::tuple>(result) || nb::len(result) != 2 ||
@@ -726,6 +767,7 @@ class NativeLoop {
   std::vector<double> before_, last_;
   std::vector<int> warnings_before_, warnings_last_;
   Window window_;
+  bool running_ = false, in_callback_ = false;  // in run(); in its solve callback
 };
 
 NB_MODULE(_native, m) {
@@ -754,7 +796,7 @@ NB_MODULE(_native, m) {
       .def("run", &NativeLoop::run, nb::arg("n"), array("state"), array("warnings"),
            array("block"), array("steps"), array("meter"), array("counts"), array("reply"),
            array("samples"), array("stance"), array("anchors"), nb::arg("dt"),
-           nb::arg("slip_every"), nb::arg("solve"))
+           nb::arg("slip_every"), nb::arg("solve"), array("outcome"))
       .def("before", &NativeLoop::before, array("state"), array("warnings"))
       .def("arm", &NativeLoop::arm, nb::arg("kernel"), nb::arg("args"), nb::arg("warm"),
            nb::arg("side"), array("tau"), array("tau_kept"), array("phase_span"),

@@ -133,7 +133,11 @@ class Walker:
         planner time, with ``sample`` the planner's sample of exactly those) has its samples
         taken inside the fast solve step. One whose ``clock_runs_forward`` is True promises
         that its planner time never decreases with real time (the count of a block's held
-        steps then asks for the stance at the block's last step first)."""
+        steps then asks for the stance at the block's last step first). One that also has
+        ``compiled_modulation()`` returning ``(kernel, args)``, with ``kernel(t, args, out)``
+        a compiled call that writes and returns what ``modulation(t, out)`` does (or None
+        where it cannot promise that), lets the compiled loop sample whole phases without
+        asking it (:meth:`_open_window`)."""
         self.reset()
 
     # ----------------------------------------------------------------- state getters
@@ -338,9 +342,10 @@ class Walker:
 
         With the fast solve step (and no traces recorded) the steps run in the compiled loop
         (:mod:`hexapod_env.walker.native`), which steps as :meth:`_step` does, asks
-        :meth:`_native_solve` at each solve step and hands back the steps of a new stance
-        set: those run here, as do advances of fewer than :data:`NATIVE_MIN_STEPS` steps and
-        the advance after one whose solves took the reference path too often
+        :meth:`_native_solve` at each solve step its window does not answer
+        (:meth:`_open_window`) and hands back the steps of a new stance set: those run here,
+        as do advances of fewer than :data:`NATIVE_MIN_STEPS` steps and the advance after
+        one whose solves took the reference path too often
         (:data:`NATIVE_MAX_REFERENCE_SHARE`). Either loop gives the same walk, bit for bit.
         """
         counts = self.status_counts
@@ -390,8 +395,9 @@ class Walker:
         native.steps[0] = self._steps
         native.samples[:] = (self.max_slip, self.max_tracking_error)
         self._fast.use(native.ctrl)
+        native.outcome[0] = -1  # until the run returns
         try:
-            done, ending, code, reset = native.run(
+            native.run(
                 min(n, NATIVE_MAX_RUN),
                 self.meter.accumulator,
                 self._anchor,
@@ -399,17 +405,20 @@ class Walker:
                 SLIP_EVERY,
                 self._native_solve,
             )
-        finally:  # however the run ended, the walker takes the steps it ran
-            self._fast.use()
-            self._take_window()
-            self._take_native_position()
-            self.max_slip = float(native.samples[0])
-            self.max_tracking_error = float(native.samples[1])
-            native.give(m, d)
-        if done and ending != HAND_BACK:
-            mujoco.mj_step(m, d)  # the last step again, from its state and controls
-        if ending == EVENT and not self.stop_reason:  # else the solve stopped the walk
-            self._stop_on(code, reset)
+        finally:  # however the run ended (Ctrl-C as it returned too), the walker takes it
+            try:
+                self._fast.use()
+                self._take_window()
+            finally:
+                self._take_native_position()
+                self.max_slip = float(native.samples[0])
+                self.max_tracking_error = float(native.samples[1])
+                native.give(m, d)
+                done, ending, code, reset = (int(v) for v in native.outcome)
+                if done > 0 and ending != HAND_BACK:
+                    mujoco.mj_step(m, d)  # the last step again, from its state and controls
+                if done >= 0 and ending == EVENT and not self.stop_reason:
+                    self._stop_on(code, bool(reset))  # else the solve stopped the walk
         return done
 
     def _native_solve(self, t: float, left: int, refused: bool) -> int:
@@ -468,7 +477,10 @@ class Walker:
             forward = getattr(modulator, "clock_runs_forward", False) is True
             if not (forward and hasattr(modulator, "compiled_modulation")):
                 return
-            kernel, args = modulator.compiled_modulation()
+            compiled = modulator.compiled_modulation()
+            if compiled is None:
+                return
+            kernel, args = compiled
             clock = {"clock": kernel, "clock_args": args, "modulation": fast.modulation}
             clock |= {"modulation_kept": fast.modulation_kept, "scratch": fast.scratch}
         span, window = self.planner.stance_window(stance), fast.window()

@@ -9,7 +9,10 @@ into the walker, which answers them with the fast solve step
 (:mod:`hexapod_env.walker.fast`) on the extension's own ``mjData``, whose arrays the loop
 copies into the fast step's state arena after each ``mj_step1``; whatever the fast step
 cannot answer (a new stance set, a refused solve) the loop hands back undone, and the walker
-runs that step in Python.
+runs that step in Python. After an accepted fast step the walker may open a window
+(``arm``): the loop then answers the solve steps of that stance mask and plan phase itself,
+calling the fast step's kernel with the walker's arguments, and the walker takes its
+bookkeeping of them afterwards (``window``).
 
 The extension owns a copy of the walker's ``mjModel``, made from its MJB bytes when the walker
 binds (at each reset: a change to ``walker.model`` takes effect at the next
@@ -107,6 +110,8 @@ class NativeLoop:
         neither), since the walker last took them into its counts (:meth:`flush_counts`)."""
         self.reply = np.zeros(4, dtype=np.int64)
         """The walker's reply to the loop's question (``_native.cpp``'s ``run``)."""
+        self.outcome = np.full(4, -1, dtype=np.int64)
+        """How the last run ended, as :meth:`run` returns it (first item -1: it raised)."""
         self.samples = np.zeros(2)
         self.stance = np.ones(robot.N_LEGS, dtype=bool)
         """The stance mask of the block the run continues (the slip samples read it)."""
@@ -160,6 +165,7 @@ class NativeLoop:
             dt,
             slip_every,
             solve,
+            self.outcome,
         )
 
 

@@ -16,6 +16,7 @@ from hexapod_env.envs.body import TrajectoryModulator
 from hexapod_env.model import robot
 from hexapod_env.model.terrain import Course
 from hexapod_env.planner import BodyOffset, PlannerConfig
+from hexapod_env.planner.offsets import from_modulation
 from hexapod_env.walker import Walker, WalkerConfig, native
 from hexapod_env.walker import fast as fast_module
 from hexapod_env.walker.loop import Walker as LoopWalker
@@ -507,10 +508,25 @@ def test_the_loop_refuses_a_solve_state_that_does_not_fit_its_model():
     assert native.NativeLoop(walker).ctrl.shape == (robot.N_JOINTS,)
 
 
+def _arm_inside_a_run(walker: Walker, inside) -> None:
+    """Call ``inside()`` from the compiled loop's first solve callback of an advance (where
+    the walker opens its window), then let the walker open it as usual."""
+    opened = walker._open_window
+
+    def once(stance):
+        walker._open_window = opened
+        inside()
+        opened(stance)
+
+    walker._open_window = once
+    assert walker.advance(10)
+
+
 def test_the_loops_window_refuses_arguments_that_do_not_fit():
-    """``NativeLoop.arm`` checks what it keeps before any run uses it: the tuples' lengths,
-    the active-set choice, the torque buffers and spans, and a modulated plan's three
-    modulation arrays (each float64 of 11, not converted); a ValueError names them."""
+    """``NativeLoop.arm`` takes a window only from the solve callback of a running loop, and
+    checks what it keeps before any step uses it: the tuples' lengths, the active-set choice,
+    the torque buffers (apart) and spans, and a modulated plan's three modulation arrays
+    (each float64 of 11, not converted, the first two apart); a ValueError names them."""
     walker = _walker(True, 4)
     loop = walker._native.loop
     tau, span2, span3 = np.zeros(robot.N_JOINTS), np.zeros(2), np.zeros(3)
@@ -522,50 +538,135 @@ def test_the_loops_window_refuses_arguments_that_do_not_fit():
         given |= {"early": True, "late": False}
         loop.arm(**(given | changes))
 
-    with pytest.raises(ValueError, match="args must hold 5 items and warm 2"):
-        arm(args=args[:4])
-    with pytest.raises(ValueError, match="args must hold 5 items and warm 2"):
-        arm(warm=(None,) * 3)
-    with pytest.raises(ValueError, match="side must be 0 or 1"):
-        arm(side=2)
-    with pytest.raises(ValueError, match=r"tau and tau_kept must be \(18,\)"):
-        arm(tau_kept=np.zeros(17))
-    with pytest.raises(ValueError, match=r"phase_span must be \(2,\) and stance_span \(3,\)"):
-        arm(stance_span=np.zeros(2))
-    good = np.zeros(11)
-    clock = {"clock": print, "clock_args": (), "modulation": good, "modulation_kept": good}
-    for scratch in (None, np.zeros(10), np.zeros(11, dtype=np.float32), [0.0] * 11):
-        with pytest.raises(ValueError, match="a clock needs modulation, modulation_kept and"):
-            arm(**clock, scratch=scratch)
-    arm(**clock, scratch=np.zeros(11))  # accepted; the next run closes it unused
-    walker.advance(10)
+    with pytest.raises(ValueError, match="only from the solve callback of a running loop"):
+        arm()
+    refused = []
+
+    def hostile():
+        good, both = np.zeros(11), np.zeros(22)
+        clock = {"clock": print, "clock_args": (), "modulation": good}
+        cases = [
+            ({"args": args[:4]}, "args must hold 5 items and warm 2"),
+            ({"warm": (None,) * 3}, "args must hold 5 items and warm 2"),
+            ({"side": 2}, "side must be 0 or 1"),
+            ({"tau_kept": np.zeros(17)}, r"tau and tau_kept must be \(18,\), apart"),
+            ({"tau_kept": tau}, r"tau and tau_kept must be \(18,\), apart"),
+            ({"stance_span": np.zeros(2)}, r"phase_span must be \(2,\) and stance_span \(3,"),
+            (
+                clock | {"modulation": both[:11], "modulation_kept": both[5:16], "scratch": good},
+                "lie apart",
+            ),
+        ]
+        for scratch in (None, np.zeros(10), np.zeros(11, dtype=np.float32), [0.0] * 11):
+            changes = clock | {"modulation_kept": good.copy(), "scratch": scratch}
+            cases.append((changes, "a clock needs modulation, modulation_kept and"))
+        for changes, message in cases:
+            with pytest.raises(ValueError, match=message):
+                arm(**changes)
+            refused.append(message)
+
+    _arm_inside_a_run(walker, hostile)
+    assert len(refused) == 11
 
 
-def test_a_window_whose_kernel_or_clock_answers_nonsense_raises():
-    """The window calls the kernel and clock it was given and checks their answers: a
-    ValueError naming what they must return reaches the caller of ``advance``, and the
-    walker walks on (as any exception in a solve: see the test above)."""
+def test_the_loops_window_refuses_a_call_from_its_own_kernel():
+    """A kernel or clock the window calls cannot run the loop again, nor open or take its
+    window (each a ValueError from inside the step, which reaches the caller of
+    ``advance``); the walker walks on."""
     walker = _walker(True, 1, TrajectoryModulator())
+    native_loop = walker._native
     inner = walker._open_window
+    state = (native_loop.state, native_loop.warnings)
 
-    def nonsense(stance, kind):
-        inner(stance)
-        if walker._window_stance is not None:  # opened: again, with a broken kernel or clock
-            kernel, args, warm, side, tau, span = walker._fast.window()
-            window = {"kernel": kernel, "args": args, "warm": warm, "side": side, "tau": tau}
-            window |= {"tau_kept": walker._fast.tau_kept, "phase_span": span}
-            window |= {"stance_span": np.array(walker.planner.stance_window(stance)[:3])}
-            window |= {"early": True, "late": False}
-            clock, clock_args = walker.modulator.compiled_modulation()
-            fast = walker._fast
-            window |= {"clock": clock, "clock_args": clock_args, "modulation": fast.modulation}
-            window |= {"modulation_kept": fast.modulation_kept, "scratch": fast.scratch}
-            window[kind] = lambda *args: "nonsense"
-            walker._native.loop.arm(**window)
+    def again(*args):  # the loop's run, asked from inside a step
+        block, steps, reply = native_loop.block, native_loop.steps, native_loop.reply
+        native_loop.loop.run(
+            1,
+            *state,
+            block,
+            steps,
+            walker.meter.accumulator,
+            native_loop.counts,
+            reply,
+            native_loop.samples,
+            native_loop.stance,
+            walker._anchor,
+            walker.dt,
+            1,
+            print,
+            native_loop.outcome,
+        )
 
-    for kind, message in (("kernel", "the kernel must return"), ("clock", "the clock must")):
-        walker._open_window = lambda stance, kind=kind: nonsense(stance, kind)
+    def taking(*args):
+        native_loop.loop.window()
+
+    for call, message in ((again, "the loop is running"), (taking, "not from inside")):
+
+        def broken(stance, call=call):
+            inner(stance)
+            if walker._window_stance is not None:
+                kernel, args, warm, side, tau, span = walker._fast.window()
+                window = {"kernel": call, "args": args, "warm": warm, "side": side}
+                window |= {"tau": tau, "tau_kept": walker._fast.tau_kept, "phase_span": span}
+                window |= {"stance_span": np.array(walker.planner.stance_window(stance)[:3])}
+                window |= {"early": True, "late": False}
+                native_loop.loop.arm(**window)
+
+        walker._open_window = broken
         with pytest.raises(ValueError, match=message):
             walker.advance(50)
     walker._open_window = inner
     assert walker.advance(50)
+    assert walker.meter.accumulator[1] == walker.data.time
+    assert walker._steps == round(walker.data.time / walker.dt)
+
+
+def test_ctrl_c_inside_the_compiled_loop_leaves_the_walk_to_go_on():
+    """A KeyboardInterrupt raised by a signal while the compiled loop runs a phase without
+    Python (its window) leaves it before the next step: the walker keeps the steps run
+    (meter and step count on MuJoCo's clock) and walks on as the Python loop does."""
+    import signal
+
+    walker, reference = _walker(True, 1), _walker(False, 1)
+    assert walker.advance(10) and reference.advance(10)
+    previous = signal.signal(signal.SIGALRM, signal.default_int_handler)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.005)
+        with pytest.raises(KeyboardInterrupt):
+            walker.advance(700)  # within the first swing phase: no hand-back, about 20 ms
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    assert 10 < walker._steps < 710
+    assert walker.meter.accumulator[1] == walker.data.time
+    assert walker._steps == round(walker.data.time / walker.dt)
+    assert walker.advance(1000 - walker._steps) and reference.advance(990)
+    _assert_same(_digest(walker), _digest(reference))
+
+
+def test_a_modulator_that_replaces_the_compiled_methods_walks_as_the_python_loop():
+    """A TrajectoryModulator subclass or instance whose ``modulation`` (or planner time)
+    differs from the compiled blend gets no compiled modulation, so the compiled loop asks
+    it at each solve step: both loops walk its plan, bit for bit."""
+
+    class Lowered(TrajectoryModulator):
+        def modulation(self, t, out):
+            tau = super().modulation(t, out)
+            out[2] -= 0.02  # the trunk 2 cm lower
+            return tau
+
+        def sample(self, planner, t):
+            tau = self.modulation(t, self._scratch)
+            return planner.sample(tau, *from_modulation(self._scratch))
+
+    assert TrajectoryModulator().compiled_modulation() is not None
+    assert Lowered().compiled_modulation() is None
+    patched = TrajectoryModulator()
+    patched.planner_time = lambda t: 0.0
+    assert patched.compiled_modulation() is None
+    walks = [_walker(native_loop, 1, Lowered()) for native_loop in (True, False)]
+    walks.append(_walker(True, 1, TrajectoryModulator()))
+    for walker in walks:
+        assert walker.advance(600)
+    _assert_same(_digest(walks[0]), _digest(walks[1]))
+    assert walks[0].trunk_height() < walks[2].trunk_height() - 0.01  # the override walked
