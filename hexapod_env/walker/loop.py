@@ -236,6 +236,7 @@ class Walker:
         # The compiled loop: with the fast solve step, its copy of the model made now.
         self._native = None
         self._window_stance = None  # the stance mask of the compiled loop's open window
+        self._pending_status = None  # (status, step) of a step solved here for that loop
         if self._fast is not None and self.traces is None and self.config.native:
             self._native = NativeLoop(self)
 
@@ -408,6 +409,7 @@ class Walker:
         finally:  # however the run ended (Ctrl-C as it returned too), the walker takes it
             try:
                 self._fast.use()
+                self._count_pending()
                 self._take_window()
             finally:
                 self._take_native_position()
@@ -426,10 +428,12 @@ class Walker:
         ``mj_step1`` at time ``t`` [s] with ``left`` steps left in the block: a held step
         (:data:`HELD`), a fast solve step (:data:`SOLVED`, its controls written), a step
         solved here through the reference path on the walker's own MjData
-        (:data:`SOLVED_IN_PYTHON`, its status counted), each with the reply the loop reads,
+        (:data:`SOLVED_IN_PYTHON`, its status counted once it ends), each with the reply the
+        loop reads,
         or :data:`HAND_BACK` at a new stance set (Python runs that step). ``refused``: the
         loop's window (:meth:`_open_window`) ran the fast step on this step, and it refused.
         """
+        self._count_pending()
         self._take_window()
         stance, native = self.stance_mask(t), self._native
         reply = native.reply
@@ -457,12 +461,23 @@ class Walker:
         native.give(m, d)
         mujoco.mj_step1(m, d)
         status = self._reference_solve(t, stance)
-        self.status_counts[status] = self.status_counts.get(status, 0) + 1
+        self._pending_status = (status, int(native.steps[0]))  # counted once the step ends
         native.ctrl[:] = self._ctrl
         native.stance[:] = stance
         row, left, stop = self._block_row, self._block_left, bool(self.stop_reason)
         reply[:] = row, left, 0 if stop else self._held_steps(t, left, stance), stop
         return SOLVED_IN_PYTHON
+
+    def _count_pending(self) -> None:
+        """Count the status of the step last solved here for the compiled loop once that
+        step has ended (its ``mj_step2`` may fail, as the Python loop counts only after it),
+        before any later step's."""
+        pending = self._pending_status
+        if pending is not None:
+            self._pending_status = None
+            if int(self._native.steps[0]) > pending[1]:
+                status = pending[0]
+                self.status_counts[status] = self.status_counts.get(status, 0) + 1
 
     def _open_window(self, stance: np.ndarray) -> None:
         """Let the compiled loop answer the next solve steps itself while the plan's stance

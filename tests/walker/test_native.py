@@ -670,3 +670,40 @@ def test_a_modulator_that_replaces_the_compiled_methods_walks_as_the_python_loop
         assert walker.advance(600)
     _assert_same(_digest(walks[0]), _digest(walks[1]))
     assert walks[0].trunk_height() < walks[2].trunk_height() - 0.01  # the override walked
+
+
+def test_a_fatal_error_after_a_reference_solve_counts_as_in_the_python_loop(monkeypatch):
+    """An arena just large enough for the first steps (21 KB): the compiled loop's second
+    step is solved through the reference path, then ``mj_step2`` fails fatally. The status of
+    that step is counted only once it ends, as the Python loop counts it: both walks stop on
+    the same step with the same counts."""
+    original = robot.scene_xml
+
+    def scene(slope_deg, friction):
+        xml = original(slope_deg, friction)
+        head = xml.index(">", xml.index("<mujoco")) + 1
+        return xml[:head] + '<size memory="21K"/>' + xml[head:]
+
+    monkeypatch.setattr(robot, "scene_xml", scene)
+    robot._compiled.cache_clear()
+    try:
+        walks = [
+            _walker(native_loop, 1, planner=PlannerConfig(gait="wave", speed=0.2))
+            for native_loop in (True, False)
+        ]
+    finally:
+        robot._compiled.cache_clear()
+    asked, inner = [], LoopWalker._native_solve
+
+    def counted(self, *args):
+        asked.append(inner(self, *args))
+        return asked[-1]
+
+    monkeypatch.setattr(LoopWalker, "_native_solve", counted)
+    for walker in walks:
+        assert not walker.advance(150)
+        assert walker.stop_reason.startswith("mujoco_error:mj_stackAlloc: out of memory")
+    assert asked[-1] == native.SOLVED_IN_PYTHON  # the native walk's last step
+    assert walks[0].status_counts == walks[1].status_counts
+    assert walks[0]._steps == walks[1]._steps
+    assert walks[0].meter.accumulator[1] == walks[1].meter.accumulator[1]
