@@ -317,10 +317,10 @@ class NativeLoop {
   // in the block, whether the window's kernel refused this step) after mj_step1, block then
   // holding the loop's position in the block; it answers kSolved (a fast solve step, its
   // controls written into ctrl), kHeld (a held step after all), kSolvedInPython (the walker
-  // solved the step and counted its status; its controls written into ctrl) or kHandBack
-  // (the walker runs the step itself), and writes reply (4,) int64: the block's next row
-  // and steps left after a solve, how many of the next steps
-  // keep the stance, and 1 where the walk stops after this step.
+  // solved the step, and counts its status once it ends; its controls written into ctrl) or
+  // kHandBack (the walker runs the step itself), and writes reply (4,) int64: the block's
+  // next row and steps left after a solve, how many of the next steps keep the stance, and 1
+  // where the walk stops after this step.
   // steps (1,) int64: the walk's step count; meter (4,): the energy accumulator; counts
   // (3,) int64: the solved and held steps run and which came first (-1: neither yet); the
   // walker may empty it in solve(); samples (2,): the largest slip and tracking error;
