@@ -123,7 +123,8 @@ class TrajectoryModulator:
         (:func:`~hexapod_env.planner.offsets.modulation_at`). Valid until the next
         :meth:`set_target` or :meth:`reset`; it leaves this modulator's own blend alone.
         None where a subclass or the instance replaces :meth:`modulation`,
-        :meth:`planner_time` or :meth:`stance_mask` (the kernel would not follow it)."""
+        :meth:`planner_time`, :meth:`stance_mask` or the blend behind them (the kernel would
+        not follow it)."""
         for name in _COMPILED_METHODS:
             if name in self.__dict__ or getattr(type(self), name) is not _COMPILED_METHODS[name]:
                 return None

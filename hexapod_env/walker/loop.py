@@ -429,10 +429,9 @@ class Walker:
         (:data:`HELD`), a fast solve step (:data:`SOLVED`, its controls written), a step
         solved here through the reference path on the walker's own MjData
         (:data:`SOLVED_IN_PYTHON`, its status counted once it ends), each with the reply the
-        loop reads,
-        or :data:`HAND_BACK` at a new stance set (Python runs that step). ``refused``: the
-        loop's window (:meth:`_open_window`) ran the fast step on this step, and it refused.
-        """
+        loop reads, or :data:`HAND_BACK` at a new stance set (Python runs that step).
+        ``refused``: the loop's window (:meth:`_open_window`) ran the fast step on this step,
+        and it refused."""
         self._count_pending()
         self._take_window()
         stance, native = self.stance_mask(t), self._native
@@ -489,8 +488,7 @@ class Walker:
         modulator, fast = self.modulator, self._fast
         clock = {}
         if modulator is not None:
-            forward = getattr(modulator, "clock_runs_forward", False) is True
-            if not (forward and hasattr(modulator, "compiled_modulation")):
+            if not (self._clock_runs_forward() and hasattr(modulator, "compiled_modulation")):
                 return
             compiled = modulator.compiled_modulation()
             if compiled is None:
@@ -564,14 +562,18 @@ class Walker:
         times = [t]
         for _ in range(limit):
             times.append(times[-1] + dt)  # as MuJoCo's clock advances
-        modulator = self.modulator
-        forward = modulator is None or getattr(modulator, "clock_runs_forward", False) is True
-        if forward and self._keeps_stance(times[-1], stance):
+        if self._clock_runs_forward() and self._keeps_stance(times[-1], stance):
             return limit
         for i in range(limit):
             if not self._keeps_stance(times[i + 1], stance):
                 return i
         return limit
+
+    def _clock_runs_forward(self) -> bool:
+        """Whether planner time never decreases with real time: the planner's own clock, or
+        a modulator's whose ``clock_runs_forward`` is True."""
+        modulator = self.modulator
+        return modulator is None or getattr(modulator, "clock_runs_forward", False) is True
 
     def _held_from_now(self) -> int:
         """How many steps from this one the current block holds: its steps left that keep
