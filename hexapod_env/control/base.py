@@ -223,13 +223,9 @@ MAX_CHECKED_STANCES = 1024
 _CHECKED_STANCES: set[tuple] = set()
 
 
-def check_target(target: ControlTarget) -> None:
-    """Reject malformed or non-finite planner targets before they reach a solver."""
-    check_inputs(target)
-
-
 def check_inputs(target: ControlTarget, *state: np.ndarray) -> bool:
-    """Validate the target (as :func:`check_target`) and say whether ``state`` is finite.
+    """Reject a malformed or non-finite planner target before it reaches a solver, and say
+    whether ``state`` is finite.
 
     Target and state are checked for finiteness in one pass.
 

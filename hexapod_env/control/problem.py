@@ -401,16 +401,6 @@ class ForceProblem:
         """G_jᵀ (18, 3k): τ = b_j − A λ."""
         return self._views[1][:, 6:].T
 
-    @property
-    def b_base(self) -> np.ndarray:
-        """Base rows of M q̈_d + h (6,)."""
-        return self.b[:6]
-
-    @property
-    def b_joint(self) -> np.ndarray:
-        """Joint rows of M q̈_d + h (18,)."""
-        return self.b[6:]
-
     def torque(self, lam: np.ndarray) -> np.ndarray:
         """Joint torque τ = b_j − G_jᵀ λ for contact-frame forces λ (3k,) [N·m]."""
         tau = np.empty(self.b.shape[0] - 6)

@@ -363,7 +363,6 @@ SOLVED = "solved"
 INFEASIBLE = "infeasible"
 MAX_ITER = "max_iter"
 NUMERICAL = "numerical_error"
-NON_FINITE = "non_finite_solution"
 
 
 class QP:
