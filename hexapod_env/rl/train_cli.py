@@ -198,7 +198,7 @@ def main(argv=None) -> int:
         return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)
     from hexapod_env.rl.run_folder import run_settings
-    from hexapod_env.rl.training import InterruptedRunError, train
+    from hexapod_env.rl.training import InterruptedRunError, TrainingFailedError, train
     from hexapod_env.rl.training_config import (
         TrainConfig,
         check_count,
@@ -252,6 +252,9 @@ def main(argv=None) -> int:
     except InterruptedRunError as e:
         print(f"interrupted: {e}", file=sys.stderr)
         return 128 + e.signum
+    except TrainingFailedError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     print(f"run folder: {run}")
     return 0
 

@@ -15,6 +15,10 @@ SIGINT (Ctrl-C) and SIGTERM stop the run cleanly: the step in progress finishes,
 checkpoint (``checkpoints/model_<steps>_steps.zip`` with its statistics and, for SAC, its
 replay buffer) and ``final/`` are saved, so ``--resume`` goes on from the interrupted step,
 and :class:`InterruptedRunError` says so; a second signal during the saving is ignored.
+
+An error during training (a worker that dies, a policy whose weights became NaN) ends the run
+with :class:`TrainingFailedError`: the env workers are stopped, a checkpoint of the model as
+it was is saved where its weights are finite, and the error says which, and how to resume.
 """
 
 from __future__ import annotations
@@ -70,6 +74,44 @@ class InterruptedRunError(Exception):
     def __init__(self, signum: int, message: str):
         super().__init__(message)
         self.signum = signum
+
+
+class TrainingFailedError(Exception):
+    """A run that an error stopped during training (its ``__cause__``); ``str()`` names the
+    error and the checkpoint saved from the model as it was, if any."""
+
+
+def _worker_processes(env) -> list:
+    """The worker processes under a VecEnv and its wrappers (none for an in-process one)."""
+    while hasattr(env, "venv"):
+        env = env.venv
+    return list(getattr(env, "processes", ()))
+
+
+def close_vec_envs(*envs, kill: bool = False) -> None:
+    """Close VecEnvs whatever state their workers are in. With ``kill`` (a run that failed)
+    the workers are killed first: one that died, or that waits on a step the run will never
+    collect, cannot close through its pipe, and they ignore SIGTERM
+    (:func:`ignore_stop_signals`), which multiprocessing sends to them at exit and then
+    waits. A close that fails also kills the workers left."""
+    for env in envs:
+        if env is None:
+            continue
+        workers = _worker_processes(env)
+        if kill:
+            _kill(workers)
+        try:
+            env.close()
+        except Exception:  # noqa: BLE001 - a dead worker's pipe fails in several ways
+            _kill(workers)
+
+
+def _kill(processes: list) -> None:
+    """SIGKILL each process still alive, and wait for it."""
+    for process in processes:
+        if process.is_alive():
+            process.kill()
+        process.join(timeout=10)
 
 
 def ignore_stop_signals(env):
@@ -427,6 +469,9 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
         ValueError: bad settings or input files (nothing is left behind).
         InterruptedRunError: SIGINT or SIGTERM stopped the run, after its checkpoint and ``final/``
             were saved.
+        TrainingFailedError: an error stopped training (its ``__cause__``); the env workers
+            are stopped, and a checkpoint of the model as it was is saved where its weights
+            are finite.
     """
     with stop_on_signals() as received:
         return _train(cfg, argv, received)
@@ -435,7 +480,6 @@ def train(cfg: TrainConfig, argv: list[str] | None = None) -> Path:
 def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Path:
     import torch
     from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.vec_env import VecNormalize
 
     from hexapod_env.rl.callbacks import (
         CheckpointWithNpzCallback,
@@ -495,9 +539,7 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         elif cfg.residual_of:  # the value warm-up, then zero correction exactly
             clone_into(cfg, residual.table.zeroed(), model, env, run, received, residual=True)
     except Exception:  # bad files or a signal before training: no half-made run left behind
-        for e in (env, eval_env):
-            if e is not None:
-                e.close()
+        close_vec_envs(env, eval_env)
         if created:
             shutil.rmtree(run)
         else:
@@ -538,13 +580,34 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         restore_eval_history(best, run, cfg.eval_episodes, resume_steps)
     stop = StopOnSignalCallback(received)
     callbacks = CallbackList([stop, EnergyMetricsCallback(), checkpoint, best])
-    model.learn(
-        cfg.total_steps,
-        callback=callbacks,
-        progress_bar=cfg.progress,
-        tb_log_name="run",
-        reset_num_timesteps=not cfg.resume,
-    )
+    failed = False
+    try:
+        try:
+            model.learn(
+                cfg.total_steps,
+                callback=callbacks,
+                progress_bar=cfg.progress,
+                tb_log_name="run",
+                reset_num_timesteps=not cfg.resume,
+            )
+        except Exception as error:
+            received.append(0)  # a signal no longer stops anything: the saving ends first
+            failed = True
+            raise failed_run(error, cfg, run, model, checkpoint) from error
+        return _finish(cfg, run, model, env, checkpoint, received)
+    finally:  # the workers stop whatever happened (at exit they would hang the process)
+        close_vec_envs(env, eval_env, kill=failed)
+
+
+def _finish(cfg: TrainConfig, run: Path, model, env, checkpoint, received: list[int]) -> Path:
+    """Save ``final/`` (and, after a signal, a checkpoint) once ``learn`` has returned;
+    returns the run folder.
+
+    Raises:
+        InterruptedRunError: a signal stopped ``learn``.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
     received.append(0)  # from here on, a signal no longer stops anything: the saving ends first
     interrupted = received[0] if received[0] != 0 else None
     saved = checkpoint.save_now() if interrupted else None
@@ -558,17 +621,50 @@ def _train(cfg: TrainConfig, argv: list[str] | None, received: list[int]) -> Pat
         save_npz_beside(env, final / "vecnormalize.pkl")
     if cfg.algo == "sac":
         model.save_replay_buffer(final / "replay_buffer.pkl")
-    env.close()
-    eval_env.close()
     if interrupted:
         name = signal.Signals(interrupted).name
         raise InterruptedRunError(
             interrupted,
             f"{name} at {model.num_timesteps} env steps: saved the checkpoint {saved} and "
-            f"{final}/; go on with: python train.py --env {cfg.env_id} --algo {cfg.algo} "
-            f"--run-dir {run} --resume {saved} --total-steps <steps to add>",
+            f"{final}/; go on with: {resume_command(cfg, run, saved)}",
         )
     return run
+
+
+def resume_command(cfg: TrainConfig, run: Path, checkpoint) -> str:
+    """The command line that resumes ``run`` from ``checkpoint``, with the program the user
+    ran (``hexapod-train``, ``python train.py`` or ``python -m …``)."""
+    from hexapod_env.experiments.provenance import program_name
+
+    program = program_name("train.py")
+    program = f"python {program}" if program.endswith(".py") else program
+    return (
+        f"{program} --env {cfg.env_id} --algo {cfg.algo} --run-dir {run} --resume {checkpoint} "
+        f"--total-steps <steps to add>"
+    )
+
+
+def failed_run(error: Exception, cfg: TrainConfig, run: Path, model, checkpoint):
+    """The :class:`TrainingFailedError` of a run that ``error`` stopped during training,
+    after saving a checkpoint of the model as it was where its weights are all finite (a
+    diverged policy's are not: resuming from it would fail the same way)."""
+    import torch
+
+    steps = model.num_timesteps
+    what = f"{type(error).__name__} at {steps} env steps: {error}".rstrip(": ")
+    finite = all(bool(torch.isfinite(p).all()) for p in model.policy.parameters())
+    if not finite:
+        return TrainingFailedError(
+            f"{what}; the policy's weights are not finite, so no checkpoint was saved (the "
+            f"last one in {run / 'checkpoints'}, if any, is from before)"
+        )
+    try:
+        saved = checkpoint.save_now()
+    except Exception as e:  # noqa: BLE001 - a full disk, a broken statistics wrapper
+        return TrainingFailedError(f"{what}; saving a checkpoint failed too: {e}")
+    return TrainingFailedError(
+        f"{what}; saved the checkpoint {saved}; go on with: {resume_command(cfg, run, saved)}"
+    )
 
 
 def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
