@@ -19,6 +19,7 @@ shipped ones, nothing can make a zip from elsewhere safe.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -145,10 +146,12 @@ def load_statistics(path: str | Path) -> ObsStatistics:
     if stats.mean.ndim != 1 or stats.mean.shape != stats.var.shape or not stats.mean.size:
         raise ValueError(f"statistics file {path}: mean and var must be equal-length vectors")
     finite = np.isfinite(stats.mean).all() and np.isfinite(stats.var).all()
-    if not (finite and (stats.var >= 0).all() and stats.clip_obs > 0 and stats.epsilon >= 0):
+    eps_ok = math.isfinite(stats.epsilon) and stats.epsilon >= 0
+    spread = eps_ok and (stats.var + stats.epsilon > 0).all()  # else obs / 0: NaN or inf
+    if not (finite and (stats.var >= 0).all() and stats.clip_obs > 0 and spread):
         raise ValueError(
-            f"statistics file {path}: mean and var must be finite with var >= 0, clip_obs > 0 "
-            "and epsilon >= 0"
+            f"statistics file {path}: mean and var must be finite with var >= 0, clip_obs > 0, "
+            "a finite epsilon >= 0, and var + epsilon > 0 for every entry"
         )
     return stats
 

@@ -144,6 +144,14 @@ def test_garbage_statistics_are_refused_naming_the_file(tmp_path):
     np.savez(npz, **fields)
     with pytest.raises(SystemExit, match=f"statistics file {npz.resolve()}: mean and var must"):
         evaluate.main([*CLI, "--model", str(model), "--out", str(tmp_path / "nan")])
+    # A zero variance with a zero epsilon divides by zero: NaN or inf observations. And a NaN
+    # epsilon.
+    for var0, eps in [(0.0, 0.0), (1.0, np.nan)]:
+        fields["mean"][0], fields["var"][0], fields["epsilon"] = 0.0, var0, eps
+        np.savez(npz, **fields)
+        with pytest.raises(SystemExit, match="var \\+ epsilon > 0 for every entry"):
+            evaluate.main([*CLI, "--model", str(model), "--out", str(tmp_path / "zero")])
+        assert not (tmp_path / "zero").exists()
 
 
 def test_resume_from_a_zip_with_an_edited_data_entry_is_refused(tmp_path, capsys):
