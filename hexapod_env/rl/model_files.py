@@ -272,10 +272,27 @@ def load_model(path: str | Path, device: str = "cpu"):
     errors = []
     for cls in (PPO, SAC):
         try:
-            return cls.load(str(path), device=device)
+            model = cls.load(str(path), device=device)
         except Exception as e:  # noqa: BLE001 - try the next algorithm class
             errors.append(f"{cls.__name__}: {type(e).__name__}: {e}")
+        else:
+            check_finite_weights(model, f"model {path}")
+            return model
     raise ValueError(f"model {path} is not a loadable PPO or SAC model ({'; '.join(errors)})")
+
+
+def check_finite_weights(model, what: str) -> None:
+    """Refuse a model whose policy has a NaN or infinite weight (a diverged run's): its
+    actions would be NaN.
+
+    Raises:
+        ValueError: naming ``what`` (the flag or file) and the first such parameter.
+    """
+    import torch
+
+    for name, p in model.policy.named_parameters():
+        if not bool(torch.isfinite(p).all()):
+            raise ValueError(f"{what}: the policy's weights are not finite ({name})")
 
 
 def check_policy_files(model_zip: Path, statistics: Path | None, obs_shape=None):

@@ -37,6 +37,7 @@ import numpy as np
 import hexapod_env  # noqa: F401  (registers the environments)
 from hexapod_env.experiments.provenance import run_record, write_run_record
 from hexapod_env.rl.model_files import (
+    check_finite_weights,
     find_statistics,
     load_statistics,
     save_npz_beside,
@@ -250,6 +251,7 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
         except Exception as e:  # noqa: BLE001 - an edited or broken zip fails in many ways
             msg = f"--resume {cfg.resume}: not a loadable {cls.__name__} model: "
             raise ValueError(msg + f"{type(e).__name__}: {e}") from None
+        check_finite_weights(model, f"--resume {cfg.resume}")
         buffer = replay_buffer_for(Path(cfg.resume)) if cfg.algo == "sac" else None
         if buffer is not None:  # else SAC goes on learning from an empty buffer
             model.load_replay_buffer(str(buffer))
@@ -262,6 +264,7 @@ def build_model(cfg: TrainConfig, env, tb_dir: Path):
         except Exception as e:  # noqa: BLE001 - other net shape or spaces, or a broken zip
             msg = f"--init-from {cfg.init_from}: weights do not fit this run: {e}"
             raise ValueError(msg) from e
+        check_finite_weights(model, f"--init-from {cfg.init_from}")
         if cfg.init_log_std is not None:
             model.policy.log_std.data.fill_(cfg.init_log_std)
     return model

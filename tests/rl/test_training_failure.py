@@ -99,9 +99,9 @@ def test_a_worker_that_dies_ends_the_run_with_a_resumable_checkpoint(tmp_path):
     assert saved_steps(run / "final" / "model.zip") >= steps + 16
 
 
-def test_a_policy_with_nan_weights_fails_cleanly_without_a_checkpoint(tmp_path):
-    """A warm start from a diverged model (NaN weights): PPO's first action fails inside
-    torch. The run says so in one line and exits 1, and saves no checkpoint of it."""
+def nan_model(tmp_path: Path) -> Path:
+    """A model zip of ``ENV`` whose policy weights are all NaN (a diverged run's), with its
+    statistics beside it."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -113,15 +113,66 @@ def test_a_policy_with_nan_weights_fails_cleanly_without_a_checkpoint(tmp_path):
     with torch.no_grad():
         for p in model.policy.parameters():
             p.fill_(float("nan"))
-    start_from = tmp_path / "nan" / "model.zip"
-    model.save(start_from)
-    venv.save(str(start_from.parent / "vecnormalize.pkl"))
-    save_npz_beside(venv, start_from.parent / "vecnormalize.pkl")
+    path = tmp_path / "nan" / "model.zip"
+    model.save(path)
+    venv.save(str(path.parent / "vecnormalize.pkl"))
+    save_npz_beside(venv, path.parent / "vecnormalize.pkl")
     venv.close()
+    return path
+
+
+def test_a_model_with_nan_weights_is_refused_before_anything_is_made(tmp_path):
+    """A warm start from a diverged model fails in one line naming the flag, the run folder
+    is not left behind; evaluation refuses the model the same way."""
+    from hexapod_env.rl import evaluate_cli as evaluate
+
+    bad = nan_model(tmp_path)
     run = tmp_path / "run"
-    err = finish(start(tmp_path, run, "--init-from", str(start_from)))
+    err = finish(start(tmp_path, run, "--init-from", str(bad)))
     lines = [line for line in err.splitlines() if line.startswith("error: ")]
-    assert len(lines) == 1 and lines[0].startswith("error: ValueError at 0 env steps"), err
-    assert "weights are not finite, so no checkpoint was saved" in err
-    assert "Traceback" not in err, err
-    assert checkpoint_steps(run) == []
+    assert lines == [f"error: --init-from {bad}: the policy's weights are not finite "
+                     "(log_std)"], err  # fmt: skip
+    assert "Traceback" not in err and not run.exists(), err
+    out = tmp_path / "cmp"
+    cli = ["compare", "--env", ENV, "--speeds", "0.1", "--slopes", "0", "--episodes", "1"]
+    with pytest.raises(SystemExit, match=f"model {bad}: the policy's weights are not finite"):
+        evaluate.main([*cli, "--model", str(bad), "--out", str(out)])
+    assert not out.exists()
+
+
+def test_a_policy_that_diverges_during_training_fails_without_a_checkpoint(tmp_path, monkeypatch):
+    """The weights turn NaN and the step fails, in the middle of a two-worker run: no
+    checkpoint of the NaN model, the error says so with its cause, and no worker is left."""
+    import multiprocessing
+
+    from hexapod_env.rl.callbacks import EnergyMetricsCallback
+    from hexapod_env.rl.training import TrainingFailedError
+    from hexapod_env.rl.training import train as run_training
+    from hexapod_env.rl.training_config import TrainConfig
+
+    calls = []
+
+    def diverge(self) -> bool:
+        calls.append(self.num_timesteps)
+        if len(calls) == 12:  # 24 env steps, past the first update (8 of each env)
+            with torch.no_grad():
+                for p in self.model.policy.parameters():
+                    p.fill_(float("nan"))
+            raise RuntimeError("the update diverged")
+        return True
+
+    monkeypatch.setattr(EnergyMetricsCallback, "_on_step", diverge)
+    run = tmp_path / "run"
+    cfg = TrainConfig(
+        ENV, run_dir=str(run), total_steps=1000, n_envs=2, env_kwargs=KWARGS,
+        hyperparams=dict(TINY), eval_freq=10**6, eval_episodes=1, checkpoint_freq=10**6,
+        progress=False,
+    )  # fmt: skip
+    with pytest.raises(TrainingFailedError) as failed:
+        run_training(cfg)
+    message = str(failed.value)
+    assert message.startswith("RuntimeError at 24 env steps: the update diverged; "), message
+    assert "weights are not finite, so no checkpoint was saved" in message
+    assert isinstance(failed.value.__cause__, RuntimeError)
+    assert checkpoint_steps(run) == [] and not (run / "final").exists()
+    assert [p for p in multiprocessing.active_children() if "Fork" not in p.name] == []
