@@ -163,6 +163,12 @@ COT_BOUND = 500.0
 steps of the body env reach 250 under random actions at 0.05 m/s: 40 kW for 0.1 s)."""
 
 
+MAX_REWARD_WEIGHT = 1e6
+"""Largest reward weight [-]: far above any useful setting (the defaults are 0–20), and low
+enough that no term can overflow a float or a VecNormalize's return statistics (a weight of
+1e300 made the first reward ~1e300 and the return variance inf)."""
+
+
 @dataclass(frozen=True)
 class RewardWeights:
     """Weights of the reward terms (see the environment docstrings for the formulas).
@@ -198,11 +204,13 @@ class RewardWeights:
         for name, value in vars(self).items():
             if not is_real(value):
                 raise TypeError(
-                    f"reward weight {name} must be a real number >= 0, got {value!r} "
-                    f"of type {type(value).__name__}"
+                    f"reward weight {name} must be a real number in [0, {MAX_REWARD_WEIGHT:g}], "
+                    f"got {value!r} of type {type(value).__name__}"
                 )
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f"reward weight {name} must be finite and >= 0, got {value!r}")
+            if not 0 <= value <= MAX_REWARD_WEIGHT:  # NaN included
+                raise ValueError(
+                    f"reward weight {name} must be within [0, {MAX_REWARD_WEIGHT:g}], got {value!r}"
+                )
         if not self.speed_tolerance < 0.5:
             raise ValueError(
                 f"speed_tolerance must be within [0, 0.5), got {self.speed_tolerance!r}"

@@ -226,6 +226,8 @@ def test_speed_tolerance_lets_small_speed_errors_pass_free():
         ({"friction": 0.0}, "friction"),
         ({"qp_every": 0}, "qp_every"),
         ({"reward_weights": {"cot": -1.0}}, "cot"),
+        ({"reward_weights": {"progress": 1e300}}, r"progress must be within \[0, 1e\+06\]"),
+        ({"reward_weights": {"fall": float("nan")}}, "fall must be within"),
         ({"reset_noise_scale": 1.0}, "reset_noise"),
     ],
 )
