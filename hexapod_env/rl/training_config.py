@@ -152,7 +152,46 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
             raise ValueError(
                 f"--hyperparams {file}: {env_id} {key} must be within [{lo}, {hi}], got {value!r}"
             )
+    check_model_keys(params, algo, f"--hyperparams {file}: {env_id}")
     return params
+
+
+POLICIES = ("MlpPolicy",)
+"""The SB3 policies that fit these envs' flat vector observations."""
+
+
+def check_model_keys(params: dict, algo: str, where: str) -> None:
+    """Refuse what SB3 would fail on deep inside: a key that is neither ours (``n_envs``,
+    ``normalize``) nor an argument of the algorithm's constructor, a policy other than
+    :data:`POLICIES`, and a ``net_arch`` of anything but layer sizes >= 1.
+
+    Raises:
+        ValueError: naming ``where`` and the key.
+    """
+    import inspect
+
+    from stable_baselines3 import PPO, SAC
+
+    cls = PPO if algo == "ppo" else SAC
+    known = set(inspect.signature(cls.__init__).parameters) - {"self", "env"}
+    unknown = sorted(k for k in params if k not in known | {"n_envs", "normalize"})
+    if unknown:
+        raise ValueError(
+            f"{where}: {unknown} are not {cls.__name__} arguments (it takes {sorted(known)})"
+        )
+    if params.get("policy", POLICIES[0]) not in POLICIES:
+        raise ValueError(f"{where} policy must be one of {POLICIES}, got {params['policy']!r}")
+    arch = (params.get("policy_kwargs") or {}).get("net_arch", [])
+    parts = list(arch.values()) if isinstance(arch, dict) else [arch]
+    if not all(
+        isinstance(part, list)
+        and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1 for v in part)
+        for part in parts
+    ):
+        raise ValueError(
+            f"{where} policy_kwargs net_arch must list layer sizes >= 1 (or map pi / vf / qf "
+            f"to such lists), got {arch!r}"
+        )
 
 
 HYPERPARAM_TYPES: dict[str, tuple[tuple[type, ...], float | None, float | None]] = {

@@ -124,6 +124,11 @@ def test_n_envs_of_the_hyperparameter_file_is_checked(tmp_path):
         (TINY.replace("n_steps: 8", "n_steps: abc").encode(), "n_steps must be int, got 'abc'"),
         (TINY.replace("gamma: 0.98", "gamma: 1.5").encode(), r"gamma must be within \[0.0, 1.0\]"),
         (TINY.replace("normalize: true", "normalize: 3").encode(), "normalize must be bool"),
+        # What SB3 or torch failed on deep inside before:
+        ((TINY + "  bogus_key: 1\n").encode(), r"\['bogus_key'\] are not PPO arguments"),
+        (TINY.replace("[8, 8]", "[-1]").encode(), "net_arch must list layer sizes >= 1"),
+        (TINY.replace("[8, 8]", "{pi: [8], vf: 8}").encode(), "net_arch must list layer"),
+        (TINY.replace("MlpPolicy", "CnnPolicy").encode(), "policy must be one of .'MlpPolicy',."),
     ],
 )
 def test_a_bad_hyperparameter_file_is_named(tmp_path, content, match):
