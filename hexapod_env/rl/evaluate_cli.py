@@ -43,6 +43,8 @@ def paper(args: argparse.Namespace) -> int:
     cfg = CampaignConfig.quick() if args.quick else CampaignConfig()
     cfg = dataclasses.replace(cfg, workers=args.workers)
     out = Path(args.out or f"results/paper-{time.strftime('%Y%m%d-%H%M%S')}")
+    if out.exists():
+        raise SystemExit(f"--out {out} exists; choose a new results folder")
     check_creatable(out, "--out")
     start = time.perf_counter()
     runner = make_runner(args.ray, args.ray_address, args.workers)

@@ -28,7 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--env",
         default="hexapod_env/ElSpiderGait-v1",
-        help="registered env id (hexapod_env/ElSpiderGait-v0 or -v1, ElSpiderBody-v0 or -v1)",
+        help="registered env id (hexapod_env/ElSpiderGait-v0 or -v1, ElSpiderBody-v0 or -v1, "
+        "ElSpiderCourse-v0)",
     )
     p.add_argument("--algo", default="ppo", choices=("ppo", "sac"), help="algorithm (default ppo)")
     p.add_argument("--run-dir", required=True, help="run folder; must not exist unless --resume")
@@ -95,7 +96,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--residual-scale",
         type=float,
-        default=0.25,
+        default=None,
         help="with --residual-of: the largest correction of each action entry, in (0, 2] "
         "(default 0.25)",
     )
@@ -214,6 +215,8 @@ def main(argv=None) -> int:
             raise SystemExit(f"--env {args.env}: the run in {args.run_dir} trained on {env_id}")
     else:
         env_kwargs = {}
+    if args.residual_scale is not None and not args.residual_of:
+        raise SystemExit("error: --residual-scale needs --residual-of (it scales that correction)")
     try:  # before anything else: with --resume, the steps to add
         check_count("total_steps", args.total_steps)
     except ValueError as e:
@@ -241,7 +244,7 @@ def main(argv=None) -> int:
             clone_from=args.clone_from,
             clone_episodes=args.clone_episodes,
             residual_of=args.residual_of,
-            residual_scale=args.residual_scale,
+            **({} if args.residual_scale is None else {"residual_scale": args.residual_scale}),
             progress=not args.no_progress,
         )
         from hexapod_env.experiments.provenance import program_name

@@ -165,6 +165,24 @@ def test_a_folder_that_cannot_be_made_is_named(tmp_path, tiny, where):
     assert not (parent / "o").exists()
 
 
+def test_an_existing_out_is_refused_by_both_evaluations(tmp_path):
+    """``paper`` wrote into an existing folder and failed with a raw NotADirectoryError on a
+    file; ``compare`` refused both."""
+    from hexapod_env.rl import evaluate_cli as evaluate
+
+    folder, file = tmp_path / "folder", tmp_path / "file"
+    folder.mkdir()
+    file.write_text("not a folder\n")
+    for argv in (
+        ["compare", "--env", ENV, "--speeds", "0.1", "--slopes", "0", "--episodes", "1"],
+        ["paper", "--quick"],
+    ):
+        for out in (folder, file):
+            with pytest.raises(SystemExit, match=f"--out {out} exists; choose a new"):
+                evaluate.main([*argv, "--no-progress", "--out", str(out)])
+    assert list(folder.iterdir()) == [] and file.read_text() == "not a folder\n"
+
+
 # --- defect 15: a resume into a new folder writes config.json --------------------------------
 
 
@@ -202,3 +220,10 @@ def test_every_shipped_hyperparameter_file_loads_for_each_id_it_names(name):
     for env_id in ids:
         assert env_id in gym.registry, f"{name}: {env_id} is not registered"
         assert load_hyperparams(env_id, algo, str(path))["n_envs"] >= 1
+
+
+def test_residual_scale_without_residual_of_is_refused(tmp_path, tiny):
+    """It was accepted and ignored, even at 0, outside its range (0, 2]."""
+    for value in ("0", "0.5"):
+        argv = ["--hyperparams", str(tiny), "--residual-scale", value]
+        refused(tmp_path / "r", argv, "--residual-scale needs --residual-of")
