@@ -222,6 +222,7 @@ class ElSpiderBase(gym.Env):
         """This episode's :class:`~hexapod_env.envs.randomize.RobotDraw` (None without
         ``randomize``)."""
         self._last_power = 0.0
+        self._reset_done = False  # step() before the first reset() is refused
 
     # ------------------------------------------------------------------ episode
     def _make_walker(self) -> None:
@@ -250,6 +251,10 @@ class ElSpiderBase(gym.Env):
         return config
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. ``options`` is accepted for Gymnasium's signature and must be
+        None or a dict; these envs take no options, so its entries are not read."""
+        if options is not None and not isinstance(options, dict):
+            raise TypeError(f"options must be None or a dict, got {type(options).__name__}")
         super().reset(seed=seed)
         lo, hi = self.speed_range
         self.commanded_speed = float(self.np_random.uniform(lo, hi)) if hi > lo else lo
@@ -281,6 +286,7 @@ class ElSpiderBase(gym.Env):
             self._clock.start(self.walker.time, self._rgb_frame())
         self.on_reset()
         self.commanded_speed = self.command.at(self.walker.time)
+        self._reset_done = True
         return self._observation(), self._info_reset()
 
     def on_reset(self) -> None:
@@ -307,7 +313,10 @@ class ElSpiderBase(gym.Env):
             TypeError: for entries that are not real numbers (strings, booleans, complex
                 numbers, objects): never converted silently.
             ValueError: for a wrong shape or a NaN/inf entry (never passed on to MuJoCo).
+            gymnasium.error.ResetNeeded: before the first :meth:`reset`.
         """
+        if not self._reset_done:
+            raise gym.error.ResetNeeded("call reset() before step()")
         try:
             raw = np.asarray(action)
         except ValueError as e:  # a ragged nesting of lists

@@ -101,3 +101,18 @@ def test_actions_that_are_not_real_numbers_are_refused(action):
         env.step([[0.1, 0.2], [0.3]])
     # Integers are numbers: the zero action as ints walks as the float zero action does.
     assert env.step(np.zeros(4, int))[4]["termination_reason"] == ""
+
+
+@pytest.mark.parametrize("env_id", [hexapod_env.GAIT_V1_ENV_ID, hexapod_env.BODY_V1_ENV_ID])
+def test_step_before_reset_and_bad_options_are_refused_on_the_bare_env(env_id):
+    """Without Gymnasium's wrappers (the class made directly, or ``.unwrapped``): a step
+    before the first reset failed with an AttributeError deep in the env, and a reset's
+    ``options`` of another type than a dict was silently ignored."""
+    env = gym.make(env_id, qp_every=4).unwrapped
+    zero = np.zeros(env.action_space.shape, np.float32)
+    with pytest.raises(gym.error.ResetNeeded, match=r"call reset\(\) before step\(\)"):
+        env.step(zero)
+    with pytest.raises(TypeError, match="options must be None or a dict, got str"):
+        env.reset(seed=0, options="x")
+    env.reset(seed=0, options={})
+    assert env.step(zero)[4]["termination_reason"] == ""
