@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from hexapod_env.checks import check_integer, check_real
 from hexapod_env.control import PDGains
 from hexapod_env.control.pinv import VARIANTS as PINV_VARIANTS
+from hexapod_env.dynamics import BACKENDS as DYNAMICS_BACKENDS
 from hexapod_env.energy import meter_step
 from hexapod_env.jit import kernel
 from hexapod_env.model import robot
@@ -195,10 +196,14 @@ class WalkerConfig:
                 f"pinv_variant must be one of {PINV_VARIANTS}, got {self.pinv_variant!r}"
             )
         check_real("controller_friction", self.controller_friction, 0.0, 2.0, low_open=True)
-        if not isinstance(self.motors, RobotMotors):
-            raise ValueError(
+        if not isinstance(self.motors, RobotMotors):  # a wrong type, as every check says
+            raise TypeError(
                 f"motors must be a hexapod_env.model.motors.RobotMotors (DEFAULT_MOTORS, or one "
                 f"made from it with dataclasses.replace), got {self.motors!r}"
+            )
+        if not isinstance(self.dynamics, str):
+            raise TypeError(
+                f"dynamics must be a str, one of {DYNAMICS_BACKENDS}, got {self.dynamics!r}"
             )
 
 

@@ -174,12 +174,24 @@ def test_slip_sample_anchors_at_touchdown_and_ignores_the_normal():
         ({"controller": "mpc"}, "controller"),
         ({"dynamics": "bullet"}, "backend"),
         ({"friction": -1.0}, "friction"),
-        ({"motors": 3}, "motors must be a hexapod_env.model.motors.RobotMotors"),
     ],
 )
 def test_bad_config(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Walker(PlannerConfig(), WalkerConfig(**kwargs))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"motors": 3}, "motors must be a hexapod_env.model.motors.RobotMotors"),
+        ({"motors": "default"}, "motors must be a hexapod_env.model.motors.RobotMotors"),
+        ({"dynamics": 1}, r"dynamics must be a str, one of \('mujoco', 'pinocchio'\), got 1"),
+    ],
+)
+def test_a_wrong_type_of_config_is_a_type_error(kwargs, match):
+    with pytest.raises(TypeError, match=match):
+        WalkerConfig(**kwargs)
 
 
 FAST = {"body_motion": "continuous", "swing_fraction": 1.0, "step_height": 0.05}
