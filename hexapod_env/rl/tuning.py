@@ -16,6 +16,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from hexapod_env.checks import is_real
 from hexapod_env.rl.episodes import ConstantAgent, Setting, run_episode
 from hexapod_env.rl.evaluation_report import SPEED_TOLERANCE
 
@@ -357,6 +358,9 @@ def parse_tuned(
     rows = data.get("settings")
     for r in rows if isinstance(rows, list) and rows else [None]:
         try:
+            numbers = (r["speed"], r["slope"], *r["action"])  # JSON numbers, not strings
+            if not all(is_real(v) for v in numbers) or not isinstance(r["action"], list):
+                raise TypeError
             setting, action = (
                 Setting(float(r["speed"]), float(r["slope"])),
                 np.array(r["action"], float),

@@ -83,6 +83,11 @@ def tuned_json(action) -> str:
         (tuned_json([0.0, 0.0]), "has shape (2,), the env's actions (6,)"),
         (tuned_json([float("nan")] * 6), "must be finite and within the action box [-1, 1]"),
         (tuned_json([50.0] * 6), "must be finite and within the action box [-1, 1]"),
+        # Strings and booleans are not numbers (float("0.3") took them before).
+        (tuned_json(["0.3"] + [0.0] * 5), '"settings" must be'),
+        (tuned_json([True] + [0.0] * 5), '"settings" must be'),
+        (tuned_json("0.5"), '"settings" must be'),
+        (tuned_json([0.0] * 6).replace('"speed": 0.1', '"speed": "0.1"'), '"settings" must be'),
     ],
 )
 def test_a_bad_tuned_constants_file_is_refused_naming_it(tmp_path, text, says):
