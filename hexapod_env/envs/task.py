@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hexapod_env.checks import dataclass_from, is_real
+from hexapod_env.checks import check_real, dataclass_from
 from hexapod_env.model import robot
 
 OBSERVATION_STRUCTURE = {
@@ -202,15 +202,7 @@ class RewardWeights:
 
     def __post_init__(self):
         for name, value in vars(self).items():
-            if not is_real(value):
-                raise TypeError(
-                    f"reward weight {name} must be a real number in [0, {MAX_REWARD_WEIGHT:g}], "
-                    f"got {value!r} of type {type(value).__name__}"
-                )
-            if not 0 <= value <= MAX_REWARD_WEIGHT:  # NaN included
-                raise ValueError(
-                    f"reward weight {name} must be within [0, {MAX_REWARD_WEIGHT:g}], got {value!r}"
-                )
+            check_real(f"reward weight {name}", value, 0.0, MAX_REWARD_WEIGHT)
         if not self.speed_tolerance < 0.5:
             raise ValueError(
                 f"speed_tolerance must be within [0, 0.5), got {self.speed_tolerance!r}"

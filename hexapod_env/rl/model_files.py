@@ -281,18 +281,27 @@ def load_model(path: str | Path, device: str = "cpu"):
     raise ValueError(f"model {path} is not a loadable PPO or SAC model ({'; '.join(errors)})")
 
 
-def check_finite_weights(model, what: str) -> None:
-    """Refuse a model whose policy has a NaN or infinite weight (a diverged run's): its
-    actions would be NaN.
-
-    Raises:
-        ValueError: naming ``what`` (the flag or file) and the first such parameter.
-    """
+def nonfinite_weight(model) -> str | None:
+    """The name of the model's first policy parameter with a NaN or infinite entry (a
+    diverged run's), or None where all are finite."""
     import torch
 
     for name, p in model.policy.named_parameters():
         if not bool(torch.isfinite(p).all()):
-            raise ValueError(f"{what}: the policy's weights are not finite ({name})")
+            return name
+    return None
+
+
+def check_finite_weights(model, what: str) -> None:
+    """Refuse a model whose policy has a NaN or infinite weight (:func:`nonfinite_weight`):
+    its actions would be NaN.
+
+    Raises:
+        ValueError: naming ``what`` (the flag or file) and the first such parameter.
+    """
+    name = nonfinite_weight(model)
+    if name is not None:
+        raise ValueError(f"{what}: the policy's weights are not finite ({name})")
 
 
 def check_policy_files(model_zip: Path, statistics: Path | None, obs_shape=None):

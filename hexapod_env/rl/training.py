@@ -40,6 +40,7 @@ from hexapod_env.rl.model_files import (
     check_finite_weights,
     find_statistics,
     load_statistics,
+    nonfinite_weight,
     save_npz_beside,
     verify_manifest,
 )
@@ -55,6 +56,7 @@ from hexapod_env.rl.run_folder import (
 from hexapod_env.rl.training_config import (
     CLONE_LOG_STD,
     EVAL_SEED_OFFSET,
+    RUN_KEYS,
     TrainConfig,
     check_clone,
     check_counts,
@@ -242,7 +244,7 @@ def abort_on_signals(received: list[int]):
 def build_model(cfg: TrainConfig, env, tb_dir: Path):
     from stable_baselines3 import PPO, SAC
 
-    params = {k: v for k, v in cfg.hyperparams.items() if k not in ("n_envs", "normalize")}
+    params = {k: v for k, v in cfg.hyperparams.items() if k not in RUN_KEYS}
     cls = PPO if cfg.algo == "ppo" else SAC
     if cfg.resume:
         verify_manifest(cfg.resume)
@@ -651,12 +653,9 @@ def failed_run(error: Exception, cfg: TrainConfig, run: Path, model, checkpoint)
     """The :class:`TrainingFailedError` of a run that ``error`` stopped during training,
     after saving a checkpoint of the model as it was where its weights are all finite (a
     diverged policy's are not: resuming from it would fail the same way)."""
-    import torch
-
     steps = model.num_timesteps
     what = f"{type(error).__name__} at {steps} env steps: {error}".rstrip(": ")
-    finite = all(bool(torch.isfinite(p).all()) for p in model.policy.parameters())
-    if not finite:
+    if nonfinite_weight(model) is not None:
         return TrainingFailedError(
             f"{what}; the policy's weights are not finite, so no checkpoint was saved (the "
             f"last one in {run / 'checkpoints'}, if any, is from before)"
@@ -679,7 +678,7 @@ def write_config(run: Path, cfg: TrainConfig, argv: list[str] | None) -> Path:
     if cfg.resume:  # config.json stays the run's first start; a new folder gets its own
         record["hyperparams"] = {
             "from_checkpoint": cfg.resume,
-            **{k: cfg.hyperparams[k] for k in ("n_envs", "normalize") if k in cfg.hyperparams},
+            **{k: cfg.hyperparams[k] for k in RUN_KEYS if k in cfg.hyperparams},
         }
     if cfg.resume and (run / "config.json").exists():
         n = 1

@@ -156,6 +156,9 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict:
     return params
 
 
+RUN_KEYS = ("n_envs", "normalize")
+"""Hyperparameters the run itself takes (env count, VecNormalize), not the algorithm."""
+
 POLICIES = ("MlpPolicy",)
 """The SB3 policies that fit these envs' flat vector observations."""
 
@@ -174,7 +177,7 @@ def check_model_keys(params: dict, algo: str, where: str) -> None:
 
     cls = PPO if algo == "ppo" else SAC
     known = set(inspect.signature(cls.__init__).parameters) - {"self", "env"}
-    unknown = sorted(k for k in params if k not in known | {"n_envs", "normalize"})
+    unknown = sorted(k for k in params if k not in known | set(RUN_KEYS))
     if unknown:
         raise ValueError(
             f"{where}: {unknown} are not {cls.__name__} arguments (it takes {sorted(known)})"
